@@ -1,0 +1,264 @@
+"""The simulator: the paper's state transition (Alg. "State Transition Model") and command update
+(Alg. "Command Update Protocol"), event driven and exact at whole seconds.
+
+Each taxi holds a queue of tasks; the head is the task in execution and is never reassigned. On
+becoming head a task departs at once to the pickup (a = dep + TR[zone][o]), the taxi departs the
+pickup at max(a, request) and drops off TR[o][d] later; then the next task becomes head at that
+time. A taxi with no task stays at its last destination. Events at time t are processed before a
+decision at t, as in the release's one-second stepping.
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from modevolve.errors import DataError, PlanError
+from modevolve.scenarios import DECISION_INTERVAL_S, Request, Scenario
+from modevolve.sim.metrics import Event, PassengerRecord, SimResult, summarise
+from modevolve.sim.state import Plan, Planner, PlanningState, VehicleView
+
+SEMANTICS = ("paper", "online")
+ONLINE_INTERVAL_S = 30
+
+
+@dataclass(frozen=True)
+class SimSettings:
+    """How a run is simulated.
+
+    `paper`: a decision every `interval` (300 s) s; at step k the planner gets the requests of
+    [k*interval, (k+1)*interval) ahead of time (the release's clairvoyant batching).
+    `online`: a request is known only from its request time; decisions every `interval` (30 s).
+    """
+
+    semantics: str = "paper"
+    interval: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.semantics not in SEMANTICS:
+            raise DataError(f"semantics must be one of {SEMANTICS}, got {self.semantics!r}")
+        if self.interval is not None and self.interval <= 0:
+            raise DataError(f"interval must be a positive number of seconds, got {self.interval}")
+
+    @property
+    def step_s(self) -> int:
+        if self.interval is not None:
+            return self.interval
+        return DECISION_INTERVAL_S if self.semantics == "paper" else ONLINE_INTERVAL_S
+
+    @property
+    def lookahead_s(self) -> int:
+        """A request is visible at decision time t when request_time < t + lookahead."""
+        return self.step_s if self.semantics == "paper" else 1
+
+
+def decision_times(scenario: Scenario, settings: SimSettings) -> list[int]:
+    """Decision times: every step up to the horizon, and on until the last request is visible."""
+    step, look = settings.step_s, settings.lookahead_s
+    n = math.ceil(scenario.horizon / step)
+    last = max((r.time for r in scenario.requests), default=-1)
+    while (n - 1) * step + look <= last:
+        n += 1
+    return [k * step for k in range(n)]
+
+
+class _Taxi:
+    """Mutable run-time state of one taxi (kept inside the engine)."""
+
+    __slots__ = ("free_at", "head", "id", "queue", "zone")
+
+    def __init__(self, vid: int, zone: int, free_at: int) -> None:
+        self.id = vid
+        self.zone = zone  # zone index where it is, or the destination of its head task
+        self.free_at = free_at  # when the head (or the last task) ends
+        self.queue: deque[int] = deque()  # request indices behind the head
+        self.head: tuple[int, int, int, int, int] | None = None  # (req, dep, arr, pick, drop)
+
+
+@dataclass
+class _Run:
+    scenario: Scenario
+    o: np.ndarray
+    d: np.ndarray
+    r: np.ndarray
+    tt: np.ndarray
+    events: list[Event] = field(default_factory=list)
+    vehicle_of: dict[int, int] = field(default_factory=dict)
+    times: dict[int, tuple[int, int, int]] = field(default_factory=dict)
+    assigned_at: dict[int, int] = field(default_factory=dict)
+    driven_empty: dict[int, int] = field(default_factory=dict)
+
+    def start_head(self, taxi: _Taxi, k: int, at: int) -> None:
+        """Task k becomes the head of `taxi` at time `at`: compute its whole timeline."""
+        arr = at + int(self.tt[taxi.zone, self.o[k]])
+        pick = max(arr, int(self.r[k]))
+        drop = pick + int(self.tt[self.o[k], self.d[k]])
+        taxi.head = (k, at, arr, pick, drop)
+        taxi.zone = int(self.d[k])
+        taxi.free_at = drop
+        self.driven_empty[taxi.id] = self.driven_empty.get(taxi.id, 0) + (arr - at)
+
+    def advance(self, taxi: _Taxi, until: float) -> None:
+        """Finish every head task whose drop-off is at or before `until`."""
+        reqs = self.scenario.requests
+        while taxi.head is not None and taxi.head[4] <= until:
+            k, _dep, arr, pick, drop = taxi.head
+            pid = reqs[k].id
+            zone_o, zone_d = self.o[k], self.d[k]
+            z = self.scenario.city.zone_ids
+            self.events.append(Event(arr, "reached_pickup", taxi.id, pid, z[zone_o]))
+            self.events.append(Event(pick, "picked_up", taxi.id, pid, z[zone_o]))
+            self.events.append(Event(drop, "dropped_off", taxi.id, pid, z[zone_d]))
+            self.times[k] = (arr, pick, drop)
+            self.vehicle_of[k] = taxi.id
+            taxi.head = None
+            if taxi.queue:
+                self.start_head(taxi, taxi.queue.popleft(), drop)
+
+
+def simulate(
+    scenario: Scenario,
+    planner: Planner,
+    semantics: str = "paper",
+    interval: int | None = None,
+) -> SimResult:
+    """Run `planner` on `scenario` and measure every passenger's wait (the paper's fitness)."""
+    settings = SimSettings(semantics, interval)
+    t_start = _time.perf_counter()
+    city = scenario.city
+    reqs = scenario.requests
+    idx = city.index
+    o = np.array([idx[q.origin] for q in reqs], dtype=np.int64)
+    d = np.array([idx[q.destination] for q in reqs], dtype=np.int64)
+    r = np.array([q.time for q in reqs], dtype=np.int64)
+    run = _Run(scenario, o, d, r, city.tt)
+    taxis = [_Taxi(v.id, idx[v.start], v.available) for v in scenario.vehicles]
+    by_vid = {t.id: t for t in taxis}
+    k_of = {q.id: k for k, q in enumerate(reqs)}
+    order = sorted(range(len(reqs)), key=lambda k: (reqs[k].time, reqs[k].id))
+    released = 0  # requests in `order[:released]` have been handed to a planner
+    times = decision_times(scenario, settings)
+    steps: list[dict[str, Any]] = []
+    planner_s = 0.0
+    for step, t in enumerate(times):
+        for taxi in taxis:
+            run.advance(taxi, t)
+        new: list[int] = []
+        while released < len(order) and reqs[order[released]].time < t + settings.lookahead_s:
+            new.append(order[released])
+            released += 1
+        replan: list[int] = []
+        for taxi in taxis:
+            if taxi.queue:
+                replan.extend(taxi.queue)
+                taxi.queue.clear()
+        if not new and not replan:
+            continue
+        pool = sorted(new + replan, key=lambda k: (reqs[k].time, reqs[k].id))
+        views = tuple(_view(taxi, t, city.zone_ids) for taxi in taxis)
+        state = PlanningState(
+            time=t,
+            step=step,
+            n_steps=len(times),
+            city=city,
+            vehicles=views,
+            requests=tuple(reqs[k] for k in pool),
+            new_ids=frozenset(reqs[k].id for k in new),
+            replan_ids=frozenset(reqs[k].id for k in replan),
+            semantics=settings.semantics,
+            horizon=scenario.horizon,
+        )
+        t0 = _time.perf_counter()
+        plan = planner.plan(state)
+        planner_s += _time.perf_counter() - t0
+        _check_plan(plan, state, by_vid)
+        for vid in sorted(plan.routes):
+            route = plan.routes[vid]
+            if not route:
+                continue
+            taxi = by_vid[vid]
+            for pid in route:
+                k = k_of[pid]
+                run.assigned_at.setdefault(k, t)
+                run.events.append(Event(t, "assigned", vid, pid, reqs[k].origin))
+            ks = [k_of[pid] for pid in route]
+            if taxi.head is None:
+                run.start_head(taxi, ks[0], max(t, taxi.free_at))
+                taxi.queue.extend(ks[1:])
+            else:
+                taxi.queue.extend(ks)
+        steps.append(
+            {
+                "step": step,
+                "time": t,
+                "n_new": len(new),
+                "n_replan": len(replan),
+                "planner_s": _time.perf_counter() - t0,
+                **dict(plan.stats),
+            }
+        )
+    for taxi in taxis:
+        run.advance(taxi, math.inf)
+    records = tuple(_record(reqs[k], run, k) for k in range(len(reqs)))
+    wall = _time.perf_counter() - t_start
+    return summarise(
+        scenario=scenario,
+        planner_name=getattr(planner, "name", type(planner).__name__),
+        semantics=settings.semantics,
+        interval=settings.step_s,
+        records=records,
+        events=tuple(sorted(run.events, key=Event.sort_key)),
+        steps=tuple(steps),
+        driven_empty=run.driven_empty,
+        wall_s=wall,
+        planner_s=planner_s,
+    )
+
+
+def _view(taxi: _Taxi, t: int, zone_ids: tuple[int, ...]) -> VehicleView:
+    if taxi.head is not None:
+        return VehicleView(taxi.id, zone_ids[taxi.zone], taxi.head[4], True, None)
+    return VehicleView(taxi.id, zone_ids[taxi.zone], max(t, taxi.free_at), False, None)
+
+
+def _check_plan(plan: Plan, state: PlanningState, by_vid: dict[int, _Taxi]) -> None:
+    """A plan must route every passenger handed over exactly once, to known taxis only."""
+    expected = {q.id for q in state.requests}
+    seen: set[int] = set()
+    for vid, route in plan.routes.items():
+        if vid not in by_vid:
+            raise PlanError(f"step {state.step}: plan names unknown taxi {vid}")
+        for pid in route:
+            if pid not in expected:
+                raise PlanError(f"step {state.step}: plan names passenger {pid}, not in this batch")
+            if pid in seen:
+                raise PlanError(f"step {state.step}: passenger {pid} assigned twice")
+            seen.add(pid)
+    missing = expected - seen
+    if missing:
+        raise PlanError(
+            f"step {state.step}: plan leaves passenger(s) {sorted(missing)[:10]} unassigned"
+        )
+
+
+def _record(q: Request, run: _Run, k: int) -> PassengerRecord:
+    arr, pick, drop = run.times.get(k, (-1, -1, -1))
+    served = k in run.times
+    return PassengerRecord(
+        id=q.id,
+        origin=q.origin,
+        destination=q.destination,
+        request=q.time,
+        assigned=run.assigned_at.get(k, -1),
+        vehicle=run.vehicle_of.get(k, -1),
+        pickup_arrival=arr,
+        pickup=pick,
+        dropoff=drop,
+        wait=max(pick - q.time, 0) if served else -1,
+        served=served,
+    )

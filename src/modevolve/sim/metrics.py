@@ -1,0 +1,158 @@
+"""Per-passenger records, the event log, and the run summary (the paper's fitness is the wait)."""
+
+from __future__ import annotations
+
+import csv
+import json
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from modevolve.scenarios import Scenario
+
+EVENT_ORDER = {"assigned": 0, "reached_pickup": 1, "picked_up": 2, "dropped_off": 3}
+
+
+@dataclass(frozen=True, slots=True)
+class Event:
+    """One entry of the event log: `kind` is assigned, reached_pickup, picked_up or dropped_off."""
+
+    time: int
+    kind: str
+    vehicle: int
+    passenger: int
+    zone: int
+
+    def sort_key(self) -> tuple[int, int, int, int]:
+        return (self.time, self.vehicle, EVENT_ORDER[self.kind], self.passenger)
+
+
+@dataclass(frozen=True, slots=True)
+class PassengerRecord:
+    """A passenger's outcome; times in seconds; `wait` = max(pickup - request, 0)."""
+
+    id: int
+    origin: int
+    destination: int
+    request: int
+    assigned: int
+    vehicle: int
+    pickup_arrival: int
+    pickup: int
+    dropoff: int
+    wait: int
+    served: bool
+
+
+@dataclass(frozen=True, eq=False)
+class SimResult:
+    """Everything a run measured. `metrics` is the machine-readable summary (JSON)."""
+
+    scenario: Scenario
+    records: tuple[PassengerRecord, ...]
+    events: tuple[Event, ...]
+    steps: tuple[dict[str, Any], ...]
+    metrics: dict[str, Any]
+
+    @property
+    def mean_wait_min(self) -> float:
+        return float(self.metrics["mean_wait_min"])
+
+    @property
+    def total_wait_s(self) -> int:
+        return int(self.metrics["total_wait_s"])
+
+    def waits(self) -> np.ndarray:
+        return np.array([r.wait for r in self.records if r.served], dtype=np.int64)
+
+    def write_json(self, path: str | Path) -> Path:
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(self.metrics, indent=2, default=_jsonable) + "\n", "utf-8")
+        return path
+
+    def write_records_csv(self, path: str | Path) -> Path:
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fields = list(PassengerRecord.__dataclass_fields__)
+        with path.open("w", newline="", encoding="utf-8") as fh:
+            w = csv.writer(fh)
+            w.writerow(fields)
+            for rec in self.records:
+                w.writerow([getattr(rec, f) for f in fields])
+        return path
+
+    def write_events_csv(self, path: str | Path) -> Path:
+        path = Path(path)
+        with path.open("w", newline="", encoding="utf-8") as fh:
+            w = csv.writer(fh)
+            w.writerow(["time", "kind", "vehicle", "passenger", "zone"])
+            for e in self.events:
+                w.writerow([e.time, e.kind, e.vehicle, e.passenger, e.zone])
+        return path
+
+
+def _jsonable(x: Any) -> Any:
+    if isinstance(x, np.integer):
+        return int(x)
+    if isinstance(x, np.floating):
+        return float(x)
+    if hasattr(x, "__dataclass_fields__"):
+        return asdict(x)
+    return str(x)
+
+
+def summarise(
+    *,
+    scenario: Scenario,
+    planner_name: str,
+    semantics: str,
+    interval: int,
+    records: tuple[PassengerRecord, ...],
+    events: tuple[Event, ...],
+    steps: tuple[dict[str, Any], ...],
+    driven_empty: dict[int, int],
+    wall_s: float,
+    planner_s: float,
+) -> SimResult:
+    """Compute the summary statistics of a run (waits, completion, vehicle time split)."""
+    served = [r for r in records if r.served]
+    waits = np.array([r.wait for r in served], dtype=np.float64)
+    n = len(records)
+    completion = max((r.dropoff for r in served), default=0)
+    occupied = sum(r.dropoff - r.pickup for r in served)
+    empty = sum(driven_empty.values())
+    fleet_s = completion * len(scenario.vehicles)
+    stat = (lambda f: float(f(waits))) if len(waits) else (lambda f: 0.0)
+    metrics: dict[str, Any] = {
+        "scenario": scenario.label,
+        "city": scenario.city.name,
+        "method": planner_name,
+        "semantics": semantics,
+        "interval_s": interval,
+        "n_requests": n,
+        "n_vehicles": len(scenario.vehicles),
+        "horizon_s": scenario.horizon,
+        "n_served": len(served),
+        "total_wait_s": int(waits.sum()),
+        "mean_wait_s": stat(np.mean),
+        "mean_wait_min": stat(np.mean) / 60.0,
+        "median_wait_s": stat(np.median),
+        "p90_wait_s": stat(lambda w: np.percentile(w, 90)),
+        "max_wait_s": stat(np.max),
+        "zero_wait_share": float((waits == 0).mean()) if len(waits) else 0.0,
+        "completion_time_s": int(completion),
+        "vehicle_occupied_s": int(occupied),
+        "vehicle_empty_s": int(empty),
+        "vehicle_idle_s": int(fleet_s - occupied - empty),
+        "n_decisions": len(steps),
+        "planner_s": planner_s,
+        "wall_s": wall_s,
+    }
+    for key in ("level1_s", "level2_s", "fallbacks"):
+        vals = [s[key] for s in steps if key in s]
+        if vals:
+            metrics[key] = sum(vals)
+    return SimResult(scenario, records, events, steps, metrics)

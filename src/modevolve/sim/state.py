@@ -1,0 +1,66 @@
+"""What a planner sees at a decision step, and what it answers (the planner interface)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any, Protocol, runtime_checkable
+
+from modevolve.cities import City
+from modevolve.scenarios import Request
+
+
+@dataclass(frozen=True, slots=True)
+class VehicleView:
+    """A taxi as the planner sees it: where and when it can take a new passenger.
+
+    An idle taxi is at its zone, available now; a busy taxi is at the destination of its task in
+    execution, available at that task's planned drop-off (paper semantics, `paper-semantics.md`).
+    """
+
+    id: int
+    zone: int
+    available: int
+    busy: bool
+    executing: int | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class PlanningState:
+    """The state handed to a planner at decision step `step` (simulation time `time`).
+
+    `requests` are the passengers to plan now: the new ones (`new_ids`) and the assigned ones whose
+    pickup has not started (`replan_ids`), re-planned as in the authors' code.
+    """
+
+    time: int
+    step: int
+    n_steps: int
+    city: City
+    vehicles: tuple[VehicleView, ...]
+    requests: tuple[Request, ...]
+    new_ids: frozenset[int]
+    replan_ids: frozenset[int]
+    semantics: str
+    horizon: int
+
+
+@dataclass(frozen=True, eq=False)
+class Plan:
+    """A planner's answer: for each taxi id, the ordered passenger ids to append to its queue.
+
+    `stats` carries timings and diagnostics (level-1/level-2 seconds, solver status, fallbacks,
+    verdicts) that the simulator records per step.
+    """
+
+    routes: Mapping[int, tuple[int, ...]]
+    stats: Mapping[str, Any] = field(default_factory=dict)
+
+
+@runtime_checkable
+class Planner(Protocol):
+    """Anything that turns a `PlanningState` into a `Plan` (dispatchers, baselines, LLM loops)."""
+
+    name: str
+
+    def plan(self, state: PlanningState) -> Plan: ...

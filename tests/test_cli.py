@@ -1,0 +1,77 @@
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from typer.testing import CliRunner
+
+from modevolve.cli import app
+
+runner = CliRunner()
+
+
+def test_simulate_writes_json(tmp_path: Path) -> None:
+    out = tmp_path / "out.json"
+    res = runner.invoke(
+        app,
+        [
+            "simulate",
+            "--city",
+            "nyc",
+            "--scenario",
+            "S2",
+            "--method",
+            "greedy",
+            "--semantics",
+            "paper",
+            "--json",
+            str(out),
+        ],
+    )
+    assert res.exit_code == 0, res.output
+    m = json.loads(out.read_text())
+    for key in (
+        "mean_wait_s",
+        "mean_wait_min",
+        "median_wait_s",
+        "p90_wait_s",
+        "n_requests",
+        "n_served",
+        "wall_s",
+    ):
+        assert key in m
+    assert m["n_requests"] == m["n_served"] == 65
+
+
+def test_errors_are_one_line() -> None:
+    res = runner.invoke(app, ["simulate", "--city", "atlantis"])
+    assert res.exit_code == 2
+    assert "unknown city 'atlantis'" in res.output
+
+
+def test_scenario_make_and_simulate_dir(tmp_path: Path) -> None:
+    d = tmp_path / "inst"
+    res = runner.invoke(app, ["scenario", "make", str(d), "--city", "chicago", "--scenario", "S1"])
+    assert res.exit_code == 0, res.output
+    res = runner.invoke(
+        app,
+        [
+            "simulate",
+            "--city",
+            "chicago",
+            "--scenario",
+            str(d),
+            "--method",
+            "greedy",
+            "--semantics",
+            "online",
+        ],
+    )
+    assert res.exit_code == 0, res.output
+    assert "35 / 35" in res.output
+
+
+def test_city_show() -> None:
+    res = runner.invoke(app, ["city", "show", "chicago"])
+    assert res.exit_code == 0
+    assert "Loop" in res.output
