@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import numpy as np
+
+from modevolve.dispatch.problem import AssignmentProblem
 from modevolve.sim.state import Plan, PlanningState
 
 
@@ -12,17 +15,14 @@ class GreedyDispatcher:
     name = "greedy"
 
     def plan(self, state: PlanningState) -> Plan:
-        city = state.city
-        tt, idx = city.tt, city.index
-        zone = {v.id: idx[v.zone] for v in state.vehicles}
-        free = {v.id: v.available for v in state.vehicles}
-        ids = sorted(zone)
+        p = AssignmentProblem.from_state(state)  # taxis sorted by id, requests by (time, id)
+        zone, free = p.start.copy(), p.available.copy()
         routes: dict[int, list[int]] = {}
-        for q in sorted(state.requests, key=lambda q: (q.time, q.id)):
-            o, d = idx[q.origin], idx[q.destination]
-            best = min(ids, key=lambda v: (free[v] + int(tt[zone[v], o]), v))
-            pickup = max(free[best] + int(tt[zone[best], o]), q.time)
-            free[best] = pickup + int(tt[o, d])
+        for j in range(p.n_passengers):
+            o, d = p.origin[j], p.destination[j]
+            arrive = free + p.tt[zone, o]
+            best = int(np.argmin(arrive))  # first minimum = smallest taxi id
+            free[best] = max(int(arrive[best]), int(p.request[j])) + int(p.tt[o, d])
             zone[best] = d
-            routes.setdefault(best, []).append(q.id)
+            routes.setdefault(int(p.taxi_ids[best]), []).append(int(p.passenger_ids[j]))
         return Plan({v: tuple(r) for v, r in routes.items()})
