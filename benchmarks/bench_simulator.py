@@ -1,4 +1,4 @@
-"""Simulator throughput with the greedy dispatcher (run by hand: `python benchmarks/bench_simulator.py`).
+"""Simulator throughput with the greedy dispatcher (by hand: `make bench` or run this file).
 
 Reports simulations per second and requests per second on S9 of both cities and on a generated
 scenario ten times larger (P2000_C1000_T1200), in both semantics. The ratio column compares each
@@ -24,9 +24,8 @@ def bench(sc, semantics: str, repeat: int) -> tuple[float, float]:
 
 
 def main() -> None:
-    print(
-        f"{'city':8} {'scenario':22} {'semantics':9} {'sim_s':>8} {'req/s':>10} {'per-req vs S9':>14}"
-    )
+    head = ("city", "scenario", "semantics", "sim_s", "req/s", "per-req vs S9")
+    print(f"{head[0]:8} {head[1]:22} {head[2]:9} {head[3]:>8} {head[4]:>10} {head[5]:>14}")
     for city in ("nyc", "chicago"):
         base: dict[str, float] = {}
         for label, sc, repeat in (
