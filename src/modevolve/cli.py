@@ -14,6 +14,7 @@ from rich.console import Console
 from rich.table import Table
 
 from modevolve.cities import BUILTIN_CITIES, load_city
+from modevolve.cli_data import data_app
 from modevolve.dispatch.registry import METHODS, make_planner
 from modevolve.errors import ModevolveError
 from modevolve.scenarios import SUITE, SUITE_SEED_BASE, resolve_scenario, save_instance
@@ -28,6 +29,7 @@ city_app = typer.Typer(help="The shipped cities and city folders.", no_args_is_h
 scenario_app = typer.Typer(help="Scenarios: the paper's suite, generated, or a folder.")
 app.add_typer(city_app, name="city")
 app.add_typer(scenario_app, name="scenario")
+app.add_typer(data_app, name="data")
 
 console = Console()
 err = Console(stderr=True)
