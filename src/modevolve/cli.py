@@ -9,12 +9,15 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated, Any, TypeVar
 
+import numpy as np
 import typer
 from rich.console import Console
 from rich.table import Table
 
 from modevolve.cities import BUILTIN_CITIES, load_city
 from modevolve.cli_data import data_app
+from modevolve.cli_llm import llm_app
+from modevolve.dispatch.objectives import MANUAL_OBJECTIVES
 from modevolve.dispatch.registry import METHODS, make_planner
 from modevolve.errors import ModevolveError
 from modevolve.scenarios import SUITE, SUITE_SEED_BASE, resolve_scenario, save_instance
@@ -30,6 +33,7 @@ scenario_app = typer.Typer(help="Scenarios: the paper's suite, generated, or a f
 app.add_typer(city_app, name="city")
 app.add_typer(scenario_app, name="scenario")
 app.add_typer(data_app, name="data")
+app.add_typer(llm_app, name="llm")
 
 console = Console()
 err = Console(stderr=True)
@@ -150,11 +154,27 @@ def simulate_cmd(
     scenario: ScenarioOpt = "S2",
     seed: SeedOpt = 0,
     horizon: HorizonOpt = None,
-    method: Annotated[str, typer.Option(help=f"One of: {', '.join(METHODS)}.")] = "greedy",
+    method: Annotated[str, typer.Option(help=f"One of: {', '.join(METHODS)}.")] = "two-level",
+    objective: Annotated[
+        str,
+        typer.Option(
+            help=f"Level-1 objective: {', '.join(MANUAL_OBJECTIVES)}, or a file of objective code."
+        ),
+    ] = "default",
     semantics: Annotated[str, typer.Option(help="paper or online.")] = "paper",
     interval: Annotated[
         int | None, typer.Option(help="Decision interval in s (default 300 paper, 30 online).")
     ] = None,
+    tie_seed: Annotated[
+        int | None, typer.Option(help="Perturb level-1 costs below their resolution (ties).")
+    ] = None,
+    ties: Annotated[
+        int, typer.Option(help="Repeat over K tie seeds and report mean, sd, min, max.")
+    ] = 0,
+    backend: Annotated[str, typer.Option(help="MILP backend: highs or gurobi.")] = "highs",
+    level1: Annotated[
+        str, typer.Option(help="auto (exact assignment algorithm when it applies) or milp.")
+    ] = "auto",
     json_out: Annotated[Path | None, typer.Option("--json", help="Write the JSON summary.")] = None,
     records: Annotated[
         Path | None, typer.Option(help="Write per-passenger records as CSV.")
@@ -163,17 +183,49 @@ def simulate_cmd(
 ) -> None:
     """Simulate one scenario with one method and report the passengers' waiting times."""
     sc = resolve_scenario(city, scenario, seed=seed, horizon=horizon)
-    result = simulate(sc, make_planner(method), semantics=semantics, interval=interval)
-    if check:
-        problems = check_invariants(result)
-        if problems:
-            raise ModevolveError(f"invariant violated: {problems[0]} (+{len(problems) - 1} more)")
+
+    def one(tseed: int | None) -> Any:
+        planner = make_planner(
+            method, objective=objective, tie_seed=tseed, backend=backend, level1=level1
+        )
+        result = simulate(sc, planner, semantics=semantics, interval=interval)
+        if check:
+            problems = check_invariants(result)
+            if problems:
+                raise ModevolveError(f"invariant violated: {problems[0]} (+{len(problems) - 1})")
+        return result
+
+    result = one(tie_seed)
     print_result(result.metrics)
+    summary = dict(result.metrics)
+    if ties > 0:
+        waits = [one(k).mean_wait_min for k in range(ties)]
+        spread = tie_spread(waits)
+        summary["ties"] = spread
+        console.print(
+            f"over {ties} tie seeds: mean {spread['mean']:.2f} min, sd {spread['sd']:.2f}, "
+            f"min {spread['min']:.2f}, max {spread['max']:.2f}"
+        )
     if json_out:
-        result.write_json(json_out)
+        json_out.parent.mkdir(parents=True, exist_ok=True)
+        json_out.write_text(json.dumps(summary, indent=2, default=str) + "\n", encoding="utf-8")
         console.print(f"summary written to {json_out}")
     if records:
         result.write_records_csv(records)
+
+
+def tie_spread(waits: list[float]) -> dict[str, Any]:
+    """Mean, sample sd, min and max of mean waits over tie seeds."""
+    arr = np.asarray(waits, dtype=float)
+    sd = float(arr.std(ddof=1)) if len(arr) > 1 else 0.0
+    return {
+        "k": len(arr),
+        "mean": float(arr.mean()),
+        "sd": sd,
+        "min": float(arr.min()),
+        "max": float(arr.max()),
+        "values": [float(w) for w in arr],
+    }
 
 
 def print_result(m: dict[str, Any], title: str | None = None) -> None:

@@ -1,0 +1,702 @@
+"""A thread-safe client for OpenAI-compatible chat completions with retries, budget and cache.
+
+`LLMClient.complete` sends one chat-completions request through the `openai` package (its own
+retries off) and retries here, with exponential backoff and deterministic jitter, on 408/409/
+429/5xx, timeouts, connection errors and unusable replies (non-JSON body, no choices, empty
+answer). 400/401/403/404/422 are not retried. Every failure is an `LLMError` subclass whose
+message says what went wrong and how to fix it, and whose `kind` is a short tag to record.
+"""
+
+from __future__ import annotations
+
+import email.utils
+import json
+import logging
+import random
+import re
+import socket
+import ssl
+import threading
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from typing import Any, TypeVar
+from urllib.parse import urlsplit
+
+import openai
+
+from modevolve.llm.cache import CacheEntry, LLMCache, LLMCacheError, LLMCacheMiss, request_key
+from modevolve.llm.settings import ENV_PREFIX, LLMConfigError, LLMError, LLMSettings, redact_url
+
+logger = logging.getLogger(__name__)
+
+T = TypeVar("T")
+_RETRY_STATUS = frozenset({408, 409, 425, 429, 500, 502, 503, 504})
+_ROLES = frozenset({"system", "user", "assistant", "tool", "developer"})
+_THINK = re.compile(r"<(think|thinking)>(.*?)</\1>", re.DOTALL | re.IGNORECASE)
+_OPEN = re.compile(r"<(think|thinking)>", re.IGNORECASE)
+_CLOSE = re.compile(r"</(think|thinking)>", re.IGNORECASE)
+_NO_KEY = "EMPTY"  # sent when no key is set: local servers ignore it, the SDK requires one
+
+
+class LLMConnectionError(LLMError, ConnectionError):
+    """The endpoint could not be reached (refused, DNS, reset, TLS) after the allowed retries."""
+
+    kind = "connection"
+
+
+class LLMTimeoutError(LLMConnectionError, TimeoutError):
+    """The endpoint did not answer within `timeout_s` after the allowed retries."""
+
+    kind = "timeout"
+
+
+class LLMHTTPError(LLMError):
+    """The endpoint answered with an HTTP error status."""
+
+    kind = "http"
+
+    def __init__(self, message: str, *, status: int) -> None:
+        super().__init__(message)
+        self.status = status
+
+
+class LLMAuthError(LLMHTTPError):
+    """401/403: the API key is missing, wrong, or not allowed this model."""
+
+    kind = "auth"
+
+
+class LLMModelNotFound(LLMHTTPError):
+    """404: the model (or the API path under base_url) does not exist on the server."""
+
+    kind = "model_not_found"
+
+
+class LLMBadRequest(LLMHTTPError, ValueError):
+    """400/422 or another non-retryable 4xx: the server refused the request as sent."""
+
+    kind = "bad_request"
+
+
+class LLMRateLimited(LLMHTTPError):
+    """429 after the allowed retries."""
+
+    kind = "rate_limited"
+
+
+class LLMServerError(LLMHTTPError):
+    """5xx (or 408/409) after the allowed retries."""
+
+    kind = "server_error"
+
+
+class LLMResponseError(LLMError):
+    """The reply is unusable: not JSON, no choices, or an empty answer."""
+
+    kind = "bad_response"
+
+    def __init__(self, message: str, *, finish_reason: str | None = None) -> None:
+        super().__init__(message)
+        self.finish_reason = finish_reason
+
+
+class LLMBudgetExceeded(LLMError):
+    """The run's budget of paid calls or tokens is used up; nothing was sent."""
+
+    kind = "budget"
+
+
+@dataclass(frozen=True)
+class LLMReply:
+    """One chat completion.
+
+    `text` is the answer with any `<think>` blocks removed and whitespace stripped; `reasoning`
+    is the removed thinking plus any `reasoning_content` field; `raw_text` is the content as
+    returned. For cached replies `latency_s` and the token counts are those of the original call
+    and `attempts` is 0.
+    """
+
+    text: str
+    reasoning: str
+    raw_text: str
+    model: str
+    prompt_tokens: int
+    completion_tokens: int
+    latency_s: float
+    cached: bool
+    attempts: int
+    request_key: str
+    finish_reason: str | None = None
+
+
+@dataclass(frozen=True)
+class LLMUsage:
+    """Running totals of a client; tokens and latency count paid (non-cached) calls only."""
+
+    calls: int = 0
+    cached_calls: int = 0
+    failed_calls: int = 0
+    attempts: int = 0
+    prompt_tokens: int = 0
+    completion_tokens: int = 0
+    latency_s: float = 0.0
+
+    @property
+    def total_tokens(self) -> int:
+        """Prompt plus completion tokens."""
+        return self.prompt_tokens + self.completion_tokens
+
+
+def split_reasoning(content: str) -> tuple[str, str]:
+    """Split `<think>…</think>` (or `<thinking>`) blocks off `content`: `(answer, reasoning)`.
+
+    An unclosed opening tag makes the rest reasoning (a truncated thought); a closing tag with no
+    opening one (templates that put `<think>` in the prompt) makes everything before it reasoning.
+    """
+    thoughts = [m.group(2).strip() for m in _THINK.finditer(content)]
+    rest = _THINK.sub("", content)
+    close = _CLOSE.search(rest)
+    if close and not _OPEN.search(rest, 0, close.start()):
+        thoughts.insert(0, rest[: close.start()].strip())
+        rest = rest[close.end() :]
+    opening = _OPEN.search(rest)
+    if opening:
+        thoughts.append(rest[opening.end() :].strip())
+        rest = rest[: opening.start()]
+    return rest.strip(), "\n\n".join(t for t in thoughts if t)
+
+
+@dataclass(frozen=True)
+class _Parsed:
+    raw_text: str
+    reasoning_content: str | None
+    model: str
+    finish_reason: str | None
+    prompt_tokens: int
+    completion_tokens: int
+
+
+@dataclass(frozen=True)
+class _Failure:
+    error: LLMError
+    retryable: bool
+    retry_after: float | None = None
+
+
+class LLMClient:
+    """Calls one endpoint from many threads, within `concurrency`, budget and cache.
+
+    `cache` defaults to an `LLMCache` on `settings.cache_dir` when that is set. `sleep` is the
+    function used to wait between retries (tests may record delays with it). `http_client` is an
+    optional `httpx` client handed to the `openai` SDK (proxies, custom CAs, or one connection
+    pool shared by several clients); its owner closes it, `close()` leaves it open.
+    """
+
+    def __init__(
+        self,
+        settings: LLMSettings,
+        cache: LLMCache | None = None,
+        *,
+        sleep: Callable[[float], None] = time.sleep,
+        http_client: Any | None = None,
+    ) -> None:
+        if cache is None and settings.cache_dir is not None:
+            cache = LLMCache(settings.cache_dir)
+        if settings.replay_only and cache is None:
+            raise LLMConfigError(
+                "replay_only needs a cache: set cache_dir (MODEVOLVE_LLM_CACHE_DIR) to the "
+                "folder of the recorded run"
+            )
+        self.settings = settings
+        self.cache = cache
+        self._sleep = sleep
+        self._http_client = http_client
+        self._lock = threading.Lock()
+        self._slots = threading.BoundedSemaphore(settings.concurrency)
+        self._sdk: openai.OpenAI | None = None
+        self._model: str | None = settings.model
+        self._started = 0
+        self._usage = LLMUsage()
+
+    def __enter__(self) -> LLMClient:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def __repr__(self) -> str:
+        return (
+            f"LLMClient(base_url={redact_url(self.settings.effective_base_url)!r}, "
+            f"model={self._model!r}, cache={self.cache!r})"
+        )
+
+    def close(self) -> None:
+        """Close the HTTP connections (the client can still replay from the cache)."""
+        with self._lock:
+            sdk, self._sdk = self._sdk, None
+        if sdk is not None and self._http_client is None:
+            sdk.close()
+
+    @property
+    def model(self) -> str:
+        """The model name: the configured one, else the only model the server lists."""
+        if self._model is None:
+            self._resolve_model()
+        assert self._model is not None
+        return self._model
+
+    def usage(self) -> LLMUsage:
+        """A snapshot of the running totals."""
+        with self._lock:
+            return self._usage
+
+    def build_request(
+        self,
+        messages: Sequence[Mapping[str, Any]],
+        *,
+        sample: int = 0,
+        temperature: float | None = None,
+    ) -> dict[str, Any]:
+        """The request dict that is both sent (minus `schema`/`sample`) and hashed for the cache."""
+        _check_messages(messages)
+        if not isinstance(sample, int) or isinstance(sample, bool) or sample < 0:
+            raise ValueError(f"sample must be an int >= 0, got {sample!r}")
+        temp = self.settings.temperature if temperature is None else float(temperature)
+        if not 0.0 <= temp <= 2.0:
+            raise ValueError(f"temperature must be within [0, 2], got {temp}")
+        return {
+            "schema": 1,
+            "model": self.model,
+            "messages": [dict(m) for m in messages],
+            "temperature": float(temp),
+            "max_tokens": self.settings.max_tokens,
+            "sample": sample,
+        }
+
+    def complete(
+        self,
+        messages: list[dict[str, Any]],
+        *,
+        sample: int = 0,
+        temperature: float | None = None,
+    ) -> LLMReply:
+        """One chat completion of `messages`; `sample` distinguishes repeated draws.
+
+        Replays from the cache when it holds the request. Raises `LLMCacheMiss` (replay_only),
+        `LLMBudgetExceeded`, or another `LLMError` once retries are spent.
+        """
+        request = self.build_request(messages, sample=sample, temperature=temperature)
+        key = request_key(request)
+        hit = self._replay(key)
+        if hit is not None:
+            return hit
+        self._reserve(key)
+        try:
+            parsed, attempts, latency = self._fetch(request, key)
+        except LLMError:
+            self._add(failed_calls=1)
+            raise
+        self._add(calls=1, latency_s=latency)
+        reply = _reply(parsed, key, latency_s=latency, cached=False, attempts=attempts)
+        self._store(key, request, parsed, latency)
+        return reply
+
+    def list_models(self) -> list[str]:
+        """The model ids the server lists at `GET {base_url}/models` (retried like `complete`)."""
+
+        def call() -> list[str]:
+            raw = self._openai().models.with_raw_response.list()
+            return _parse_models(raw.http_response.text)
+
+        models, _ = self._with_retries(call, key="models", what="listing models")
+        return models
+
+    # -- internals ---------------------------------------------------------------------------
+
+    def _replay(self, key: str) -> LLMReply | None:
+        if self.cache is None:
+            return None
+        entry = self.cache.get(key)
+        if entry is None:
+            if self.settings.replay_only:
+                why = "corrupt" if self.cache.path_for(key).exists() else "missing"
+                raise LLMCacheMiss(
+                    f"replay_only is on but the cached reply for request {key} is {why} in "
+                    f"{self.cache.directory} (model {self._model!r}); nothing was sent. "
+                    f"Point cache_dir at the recorded run's cache, or turn replay_only off "
+                    f"({ENV_PREFIX}REPLAY_ONLY=0 / no --replay-only) to fetch it.",
+                    key=key,
+                )
+            return None
+        self._add(cached_calls=1)
+        return _reply(entry, key, latency_s=entry.latency_s, cached=True, attempts=0)
+
+    def _store(self, key: str, request: dict[str, Any], parsed: _Parsed, latency: float) -> None:
+        if self.cache is None:
+            return
+        entry = CacheEntry(
+            key=key,
+            request=request,
+            raw_text=parsed.raw_text,
+            reasoning_content=parsed.reasoning_content,
+            model=parsed.model,
+            finish_reason=parsed.finish_reason,
+            prompt_tokens=parsed.prompt_tokens,
+            completion_tokens=parsed.completion_tokens,
+            latency_s=latency,
+            created_at=datetime.now(UTC).isoformat(),
+        )
+        try:
+            self.cache.put(entry)
+        except LLMCacheError as e:
+            logger.warning("reply %s not cached: %s", key[:12], e)
+
+    def _reserve(self, key: str) -> None:
+        s = self.settings
+        with self._lock:
+            u = self._usage
+            if s.budget_calls is not None and self._started >= s.budget_calls:
+                raise LLMBudgetExceeded(
+                    f"LLM call budget used up: {self._started} of budget_calls={s.budget_calls} "
+                    f"paid calls made, request {key[:12]} not sent (cached replies stay free; "
+                    f"raise {ENV_PREFIX}BUDGET_CALLS to allow more)"
+                )
+            if s.budget_tokens is not None and u.total_tokens >= s.budget_tokens:
+                raise LLMBudgetExceeded(
+                    f"LLM token budget used up: {u.total_tokens} of budget_tokens="
+                    f"{s.budget_tokens} tokens spent, request {key[:12]} not sent (raise "
+                    f"{ENV_PREFIX}BUDGET_TOKENS to allow more)"
+                )
+            self._started += 1
+
+    def _add(self, **deltas: float) -> None:
+        with self._lock:
+            u = self._usage
+            self._usage = LLMUsage(
+                **{name: getattr(u, name) + deltas.get(name, 0) for name in u.__dataclass_fields__}
+            )
+
+    def _openai(self) -> openai.OpenAI:
+        with self._lock:
+            if self._sdk is None:
+                self._sdk = openai.OpenAI(
+                    base_url=self.settings.effective_base_url,
+                    api_key=self.settings.api_key_value() or _NO_KEY,
+                    timeout=self.settings.timeout_s,
+                    max_retries=0,
+                    http_client=self._http_client,
+                )
+            return self._sdk
+
+    def _resolve_model(self) -> None:
+        if self.settings.replay_only:
+            raise LLMConfigError(
+                f"replay_only needs the model name: set model ({ENV_PREFIX}MODEL or --model)"
+            )
+        models = self.list_models()
+        if len(models) != 1:
+            listed = ", ".join(models[:20]) or "none"
+            raise LLMConfigError(
+                f"no model configured and the server lists {len(models)} models ({listed}); "
+                f"set model ({ENV_PREFIX}MODEL or --model)"
+            )
+        logger.info("no model configured; using the server's only model %r", models[0])
+        with self._lock:
+            self._model = models[0]
+
+    def _fetch(self, request: dict[str, Any], key: str) -> tuple[_Parsed, int, float]:
+        body = {k: v for k, v in request.items() if k not in ("schema", "sample")}
+        if body["max_tokens"] is None:
+            del body["max_tokens"]
+
+        def call() -> tuple[_Parsed, float]:
+            t0 = time.monotonic()
+            raw = self._openai().chat.completions.with_raw_response.create(**body)
+            latency = time.monotonic() - t0
+            parsed = _parse_completion(raw.http_response.text, request["model"])
+            self._add(
+                prompt_tokens=parsed.prompt_tokens, completion_tokens=parsed.completion_tokens
+            )
+            if not split_reasoning(parsed.raw_text)[0]:
+                raise LLMResponseError(
+                    _empty_message(parsed, self.settings.max_tokens),
+                    finish_reason=parsed.finish_reason,
+                )
+            return parsed, latency
+
+        (parsed, latency), attempts = self._with_retries(call, key=key, what="chat completion")
+        return parsed, attempts, latency
+
+    def _with_retries(self, call: Callable[[], T], *, key: str, what: str) -> tuple[T, int]:
+        s = self.settings
+        attempts = 1 + s.max_retries
+        attempt = 0
+        while True:
+            attempt += 1
+            try:
+                with self._slots:
+                    self._add(attempts=1)
+                    return call(), attempt
+            except LLMResponseError as e:
+                failure = _Failure(e, retryable=True)
+            except openai.APIError as e:
+                failure = _classify(e, s, self._model)
+            if not failure.retryable or attempt >= attempts:
+                err = failure.error
+                if failure.retryable and attempts > 1:
+                    err = _with_suffix(err, f" (gave up after {attempts} attempts)")
+                raise err from failure.error.__cause__
+            delay = _backoff(s, key, attempt, failure.retry_after)
+            logger.warning(
+                "%s %s failed (%s); retry %d/%d in %.2f s",
+                what,
+                key[:12],
+                failure.error,
+                attempt,
+                s.max_retries,
+                delay,
+            )
+            self._sleep(delay)
+
+
+def _reply(
+    src: _Parsed | CacheEntry, key: str, *, latency_s: float, cached: bool, attempts: int
+) -> LLMReply:
+    text, think = split_reasoning(src.raw_text)
+    return LLMReply(
+        text=text,
+        reasoning="\n\n".join(r for r in (src.reasoning_content, think) if r),
+        raw_text=src.raw_text,
+        model=src.model,
+        prompt_tokens=src.prompt_tokens,
+        completion_tokens=src.completion_tokens,
+        latency_s=latency_s,
+        cached=cached,
+        attempts=attempts,
+        request_key=key,
+        finish_reason=src.finish_reason,
+    )
+
+
+def _with_suffix(err: LLMError, suffix: str) -> LLMError:
+    """A copy of `err` (same class and fields) with `suffix` appended to its message."""
+    msg = str(err) + suffix
+    if isinstance(err, LLMHTTPError):
+        return type(err)(msg, status=err.status)
+    if isinstance(err, LLMResponseError):
+        return type(err)(msg, finish_reason=err.finish_reason)
+    return type(err)(msg)
+
+
+def _backoff(s: LLMSettings, key: str, attempt: int, retry_after: float | None) -> float:
+    """Delay before retry `attempt`: Retry-After when given, else exponential with jitter."""
+    if retry_after is not None:
+        return min(max(retry_after, 0.0), s.backoff_max_s)
+    base = min(s.backoff_max_s, s.backoff_initial_s * s.backoff_factor ** (attempt - 1))
+    jitter = random.Random(f"{key}:{attempt}").random()
+    return base * (0.5 + 0.5 * jitter)
+
+
+def _check_messages(messages: Sequence[Mapping[str, Any]]) -> None:
+    if not isinstance(messages, Sequence) or isinstance(messages, str) or not messages:
+        raise ValueError("messages must be a non-empty list of {'role': ..., 'content': ...}")
+    for i, m in enumerate(messages):
+        if not isinstance(m, Mapping):
+            raise ValueError(f"messages[{i}] must be a dict, got {type(m).__name__}")
+        if m.get("role") not in _ROLES:
+            raise ValueError(f"messages[{i}]['role'] must be one of {sorted(_ROLES)}")
+        if not isinstance(m.get("content"), str):
+            raise ValueError(f"messages[{i}]['content'] must be a str")
+
+
+def _snippet(text: str, n: int = 120) -> str:
+    flat = " ".join(text.split())
+    return flat if len(flat) <= n else flat[:n] + "…"
+
+
+def _parse_json_body(text: str) -> dict[str, Any]:
+    try:
+        data = json.loads(text)
+    except ValueError:
+        hint = " (an HTML page: is base_url the API root, often ending in /v1?)"
+        raise LLMResponseError(
+            f"the server's reply is not JSON ({len(text)} chars: {_snippet(text)!r})"
+            + (hint if text.lstrip().startswith("<") else "")
+        ) from None
+    if not isinstance(data, dict):
+        raise LLMResponseError(f"the server's reply is JSON but not an object: {_snippet(text)!r}")
+    return data
+
+
+def _parse_completion(text: str, requested_model: str) -> _Parsed:
+    """Parse a chat-completions body; raises `LLMResponseError` if it is unusable."""
+    data = _parse_json_body(text)
+    choices = data.get("choices")
+    if not isinstance(choices, list) or not choices:
+        if "error" in data:
+            raise LLMResponseError(f"the server returned an error: {_detail(data['error'])}")
+        raise LLMResponseError(f"the reply has no choices: {_snippet(text)!r}")
+    choice = choices[0] if isinstance(choices[0], dict) else {}
+    message = choice.get("message")
+    if not isinstance(message, dict):
+        raise LLMResponseError(f"the reply's first choice has no message: {_snippet(text)!r}")
+    content = message.get("content")
+    if isinstance(content, list):  # content parts
+        content = "".join(p.get("text", "") for p in content if isinstance(p, dict))
+    if content is not None and not isinstance(content, str):
+        raise LLMResponseError(f"the reply's content is not text: {_snippet(text)!r}")
+    reasoning = message.get("reasoning_content") or message.get("reasoning")
+    usage = data.get("usage") if isinstance(data.get("usage"), dict) else {}
+    model = data.get("model")
+    finish = choice.get("finish_reason")
+    return _Parsed(
+        raw_text=content or "",
+        reasoning_content=reasoning.strip() if isinstance(reasoning, str) else None,
+        model=model if isinstance(model, str) and model else requested_model,
+        finish_reason=finish if isinstance(finish, str) else None,
+        prompt_tokens=_count(usage.get("prompt_tokens")),
+        completion_tokens=_count(usage.get("completion_tokens")),
+    )
+
+
+def _parse_models(text: str) -> list[str]:
+    data = _parse_json_body(text)
+    items = data.get("data")
+    if not isinstance(items, list):
+        raise LLMResponseError(f"the models list has no 'data' array: {_snippet(text)!r}")
+    return [i["id"] for i in items if isinstance(i, dict) and isinstance(i.get("id"), str)]
+
+
+def _count(value: object) -> int:
+    return value if isinstance(value, int) and not isinstance(value, bool) and value >= 0 else 0
+
+
+def _empty_message(parsed: _Parsed, max_tokens: int | None) -> str:
+    if parsed.finish_reason == "length":
+        return (
+            f"empty answer: the model stopped at max_tokens={max_tokens} (finish_reason=length),"
+            f" probably while reasoning; raise max_tokens"
+        )
+    return f"empty answer (finish_reason={parsed.finish_reason})"
+
+
+def _detail(body: object) -> str:
+    """The server's own error message out of an error body."""
+    if isinstance(body, dict):
+        inner = body.get("error", body)
+        if isinstance(inner, dict):
+            for k in ("message", "detail", "msg"):
+                if isinstance(inner.get(k), str):
+                    return _snippet(inner[k], 200)
+        elif isinstance(inner, str):
+            return _snippet(inner, 200)
+        return _snippet(json.dumps(body), 200)
+    if isinstance(body, str) and body.strip():
+        return _snippet(body, 200)
+    return "no details"
+
+
+def _retry_after(headers: Mapping[str, str]) -> float | None:
+    """Seconds from `retry-after-ms` or `retry-after` (seconds or an HTTP date)."""
+    ms = headers.get("retry-after-ms")
+    if ms:
+        try:
+            return float(ms) / 1000.0
+        except ValueError:
+            pass
+    value = headers.get("retry-after")
+    if not value:
+        return None
+    try:
+        return float(value)
+    except ValueError:
+        pass
+    try:
+        when = email.utils.parsedate_to_datetime(value)
+    except (TypeError, ValueError):
+        return None
+    if when.tzinfo is None:
+        when = when.replace(tzinfo=UTC)
+    return max(0.0, (when - datetime.now(UTC)).total_seconds())
+
+
+def describe_connection_error(exc: BaseException, url: str) -> str:
+    """A plain sentence for why `url` could not be reached, from the exception chain."""
+    parts = urlsplit(url)
+    host = parts.hostname or url
+    port = parts.port or (443 if parts.scheme == "https" else 80)
+    seen: list[BaseException] = []
+    cur: BaseException | None = exc
+    while cur is not None and cur not in seen:
+        seen.append(cur)
+        cur = cur.__cause__ or cur.__context__
+    for e in seen:
+        if isinstance(e, socket.gaierror):
+            return f"cannot resolve host {host!r} (DNS lookup failed); check base_url"
+        if isinstance(e, ConnectionRefusedError):
+            return (
+                f"connection refused by {host}:{port}; is the server running and listening "
+                f"on that port?"
+            )
+        if isinstance(e, ssl.SSLError):
+            return f"TLS handshake with {host}:{port} failed ({e}); http vs https?"
+    names = {type(e).__name__ for e in seen}
+    if names & {"RemoteProtocolError", "ConnectionResetError", "ReadError", "BrokenPipeError"}:
+        return f"{host}:{port} closed the connection without a complete answer"
+    inner = seen[-1]
+    return f"cannot connect to {redact_url(url)}: {inner}"
+
+
+def _classify(e: openai.APIError, s: LLMSettings, model: str | None) -> _Failure:
+    """Map an `openai` exception to an `LLMError` and whether to retry it."""
+    url = redact_url(s.effective_base_url)
+    if isinstance(e, openai.APITimeoutError):
+        err: LLMError = LLMTimeoutError(
+            f"no answer from {url} within timeout_s={s.timeout_s:g} s; the server may be busy "
+            f"or still loading the model (raise timeout_s: --timeout / {ENV_PREFIX}TIMEOUT_S)"
+        )
+        err.__cause__ = e
+        return _Failure(err, retryable=True)
+    if isinstance(e, openai.APIConnectionError):
+        err = LLMConnectionError(describe_connection_error(e, s.effective_base_url))
+        err.__cause__ = e
+        return _Failure(err, retryable=True)
+    if not isinstance(e, openai.APIStatusError):
+        err = LLMResponseError(f"unusable reply from {url}: {e}")
+        err.__cause__ = e
+        return _Failure(err, retryable=True)
+    status = e.status_code
+    detail = _detail(e.body if e.body is not None else e.message)
+    retry_after = None
+    if status in (401, 403):
+        what = "authentication failed" if status == 401 else "permission denied"
+        keyed = "the key was rejected" if s.api_key else "no API key was set"
+        err = LLMAuthError(
+            f"{what} (HTTP {status}) at {url}: {keyed}; set {ENV_PREFIX}API_KEY or --api-key. "
+            f"Server said: {detail}",
+            status=status,
+        )
+    elif status == 404:
+        err = LLMModelNotFound(
+            f"not found (HTTP {status}) at {url}: model {model!r} is unknown to the server or "
+            f"base_url is not the API root (often ending in /v1); `modevolve llm ping` lists "
+            f"the served models. Server said: {detail}",
+            status=status,
+        )
+    elif status == 429:
+        err = LLMRateLimited(f"rate limited (HTTP 429) by {url}: {detail}", status=status)
+        retry_after = _retry_after(e.response.headers)
+    elif status >= 500 or status in _RETRY_STATUS:
+        err = LLMServerError(f"server error (HTTP {status}) at {url}: {detail}", status=status)
+        retry_after = _retry_after(e.response.headers) if status == 503 else None
+    else:
+        err = LLMBadRequest(
+            f"bad request (HTTP {status}) at {url}: {detail}",
+            status=status,
+        )
+    err.__cause__ = e
+    return _Failure(
+        err, retryable=status in _RETRY_STATUS or status >= 500, retry_after=retry_after
+    )
