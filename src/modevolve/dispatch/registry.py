@@ -2,19 +2,56 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
+from modevolve.dispatch.assignment import AssignmentSettings
 from modevolve.dispatch.greedy import GreedyDispatcher
+from modevolve.dispatch.objectives import MANUAL_OBJECTIVES, manual_objective
+from modevolve.dispatch.two_level import SequencingSettings, TwoLevelDispatcher
 from modevolve.errors import ModevolveError
 from modevolve.sim.state import Planner
 
 METHODS: dict[str, str] = {
+    "two-level": "the paper's two-level dispatcher with a level-1 objective (--objective)",
     "greedy": "nearest-available-taxi greedy, FIFO by request time",
 }
 
 
-def make_planner(method: str, **options: Any) -> Planner:
-    """Build the planner for a method name (options are method specific)."""
+def resolve_objective(spec: str) -> Any:
+    """A manual objective by name, or a file of objective code in the paper's format."""
+    if spec in MANUAL_OBJECTIVES:
+        return manual_objective(spec)
+    path = Path(spec)
+    if path.is_file() or spec == "-":
+        from modevolve.dispatch.code_objective import CodeObjective
+
+        return CodeObjective.from_file(spec)
+    raise ModevolveError(
+        f"unknown objective {spec!r}: not one of {', '.join(MANUAL_OBJECTIVES)} and not a file"
+    )
+
+
+def make_planner(
+    method: str = "two-level",
+    *,
+    objective: str | Any = "default",
+    tie_seed: int | None = None,
+    backend: str = "highs",
+    level1: str = "auto",
+    time_limit: float = 10.0,
+    workers: int = 1,
+) -> Planner:
+    """Build the planner for a method name."""
     if method == "greedy":
         return GreedyDispatcher()
+    if method == "two-level":
+        obj = resolve_objective(objective) if isinstance(objective, str) else objective
+        return TwoLevelDispatcher(
+            obj,
+            assignment=AssignmentSettings(
+                backend=backend, time_limit=time_limit, tie_seed=tie_seed, method=level1
+            ),
+            sequencing=SequencingSettings(workers=workers),
+        )
     raise ModevolveError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")

@@ -1,0 +1,113 @@
+"""The paper's manual level-1 objectives (Tables 1-2), as the authors' code computes them.
+
+Components (each a taxis x passengers cost matrix, multiplied by y[v,p]):
+  c1 = TR[start_v][origin_p]                 distance to the pickup
+  c2 = TR[start_v][destination_p]            start to the passenger's destination (as released)
+  c3 = max(available_v - request_p, 0)       temporal: how late the taxi is free
+  c4 = sum_v (sum_p y[v,p])^2                utilisation: load square over the current batch
+  first_job_wait = max(available_v + TR[start_v][origin_p] - request_p, 0)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+
+import numpy as np
+
+from modevolve.dispatch.problem import AssignmentProblem
+from modevolve.errors import ModevolveError
+
+
+def c1_pickup_distance(p: AssignmentProblem) -> np.ndarray:
+    return p.tt[p.start[:, None], p.origin[None, :]].astype(np.float64)
+
+
+def c2_destination_distance(p: AssignmentProblem) -> np.ndarray:
+    return p.tt[p.start[:, None], p.destination[None, :]].astype(np.float64)
+
+
+def c3_temporal(p: AssignmentProblem) -> np.ndarray:
+    return np.maximum(p.available[:, None] - p.request[None, :], 0).astype(np.float64)
+
+
+def first_job_wait(p: AssignmentProblem) -> np.ndarray:
+    """The wait each passenger would have as its taxi's next job."""
+    arrive = p.available[:, None] + p.tt[p.start[:, None], p.origin[None, :]]
+    return np.maximum(arrive - p.request[None, :], 0).astype(np.float64)
+
+
+COMPONENTS: dict[str, Callable[[AssignmentProblem], np.ndarray]] = {
+    "c1": c1_pickup_distance,
+    "c2": c2_destination_distance,
+    "c3": c3_temporal,
+    "first_job_wait": first_job_wait,
+}
+
+
+@dataclass(frozen=True)
+class LinearLoadObjective:
+    """sum_{v,p} y[v,p] * (sum_k w_k C_k[v,p]) + load_weight * sum_v (sum_p y[v,p])^2."""
+
+    name: str
+    weights: Mapping[str, float]
+    load_weight: float = 0.0
+    description: str = ""
+    _frozen: Mapping[str, float] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        unknown = set(self.weights) - set(COMPONENTS)
+        if unknown:
+            raise ModevolveError(f"objective {self.name}: unknown components {sorted(unknown)}")
+        object.__setattr__(self, "_frozen", MappingProxyType(dict(self.weights)))
+
+    def cost_matrix(self, problem: AssignmentProblem) -> np.ndarray:
+        """The linear part as a taxis x passengers matrix."""
+        cost = np.zeros((problem.n_taxis, problem.n_passengers))
+        for key, w in self.weights.items():
+            if w:
+                cost += w * COMPONENTS[key](problem)
+        return cost
+
+    def value(self, problem: AssignmentProblem, assign: np.ndarray) -> float:
+        """Objective value of a 0/1 taxis x passengers matrix (for tests and reports)."""
+        load = assign.sum(axis=1)
+        return float(
+            (self.cost_matrix(problem) * assign).sum() + self.load_weight * (load**2).sum()
+        )
+
+
+MANUAL_OBJECTIVES: dict[str, LinearLoadObjective] = {
+    o.name: o
+    for o in (
+        LinearLoadObjective("distance", {"c1": 1, "c2": 1}, 0, "Distance: c1 + c2"),
+        LinearLoadObjective(
+            "distance-utilization", {"c1": 1, "c2": 1}, 100, "Distance x Utilization: c1+c2+100c4"
+        ),
+        LinearLoadObjective(
+            "temporal-utilization", {"c3": 1}, 100, "Temporal x Utilization: c3 + 100 c4"
+        ),
+        LinearLoadObjective(
+            "default",
+            {"c1": 1, "c2": 1, "c3": 1},
+            100,
+            "Distance x Temporal x Utilization (the paper's default): c1 + c2 + c3 + 100 c4",
+        ),
+        LinearLoadObjective(
+            "first-job-wait",
+            {"first_job_wait": 1},
+            1e4,
+            "Not in the paper: each passenger's wait as its taxi's next job + 1e4 c4",
+        ),
+    )
+}
+
+
+def manual_objective(name: str) -> LinearLoadObjective:
+    try:
+        return MANUAL_OBJECTIVES[name]
+    except KeyError:
+        raise ModevolveError(
+            f"unknown objective {name!r}; choose one of {', '.join(MANUAL_OBJECTIVES)} or a file"
+        ) from None

@@ -1,0 +1,89 @@
+"""Backend-neutral MILP layer: expression IR, exact compile to MILP, HiGHS / Gurobi backends.
+
+Typical use::
+
+    m = Model()
+    idx = m.add_binaries(n_taxis * n_pass)              # y[v, p] at v * n_pass + p
+    m.add_rows(indptr, idx_by_passenger, 1.0, 1.0, 1.0)  # each passenger exactly one taxi
+    m.set_objective(quicksum(...), "min")               # or the add_* fast path
+    res = get_backend().solve(m, time_limit=1.0)
+"""
+
+from __future__ import annotations
+
+from modevolve.errors import SolverError
+from modevolve.solvers.expr import (
+    Expr,
+    ExprSummary,
+    LinExpr,
+    NonlinearExpr,
+    NonlinearExpressionError,
+    Var,
+    abs_,
+    describe,
+    evaluate,
+    max_,
+    min_,
+    quicksum,
+)
+from modevolve.solvers.model import CompiledModel, Model
+from modevolve.solvers.result import Backend, SolveResult, SolveStatus
+
+__all__ = [
+    "Backend",
+    "CompiledModel",
+    "Expr",
+    "ExprSummary",
+    "LinExpr",
+    "Model",
+    "NonlinearExpr",
+    "NonlinearExpressionError",
+    "SolveResult",
+    "SolveStatus",
+    "Var",
+    "abs_",
+    "available_backends",
+    "describe",
+    "evaluate",
+    "get_backend",
+    "max_",
+    "min_",
+    "quicksum",
+    "solve",
+]
+
+_NAMES = ("highs", "gurobi")
+
+
+def get_backend(name: str = "highs") -> Backend:
+    """The backend called `name` ('highs' or 'gurobi'); SolverError if it cannot be used."""
+    key = name.strip().lower()
+    if key == "highs":
+        from modevolve.solvers.highs import HighsBackend
+
+        return HighsBackend()
+    if key == "gurobi":
+        from modevolve.solvers import gurobi
+
+        if not gurobi.available():
+            raise SolverError(
+                "Gurobi backend unavailable: gurobipy is not installed or has no working licence"
+            )
+        return gurobi.GurobiBackend()
+    raise SolverError(f"unknown solver backend {name!r}; choose one of {', '.join(_NAMES)}")
+
+
+def available_backends() -> list[str]:
+    """Names of the backends usable in this environment."""
+    from modevolve.solvers import gurobi
+    from modevolve.solvers.highs import HighsBackend
+
+    out = ["highs"] if HighsBackend.available() else []
+    if gurobi.available():
+        out.append("gurobi")
+    return out
+
+
+def solve(model: Model | CompiledModel, backend: str = "highs", **options: object) -> SolveResult:
+    """Shorthand for `get_backend(backend).solve(model, **options)`."""
+    return get_backend(backend).solve(model, **options)  # type: ignore[arg-type]

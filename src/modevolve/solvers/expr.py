@@ -1,0 +1,869 @@
+"""Expression IR for objectives: Python arithmetic on variables builds terms a MILP can represent.
+
+Objective code (hand-written, or LLM-written and run by our interpreter) uses gurobipy-like calls
+(`quicksum`, `max_`, `min_`, `abs_`, `*`, `**2`) on these objects.  Everything is immutable:
+`a + b` and `c * a` are O(1) lazy nodes that are flattened (iteratively, DAG-aware) the first time
+the result is inspected, so building a sum of n terms with `quicksum`, builtin `sum` or a `+=` loop
+costs O(n) and no operation mutates an expression another one refers to.
+
+Operations that have no exact MILP form raise `NonlinearExpressionError` at the line that wrote
+them, with a message that tells the author (often an LLM) what to write instead.
+"""
+
+from __future__ import annotations
+
+import numbers
+from collections.abc import Callable, Iterable
+from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from modevolve.errors import ModevolveError
+
+if TYPE_CHECKING:
+    from modevolve.solvers.model import Model
+
+__all__ = [
+    "AbsExpr",
+    "Expr",
+    "ExprSummary",
+    "LinExpr",
+    "MaxExpr",
+    "MinExpr",
+    "NonlinearExpr",
+    "NonlinearExpressionError",
+    "ProductExpr",
+    "SquareExpr",
+    "Var",
+    "abs_",
+    "describe",
+    "evaluate",
+    "max_",
+    "min_",
+    "quicksum",
+]
+
+
+class NonlinearExpressionError(ModevolveError, ValueError):
+    """An expression that cannot be turned into an exact MILP; the message says what to write."""
+
+
+_MSG_BOOL = (
+    "An expression with decision variables has no True/False value until the solver runs, so it "
+    "cannot be used in `if`, `while`, `and`, `or`, `not` or `bool()`. Branch only on data "
+    "(distances, times, capacities), or write the logic arithmetically: gb.max_(expr, 0) for a "
+    "positive part, gb.min_(a, b) for the smaller term, gb.abs_(expr) for a magnitude, or multiply "
+    "a term by a binary variable such as y[v, p] to switch it on only when that assignment is made."
+)
+_MSG_FLOAT = (
+    "An expression with decision variables has no numeric value before the solver runs, so "
+    "float(), int(), round() and math.* functions cannot be applied to it. Apply them to data "
+    "only, and use gb.max_, gb.min_, gb.abs_ or ** 2 on expressions."
+)
+_MSG_CMP = (
+    "Comparisons (<, <=, >, >=, ==, !=) between expressions with decision variables cannot be "
+    "evaluated while building the objective, and builtins max(), min() and sorted() compare "
+    "their arguments. Use gb.max_(a, b) / gb.min_(a, b) for the larger / smaller of expressions, "
+    "gb.max_(a - b, 0) for the amount by which a exceeds b, and compare only numbers (data)."
+)
+_MSG_DIV = (
+    "Dividing by an expression with decision variables (or //, %) is not linear. Divide only by "
+    "numbers (data), e.g. expr / n_passengers, or multiply by a precomputed weight such as "
+    "(1.0 / dist) * y[v, p]."
+)
+_MSG_POW = (
+    "Only the powers 0, 1 and 2 of an expression are supported: write expr ** 2 (or expr * expr) "
+    "for a square. For other growth use a piecewise term such as gb.max_(expr - threshold, 0), "
+    "or a constant weight times the expression."
+)
+_MSG_PRODUCT = (
+    "This product multiplies two factors that are not built only from binary variables "
+    "(a continuous variable, or a max_/min_/abs_ term, on both sides), which has no exact MILP "
+    "form. Multiply such a term only by numbers or by expressions of binary variables such as "
+    "y[v, p] (e.g. y[v, p] * gb.max_(t - limit, 0) is fine)."
+)
+_MSG_SQUARE = (
+    "Squares are supported only for sums of binary variables such as "
+    "(gb.quicksum(y[v, p] for p in P)) ** 2. A continuous variable or a max_/min_/abs_ term cannot "
+    "be squared exactly in a MILP; use it linearly, e.g. weight * gb.max_(expr, 0)."
+)
+
+
+def _num(x: Any) -> float | None:
+    """`x` as a float if it is a real number (Python or NumPy), else None."""
+    t = type(x)
+    if t is float or t is int or t is bool:
+        return float(x)
+    if isinstance(x, (np.floating, np.integer, np.bool_)):
+        return float(x)
+    if isinstance(x, numbers.Real):
+        return float(x)
+    if isinstance(x, np.ndarray) and x.ndim == 0 and np.issubdtype(x.dtype, np.number):
+        return float(x)
+    return None
+
+
+def _sgn(c: float) -> int:
+    return 1 if c > 0 else (-1 if c < 0 else 0)
+
+
+def _join_models(ma: Model | None, mb: Model | None) -> Model | None:
+    if ma is None:
+        return mb
+    if mb is None or mb is ma:
+        return ma
+    raise NonlinearExpressionError("An expression mixes variables of two different models.")
+
+
+def _join_model(a: Expr, b: Expr) -> Model | None:
+    return _join_models(a._model, b._model)
+
+
+class Expr:
+    """Base of all expression nodes: the operator overloads live here."""
+
+    __slots__ = ()
+    __array_ufunc__ = None  # numpy scalars/arrays defer to our reflected operators
+    _is_linear = False
+    _model: Model | None
+    _nb: int  # 0: polynomial in binaries only; 1: contains a continuous var or max/min/abs atom
+
+    def __add__(self, other: Any) -> Any:
+        return _add(self, other, 1.0)
+
+    def __radd__(self, other: Any) -> Any:
+        return _add(self, other, 1.0)
+
+    def __sub__(self, other: Any) -> Any:
+        return _add(self, other, -1.0)
+
+    def __rsub__(self, other: Any) -> Any:
+        return _add(_scale(self, -1.0), other, 1.0)
+
+    def __neg__(self) -> Expr:
+        return _scale(self, -1.0)
+
+    def __pos__(self) -> Expr:
+        return self
+
+    def __mul__(self, other: Any) -> Any:
+        return _mul(self, other)
+
+    def __rmul__(self, other: Any) -> Any:
+        return _mul(self, other)
+
+    def __truediv__(self, other: Any) -> Expr:
+        c = _num(other)
+        if c is None:
+            if isinstance(other, Expr) and other._constant_value() is not None:
+                c = other._constant_value()
+            else:
+                raise NonlinearExpressionError(_MSG_DIV)
+        if c == 0.0:
+            raise ZeroDivisionError("division of an expression by zero")
+        return _scale(self, 1.0 / c)
+
+    def __rtruediv__(self, other: Any) -> Any:
+        raise NonlinearExpressionError(_MSG_DIV)
+
+    def __floordiv__(self, other: Any) -> Any:
+        raise NonlinearExpressionError(_MSG_DIV)
+
+    __rfloordiv__ = __floordiv__
+    __mod__ = __floordiv__
+    __rmod__ = __floordiv__
+    __divmod__ = __floordiv__
+    __rdivmod__ = __floordiv__
+
+    def __pow__(self, exponent: Any, modulo: Any = None) -> Any:
+        if modulo is not None:
+            raise NonlinearExpressionError(_MSG_POW)
+        return _pow(self, exponent)
+
+    def __rpow__(self, base: Any) -> Any:
+        raise NonlinearExpressionError(_MSG_POW)
+
+    def __abs__(self) -> Any:
+        return abs_(self)
+
+    def __bool__(self) -> bool:
+        c = self._constant_value()
+        if c is None:
+            raise NonlinearExpressionError(_MSG_BOOL)
+        return c != 0.0
+
+    def __float__(self) -> float:
+        c = self._constant_value()
+        if c is None:
+            raise NonlinearExpressionError(_MSG_FLOAT)
+        return c
+
+    def __int__(self) -> int:
+        return int(self.__float__())
+
+    def __round__(self, ndigits: int | None = None) -> float:
+        return round(self.__float__(), ndigits)
+
+    def _compare(self, other: Any, op: Callable[[float, float], bool]) -> Any:
+        o = _num(other)
+        if o is None:
+            if not isinstance(other, Expr):
+                return NotImplemented
+            o = other._constant_value()
+        c = self._constant_value()
+        if c is None or o is None:
+            raise NonlinearExpressionError(_MSG_CMP)
+        return op(c, o)
+
+    def __lt__(self, other: Any) -> Any:
+        return self._compare(other, lambda a, b: a < b)
+
+    def __le__(self, other: Any) -> Any:
+        return self._compare(other, lambda a, b: a <= b)
+
+    def __gt__(self, other: Any) -> Any:
+        return self._compare(other, lambda a, b: a > b)
+
+    def __ge__(self, other: Any) -> Any:
+        return self._compare(other, lambda a, b: a >= b)
+
+    def __eq__(self, other: Any) -> Any:  # type: ignore[override]
+        if other is self:
+            return True
+        return self._compare(other, lambda a, b: a == b)
+
+    def __ne__(self, other: Any) -> Any:  # type: ignore[override]
+        if other is self:
+            return False
+        return self._compare(other, lambda a, b: a != b)
+
+    __hash__ = object.__hash__  # identity: expressions can be dict keys / set members
+
+    def _constant_value(self) -> float | None:
+        """The value if the expression has no variables (e.g. an empty sum), else None."""
+        return None
+
+
+class Var(Expr):
+    """A decision variable of a `Model` (create via `Model.add_var` or `add_binaries` + `var`)."""
+
+    __slots__ = ("_model", "_nb", "index")
+    _is_linear = True
+
+    def __init__(self, model: Model, index: int, binary: bool) -> None:
+        self._model = model
+        self.index = index
+        self._nb = 0 if binary else 1
+
+    @property
+    def model(self) -> Model:
+        assert self._model is not None
+        return self._model
+
+    @property
+    def binary(self) -> bool:
+        return self._nb == 0
+
+    @property
+    def lb(self) -> float:
+        return float(self.model.lower_bounds[self.index])
+
+    @property
+    def ub(self) -> float:
+        return float(self.model.upper_bounds[self.index])
+
+    @property
+    def name(self) -> str:
+        return self.model.var_name(self.index)
+
+    def __repr__(self) -> str:
+        return f"<Var {self.name}>"
+
+    def __mul__(self, other: Any) -> Any:  # hot path of `y[v, p] * cost`
+        t = type(other)
+        if t is float or t is int:
+            return LinExpr._from_dict({self.index: float(other)}, 0.0, self._model, self._nb)
+        return _mul(self, other)
+
+    __rmul__ = __mul__
+
+
+class _Sum(Expr):
+    """A weighted sum: lazy (`_parts`: tuple of (scale, Expr)) or flat (`_coefs` + `_const`)."""
+
+    __slots__ = ("_arr", "_coefs", "_const", "_model", "_nb", "_parts")
+
+    _coefs: dict[int, float] | None
+    _parts: tuple[tuple[float, Expr], ...] | None
+
+    @classmethod
+    def _lazy(
+        cls, parts: tuple[tuple[float, Expr], ...], const: float, model: Model | None, nb: int
+    ) -> Any:
+        e = cls.__new__(cls)
+        e._parts, e._coefs, e._const, e._model, e._nb, e._arr = parts, None, const, model, nb, None
+        if cls is NonlinearExpr:
+            e._nodes = None
+        return e
+
+    def _flat(self) -> None:
+        if self._parts is not None:
+            _materialize(self)
+
+    def _arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """Linear part as (var indices, coefficients) arrays, cached."""
+        if self._arr is None:
+            self._flat()
+            assert self._coefs is not None
+            n = len(self._coefs)
+            idx = np.fromiter(self._coefs.keys(), dtype=np.int64, count=n)
+            cf = np.fromiter(self._coefs.values(), dtype=np.float64, count=n)
+            self._arr = (idx, cf)
+        return self._arr
+
+    @property
+    def constant(self) -> float:
+        self._flat()
+        return self._const
+
+    def size(self) -> int:
+        """Number of linear terms (after merging duplicates)."""
+        self._flat()
+        assert self._coefs is not None
+        return len(self._coefs)
+
+
+class LinExpr(_Sum):
+    """Linear expression sum_i c_i x_i + constant.
+
+    Constructors mirror gurobipy: `LinExpr()`, `LinExpr(3.0)`, `LinExpr(x)`, `LinExpr(expr)`,
+    `LinExpr(coeffs, vars)` and `LinExpr([(c, x), ...])`.
+    """
+
+    __slots__ = ()
+    _is_linear = True
+
+    def __init__(self, arg1: Any = None, arg2: Any = None) -> None:
+        if arg2 is not None:
+            items: Any = [c * v for c, v in zip(arg1, arg2, strict=True)]
+        elif arg1 is None:
+            items = []
+        elif _num(arg1) is not None or isinstance(arg1, Expr):
+            items = [arg1]
+        else:
+            items = [c * v for c, v in arg1]
+        s = quicksum(items)
+        if isinstance(s, Expr) and not s._is_linear:
+            raise TypeError("LinExpr() accepts only linear terms")
+        if isinstance(s, LinExpr):
+            s._flat()
+            self._coefs, self._const, self._model, self._nb = s._coefs, s._const, s._model, s._nb
+        elif isinstance(s, Var):
+            self._coefs, self._const, self._model, self._nb = {s.index: 1.0}, 0.0, s._model, s._nb
+        else:
+            self._coefs, self._const, self._model, self._nb = {}, float(s), None, 0
+        self._parts, self._arr = None, None
+
+    @classmethod
+    def _from_dict(
+        cls, coefs: dict[int, float], const: float, model: Model | None, nb: int
+    ) -> LinExpr:
+        e = cls.__new__(cls)
+        e._coefs, e._const, e._model, e._nb, e._parts, e._arr = coefs, const, model, nb, None, None
+        return e
+
+    def _constant_value(self) -> float | None:
+        self._flat()
+        assert self._coefs is not None
+        if any(c != 0.0 for c in self._coefs.values()):
+            return None
+        return self._const
+
+    def to_arrays(self) -> tuple[np.ndarray, np.ndarray, float]:
+        """(var indices, coefficients, constant) with duplicates merged."""
+        idx, cf = self._arrays()
+        return idx.copy(), cf.copy(), self._const
+
+    def __repr__(self) -> str:
+        self._flat()
+        return f"<LinExpr {self.size()} terms + {self._const:g}>"
+
+
+class NonlinearExpr(_Sum):
+    """A sum of a linear part and weighted nonlinear nodes (products, squares, max/min/abs)."""
+
+    __slots__ = ("_nodes",)
+    _nodes: tuple[tuple[float, _Node], ...] | None
+
+    @property
+    def linear_part(self) -> LinExpr:
+        self._flat()
+        assert self._coefs is not None
+        return LinExpr._from_dict(dict(self._coefs), self._const, self._model, self._nb)
+
+    @property
+    def nonlinear_terms(self) -> tuple[tuple[float, _Node], ...]:
+        """(coefficient, node) pairs, one per distinct node."""
+        self._flat()
+        assert self._nodes is not None
+        return self._nodes
+
+    def __repr__(self) -> str:
+        self._flat()
+        return f"<NonlinearExpr {self.size()} linear + {len(self.nonlinear_terms)} nonlinear terms>"
+
+
+class _Node(Expr):
+    """A nonlinear node; combined with numbers and other expressions through `NonlinearExpr`."""
+
+    __slots__ = ("_model", "_nb")
+
+
+class ProductExpr(_Node):
+    """a * b where at most one factor involves continuous variables or max/min/abs atoms."""
+
+    __slots__ = ("factors",)
+
+    def __init__(self, a: Expr, b: Expr, model: Model | None) -> None:
+        self.factors = (a, b)
+        self._model = model
+        self._nb = a._nb + b._nb
+
+    def __repr__(self) -> str:
+        return f"<ProductExpr {self.factors[0]!r} * {self.factors[1]!r}>"
+
+
+class SquareExpr(_Node):
+    """base ** 2 for an expression of binary variables."""
+
+    __slots__ = ("base",)
+
+    def __init__(self, base: Expr) -> None:
+        self.base = base
+        self._model = base._model
+        self._nb = 0
+
+    def __repr__(self) -> str:
+        return f"<SquareExpr ({self.base!r}) ** 2>"
+
+
+class _Extremum(_Node):
+    __slots__ = ("args", "constant")
+
+    def __init__(self, args: tuple[Expr, ...], constant: float | None, model: Model | None):
+        self.args = args
+        self.constant = constant
+        self._model = model
+        self._nb = 1
+
+    def __repr__(self) -> str:
+        extra = "" if self.constant is None else f", constant={self.constant:g}"
+        return f"<{type(self).__name__} of {len(self.args)} expressions{extra}>"
+
+
+class MaxExpr(_Extremum):
+    """max(args..., constant)."""
+
+    __slots__ = ()
+
+
+class MinExpr(_Extremum):
+    """min(args..., constant)."""
+
+    __slots__ = ()
+
+
+class AbsExpr(_Node):
+    """|arg|."""
+
+    __slots__ = ("arg",)
+
+    def __init__(self, arg: Expr) -> None:
+        self.arg = arg
+        self._model = arg._model
+        self._nb = 1
+
+    def __repr__(self) -> str:
+        return f"<AbsExpr |{self.arg!r}|>"
+
+
+# ----------------------------------------------------------------------------- operations
+
+
+def _scale(a: Expr, c: float) -> Expr:
+    if c == 1.0:
+        return a
+    cls = LinExpr if a._is_linear else NonlinearExpr
+    return cls._lazy(((c, a),), 0.0, a._model, a._nb)
+
+
+def _add(a: Expr, b: Any, sb: float) -> Any:
+    c = _num(b)
+    if c is not None:
+        if c == 0.0:
+            return a
+        cls = LinExpr if a._is_linear else NonlinearExpr
+        return cls._lazy(((1.0, a),), sb * c, a._model, a._nb)
+    if not isinstance(b, Expr):
+        return NotImplemented
+    model = _join_model(a, b)
+    cls = LinExpr if (a._is_linear and b._is_linear) else NonlinearExpr
+    return cls._lazy(((1.0, a), (sb, b)), 0.0, model, max(a._nb, b._nb))
+
+
+def _mul(a: Expr, b: Any) -> Any:
+    c = _num(b)
+    if c is not None:
+        return _scale(a, c)
+    if not isinstance(b, Expr):
+        return NotImplemented
+    cb = b._constant_value()
+    if cb is not None:
+        return _scale(a, cb)
+    ca = a._constant_value()
+    if ca is not None:
+        return _scale(b, ca)
+    model = _join_model(a, b)
+    if a is b or (type(a) is Var and type(b) is Var and a.index == b.index):
+        return _square(a)
+    if a._nb + b._nb > 1:
+        raise NonlinearExpressionError(_MSG_PRODUCT)
+    return ProductExpr(a, b, model)
+
+
+def _square(a: Expr) -> Any:
+    c = a._constant_value()
+    if c is not None:
+        return c * c
+    if type(a) is Var and a._nb == 0:
+        return a  # x * x == x for binary x
+    if a._nb > 0:
+        raise NonlinearExpressionError(_MSG_SQUARE)
+    return SquareExpr(a)
+
+
+def _pow(a: Expr, exponent: Any) -> Any:
+    n = _num(exponent)
+    if n is None:
+        raise NonlinearExpressionError(_MSG_POW)
+    if n == 0.0:
+        return 1.0
+    if n == 1.0:
+        return a
+    if n == 2.0:
+        return _square(a)
+    if type(a) is Var and a._nb == 0 and n > 0 and n == int(n):
+        return a  # x ** k == x for binary x
+    c = a._constant_value()
+    if c is not None:
+        return c**n
+    raise NonlinearExpressionError(_MSG_POW)
+
+
+def _materialize(root: _Sum) -> None:
+    """Flatten a lazy sum in place (value unchanged); O(nodes + edges) even for shared DAGs."""
+    order: list[_Sum] = []
+    visited: set[int] = set()
+    stack: list[tuple[_Sum, bool]] = [(root, False)]
+    while stack:
+        node, done = stack.pop()
+        if done:
+            order.append(node)
+            continue
+        key = id(node)
+        if key in visited:
+            continue
+        visited.add(key)
+        stack.append((node, True))
+        assert node._parts is not None
+        for _, ch in node._parts:
+            if isinstance(ch, _Sum) and ch._parts is not None and id(ch) not in visited:
+                stack.append((ch, False))
+    mult: dict[int, float] = {id(root): 1.0}
+    coefs: dict[int, float] = {}
+    leaves: dict[int, list[Any]] = {}
+    nodes: dict[int, list[Any]] = {}
+    const = 0.0
+    for node in reversed(order):  # parents before children
+        m = mult.pop(id(node))
+        const += m * node._const
+        assert node._parts is not None
+        for t, ch in node._parts:
+            f = m * t
+            if type(ch) is Var:
+                i = ch.index
+                coefs[i] = coefs.get(i, 0.0) + f
+            elif isinstance(ch, _Sum):
+                k = id(ch)
+                if ch._parts is not None:
+                    mult[k] = mult.get(k, 0.0) + f
+                elif k in leaves:
+                    leaves[k][1] += f
+                else:
+                    leaves[k] = [ch, f]
+            else:
+                k = id(ch)
+                if k in nodes:
+                    nodes[k][1] += f
+                else:
+                    nodes[k] = [ch, f]
+    for ch, f in leaves.values():
+        for i, c in ch._coefs.items():
+            coefs[i] = coefs.get(i, 0.0) + f * c
+        const += f * ch._const
+        if type(ch) is NonlinearExpr:
+            for c, nd in ch._nodes:
+                k = id(nd)
+                if k in nodes:
+                    nodes[k][1] += f * c
+                else:
+                    nodes[k] = [nd, f * c]
+    root._coefs, root._const, root._parts = coefs, const, None
+    if type(root) is NonlinearExpr:
+        root._nodes = tuple((f, nd) for nd, f in nodes.values())
+
+
+def _parts_of(e: Any) -> tuple[dict[int, float], float, tuple[tuple[float, _Node], ...]]:
+    """(linear coefficients, constant, nonlinear (coef, node) terms) of any expression or number.
+
+    The returned dict may be shared with the expression: treat it as read-only.
+    """
+    c = _num(e)
+    if c is not None:
+        return {}, c, ()
+    if type(e) is Var:
+        return {e.index: 1.0}, 0.0, ()
+    if isinstance(e, _Sum):
+        e._flat()
+        assert e._coefs is not None
+        nodes = e._nodes if type(e) is NonlinearExpr else ()
+        assert nodes is not None
+        return e._coefs, e._const, nodes
+    if isinstance(e, _Node):
+        return {}, 0.0, ((1.0, e),)
+    raise TypeError(f"not an expression: {type(e).__name__}")
+
+
+# ----------------------------------------------------------------------------- public functions
+
+
+def quicksum(terms: Iterable[Any]) -> Any:
+    """Sum of expressions and/or numbers in one linear-time pass (a number if no variables)."""
+    coefs: dict[int, float] = {}
+    const: Any = 0
+    model: Model | None = None
+    nb = 0
+    saw_expr = False
+    extra: list[tuple[float, Expr]] = []
+    for t in terms:
+        tt = type(t)
+        if tt is Var:
+            if t._model is not model:
+                model = _join_models(model, t._model)
+            i = t.index
+            coefs[i] = coefs.get(i, 0.0) + 1.0
+            if t._nb:
+                nb = 1
+            saw_expr = True
+        elif tt is LinExpr:
+            if t._model is not model and t._model is not None:
+                model = _join_models(model, t._model)
+            if t._parts is not None:
+                _materialize(t)
+            for i, c in t._coefs.items():
+                coefs[i] = coefs.get(i, 0.0) + c
+            const += t._const
+            if t._nb:
+                nb = 1
+            saw_expr = True
+        elif tt is float or tt is int:
+            const += t
+        else:
+            c = _num(t)
+            if c is not None:
+                const += c
+            elif isinstance(t, Expr):
+                if t._model is not None and t._model is not model:
+                    model = _join_models(model, t._model)
+                extra.append((1.0, t))
+                nb = max(nb, t._nb)
+            else:
+                raise TypeError(f"quicksum() cannot add a {type(t).__name__}")
+    if not saw_expr and not extra:
+        return const
+    lin = LinExpr._from_dict(coefs, float(const), model, nb)
+    if not extra:
+        return lin
+    return NonlinearExpr._lazy(((1.0, lin), *extra), 0.0, model, nb)
+
+
+def _collect(args: tuple[Any, ...], constant: Any) -> list[Any]:
+    items: list[Any]
+    if len(args) == 1 and not isinstance(args[0], Expr) and _num(args[0]) is None:
+        items = list(args[0])
+    else:
+        items = list(args)
+    if constant is not None:
+        items.append(constant)
+    return items
+
+
+def _extremum(cls: type[_Extremum], items: list[Any], pick: Callable[..., Any]) -> Any:
+    if not items:
+        raise TypeError(f"{'max_' if cls is MaxExpr else 'min_'}() needs at least one argument")
+    exprs: list[Expr] = []
+    nums: list[float] = []
+    model: Model | None = None
+    for it in items:
+        c = _num(it)
+        if c is None and isinstance(it, Expr):
+            c = it._constant_value()
+        if c is not None:
+            nums.append(c)
+            continue
+        if not isinstance(it, Expr):
+            raise TypeError(f"cannot take max_/min_ of a {type(it).__name__}")
+        model = _join_models(model, it._model)
+        if type(it) is cls:
+            exprs.extend(it.args)
+            if it.constant is not None:
+                nums.append(it.constant)
+        else:
+            exprs.append(it)
+    if not exprs:
+        return pick(nums)
+    const = pick(nums) if nums else None
+    if len(exprs) == 1 and const is None:
+        return exprs[0]
+    return cls(tuple(exprs), const, model)
+
+
+def max_(*args: Any, constant: Any = None) -> Any:
+    """Maximum of expressions/numbers: `max_(a, b)`, `max_([a, b])`, `max_(a, constant=0)`."""
+    return _extremum(MaxExpr, _collect(args, constant), max)
+
+
+def min_(*args: Any, constant: Any = None) -> Any:
+    """Minimum of expressions/numbers, same call forms as `max_`."""
+    return _extremum(MinExpr, _collect(args, constant), min)
+
+
+def abs_(x: Any) -> Any:
+    """|x| for an expression or a number."""
+    c = _num(x)
+    if c is not None:
+        return abs(x)
+    if not isinstance(x, Expr):
+        raise TypeError(f"cannot take abs_ of a {type(x).__name__}")
+    c = x._constant_value()
+    if c is not None:
+        return abs(c)
+    if type(x) is AbsExpr:
+        return x
+    return AbsExpr(x)
+
+
+def evaluate(expr: Any, values: Any) -> float:
+    """Value of `expr` at the full assignment `values` (array indexed by variable index)."""
+    c = _num(expr)
+    if c is not None:
+        return c
+    if not isinstance(expr, Expr):
+        raise TypeError(f"not an expression: {type(expr).__name__}")
+    vals = np.asarray(values, dtype=np.float64)
+    return float(_eval(expr, vals, {}))
+
+
+def _eval(e: Any, vals: np.ndarray, memo: dict[int, float]) -> float:
+    c = _num(e)
+    if c is not None:
+        return c
+    t = type(e)
+    if t is Var:
+        return float(vals[e.index])
+    if isinstance(e, _Sum):
+        idx, cf = e._arrays()
+        v = float(cf @ vals[idx]) + e._const if len(idx) else e._const
+        if t is NonlinearExpr:
+            for k, nd in e._nodes:
+                if k != 0.0:
+                    v += k * _eval(nd, vals, memo)
+        return v
+    key = id(e)
+    if key in memo:
+        return memo[key]
+    if t is ProductExpr:
+        v = _eval(e.factors[0], vals, memo) * _eval(e.factors[1], vals, memo)
+    elif t is SquareExpr:
+        b = _eval(e.base, vals, memo)
+        v = b * b
+    elif t is AbsExpr:
+        v = abs(_eval(e.arg, vals, memo))
+    elif t is MaxExpr or t is MinExpr:
+        xs = [_eval(a, vals, memo) for a in e.args]
+        if e.constant is not None:
+            xs.append(e.constant)
+        v = max(xs) if t is MaxExpr else min(xs)
+    else:
+        raise TypeError(f"not an expression: {t.__name__}")
+    memo[key] = v
+    return v
+
+
+@dataclass(frozen=True)
+class ExprSummary:
+    """Counts of terms by kind in an expression (nested nodes included), for reports."""
+
+    linear_terms: int
+    binary_products: int  # products whose factors use only binary variables
+    mixed_products: int  # binary expression times a continuous / max / min / abs term
+    squares: int
+    max_terms: int
+    min_terms: int
+    abs_terms: int
+    constant: float
+
+    def as_dict(self) -> dict[str, float]:
+        return asdict(self)
+
+
+def describe(expr: Any) -> ExprSummary:
+    """Summarise an expression: top-level linear terms, each distinct nonlinear node, constant."""
+    lin, const, nodes = _parts_of(expr)
+    counts = dict.fromkeys(("bp", "mp", "sq", "max", "min", "abs"), 0)
+    seen: set[int] = set()
+    stack: list[Any] = [nd for _, nd in nodes]
+    while stack:
+        nd = stack.pop()
+        if id(nd) in seen:
+            continue
+        seen.add(id(nd))
+        t = type(nd)
+        if t is ProductExpr:
+            counts["bp" if nd._nb == 0 else "mp"] += 1
+            children: tuple[Any, ...] = nd.factors
+        elif t is SquareExpr:
+            counts["sq"] += 1
+            children = (nd.base,)
+        elif t is AbsExpr:
+            counts["abs"] += 1
+            children = (nd.arg,)
+        else:
+            counts["max" if t is MaxExpr else "min"] += 1
+            children = nd.args
+        for ch in children:
+            if isinstance(ch, _Node):
+                stack.append(ch)
+            elif isinstance(ch, NonlinearExpr):
+                stack.extend(n for _, n in _parts_of(ch)[2])
+    return ExprSummary(
+        linear_terms=sum(1 for c in lin.values() if c != 0.0),
+        binary_products=counts["bp"],
+        mixed_products=counts["mp"],
+        squares=counts["sq"],
+        max_terms=counts["max"],
+        min_terms=counts["min"],
+        abs_terms=counts["abs"],
+        constant=float(const),
+    )

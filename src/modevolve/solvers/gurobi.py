@@ -1,0 +1,175 @@
+"""Optional Gurobi backend with the HiGHS backend's interface; gurobipy is imported lazily here."""
+
+from __future__ import annotations
+
+import functools
+import time
+from typing import Any
+
+import numpy as np
+
+from modevolve.errors import SolverError
+from modevolve.solvers.model import CompiledModel, Model
+from modevolve.solvers.result import SolveResult, SolveStatus
+
+__all__ = ["GurobiBackend", "available"]
+
+
+def _gurobipy() -> Any:
+    try:
+        import gurobipy
+    except ImportError as exc:
+        raise SolverError("gurobipy is not installed (pip install modevolve[gurobi])") from exc
+    return gurobipy
+
+
+@functools.cache
+def available() -> bool:
+    """True when gurobipy imports and a licence lets it solve a tiny model."""
+    try:
+        gp = _gurobipy()
+    except SolverError:
+        return False
+    try:
+        with gp.Env(empty=True) as env:
+            env.setParam("OutputFlag", 0)
+            env.start()
+            with gp.Model(env=env) as m:
+                m.addVar(ub=1.0, obj=-1.0, vtype=gp.GRB.BINARY)
+                m.optimize()
+                return bool(m.Status == gp.GRB.OPTIMAL)
+    except Exception:  # no licence, expired licence, broken install: all mean "not available"
+        return False
+
+
+class GurobiBackend:
+    """Solve with Gurobi.  Each solve uses its own environment, disposed afterwards."""
+
+    name = "gurobi"
+
+    @staticmethod
+    def available() -> bool:
+        return available()
+
+    def solve(
+        self,
+        model: Model | CompiledModel,
+        *,
+        time_limit: float | None = None,
+        mip_rel_gap: float | None = None,
+        threads: int | None = None,
+        seed: int | None = None,
+        verbose: bool = False,
+    ) -> SolveResult:
+        """Compile (if given a Model), load, solve; Gurobi errors raise SolverError."""
+        t0 = time.perf_counter()
+        cm = model.compile() if isinstance(model, Model) else model
+        gp = _gurobipy()
+        GRB = gp.GRB
+        t_load = time.perf_counter()
+        try:
+            with gp.Env(empty=True) as env:
+                env.setParam("OutputFlag", 1 if verbose else 0)
+                env.start()
+                with gp.Model(env=env) as m:
+                    if time_limit is not None:
+                        m.Params.TimeLimit = float(time_limit)
+                    if mip_rel_gap is not None:
+                        m.Params.MIPGap = float(mip_rel_gap)
+                    if threads is not None:
+                        m.Params.Threads = int(threads)
+                    if seed is not None:
+                        m.Params.Seed = int(seed)
+                    x = _load(gp, m, cm)
+                    build_s = cm.compile_s + time.perf_counter() - t_load
+                    t1 = time.perf_counter()
+                    m.optimize()
+                    if m.Status == GRB.INF_OR_UNBD:
+                        m.Params.DualReductions = 0
+                        m.reset()
+                        m.optimize()
+                    solve_s = time.perf_counter() - t1
+                    return _result(gp, m, x, cm, t0, build_s, solve_s)
+        except SolverError:
+            raise
+        except Exception as exc:
+            raise SolverError(f"Gurobi failed: {type(exc).__name__}: {exc}") from exc
+
+
+def _load(gp: Any, m: Any, cm: CompiledModel) -> Any:
+    GRB = gp.GRB
+    big = GRB.INFINITY
+    vtype = np.where(cm.integer, GRB.INTEGER, GRB.CONTINUOUS)
+    x = m.addMVar(
+        cm.n_cols,
+        lb=np.clip(cm.col_lower, -big, big),
+        ub=np.clip(cm.col_upper, -big, big),
+        obj=cm.col_cost,
+        vtype=vtype,
+    )
+    m.ModelSense = GRB.MINIMIZE
+    m.ObjCon = cm.offset
+    r = cm.rows
+    xs = x.tolist()
+    ip = r.indptr.tolist()
+    ix = r.indices.tolist()
+    dv = r.data.tolist()
+    for i in range(r.n):
+        s, e = ip[i], ip[i + 1]
+        expr = gp.LinExpr(dv[s:e], [xs[j] for j in ix[s:e]])
+        lo, hi = float(r.lower[i]), float(r.upper[i])
+        if lo == hi:
+            m.addLConstr(expr, GRB.EQUAL, lo)
+            continue
+        if lo > -big:
+            m.addLConstr(expr, GRB.GREATER_EQUAL, lo)
+        if hi < big:
+            m.addLConstr(expr, GRB.LESS_EQUAL, hi)
+    m.update()
+    return x
+
+
+def _result(
+    gp: Any, m: Any, x: Any, cm: CompiledModel, t0: float, build_s: float, solve_s: float
+) -> SolveResult:
+    GRB = gp.GRB
+    st = m.Status
+    has_sol = m.SolCount > 0
+    if st == GRB.OPTIMAL:
+        status, msg = SolveStatus.OPTIMAL, "optimal"
+    elif st == GRB.INFEASIBLE:
+        status, msg, has_sol = SolveStatus.INFEASIBLE, "infeasible", False
+    elif st == GRB.UNBOUNDED:
+        status, msg, has_sol = SolveStatus.UNBOUNDED, "unbounded", False
+    elif st == GRB.TIME_LIMIT:
+        if has_sol:
+            status, msg = SolveStatus.TIME_LIMIT_FEASIBLE, "time limit reached with incumbent"
+        else:
+            status, msg = SolveStatus.TIME_LIMIT_NO_SOLUTION, "time limit reached, no solution"
+    else:
+        status, msg, has_sol = SolveStatus.ERROR, f"Gurobi stopped with status code {st}", False
+    sign = cm.objective_sign
+    values = objective = bound = gap = None
+    is_mip = bool(m.IsMIP)
+    if has_sol:
+        values = np.asarray(x.X, dtype=np.float64)[: cm.n_orig].copy()
+        ints = cm.integer[: cm.n_orig]
+        values[ints] = np.rint(values[ints]) + 0.0  # + 0.0 turns -0.0 into 0.0
+        objective = sign * float(m.ObjVal)
+        gap = float(m.MIPGap) if is_mip else 0.0
+        bound = sign * float(m.ObjBound) if is_mip else objective
+    return SolveResult(
+        status=status,
+        objective=objective,
+        values=values,
+        mip_gap=gap,
+        bound=bound,
+        wall_s=time.perf_counter() - t0,
+        build_s=build_s,
+        solve_s=solve_s,
+        nodes=int(m.NodeCount) if is_mip else 0,
+        n_vars=cm.n_cols,
+        n_rows=cm.n_rows,
+        backend="gurobi",
+        message=msg,
+    )

@@ -1,0 +1,77 @@
+"""Solver-neutral solve status, result record and backend protocol."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+from typing import TYPE_CHECKING, Protocol
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from modevolve.solvers.model import CompiledModel, Model
+
+__all__ = ["Backend", "SolveResult", "SolveStatus"]
+
+
+class SolveStatus(Enum):
+    """Outcome of a solve; only OPTIMAL and TIME_LIMIT_FEASIBLE carry a solution."""
+
+    OPTIMAL = "optimal"
+    TIME_LIMIT_FEASIBLE = "time_limit_feasible"  # stopped by the time limit with an incumbent
+    TIME_LIMIT_NO_SOLUTION = "time_limit_no_solution"
+    INFEASIBLE = "infeasible"
+    UNBOUNDED = "unbounded"
+    ERROR = "error"
+
+    @property
+    def has_solution(self) -> bool:
+        return self in (SolveStatus.OPTIMAL, SolveStatus.TIME_LIMIT_FEASIBLE)
+
+
+@dataclass(frozen=True, eq=False)
+class SolveResult:
+    """What a backend returns.
+
+    `values` covers the original model's variables only (auxiliary columns are dropped), with
+    integer variables rounded to exact integers; None when there is no solution.  `objective` is
+    the solver's value of the compiled objective (equal to the model objective at `values` up to
+    tolerances); `bound` the best proven bound.  Times in seconds: `build_s` = compile + loading
+    the backend, `solve_s` = the backend's solve, `wall_s` = the whole call.  `n_vars`/`n_rows`
+    are the compiled MILP's sizes (auxiliaries included).
+    """
+
+    status: SolveStatus
+    objective: float | None
+    values: np.ndarray | None
+    mip_gap: float | None
+    bound: float | None
+    wall_s: float
+    build_s: float
+    solve_s: float
+    nodes: int
+    n_vars: int
+    n_rows: int
+    backend: str
+    message: str
+
+    @property
+    def has_solution(self) -> bool:
+        return self.status.has_solution
+
+
+class Backend(Protocol):
+    """A MILP backend: solves a `Model` (compiled on the fly) or a `CompiledModel`."""
+
+    name: str
+
+    def solve(
+        self,
+        model: Model | CompiledModel,
+        *,
+        time_limit: float | None = None,
+        mip_rel_gap: float | None = None,
+        threads: int | None = None,
+        seed: int | None = None,
+        verbose: bool = False,
+    ) -> SolveResult: ...
