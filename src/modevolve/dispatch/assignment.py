@@ -6,8 +6,10 @@ The objective is pluggable: a `LinearLoadObjective` (the manual objectives) or a
 A linear cost plus w * sum_v (sum_p y[v,p])^2 (w >= 0) is a transportation problem with convex
 taxi loads, so `method="auto"` solves it exactly as a rectangular linear assignment of passengers
 to (taxi, k-th slot) pairs with cost c[v,p] + w(2k-1) (increasing marginal costs make the optimal
-slots contiguous); tests check it against the MILP. Everything else goes to the MILP. `--tie-seed` adds a perturbation below the objectives' integer resolution so that a user
-can see how much the choice among equal optima moves the result (`paper-semantics.md`, "Ties").
+slots contiguous); tests check it against the MILP. Everything else goes to the MILP.
+
+`--tie-seed` adds a perturbation below the objectives' integer resolution so that a user can see
+how much the choice among equal optima moves the result (`paper-semantics.md`, "Ties").
 """
 
 from __future__ import annotations
@@ -17,11 +19,10 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
+from scipy.optimize import linear_sum_assignment
 
 from modevolve.dispatch.objectives import LinearLoadObjective
 from modevolve.dispatch.problem import AssignmentProblem
-from scipy.optimize import linear_sum_assignment
-
 from modevolve.solvers import Model, SolveStatus, get_backend
 
 

@@ -1,8 +1,8 @@
 """The two-level dispatcher: level-1 assignment (pluggable objective), level-2 sequencing per taxi.
 
-At each decision step: solve level 1; if it fails (no incumbent, infeasible, error) re-solve with the
-fallback objective (the paper's default) and record it; then order each taxi's passengers with the
-exact sequencer (local search above its size limit), taxis in parallel when it pays.
+At each decision step: solve level 1; if it fails (no incumbent, infeasible, error) re-solve with
+the fallback objective (the paper's default) and record it; then order each taxi's passengers
+with the exact sequencer (local search above its size limit), taxis in parallel when it pays.
 """
 
 from __future__ import annotations
