@@ -17,6 +17,8 @@ from rich.table import Table
 from modevolve.cities import BUILTIN_CITIES, load_city
 from modevolve.cli_data import data_app
 from modevolve.cli_llm import llm_app
+from modevolve.cli_objective import objective_app
+from modevolve.cli_prompt import prompt_app
 from modevolve.dispatch.objectives import MANUAL_OBJECTIVES
 from modevolve.dispatch.registry import METHODS, make_planner
 from modevolve.errors import ModevolveError
@@ -34,6 +36,8 @@ app.add_typer(city_app, name="city")
 app.add_typer(scenario_app, name="scenario")
 app.add_typer(data_app, name="data")
 app.add_typer(llm_app, name="llm")
+app.add_typer(objective_app, name="objective")
+app.add_typer(prompt_app, name="prompt")
 
 console = Console()
 err = Console(stderr=True)
@@ -241,6 +245,7 @@ def print_result(m: dict[str, Any], title: str | None = None) -> None:
         ("served / requests", f"{m['n_served']} / {m['n_requests']}"),
         ("completion (s)", str(m["completion_time_s"])),
         ("decisions", str(m["n_decisions"])),
+        ("level-1 fallbacks", str(m.get("fallbacks", 0))),
         ("wall (s)", f"{m['wall_s']:.3f}"),
     ]
     for k, v in rows:

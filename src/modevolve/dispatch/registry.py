@@ -6,6 +6,7 @@ from pathlib import Path
 from typing import Any
 
 from modevolve.dispatch.assignment import AssignmentSettings
+from modevolve.dispatch.code_objective import CodeObjective, StepwiseObjective
 from modevolve.dispatch.greedy import GreedyDispatcher
 from modevolve.dispatch.objectives import MANUAL_OBJECTIVES, manual_objective
 from modevolve.dispatch.two_level import SequencingSettings, TwoLevelDispatcher
@@ -19,13 +20,14 @@ METHODS: dict[str, str] = {
 
 
 def resolve_objective(spec: str) -> Any:
-    """A manual objective by name, or a file of objective code in the paper's format."""
+    """A manual objective by name, a file of objective code in the paper's format, or a folder of
+    per-step files (`step_000.txt`, ...) such as an evolution's best individual."""
     if spec in MANUAL_OBJECTIVES:
         return manual_objective(spec)
     path = Path(spec)
+    if path.is_dir():
+        return StepwiseObjective(path)
     if path.is_file() or spec == "-":
-        from modevolve.dispatch.code_objective import CodeObjective
-
         return CodeObjective.from_file(spec)
     raise ModevolveError(
         f"unknown objective {spec!r}: not one of {', '.join(MANUAL_OBJECTIVES)} and not a file"

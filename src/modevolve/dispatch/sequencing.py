@@ -31,6 +31,8 @@ import numpy as np
 
 __all__ = [
     "DEFAULT_EXACT_LIMIT",
+    "IntVec",
+    "Matrix",
     "SequenceJob",
     "SequenceResult",
     "estimate_work",
@@ -44,8 +46,14 @@ __all__ = [
 ]
 
 DEFAULT_EXACT_LIMIT = 12
-"""Largest n solved exactly by `sequence` (measured: exact <= ~60 ms at n=12 on the NYC matrix,
-local search within 0.5% of it; see benchmarks/bench_sequencing.py)."""
+"""Largest n solved exactly by `sequence`. Measured on the NYC matrix (benchmarks/
+bench_sequencing.py, CPU time): n=12 median ~15 ms, max ~55 ms; n=13-15 medians 25-65 ms but
+tails of 0.15-0.4 s, n>=16 tails of seconds; above 12 local search is within ~0.2% on average."""
+
+IntVec = Sequence[int] | np.ndarray
+"""Per-passenger integers: zone indices or request times (s)."""
+Matrix = np.ndarray | Sequence[Sequence[int]]
+"""Travel times TR (s), zone index x zone index, non-negative; need not be symmetric or metric."""
 
 _DFS_LIMIT = 6  # exact: depth-first branch and bound up to here, label DP above (measured)
 _BRUTE_FORCE_LIMIT = 10
@@ -90,7 +98,9 @@ class _Inst:
 
     __slots__ = ("n", "r", "r_l", "serve", "serve_l", "t0", "trans", "trans_l")
 
-    def __init__(self, start: int, t0: int, origins, dests, requests, tt) -> None:
+    def __init__(
+        self, start: int, t0: int, origins: IntVec, dests: IntVec, requests: IntVec, tt: Matrix
+    ) -> None:
         tt = np.asarray(tt)
         if tt.ndim != 2 or tt.shape[0] != tt.shape[1]:
             raise ValueError(f"travel-time matrix must be square, got shape {tt.shape}")
@@ -179,10 +189,10 @@ def _check_order(n: int, order: Sequence[int]) -> list[int]:
 def evaluate_order(
     start: int,
     t0: int,
-    origins,
-    dests,
-    requests,
-    tt,
+    origins: IntVec,
+    dests: IntVec,
+    requests: IntVec,
+    tt: Matrix,
     order: Sequence[int],
     *,
     method: str = "evaluated",
@@ -244,7 +254,9 @@ def _group_excl_cummin(vals: np.ndarray, gid: np.ndarray) -> np.ndarray:
     return out
 
 
-def _pareto_keep(key: np.ndarray, w: np.ndarray, t: np.ndarray, code: np.ndarray, m: int):
+def _pareto_keep(
+    key: np.ndarray, w: np.ndarray, t: np.ndarray, code: np.ndarray, m: int
+) -> tuple[np.ndarray, np.ndarray]:
     """Permutation sorting the labels and a mask of the non-dominated ones in that order.
 
     With m passengers left, a label's future waits grow by at most m * delta when it is delta
@@ -310,8 +322,8 @@ def _exact_dp(inst: _Inst, ub: int) -> list[int]:
 
 
 def _exact_dfs(inst: _Inst, ub_order: list[int]) -> list[int]:
-    """Depth-first branch and bound in lexicographic order: the first order found at a strictly
-    smaller wait wins, so a node can be cut as soon as its bound reaches the incumbent."""
+    """Depth-first branch and bound in index order from the incumbent `ub_order`: a node is cut
+    when its wait plus lower bound exceeds the incumbent; equal waits go to the smaller order."""
     n, r, serve, trans = inst.n, inst.r_l, inst.serve_l, inst.trans_l
     reach = _reach(inst).tolist()
     best_w, best = _wait(inst, ub_order), list(ub_order)
@@ -364,19 +376,28 @@ def _solve_exact(inst: _Inst, algorithm: str = "auto") -> list[int]:
 
 
 def sequence_exact(
-    start: int, t0: int, origins, dests, requests, tt, *, algorithm: str = "auto"
+    start: int,
+    t0: int,
+    origins: IntVec,
+    dests: IntVec,
+    requests: IntVec,
+    tt: Matrix,
+    *,
+    algorithm: str = "auto",
 ) -> SequenceResult:
     """Optimal order for eq:2nd (minimum total wait, eq:2nd_0; ties to the smallest order).
 
     `algorithm`: "bnb" (depth-first branch and bound), "dp" (Pareto-label DP seeded with a
     local-search bound) or "auto" (enumeration for n <= 2, bnb for n <= 6, dp above). The DP
-    takes ~10-60 ms at n = 12 and ~0.1-1 s at n = 15 on the NYC matrix.
+    takes ~15 ms (max ~55 ms) at n = 12 and ~65 ms (max ~0.4 s) at n = 15 on the NYC matrix.
     """
     inst = _Inst(start, t0, origins, dests, requests, tt)
     return _result(inst, _solve_exact(inst, algorithm), "exact")
 
 
-def sequence_brute_force(start: int, t0: int, origins, dests, requests, tt) -> SequenceResult:
+def sequence_brute_force(
+    start: int, t0: int, origins: IntVec, dests: IntVec, requests: IntVec, tt: Matrix
+) -> SequenceResult:
     """Optimal order for eq:2nd by enumerating all n! orders (n <= 10; for testing)."""
     inst = _Inst(start, t0, origins, dests, requests, tt)
     if inst.n > _BRUTE_FORCE_LIMIT:
@@ -477,10 +498,10 @@ def _local_search(
 def sequence_local_search(
     start: int,
     t0: int,
-    origins,
-    dests,
-    requests,
-    tt,
+    origins: IntVec,
+    dests: IntVec,
+    requests: IntVec,
+    tt: Matrix,
     *,
     max_rounds: int = 1000,
     starts: int = 5,
@@ -495,7 +516,14 @@ def sequence_local_search(
 
 
 def sequence(
-    start: int, t0: int, origins, dests, requests, tt, *, exact_limit: int = DEFAULT_EXACT_LIMIT
+    start: int,
+    t0: int,
+    origins: IntVec,
+    dests: IntVec,
+    requests: IntVec,
+    tt: Matrix,
+    *,
+    exact_limit: int = DEFAULT_EXACT_LIMIT,
 ) -> SequenceResult:
     """Exact sequencing for n <= exact_limit, local search above."""
     inst = _Inst(start, t0, origins, dests, requests, tt)
@@ -505,7 +533,14 @@ def sequence(
 
 
 def sequence_milp(
-    start: int, t0: int, origins, dests, requests, tt, *, time_limit: float = 60.0
+    start: int,
+    t0: int,
+    origins: IntVec,
+    dests: IntVec,
+    requests: IntVec,
+    tt: Matrix,
+    *,
+    time_limit: float = 60.0,
 ) -> SequenceResult:
     """Optimal order from the paper's big-M MILP (eq:2nd) solved with HiGHS (for testing)."""
     from modevolve.dispatch.sequencing_milp import solve_sequencing_milp
@@ -550,7 +585,7 @@ def _run_batch(jobs: list[SequenceJob], exact_limit: int) -> list[SequenceResult
 
 def sequence_many(
     jobs: Sequence[SequenceJob],
-    tt,
+    tt: Matrix,
     *,
     workers: int = 1,
     exact_limit: int = DEFAULT_EXACT_LIMIT,

@@ -23,6 +23,7 @@ from modevolve.dispatch.assignment import (
 from modevolve.dispatch.objectives import manual_objective
 from modevolve.dispatch.problem import AssignmentProblem
 from modevolve.dispatch.sequencing import DEFAULT_EXACT_LIMIT, SequenceJob, sequence_many
+from modevolve.errors import ModevolveError
 from modevolve.sim.state import Plan, PlanningState
 
 ObjectiveSource = Objective | Callable[[PlanningState, AssignmentProblem], Objective]
@@ -67,19 +68,26 @@ class TwoLevelDispatcher:
     def assign(self, state: PlanningState, problem: AssignmentProblem) -> AssignmentResult:
         """Level 1 with the step's objective, falling back to the default one on failure."""
         objective = self._objective_for(state, problem)
-        res = solve_assignment(problem, objective, self.assignment)
-        if res.taxi_of.size and res.taxi_of[0] < 0:
+        try:
+            res = solve_assignment(problem, objective, self.assignment)
+            failed = bool(res.taxi_of.size and res.taxi_of[0] < 0)
             reason = f"{getattr(objective, 'name', 'objective')}: {res.status}"
+        except ModevolveError as e:  # refused objective code, a term the solver cannot take
+            res, failed = None, True
+            reason = f"{getattr(objective, 'name', 'objective')}: {e}"
+        if failed:
             fb = solve_assignment(problem, self.fallback, self.assignment)
+            spent = (res.build_s, res.solve_s) if res is not None else (0.0, 0.0)
             return AssignmentResult(
                 fb.taxi_of,
                 fb.status,
                 fb.objective,
-                res.build_s + fb.build_s,
-                res.solve_s + fb.solve_s,
+                spent[0] + fb.build_s,
+                spent[1] + fb.solve_s,
                 fallback=reason,
                 info=fb.info,
             )
+        assert res is not None
         return res
 
     def plan(self, state: PlanningState) -> Plan:

@@ -1,0 +1,62 @@
+"""LLM objective code: extract, check and build untrusted `dynamic_obj_func` answers, safely.
+
+The answer is text: it is parsed with `ast`, checked against an allow-list and run by our own
+interpreter over an `Algebra` (numbers, or the solver expression IR). Nothing is `exec`uted.
+
+    program = parse_answer(raw_llm_text)                  # raises ObjectiveCodeError(verdict)
+    built = program.build(context, SolverAlgebra())       # BuiltObjective(expr, sense, ...)
+    verdict = check_answer(raw_llm_text)                  # never raises
+"""
+
+from modevolve.objective_code.algebra import Algebra, NumericAlgebra, SolverAlgebra
+from modevolve.objective_code.check import DEFAULT_LIMITS, Limits, allowed_names, check_code
+from modevolve.objective_code.context import (
+    DEFAULT_M,
+    ObjectiveContext,
+    PassengerInfo,
+    TaxiInfo,
+    ZoneMatrix,
+    probe_context,
+)
+from modevolve.objective_code.extract import Extracted, extract_answer
+from modevolve.objective_code.program import (
+    BuiltObjective,
+    Component,
+    ObjectiveProgram,
+    check_answer,
+    parse_answer,
+    parse_code,
+    probe_assignment,
+    solver_variables,
+)
+from modevolve.objective_code.verdict import ERROR_KINDS, ErrorTally, ObjectiveCodeError, Verdict
+
+__all__ = [
+    "DEFAULT_LIMITS",
+    "DEFAULT_M",
+    "ERROR_KINDS",
+    "Algebra",
+    "BuiltObjective",
+    "Component",
+    "ErrorTally",
+    "Extracted",
+    "Limits",
+    "NumericAlgebra",
+    "ObjectiveCodeError",
+    "ObjectiveContext",
+    "ObjectiveProgram",
+    "PassengerInfo",
+    "SolverAlgebra",
+    "TaxiInfo",
+    "Verdict",
+    "ZoneMatrix",
+    "allowed_names",
+    "check_answer",
+    "check_code",
+    "extract_answer",
+    "parse_answer",
+    "parse_code",
+    "probe_assignment",
+    "probe_context",
+    "solver_variables",
+]

@@ -1,0 +1,769 @@
+"""Static allow-list check of untrusted objective code, on its `ast` syntax tree.
+
+The code must be one `def dynamic_obj_func(self):` built from assignments, `for` loops, `if`s,
+comprehensions, arithmetic and comparisons over the blueprint names (`self.y`, `self.distMatrix`,
+`self.taxi[v].*`, `self.passenger[p].*`, `self.M`, `self.model.setObjective`, `gb.quicksum/max_/
+min_/abs_`, `gb.GRB.MINIMIZE`), a few builtins and `math` functions. Everything else is refused with
+a message naming the construct and its line. `import gurobipy as gb` / `import math` lines are
+dropped with a note. Nothing is executed here; the interpreter runs only what passes.
+"""
+
+from __future__ import annotations
+
+import ast
+import re
+from dataclasses import dataclass, field
+
+from modevolve.objective_code.verdict import ObjectiveCodeError
+
+FUNCTION_NAME = "dynamic_obj_func"
+
+#: Attributes of `self` the blueprint exposes.
+SELF_ATTRS = ("y", "distMatrix", "taxi", "passenger", "M", "model")
+MODEL_METHODS = ("setObjective", "update")
+GUROBI_ATTRS = ("quicksum", "max_", "min_", "abs_", "GRB", "LinExpr", "QuadExpr")
+GRB_ATTRS = ("MINIMIZE", "MAXIMIZE", "INFINITY")
+TAXI_FIELDS = ("id", "start_pos", "arrival_time", "index")
+PASSENGER_FIELDS = ("id", "origin", "destination", "arrTime", "index")
+#: Methods usable on tables (`self.taxi.items()`), local lists and dicts.
+METHODS = ("keys", "values", "items", "get", "append", "extend", "sum")
+MATH_FUNCS = (
+    "sqrt", "exp", "log", "log2", "log10", "log1p", "ceil", "floor", "trunc", "pow", "fabs",
+    "sin", "cos", "tan", "atan", "atan2", "tanh", "hypot", "isclose", "isfinite", "copysign",
+)  # fmt: skip
+MATH_CONSTS = ("pi", "e", "inf", "tau")
+BUILTINS = (
+    "sum", "max", "min", "abs", "len", "range", "zip", "enumerate", "float", "int", "round",
+    "sorted", "list", "tuple", "dict", "set", "any", "all", "pow", "reversed", "bool", "print",
+)  # fmt: skip
+#: Names refused as forbidden (not merely unknown), with their reason.
+_DANGEROUS_WORDS = (
+    "exec eval open getattr setattr delattr hasattr globals locals vars __import__ compile "
+    "type input breakpoint help dir id hash object super memoryview bytearray bytes "
+    "classmethod staticmethod property iter next format repr str chr ord exit quit os sys "
+    "subprocess importlib builtins __builtins__ callable isinstance issubclass"
+)
+DANGEROUS = frozenset(_DANGEROUS_WORDS.split())
+#: Keyword arguments accepted per callee.
+KEYWORDS: dict[str, frozenset[str]] = {
+    "setObjective": frozenset({"sense", "expr"}),
+    "sorted": frozenset({"reverse"}),
+    "enumerate": frozenset({"start"}),
+    "zip": frozenset({"strict"}),
+    "round": frozenset({"ndigits"}),
+    "max_": frozenset({"constant"}),
+    "min_": frozenset({"constant"}),
+    "sum": frozenset({"start"}),
+    "max": frozenset({"default"}),
+    "min": frozenset({"default"}),
+    "quicksum": frozenset(),
+}
+_GUROBI_MODULES = ("gurobipy",)
+_DROPPABLE_MODULES = ("gurobipy", "math")
+_BINOPS = (ast.Add, ast.Sub, ast.Mult, ast.Div, ast.FloorDiv, ast.Mod, ast.Pow)
+_SPEC = re.compile(r"^[ <>=^+\-#0-9,_.%a-zA-Z]{0,16}$")
+_SIMPLE_STMTS = (ast.Pass, ast.Break, ast.Continue)
+_FORBIDDEN_STMTS: dict[type, str] = {
+    ast.While: "`while` loops (use `for` over self.taxi / self.passenger / range)",
+    ast.Try: "`try` blocks",
+    ast.With: "`with` blocks",
+    ast.AsyncWith: "`async with`",
+    ast.AsyncFor: "`async for`",
+    ast.AsyncFunctionDef: "async functions",
+    ast.FunctionDef: "nested function definitions",
+    ast.ClassDef: "class definitions",
+    ast.Raise: "`raise`",
+    ast.Global: "`global`",
+    ast.Nonlocal: "`nonlocal`",
+    ast.Delete: "`del`",
+    ast.Assert: "`assert`",
+    ast.Match: "`match`",
+}
+_FORBIDDEN_EXPRS: dict[type, str] = {
+    ast.Lambda: "`lambda`",
+    ast.Yield: "`yield`",
+    ast.YieldFrom: "`yield from`",
+    ast.Await: "`await`",
+    ast.NamedExpr: "the walrus operator `:=`",
+    ast.Starred: "starred arguments or targets (`*x`)",
+}
+
+
+@dataclass(frozen=True, slots=True)
+class Limits:
+    """Caps on source, syntax tree and work. Defaults fit the paper's objectives with margin."""
+
+    max_source_chars: int = 20_000
+    max_ast_nodes: int = 8_000
+    max_ast_depth: int = 60
+    max_comprehension_nesting: int = 3
+    max_loop_nesting: int = 5
+    max_iterations: int = 500_000
+    max_seconds: float = 30.0
+    max_container: int = 1_000_000
+    max_str: int = 100_000
+    max_int_bits: int = 4_096
+    max_terms: int = 2_000_000
+
+
+DEFAULT_LIMITS = Limits()
+
+
+@dataclass(frozen=True, slots=True)
+class CheckedProgram:
+    """A syntax tree that passed the allow-list, with the meaning of each free name."""
+
+    source: str
+    function: ast.FunctionDef
+    #: Free name -> what it denotes: "self", "gurobi", "GRB", "math", "gurobi.<f>", "builtin.<f>".
+    globals: dict[str, str]
+    #: Names assigned somewhere in the function (loop and comprehension targets included).
+    assigned: frozenset[str]
+    notes: tuple[str, ...] = field(default=())
+
+
+def _fail(kind: str, message: str, node: ast.AST | None = None) -> ObjectiveCodeError:
+    return ObjectiveCodeError.of(kind, message, getattr(node, "lineno", None))
+
+
+def check_code(code: str, limits: Limits = DEFAULT_LIMITS) -> CheckedProgram:
+    """Parse and check `code`; raise ObjectiveCodeError with a Verdict if anything is refused."""
+    if len(code) > limits.max_source_chars:
+        raise _fail(
+            "too_large",
+            f"the code has {len(code)} characters (limit {limits.max_source_chars}); "
+            "write a shorter objective with 1-5 cost terms.",
+        )
+    tree, notes = _parse(code)
+    _check_size(tree, limits)
+    globals_map: dict[str, str] = {"self": "self", "gb": "gurobi", "gp": "gurobi"}
+    globals_map.update({"GRB": "GRB", "math": "math"})
+    globals_map.update({b: f"builtin.{b}" for b in BUILTINS})
+    functions: list[ast.FunctionDef] = []
+    for stmt in tree.body:
+        if isinstance(stmt, ast.Import | ast.ImportFrom):
+            notes.append(_drop_import(stmt, globals_map))
+        elif isinstance(stmt, ast.FunctionDef):
+            functions.append(stmt)
+        elif _is_docstring(stmt) or isinstance(stmt, ast.Pass):
+            continue
+        elif isinstance(stmt, ast.ClassDef):
+            raise _fail(
+                "forbidden",
+                "class definitions are not allowed: answer with only the function "
+                "`def dynamic_obj_func(self):` (no class around it).",
+                stmt,
+            )
+        else:
+            raise _fail(
+                "forbidden",
+                f"statement `{_snippet(stmt)}` is outside the function; put all code inside "
+                "`def dynamic_obj_func(self):`.",
+                stmt,
+            )
+    if len(functions) != 1:
+        what = "no function" if not functions else f"{len(functions)} functions"
+        raise _fail(
+            "forbidden",
+            f"the code defines {what}; define exactly one `def dynamic_obj_func(self):`.",
+            functions[1] if len(functions) > 1 else None,
+        )
+    fn = functions[0]
+    _check_signature(fn)
+    checker = _Checker(limits, globals_map)
+    body: list[ast.stmt] = []
+    for stmt in fn.body:
+        if isinstance(stmt, ast.Import | ast.ImportFrom):
+            notes.append(_drop_import(stmt, globals_map))
+            continue
+        body.append(stmt)
+    if not body:
+        raise _fail("forbidden", "the function body is empty; build the objective and call "
+                    "self.model.setObjective(objective, gb.GRB.MINIMIZE).", fn)  # fmt: skip
+    fn = ast.FunctionDef(
+        name=fn.name,
+        args=fn.args,
+        body=body,
+        decorator_list=[],
+        returns=None,
+        type_comment=None,
+        lineno=fn.lineno,
+        col_offset=fn.col_offset,
+    )
+    checker.assigned = _assigned_names(fn)
+    for name in checker.assigned:
+        checker.check_target_name(name, fn)
+    checker.block(fn.body, loops=0)
+    if not checker.calls_set_objective:
+        raise _fail(
+            "forbidden",
+            "the function never calls self.model.setObjective(objective, gb.GRB.MINIMIZE); "
+            "end it with that call.",
+            fn,
+        )
+    return CheckedProgram(code, fn, globals_map, frozenset(checker.assigned), tuple(notes))
+
+
+def _parse(code: str) -> tuple[ast.Module, list[str]]:
+    notes: list[str] = []
+    try:
+        return ast.parse(code), notes
+    except TabError:
+        code = code.expandtabs(4)
+        notes.append("expanded tabs to 4 spaces")
+    except SyntaxError as exc:
+        raise _syntax(exc) from None
+    except (RecursionError, MemoryError):
+        raise _fail(
+            "too_large", "the code is nested too deeply to parse; flatten the expressions."
+        ) from None
+    except ValueError as exc:
+        raise _fail("syntax", f"the code cannot be parsed: {exc}") from None
+    try:
+        return ast.parse(code), notes
+    except SyntaxError as exc:
+        raise _syntax(exc) from None
+    except (RecursionError, MemoryError, ValueError):
+        raise _fail("too_large", "the code is nested too deeply to parse.") from None
+
+
+def _syntax(exc: SyntaxError) -> ObjectiveCodeError:
+    text = (exc.text or "").strip()
+    near = f" near `{text[:80]}`" if text else ""
+    hint = ""
+    if isinstance(exc, IndentationError):
+        hint = " Indent the function body consistently with 4 spaces, the def at column 0."
+    return ObjectiveCodeError.of(
+        "syntax",
+        f"Python syntax error: {exc.msg}{near}.{hint} Return valid Python for "
+        "`def dynamic_obj_func(self):`.",
+        exc.lineno,
+    )
+
+
+def _check_size(tree: ast.AST, limits: Limits) -> None:
+    """Count nodes and measure depth iteratively (no recursion on hostile trees)."""
+    count = 0
+    stack: list[tuple[ast.AST, int]] = [(tree, 0)]
+    while stack:
+        node, depth = stack.pop()
+        count += 1
+        if count > limits.max_ast_nodes:
+            raise _fail(
+                "too_large",
+                f"the code has more than {limits.max_ast_nodes} syntax nodes; write a shorter "
+                "objective with 1-5 cost terms.",
+                node,
+            )
+        if depth > limits.max_ast_depth:
+            raise _fail(
+                "too_large",
+                f"expressions are nested more than {limits.max_ast_depth} levels deep; "
+                "split them into named intermediate costs.",
+                node,
+            )
+        stack.extend((child, depth + 1) for child in ast.iter_child_nodes(node))
+
+
+def _is_docstring(stmt: ast.stmt) -> bool:
+    return isinstance(stmt, ast.Expr) and isinstance(stmt.value, ast.Constant)
+
+
+def _drop_import(stmt: ast.Import | ast.ImportFrom, globals_map: dict[str, str]) -> str:
+    """Accept-and-drop `import gurobipy as gb`, `from gurobipy import GRB`, `import math`."""
+    if isinstance(stmt, ast.Import):
+        for alias in stmt.names:
+            if alias.name not in _DROPPABLE_MODULES:
+                raise _import_refused(alias.name, stmt)
+            bound = alias.asname or alias.name
+            if bound in DANGEROUS or bound.startswith("_") or bound == "self":
+                raise _import_refused(alias.name, stmt)
+            globals_map[bound] = "gurobi" if alias.name in _GUROBI_MODULES else "math"
+        names = ", ".join(a.name for a in stmt.names)
+        return f"dropped `import {names}` (line {stmt.lineno}); gb, gp, GRB and math are provided"
+    module = stmt.module or ""
+    if module not in _DROPPABLE_MODULES or stmt.level:
+        raise _import_refused(module or ".", stmt)
+    allowed = GUROBI_ATTRS if module in _GUROBI_MODULES else MATH_FUNCS + MATH_CONSTS
+    for alias in stmt.names:
+        if alias.name not in allowed:
+            raise _import_refused(f"{module}.{alias.name}", stmt)
+        bound = alias.asname or alias.name
+        if bound in DANGEROUS or bound.startswith("_") or bound == "self":
+            raise _import_refused(f"{module}.{alias.name}", stmt)
+        kind = "gurobi" if module in _GUROBI_MODULES else "math"
+        globals_map[bound] = "GRB" if alias.name == "GRB" else f"{kind}.{alias.name}"
+    return f"dropped `from {module} import ...` (line {stmt.lineno}); the names are provided"
+
+
+def _import_refused(name: str, node: ast.AST) -> ObjectiveCodeError:
+    return _fail(
+        "forbidden",
+        f"import of `{name}` is not allowed; only gurobipy (as gb) and math are available, "
+        "without importing anything.",
+        node,
+    )
+
+
+def _check_signature(fn: ast.FunctionDef) -> None:
+    a = fn.args
+    plain = [arg.arg for arg in a.posonlyargs + a.args]
+    if fn.name != FUNCTION_NAME:
+        raise _fail(
+            "forbidden",
+            f"the function is named `{fn.name}`; name it `{FUNCTION_NAME}(self)`.",
+            fn,
+        )
+    bad = a.vararg or a.kwarg or a.kwonlyargs or a.defaults or a.kw_defaults
+    annotations = [arg.annotation for arg in a.posonlyargs + a.args] + [fn.returns]
+    if any(not _simple_annotation(x) for x in annotations):
+        raise _fail("forbidden", "annotations must be plain names (or be left out).", fn)
+    if plain != ["self"] or bad or fn.decorator_list:
+        raise _fail(
+            "forbidden",
+            f"the signature must be exactly `def {FUNCTION_NAME}(self):` with no other "
+            "parameters or decorators.",
+            fn,
+        )
+
+
+def _simple_annotation(node: ast.expr | None) -> bool:
+    """None, a name, a constant or a dotted name: annotations are never evaluated anyway."""
+    while isinstance(node, ast.Attribute):
+        node = node.value
+    return node is None or isinstance(node, ast.Name | ast.Constant)
+
+
+def _assigned_names(fn: ast.FunctionDef) -> set[str]:
+    names: set[str] = set()
+    for node in ast.walk(fn):
+        if isinstance(node, ast.Name) and isinstance(node.ctx, ast.Store):
+            names.add(node.id)
+    return names
+
+
+def _snippet(node: ast.AST, limit: int = 60) -> str:
+    try:
+        text = ast.unparse(node)
+    except (ValueError, RecursionError, AttributeError):  # pragma: no cover - defensive
+        return type(node).__name__
+    text = " ".join(text.split())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+class _Checker:
+    """Walks the function body; raises on the first construct outside the allow-list."""
+
+    def __init__(self, limits: Limits, globals_map: dict[str, str]) -> None:
+        self.limits = limits
+        self.globals = globals_map
+        self.assigned: set[str] = set()
+        self.calls_set_objective = False
+
+    # statements -----------------------------------------------------------------------------
+    def block(self, stmts: list[ast.stmt], loops: int) -> None:
+        for stmt in stmts:
+            self.stmt(stmt, loops)
+
+    def stmt(self, node: ast.stmt, loops: int) -> None:
+        reason = _FORBIDDEN_STMTS.get(type(node))
+        if reason is not None:
+            raise _fail("forbidden", f"{reason} are not allowed in the objective.", node)
+        if isinstance(node, ast.Import | ast.ImportFrom):
+            raise _fail("forbidden", "imports must be at the top of the function.", node)
+        if isinstance(node, ast.Assign):
+            for target in node.targets:
+                self.target(target)
+            self.expr(node.value, loops)
+        elif isinstance(node, ast.AugAssign):
+            if not isinstance(node.op, _BINOPS):
+                raise self._bad_op(node.op, node)
+            self.target(node.target)
+            self.expr(node.value, loops)
+        elif isinstance(node, ast.AnnAssign):
+            if not _simple_annotation(node.annotation):
+                raise _fail("forbidden", "annotations must be plain names (or be left out).", node)
+            self.target(node.target)
+            if node.value is None:
+                raise _fail("forbidden", "annotations without a value are not allowed.", node)
+            self.expr(node.value, loops)
+        elif isinstance(node, ast.For):
+            if loops + 1 > self.limits.max_loop_nesting:
+                raise self._too_deep(node)
+            self.target(node.target)
+            self.expr(node.iter, loops)
+            self.block(node.body, loops + 1)
+            self.block(node.orelse, loops + 1)
+        elif isinstance(node, ast.If):
+            self.expr(node.test, loops)
+            self.block(node.body, loops)
+            self.block(node.orelse, loops)
+        elif isinstance(node, ast.Expr):
+            self.expr_statement(node, loops)
+        elif isinstance(node, ast.Return):
+            if node.value is not None:
+                self.expr(node.value, loops)
+        elif not isinstance(node, _SIMPLE_STMTS):
+            raise _fail("forbidden", f"`{_snippet(node)}` is not an allowed statement.", node)
+
+    def expr_statement(self, node: ast.Expr, loops: int) -> None:
+        value = node.value
+        if isinstance(value, ast.Constant):
+            return
+        if type(value) in _FORBIDDEN_EXPRS:
+            self.expr(value, loops)
+        if not isinstance(value, ast.Call):
+            raise _fail(
+                "forbidden",
+                f"the expression statement `{_snippet(value)}` has no effect; assign it to a "
+                "variable or remove it.",
+                node,
+            )
+        self.expr(value, loops)
+
+    def target(self, node: ast.expr) -> None:
+        if isinstance(node, ast.Name):
+            self.check_target_name(node.id, node)
+        elif isinstance(node, ast.Tuple | ast.List):
+            for elt in node.elts:
+                self.target(elt)
+        elif isinstance(node, ast.Subscript):
+            base = node.value
+            while isinstance(base, ast.Subscript):
+                self.expr(base.slice, 0)
+                base = base.value
+            if not isinstance(base, ast.Name) or base.id in ("self", *self._modules()):
+                raise _fail(
+                    "forbidden",
+                    f"`{_snippet(node)} = ...` writes into something that is not a local "
+                    "list or dict; self.* data is read-only.",
+                    node,
+                )
+            self.expr(node.slice, 0)
+        elif isinstance(node, ast.Attribute):
+            raise _fail(
+                "forbidden",
+                f"attribute writes such as `{_snippet(node)} = ...` are not allowed; use a "
+                "local variable.",
+                node,
+            )
+        elif isinstance(node, ast.Starred):
+            raise _fail("forbidden", "starred assignment targets are not allowed.", node)
+        else:
+            raise _fail("forbidden", f"cannot assign to `{_snippet(node)}`.", node)
+
+    def check_target_name(self, name: str, node: ast.AST) -> None:
+        if name == "self" or name in DANGEROUS or name.startswith("__"):
+            raise _fail("forbidden", f"assigning to `{name}` is not allowed.", node)
+
+    def _modules(self) -> tuple[str, ...]:
+        return tuple(k for k, v in self.globals.items() if v in ("gurobi", "GRB", "math"))
+
+    # expressions ----------------------------------------------------------------------------
+    def expr(self, node: ast.expr, loops: int, comps: int = 0) -> None:
+        reason = _FORBIDDEN_EXPRS.get(type(node))
+        if reason is not None:
+            raise _fail("forbidden", f"{reason} is not allowed in the objective.", node)
+        if isinstance(node, ast.Constant):
+            self.constant(node)
+        elif isinstance(node, ast.Name):
+            self.name(node)
+        elif isinstance(node, ast.Attribute):
+            self.attribute(node, loops, comps)
+        elif isinstance(node, ast.Call):
+            self.call(node, loops, comps)
+        elif isinstance(node, ast.BinOp):
+            if not isinstance(node.op, _BINOPS):
+                raise self._bad_op(node.op, node)
+            self.expr(node.left, loops, comps)
+            self.expr(node.right, loops, comps)
+        elif isinstance(node, ast.UnaryOp):
+            if isinstance(node.op, ast.Invert):
+                raise self._bad_op(node.op, node)
+            self.expr(node.operand, loops, comps)
+        elif isinstance(node, ast.BoolOp):
+            for v in node.values:
+                self.expr(v, loops, comps)
+        elif isinstance(node, ast.Compare):
+            self.expr(node.left, loops, comps)
+            for v in node.comparators:
+                self.expr(v, loops, comps)
+        elif isinstance(node, ast.IfExp):
+            for v in (node.test, node.body, node.orelse):
+                self.expr(v, loops, comps)
+        elif isinstance(node, ast.List | ast.Tuple | ast.Set):
+            for v in node.elts:
+                self.expr(v, loops, comps)
+        elif isinstance(node, ast.Dict):
+            for k in node.keys:
+                if k is None:
+                    raise _fail(
+                        "forbidden", "`**` unpacking in dict literals is not allowed.", node
+                    )
+                self.expr(k, loops, comps)
+            for v in node.values:
+                self.expr(v, loops, comps)
+        elif isinstance(node, ast.ListComp | ast.SetComp | ast.GeneratorExp | ast.DictComp):
+            self.comprehension(node, loops, comps)
+        elif isinstance(node, ast.Subscript):
+            self.expr(node.value, loops, comps)
+            self.expr(node.slice, loops, comps)
+        elif isinstance(node, ast.Slice):
+            for v in (node.lower, node.upper, node.step):
+                if v is not None:
+                    self.expr(v, loops, comps)
+        elif isinstance(node, ast.JoinedStr):
+            self.fstring(node, loops, comps)
+        else:
+            raise _fail(
+                "forbidden", f"`{_snippet(node)}` ({type(node).__name__}) is not allowed.", node
+            )
+
+    def constant(self, node: ast.Constant) -> None:
+        value = node.value
+        if isinstance(value, bytes):
+            raise _fail("forbidden", "bytes literals are not allowed.", node)
+        if isinstance(value, complex):
+            raise _fail("type", "complex numbers are not allowed in an objective.", node)
+        if value is Ellipsis:
+            raise _fail("forbidden", "`...` placeholders are not allowed; write real code.", node)
+
+    def name(self, node: ast.Name) -> None:
+        name = node.id
+        if name in DANGEROUS or name.startswith("__"):
+            raise _fail("forbidden", f"`{name}` is not available in the objective.", node)
+        if name == FUNCTION_NAME:
+            raise _fail(
+                "forbidden", f"`{FUNCTION_NAME}` must not call itself (no recursion).", node
+            )
+        if name in self.assigned:
+            return
+        kind = self.globals.get(name)
+        if kind is None:
+            raise _fail("unknown_name", _unknown_name_message(name), node)
+        if kind in ("self", "gurobi", "GRB", "math"):
+            raise _fail(
+                "forbidden",
+                f"`{name}` may only be used as `{name}.<attribute>` (for example "
+                f"{_example(kind)}).",
+                node,
+            )
+
+    def attribute(self, node: ast.Attribute, loops: int, comps: int) -> None:
+        attr = node.attr
+        if attr.startswith("_"):
+            raise _fail(
+                "forbidden", f"the private/dunder attribute `.{attr}` is not allowed.", node
+            )
+        if attr == "format":
+            raise _fail("forbidden", "string formatting with `.format` is not allowed.", node)
+        if attr == FUNCTION_NAME:
+            raise _fail(
+                "forbidden", f"`{FUNCTION_NAME}` must not call itself (no recursion).", node
+            )
+        root = node.value
+        kind = self._module_kind(root)
+        if kind == "self":
+            if attr not in SELF_ATTRS:
+                raise _fail(
+                    "unknown_name",
+                    f"`self.{attr}` does not exist; the model exposes "
+                    + ", ".join(f"self.{a}" for a in SELF_ATTRS)
+                    + ".",
+                    node,
+                )
+            return
+        if kind == "gurobi":
+            if attr not in GUROBI_ATTRS:
+                raise _fail(
+                    "unknown_name",
+                    f"`{_snippet(node)}` is not available; use gb.quicksum, gb.max_, gb.min_, "
+                    "gb.abs_ and gb.GRB.MINIMIZE.",
+                    node,
+                )
+            return
+        if kind == "GRB":
+            if attr not in GRB_ATTRS:
+                raise _fail(
+                    "unknown_name",
+                    f"`{_snippet(node)}` is not available; use gb.GRB.MINIMIZE.",
+                    node,
+                )
+            return
+        if kind == "math":
+            if attr not in MATH_FUNCS + MATH_CONSTS:
+                raise _fail(
+                    "unknown_name",
+                    f"`math.{attr}` is not available; allowed: "
+                    + ", ".join(MATH_FUNCS + MATH_CONSTS)
+                    + ".",
+                    node,
+                )
+            return
+        if (
+            isinstance(root, ast.Attribute)
+            and self._module_kind(root.value) == "self"
+            and root.attr == "model"
+        ):
+            if attr not in MODEL_METHODS:
+                raise _fail(
+                    "forbidden",
+                    f"`self.model.{attr}` is not allowed; only "
+                    "self.model.setObjective(objective, gb.GRB.MINIMIZE) may be called "
+                    "(constraints are the solver's job).",
+                    node,
+                )
+            return
+        allowed = TAXI_FIELDS + PASSENGER_FIELDS + METHODS
+        if attr not in allowed:
+            raise _fail(
+                "forbidden",
+                f"the attribute `.{attr}` in `{_snippet(node)}` is not available; allowed "
+                "attributes: " + ", ".join(dict.fromkeys(allowed)) + ".",
+                node,
+            )
+        self.expr(root, loops, comps)
+
+    def _module_kind(self, node: ast.expr) -> str | None:
+        if isinstance(node, ast.Name) and node.id not in self.assigned:
+            kind = self.globals.get(node.id)
+            if kind in ("self", "gurobi", "GRB", "math"):
+                return kind
+        if (
+            isinstance(node, ast.Attribute)
+            and node.attr == "GRB"
+            and self._module_kind(node.value) == "gurobi"
+        ):
+            return "GRB"
+        return None
+
+    def call(self, node: ast.Call, loops: int, comps: int) -> None:
+        func = node.func
+        if not isinstance(func, ast.Name | ast.Attribute):
+            raise _fail(
+                "forbidden",
+                f"only named functions may be called, not `{_snippet(func)}`.",
+                node,
+            )
+        callee = func.id if isinstance(func, ast.Name) else func.attr
+        if isinstance(func, ast.Name) and func.id not in self.assigned:
+            callee = self.globals.get(func.id, func.id).rsplit(".", 1)[-1]
+        for arg in node.args:
+            if isinstance(arg, ast.Starred):
+                raise _fail("forbidden", "starred arguments (`*args`) are not allowed.", node)
+        for kw in node.keywords:
+            if kw.arg is None:
+                raise _fail("forbidden", "`**kwargs` arguments are not allowed.", node)
+            if kw.arg not in KEYWORDS.get(callee, frozenset()):
+                raise _fail(
+                    "forbidden",
+                    f"the keyword argument `{kw.arg}=` of `{callee}` is not allowed"
+                    + (" (`key=` would need a lambda)" if kw.arg == "key" else "")
+                    + ".",
+                    node,
+                )
+        self.expr(func, loops, comps)
+        if (
+            isinstance(func, ast.Attribute)
+            and func.attr == "setObjective"
+            and isinstance(func.value, ast.Attribute)
+            and self._module_kind(func.value.value) == "self"
+        ):
+            self.calls_set_objective = True
+        for arg in node.args:
+            self.expr(arg, loops, comps)
+        for kw in node.keywords:
+            self.expr(kw.value, loops, comps)
+
+    def comprehension(
+        self,
+        node: ast.ListComp | ast.SetComp | ast.GeneratorExp | ast.DictComp,
+        loops: int,
+        comps: int,
+    ) -> None:
+        if comps + 1 > self.limits.max_comprehension_nesting:
+            raise _fail(
+                "too_large",
+                f"comprehensions are nested more than {self.limits.max_comprehension_nesting} "
+                "deep; use for loops or intermediate lists.",
+                node,
+            )
+        depth = loops
+        for gen in node.generators:
+            if gen.is_async:
+                raise _fail("forbidden", "async comprehensions are not allowed.", node)
+            depth += 1
+            if depth > self.limits.max_loop_nesting:
+                raise self._too_deep(node)
+            self.target(gen.target)
+            self.expr(gen.iter, depth - 1, comps + 1)
+            for cond in gen.ifs:
+                self.expr(cond, depth, comps + 1)
+        if isinstance(node, ast.DictComp):
+            self.expr(node.key, depth, comps + 1)
+            self.expr(node.value, depth, comps + 1)
+        else:
+            self.expr(node.elt, depth, comps + 1)
+
+    def fstring(self, node: ast.JoinedStr, loops: int, comps: int) -> None:
+        for part in node.values:
+            if isinstance(part, ast.Constant):
+                continue
+            if not isinstance(part, ast.FormattedValue):
+                raise _fail("forbidden", "unsupported f-string part.", node)
+            if part.conversion != -1:
+                raise _fail("forbidden", "f-string conversions (!r, !s, !a) are not allowed.", node)
+            if any(isinstance(n, ast.Attribute | ast.Call) for n in ast.walk(part.value)):
+                raise _fail(
+                    "forbidden",
+                    "f-strings may only format plain variables (no attributes or calls).",
+                    node,
+                )
+            spec = part.format_spec
+            if spec is not None:
+                if not (
+                    isinstance(spec, ast.JoinedStr)
+                    and all(isinstance(v, ast.Constant) for v in spec.values)
+                ):
+                    raise _fail("forbidden", "nested f-string format specs are not allowed.", node)
+                text = "".join(str(v.value) for v in spec.values)  # type: ignore[attr-defined]
+                widths = [int(d) for d in re.findall(r"\d+", text)]
+                if not _SPEC.match(text) or any(w > 100 for w in widths):
+                    raise _fail("forbidden", f"the format spec `{text}` is not allowed.", node)
+            self.expr(part.value, loops, comps)
+
+    def _bad_op(self, op: ast.AST, node: ast.AST) -> ObjectiveCodeError:
+        return _fail(
+            "forbidden",
+            f"the operator {type(op).__name__} is not allowed; use + - * / // % ** only.",
+            node,
+        )
+
+    def _too_deep(self, node: ast.AST) -> ObjectiveCodeError:
+        return _fail(
+            "too_large",
+            f"loops are nested more than {self.limits.max_loop_nesting} deep.",
+            node,
+        )
+
+
+def _example(kind: str) -> str:
+    return {
+        "self": "self.y[v, p]",
+        "gurobi": "gb.quicksum(...)",
+        "GRB": "GRB.MINIMIZE",
+        "math": "math.sqrt(x)",
+    }[kind]
+
+
+def allowed_names() -> tuple[str, ...]:
+    """Every free name an objective may use (besides its own local variables)."""
+    return ("self", "gb", "gp", "GRB", "math", *BUILTINS)
+
+
+def _unknown_name_message(name: str) -> str:
+    return (
+        f"the name `{name}` is not defined. Allowed names: {', '.join(allowed_names())} and the "
+        "function's own local variables (loop over self.taxi.keys() / self.passenger.keys() for "
+        "taxi and passenger ids)."
+    )
