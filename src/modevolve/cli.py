@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import shutil
 import json
 import logging
 from collections.abc import Callable
@@ -16,6 +17,7 @@ from rich.table import Table
 
 from modevolve.cities import BUILTIN_CITIES, load_city
 from modevolve.cli_data import data_app
+from modevolve.cli_evolve import evolve_cmd, report_cmd
 from modevolve.cli_llm import llm_app
 from modevolve.cli_objective import objective_app
 from modevolve.cli_prompt import prompt_app
@@ -255,16 +257,19 @@ def print_result(m: dict[str, Any], title: str | None = None) -> None:
 
 @app.command("demo")
 @friendly
-def demo() -> None:
-    """The main job on the built-in defaults: the released S2 instance of both cities."""
-    rows = []
-    for city in ("nyc", "chicago"):
-        sc = resolve_scenario(city, "S2")
-        result = simulate(sc, make_planner("greedy"), semantics="paper")
-        print_result(result.metrics)
-        rows.append(result.metrics)
-    console.print(json.dumps({m["city"]: round(m["mean_wait_min"], 3) for m in rows}))
+def demo(
+    run_dir: Annotated[Path, typer.Option(help="Run directory.")] = Path("runs/demo"),
+) -> None:
+    """The main job on the built-in defaults: the paper's evolution (population 5, 10 iterations)
+    with the offline proposer (no LLM) on NYC S2, then its comparison table."""
+    if (run_dir / "config.json").exists():
+        shutil.rmtree(run_dir)
+    evolve_cmd(proposer="offline", run_dir=run_dir, json_out=run_dir / "summary_cli.json")
+    report_cmd(run_dir)
 
+
+app.command("evolve")(friendly(evolve_cmd))
+app.command("report")(friendly(report_cmd))
 
 if __name__ == "__main__":
     app()

@@ -13,6 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
+from modevolve.dispatch.assignment import Objective
+from modevolve.dispatch.objectives import manual_objective
 from modevolve.dispatch.problem import AssignmentProblem
 from modevolve.errors import ModevolveError
 from modevolve.objective_code import (
@@ -78,18 +80,29 @@ class CodeObjective:
             self.on_build(built, None)
 
 
+FALLBACK_MARKER = "# modevolve: this step fell back to the default objective"
+
+
 class StepwiseObjective:
     """One objective file per decision step (`step_000.txt`, ...), as an evolution's best
-    individual writes them; a step without its own file uses the latest earlier one."""
+        individual writes them; a step without its own file uses the latest earlier one. A file that
+    starts with `FALLBACK_MARKER` stands for the manual default objective (what the step used)."""
 
     def __init__(self, folder: str | Path) -> None:
         self.folder = Path(folder)
         files = sorted(self.folder.glob("step_*.txt"))
         if not files:
             raise ModevolveError(f"{self.folder}: no step_*.txt objective files")
-        self.by_step = {int(f.stem.split("_")[1]): CodeObjective.from_file(f) for f in files}
+        self.by_step = {int(f.stem.split("_")[1]): _step_objective(f) for f in files}
         self.name = f"stepwise:{self.folder.name}"
 
-    def __call__(self, state: PlanningState, problem: AssignmentProblem) -> CodeObjective:
+    def __call__(self, state: PlanningState, problem: AssignmentProblem) -> Objective:
         earlier = [k for k in self.by_step if k <= state.step]
         return self.by_step[max(earlier) if earlier else min(self.by_step)]
+
+
+def _step_objective(path: Path) -> Objective:
+    text = path.read_text(encoding="utf-8")
+    if text.startswith(FALLBACK_MARKER):
+        return manual_objective("default")
+    return CodeObjective.from_file(path)

@@ -1,0 +1,120 @@
+"""Individuals of the prompt population: per step the operator, parent, prompt, answer, verdict and
+objective used, plus the run's fitness (total passenger wait in seconds; lower is better)."""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+
+@dataclass(frozen=True)
+class StepRecord:
+    """One decision step of an individual's simulation."""
+
+    step: int
+    time: int
+    operator: str
+    parent: int | None
+    queried: bool
+    prompt_blocks: tuple[str, ...] = ()
+    messages: tuple[dict[str, str], ...] = ()
+    answer: str = ""
+    proposer: str = ""
+    ok: bool = False
+    error_kind: str | None = None
+    message: str = ""
+    objective_code: str | None = None
+    description: str = ""
+    fallback: bool = True
+    prompt_tokens: int = 0
+    completion_tokens: int = 0
+    latency_s: float = 0.0
+    cached: bool = False
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> StepRecord:
+        d = dict(d)
+        d["prompt_blocks"] = tuple(d.get("prompt_blocks", ()))
+        d["messages"] = tuple(d.get("messages", ()))
+        return cls(**d)
+
+
+@dataclass(frozen=True)
+class Individual:
+    """An evaluated individual. `fitness` is None when its run failed (it then ranks last)."""
+
+    id: int
+    generation: int
+    fitness: float | None
+    mean_wait_min: float | None
+    steps: tuple[StepRecord, ...]
+    error: str | None = None
+    wall_s: float = 0.0
+    waits: tuple[int, ...] = field(default=(), repr=False)
+
+    def sort_key(self) -> tuple[int, float, int]:
+        return (0, self.fitness, self.id) if self.fitness is not None else (1, 0.0, self.id)
+
+    @property
+    def n_queries(self) -> int:
+        return sum(s.queried for s in self.steps)
+
+    @property
+    def n_errors(self) -> int:
+        return sum(s.queried and not s.ok for s in self.steps)
+
+    @property
+    def tokens(self) -> int:
+        return sum(s.prompt_tokens + s.completion_tokens for s in self.steps)
+
+    def objective_at(self, step: int) -> tuple[str, str] | None:
+        """TokenSelect: the valid objective (code, description) used at `step`, else the nearest
+        valid one at an earlier step, else at a later one; None if every step fell back."""
+        valid = [s for s in self.steps if s.ok and s.objective_code]
+        if not valid:
+            return None
+        before = [s for s in valid if s.step <= step]
+        s = before[-1] if before else valid[0]
+        return s.objective_code or "", s.description
+
+    def slim(self) -> Individual:
+        """What a child needs of its parent (TokenSelect): per-step objectives and fitness."""
+        steps = tuple(
+            StepRecord(
+                s.step,
+                s.time,
+                s.operator,
+                s.parent,
+                s.queried,
+                ok=s.ok,
+                objective_code=s.objective_code,
+                description=s.description,
+                fallback=s.fallback,
+            )
+            for s in self.steps
+        )
+        return replace(self, steps=steps, waits=())
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> Individual:
+        d = dict(d)
+        d["steps"] = tuple(StepRecord.from_dict(s) for s in d.get("steps", ()))
+        d["waits"] = tuple(d.get("waits", ()))
+        return cls(**d)
+
+
+def write_json_atomic(path: Path, data: Any) -> None:
+    """Write JSON so that a killed process leaves either the old file or the new one."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    with tmp.open("w", encoding="utf-8") as fh:
+        json.dump(data, fh, indent=1, default=str)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)

@@ -1,0 +1,60 @@
+"""Settings of the harmony search over prompts, with the paper's defaults (Sec. 3.3, Sec. 4.1)."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from modevolve.errors import ModevolveError
+from modevolve.prompts import COMPOSITIONS, DEFAULT_COMPOSITION
+
+
+class EvolveSettings(BaseModel):
+    """Population N, iterations, HMCR, PAR (Alg. "Generate New Individual"), loop and seeds.
+
+    `par_selects`: the paper's text draws lambda ~ Bernoulli(PAR) and uses W2 when lambda = 1
+    (so PAR is the probability of W2, the default here); the authors' code does the opposite.
+    Set `par_selects="W3"` for the code's behaviour.
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    population: int = Field(5, ge=1, le=1000)
+    iterations: int = Field(10, ge=0, le=10_000)
+    hmcr: float = Field(0.9, ge=0.0, le=1.0)
+    par: float = Field(0.5, ge=0.0, le=1.0)
+    par_selects: Literal["W2", "W3"] = "W2"
+    temperature: float = Field(0.9, ge=0.0, le=2.0)
+    composition: str = DEFAULT_COMPOSITION
+    loop: Literal["closed", "open"] = "closed"
+    query_interval: int = Field(300, ge=1)
+    seed: int = Field(0, ge=0)
+    semantics: Literal["paper", "online"] = "paper"
+    interval: int | None = Field(None, ge=1)
+    workers: int = Field(0, ge=0, description="0: one per CPU core (threads for an LLM)")
+    selection: Literal["rank", "tournament"] = "rank"
+
+    def model_post_init(self, _: Any) -> None:
+        if self.composition not in COMPOSITIONS:
+            raise ValueError(f"composition must be one of {COMPOSITIONS}, got {self.composition!r}")
+
+
+def load_evolve_settings(path: str | Path | None = None, **overrides: Any) -> EvolveSettings:
+    """Settings from an `[evolve]` TOML table (if given) overridden by explicit values."""
+    data: dict[str, Any] = {}
+    if path is not None:
+        p = Path(path)
+        try:
+            data = dict(tomllib.loads(p.read_text(encoding="utf-8")).get("evolve", {}))
+        except (OSError, tomllib.TOMLDecodeError) as e:
+            raise ModevolveError(f"{p}: cannot read evolve settings ({e})") from None
+    data.update({k: v for k, v in overrides.items() if v is not None})
+    try:
+        return EvolveSettings(**data)
+    except ValidationError as e:
+        first = e.errors()[0]
+        where = ".".join(str(x) for x in first["loc"]) or "settings"
+        raise ModevolveError(f"evolve setting {where}: {first['msg']}") from None

@@ -1,0 +1,50 @@
+"""Build a proposer from a name: `offline` (the default without an endpoint), `llm`, `replay`."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from modevolve.errors import ModevolveError
+from modevolve.proposers.base import Proposer
+from modevolve.proposers.llm import LLMProposer
+from modevolve.proposers.offline import OfflineProposer
+from modevolve.proposers.replay import RecordedProposer
+
+PROPOSERS = ("offline", "llm", "replay", "auto")
+
+
+def make_proposer(
+    kind: str = "auto",
+    *,
+    seed: int = 0,
+    replay: str | Path | None = None,
+    llm_config: str | Path | None = None,
+    llm_overrides: dict[str, Any] | None = None,
+    cache_dir: str | Path | None = None,
+) -> Proposer:
+    """`auto` is `llm` when an endpoint is configured (flags, env or config), else `offline`."""
+    if kind not in PROPOSERS:
+        raise ModevolveError(f"unknown proposer {kind!r}; choose one of {', '.join(PROPOSERS)}")
+    if kind == "replay":
+        if replay is None:
+            raise ModevolveError("--proposer replay needs --replay FILES_OR_FOLDER")
+        return RecordedProposer(replay)
+    if kind == "offline":
+        return OfflineProposer(seed)
+    from modevolve.llm import LLMCache, LLMClient, load_settings
+
+    overrides = {k: v for k, v in (llm_overrides or {}).items() if v is not None}
+    if cache_dir is not None and "cache_dir" not in overrides:
+        overrides["cache_dir"] = str(cache_dir)
+    settings = load_settings(config_file=llm_config, overrides=overrides)
+    if not settings.configured():
+        if kind == "auto":
+            return OfflineProposer(seed)
+        raise ModevolveError(
+            "--proposer llm: no endpoint configured; set MODEVOLVE_LLM_BASE_URL and "
+            "MODEVOLVE_LLM_MODEL (or --base-url/--model, or an [llm] table); "
+            "see `modevolve llm ping`"
+        )
+    cache = LLMCache(settings.cache_dir) if settings.cache_dir else None
+    return LLMProposer(LLMClient(settings, cache))
