@@ -501,7 +501,7 @@ class Lowering:
                 f"[{L}, {U}]); give continuous variables finite bounds."
             )
         w = self.new_col(min(0.0, L), max(0.0, U), False)
-        if s > 5:  # MUT
+        if s >= 0:  # w >= b * e
             self.rows.add(_merge({w: 1.0}, ed, -1.0, {b: -U}), ek - U, INF)
             self.rows.add(_merge({w: 1.0}, {b: -L}), 0.0, INF)
         if s <= 0:  # w <= b * e

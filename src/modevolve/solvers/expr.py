@@ -1,10 +1,11 @@
 """Expression IR for objectives: Python arithmetic on variables builds terms a MILP can represent.
 
 Objective code (hand-written, or LLM-written and run by our interpreter) uses gurobipy-like calls
-(`quicksum`, `max_`, `min_`, `abs_`, `*`, `**2`) on these objects.  Everything is immutable:
-`a + b` and `c * a` are O(1) lazy nodes that are flattened (iteratively, DAG-aware) the first time
-the result is inspected, so building a sum of n terms with `quicksum`, builtin `sum` or a `+=` loop
-costs O(n) and no operation mutates an expression another one refers to.
+(`quicksum`, `max_`, `min_`, `abs_`, `*`, `**2`) on these objects.  Expressions are immutable
+values: `a + b` and `c * a` are O(1) lazy nodes, flattened (iteratively, DAG-aware) the first time
+the result is inspected.  A chain `((a + b) + c) + ...` appends to one list shared by the chain's
+nodes, each node seeing only its own prefix, so builtin `sum`, `+=` loops and `quicksum` are all
+O(n) and no operation changes the value of an expression another one refers to.
 
 Operations that have no exact MILP form raise `NonlinearExpressionError` at the line that wrote
 them, with a message that tells the author (often an LLM) what to write instead.
@@ -15,6 +16,7 @@ from __future__ import annotations
 import numbers
 from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass
+from itertools import islice
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -95,6 +97,8 @@ def _num(x: Any) -> float | None:
     t = type(x)
     if t is float or t is int or t is bool:
         return float(x)
+    if isinstance(x, Expr):
+        return None
     if isinstance(x, (np.floating, np.integer, np.bool_)):
         return float(x)
     if isinstance(x, numbers.Real):
@@ -102,6 +106,9 @@ def _num(x: Any) -> float | None:
     if isinstance(x, np.ndarray) and x.ndim == 0 and np.issubdtype(x.dtype, np.number):
         return float(x)
     return None
+
+
+_new = object.__new__
 
 
 def _sgn(c: float) -> int:
@@ -283,26 +290,31 @@ class Var(Expr):
     def __mul__(self, other: Any) -> Any:  # hot path of `y[v, p] * cost`
         t = type(other)
         if t is float or t is int:
-            return LinExpr._from_dict({self.index: float(other)}, 0.0, self._model, self._nb)
+            e = _new(LinExpr)
+            e._coefs, e._const, e._model = {self.index: float(other)}, 0.0, self._model
+            e._nb, e._parts, e._n, e._arr = self._nb, None, 0, None
+            return e
         return _mul(self, other)
 
     __rmul__ = __mul__
 
 
 class _Sum(Expr):
-    """A weighted sum: lazy (`_parts`: tuple of (scale, Expr)) or flat (`_coefs` + `_const`)."""
+    """A weighted sum: lazy (the first `_n` (scale, Expr) items of the shared list `_parts`,
+    plus `_const`) or flat (`_coefs` + `_const`)."""
 
-    __slots__ = ("_arr", "_coefs", "_const", "_model", "_nb", "_parts")
+    __slots__ = ("_arr", "_coefs", "_const", "_model", "_n", "_nb", "_parts")
 
     _coefs: dict[int, float] | None
-    _parts: tuple[tuple[float, Expr], ...] | None
+    _parts: list[tuple[float, Expr]] | None
 
     @classmethod
     def _lazy(
-        cls, parts: tuple[tuple[float, Expr], ...], const: float, model: Model | None, nb: int
+        cls, parts: list[tuple[float, Expr]], n: int, const: float, model: Model | None, nb: int
     ) -> Any:
-        e = cls.__new__(cls)
-        e._parts, e._coefs, e._const, e._model, e._nb, e._arr = parts, None, const, model, nb, None
+        e = _new(cls)
+        e._parts, e._n, e._coefs, e._const, e._model, e._nb = parts, n, None, const, model, nb
+        e._arr = None
         if cls is NonlinearExpr:
             e._nodes = None
         return e
@@ -363,14 +375,15 @@ class LinExpr(_Sum):
             self._coefs, self._const, self._model, self._nb = {s.index: 1.0}, 0.0, s._model, s._nb
         else:
             self._coefs, self._const, self._model, self._nb = {}, float(s), None, 0
-        self._parts, self._arr = None, None
+        self._parts, self._n, self._arr = None, 0, None
 
     @classmethod
     def _from_dict(
         cls, coefs: dict[int, float], const: float, model: Model | None, nb: int
     ) -> LinExpr:
-        e = cls.__new__(cls)
+        e = _new(cls)
         e._coefs, e._const, e._model, e._nb, e._parts, e._arr = coefs, const, model, nb, None, None
+        e._n = 0
         return e
 
     def _constant_value(self) -> float | None:
@@ -495,21 +508,36 @@ def _scale(a: Expr, c: float) -> Expr:
     if c == 1.0:
         return a
     cls = LinExpr if a._is_linear else NonlinearExpr
-    return cls._lazy(((c, a),), 0.0, a._model, a._nb)
+    return cls._lazy([(c, a)], 1, 0.0, a._model, a._nb)
 
 
 def _add(a: Expr, b: Any, sb: float) -> Any:
+    """a + sb * b in O(1): extends a's part list when a is the newest node using it."""
+    if isinstance(b, Expr):
+        ma, mb = a._model, b._model
+        model = ma if (mb is None or mb is ma) else _join_models(ma, mb)
+        cls = LinExpr if (a._is_linear and b._is_linear) else NonlinearExpr
+        nb = a._nb if a._nb >= b._nb else b._nb
+        e = _new(cls)
+        parts = a._parts if isinstance(a, _Sum) else None
+        if parts is not None and len(parts) == a._n:
+            parts.append((sb, b))  # invisible to a and to older nodes: they read a prefix
+            e._parts, e._n, e._const = parts, a._n + 1, a._const
+        else:
+            e._parts, e._n, e._const = [(1.0, a), (sb, b)], 2, 0.0
+        e._coefs, e._model, e._nb, e._arr = None, model, nb, None
+        if cls is NonlinearExpr:
+            e._nodes = None
+        return e
     c = _num(b)
-    if c is not None:
-        if c == 0.0:
-            return a
-        cls = LinExpr if a._is_linear else NonlinearExpr
-        return cls._lazy(((1.0, a),), sb * c, a._model, a._nb)
-    if not isinstance(b, Expr):
+    if c is None:
         return NotImplemented
-    model = _join_model(a, b)
-    cls = LinExpr if (a._is_linear and b._is_linear) else NonlinearExpr
-    return cls._lazy(((1.0, a), (sb, b)), 0.0, model, max(a._nb, b._nb))
+    if c == 0.0:
+        return a
+    cls = LinExpr if a._is_linear else NonlinearExpr
+    if isinstance(a, _Sum) and a._parts is not None:
+        return cls._lazy(a._parts, a._n, a._const + sb * c, a._model, a._nb)
+    return cls._lazy([(1.0, a)], 1, sb * c, a._model, a._nb)
 
 
 def _mul(a: Expr, b: Any) -> Any:
@@ -577,49 +605,44 @@ def _materialize(root: _Sum) -> None:
         visited.add(key)
         stack.append((node, True))
         assert node._parts is not None
-        for _, ch in node._parts:
+        for _, ch in islice(node._parts, node._n):
             if isinstance(ch, _Sum) and ch._parts is not None and id(ch) not in visited:
                 stack.append((ch, False))
     mult: dict[int, float] = {id(root): 1.0}
     coefs: dict[int, float] = {}
-    leaves: dict[int, list[Any]] = {}
     nodes: dict[int, list[Any]] = {}
     const = 0.0
     for node in reversed(order):  # parents before children
         m = mult.pop(id(node))
         const += m * node._const
         assert node._parts is not None
-        for t, ch in node._parts:
+        for t, ch in islice(node._parts, node._n):
             f = m * t
             if type(ch) is Var:
                 i = ch.index
                 coefs[i] = coefs.get(i, 0.0) + f
             elif isinstance(ch, _Sum):
-                k = id(ch)
                 if ch._parts is not None:
+                    k = id(ch)
                     mult[k] = mult.get(k, 0.0) + f
-                elif k in leaves:
-                    leaves[k][1] += f
-                else:
-                    leaves[k] = [ch, f]
+                    continue
+                for i, c in ch._coefs.items():  # a flat sum: merge it here
+                    coefs[i] = coefs.get(i, 0.0) + f * c
+                const += f * ch._const
+                if type(ch) is NonlinearExpr:
+                    for c, nd in ch._nodes:
+                        k = id(nd)
+                        if k in nodes:
+                            nodes[k][1] += f * c
+                        else:
+                            nodes[k] = [nd, f * c]
             else:
                 k = id(ch)
                 if k in nodes:
                     nodes[k][1] += f
                 else:
                     nodes[k] = [ch, f]
-    for ch, f in leaves.values():
-        for i, c in ch._coefs.items():
-            coefs[i] = coefs.get(i, 0.0) + f * c
-        const += f * ch._const
-        if type(ch) is NonlinearExpr:
-            for c, nd in ch._nodes:
-                k = id(nd)
-                if k in nodes:
-                    nodes[k][1] += f * c
-                else:
-                    nodes[k] = [nd, f * c]
-    root._coefs, root._const, root._parts = coefs, const, None
+    root._coefs, root._const, root._parts, root._n = coefs, const, None, 0
     if type(root) is NonlinearExpr:
         root._nodes = tuple((f, nd) for nd, f in nodes.values())
 
@@ -695,7 +718,7 @@ def quicksum(terms: Iterable[Any]) -> Any:
     lin = LinExpr._from_dict(coefs, float(const), model, nb)
     if not extra:
         return lin
-    return NonlinearExpr._lazy(((1.0, lin), *extra), 0.0, model, nb)
+    return NonlinearExpr._lazy([(1.0, lin), *extra], 1 + len(extra), 0.0, model, nb)
 
 
 def _collect(args: tuple[Any, ...], constant: Any) -> list[Any]:
@@ -772,10 +795,10 @@ def evaluate(expr: Any, values: Any) -> float:
     if not isinstance(expr, Expr):
         raise TypeError(f"not an expression: {type(expr).__name__}")
     vals = np.asarray(values, dtype=np.float64)
-    return float(_eval(expr, vals, {}))
+    return float(_value_of(expr, vals, {}))
 
 
-def _eval(e: Any, vals: np.ndarray, memo: dict[int, float]) -> float:
+def _value_of(e: Any, vals: np.ndarray, memo: dict[int, float]) -> float:
     c = _num(e)
     if c is not None:
         return c
@@ -788,20 +811,20 @@ def _eval(e: Any, vals: np.ndarray, memo: dict[int, float]) -> float:
         if t is NonlinearExpr:
             for k, nd in e._nodes:
                 if k != 0.0:
-                    v += k * _eval(nd, vals, memo)
+                    v += k * _value_of(nd, vals, memo)
         return v
     key = id(e)
     if key in memo:
         return memo[key]
     if t is ProductExpr:
-        v = _eval(e.factors[0], vals, memo) * _eval(e.factors[1], vals, memo)
+        v = _value_of(e.factors[0], vals, memo) * _value_of(e.factors[1], vals, memo)
     elif t is SquareExpr:
-        b = _eval(e.base, vals, memo)
+        b = _value_of(e.base, vals, memo)
         v = b * b
     elif t is AbsExpr:
-        v = abs(_eval(e.arg, vals, memo))
+        v = abs(_value_of(e.arg, vals, memo))
     elif t is MaxExpr or t is MinExpr:
-        xs = [_eval(a, vals, memo) for a in e.args]
+        xs = [_value_of(a, vals, memo) for a in e.args]
         if e.constant is not None:
             xs.append(e.constant)
         v = max(xs) if t is MaxExpr else min(xs)

@@ -30,7 +30,9 @@ def _highspy() -> Any:
 
 
 def _new_highs(highspy: Any) -> Any:
-    """A Highs instance; the first one per process prints a banner to fd 1, which we discard."""
+    """A Highs instance.  The first one per process prints a banner to fd 1 before any option
+    can be set; we point fd 1 at /dev/null for that one constructor call (output of other threads
+    during that millisecond is lost too)."""
     if _state["banner_done"]:
         return highspy.Highs()
     with _LOCK:
@@ -130,6 +132,7 @@ class HighsBackend:
                 if ms == highspy.HighsModelStatus.kInfeasible:  # relaxation infeasible
                     solve_s = time.perf_counter() - t1
                     return _result(h, highspy, cm, ms, True, t0, build_s, solve_s, self.name)
+                h.clearSolver()  # HiGHS would take the fractional LP point as a (buggy) MIP start
                 _set(h, highspy, "presolve", "choose")
                 _set(h, highspy, "solver", "choose")
                 if time_limit is not None:
@@ -154,7 +157,9 @@ class HighsBackend:
 
 
 def _run(h: Any, highspy: Any, threads: int | None) -> None:
-    with _LOCK:  # HiGHS' global scheduler must be rebuilt to change the thread count
+    """h.run(); a new `threads` value rebuilds HiGHS' process-wide scheduler, so do not change
+    it while another thread of this process is inside a HiGHS solve."""
+    with _LOCK:
         if threads is not None and _state["threads"] not in (None, threads):
             highspy.Highs.resetGlobalScheduler(True)
         if threads is not None or _state["threads"] is None:
@@ -229,10 +234,12 @@ def _result(
         msg = "optimal (integral LP relaxation)"
     values = objective = bound = gap = None
     if has_sol:
-        values = _col_values(h)[: cm.n_orig]
+        x = _col_values(h)
+        # the objective of exactly the point returned (HiGHS' own value can lag after presolve)
+        objective = sign * (float(cm.col_cost @ x) + cm.offset)
+        values = x[: cm.n_orig]
         ints = cm.integer[: cm.n_orig]
         values[ints] = np.rint(values[ints]) + 0.0  # + 0.0 turns -0.0 into 0.0
-        objective = sign * float(info.objective_function_value)
         gap = float(info.mip_gap) if is_mip else 0.0
         bound = sign * float(info.mip_dual_bound) if is_mip else objective
         if status is SolveStatus.TIME_LIMIT_FEASIBLE and math.isfinite(gap):
