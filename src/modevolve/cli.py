@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import functools
-import shutil
 import json
 import logging
+import shutil
 from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated, Any, TypeVar
