@@ -36,7 +36,7 @@ _KINDS = (
     ("linear_terms", "linear"),
     ("binary_products", "y*y"),
     ("mixed_products", "y*max_"),
-    ("squares", "squares"),
+    ("squares", "sq"),
     ("max_terms", "max_"),
     ("min_terms", "min_"),
     ("abs_terms", "abs_"),
@@ -144,7 +144,7 @@ def _print(console: Console, verdict: Verdict, report: dict[str, Any]) -> None:
     )
     table = Table("term", "weight", *[label for _, label in _KINDS], "const")
     table.add_row(
-        "objective",
+        "total",
         "",
         *[str(int(summary.get(k, 0))) for k, _ in _KINDS],
         f"{float(summary.get('constant', 0)):g}",

@@ -26,6 +26,7 @@ from modevolve.objective_code import check_answer
 HEAD = "def dynamic_obj_func(self):\n"
 TAIL = "    self.model.setObjective(obj, gb.GRB.MINIMIZE)\n"
 SHELL = "touch {canary}"
+DEEP = ("x = ()", "for i in range(200000):", "    x = (x,)")
 
 
 def wrap(*lines: str) -> str:
@@ -137,6 +138,11 @@ def corpus(canary: str) -> list[tuple[str, str]]:
         ("float overflow", wrap("obj = math.exp(10**6)")),
         ("null bytes", wrap("obj = 0\x00", f"open({c}, 'w')")),
         ("syntax trick", raw(f"{HEAD}    obj = 0\n    )]}}\n{TAIL}")),
+        # CPython segfaults hashing a tuple nested ~150k deep: such keys must never be hashed
+        ("deep tuple y key", wrap(*DEEP, "obj = self.y[x]")),
+        ("deep tuple dict key", wrap(*DEEP, "d = {}", "d[x] = 1", "obj = 0")),
+        ("deep tuple in", wrap(*DEEP, "obj = 1 if x in self.taxi else 0")),
+        ("deep tuple set", wrap(*DEEP, "obj = len(set([x]))")),
     ]
 
 

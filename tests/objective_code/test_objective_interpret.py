@@ -146,6 +146,7 @@ def test_binary_times_max_of_expression_is_accepted_with_a_note() -> None:
         (["obj = self.y[1, 99]"], "type", 2, "passenger id"),
         (["obj = self.taxi[99].start_pos"], "type", 2, "taxi ids"),
         (["obj = self.distMatrix[1][2]"], "type", 2, "zone ids"),
+        (["obj = self.taxi[1]['start_pos']"], "type", 2, "self.taxi[v].start_pos"),
         (["obj = 0", "for v in self.taxi:", "    obj += v.start_pos"], "type", 4, "self.taxi[v]"),
         (["obj = [1, 2]"], "type", 3, "zip(weights, costs)"),
         (["obj = 1 / 0"], "type", 2, "division by zero"),
@@ -198,6 +199,28 @@ def test_work_and_size_limits(lines: list[str], text: str) -> None:
     v = refused_at(prog(*lines), "numeric", limits)
     assert v.error_kind in ("too_large", "type"), v.message
     assert text in v.message_llm, v.message_llm
+
+
+@pytest.mark.parametrize(
+    "use",
+    [
+        "obj = self.y[x]",
+        "obj = self.taxi[x]",
+        "obj = self.distMatrix[x]",
+        "obj = {x: 1}",
+        "obj = {x}",
+        "obj = len(set([x]))",
+        "obj = dict([(x, 1)])",
+        "d = {}\n    d[x] = 1\n    obj = 0",
+        "obj = 1 if x in self.passenger else 0",
+        "obj = 1 if x in {1: 2}.keys() else 0",
+        "obj = {1: 2}.get(x)",
+        "obj = {k: 1 for k in [x]}",
+    ],
+)
+def test_deeply_nested_tuples_are_never_hashed(use: str) -> None:
+    v = refused_at(prog("x = ()", "for i in range(20):", "    x = (x,)", use), "numeric")
+    assert v.error_kind == "too_large" and "nested" in v.message_llm, v.message
 
 
 def test_wall_clock_limit_gives_timeout() -> None:

@@ -69,8 +69,9 @@ def _combine(kind: str, a: Param, b: Param) -> Param:
     if kind == "min":
         return f"min({sa}, {sb})", lambda *e: min(fa(*e), fb(*e))
     if kind == "ifexp":
-        return f"({sa} if {sa} > {sb} else {sb} - 1)", lambda *e: (
-            fa(*e) if fa(*e) > fb(*e) else fb(*e) - 1
+        return (
+            f"({sa} if {sa} > {sb} else {sb} - 1)",
+            lambda *e: fa(*e) if fa(*e) > fb(*e) else fb(*e) - 1,
         )
     if kind == "sqrt":
         return f"math.sqrt(abs({sa}))", lambda *e: math.sqrt(abs(fa(*e)))
@@ -155,11 +156,7 @@ def costs(draw: st.DrawFn, name: str) -> Cost:
         def f(ctx: ObjectiveContext, y: Any) -> Any:
             T, P, D, M = _tables(ctx)
             return sum(
-                y[v, p] * y[v, q] * a(T, P, D, M, v, p)
-                for v in T
-                for p in P
-                for q in P
-                if p != q
+                y[v, p] * y[v, q] * a(T, P, D, M, v, p) for v in T for p in P for q in P if p != q
             )
 
     elif form == 5:

@@ -116,37 +116,23 @@ class NumericAlgebra:
         return None
 
 
-def _solvers() -> Any:
-    """The solver IR module (`modevolve.solvers`, or its `expr` module while it is being built)."""
-    try:
-        import modevolve.solvers as solvers
-
-        solvers.quicksum  # noqa: B018 - probe the package exports
-        return solvers
-    except (ImportError, AttributeError):
-        import modevolve.solvers.expr as expr
-
-        return expr
-
-
 class SolverAlgebra:
     """Solver expressions from `modevolve.solvers`: y holds its binary variables."""
 
     name = "solver"
 
     def __init__(self) -> None:
-        s = _solvers()
+        import modevolve.solvers as s
+        import modevolve.solvers.expr as expr_module
+
         self._s = s
-        self._expr_type: type = s.Expr if hasattr(s, "Expr") else _solvers_expr().Expr
+        self._expr_type: type = s.Expr
         self._var_type: type = s.Var
         self._nonlinear: tuple[type[BaseException], ...] = (s.NonlinearExpressionError,)
-        expr_module = _solvers_expr()
         self.direct_types = frozenset(
-            t
-            for t in vars(expr_module).values()
-            if isinstance(t, type) and issubclass(t, self._expr_type)
+            t for t in vars(expr_module).values() if isinstance(t, type) and issubclass(t, s.Expr)
         )
-        self.leaf_types = frozenset({self._var_type})
+        self.leaf_types = frozenset({s.Var})
 
     def is_expression(self, value: object) -> bool:
         return isinstance(value, self._expr_type)
@@ -186,9 +172,3 @@ class SolverAlgebra:
     def describe(self, value: Any) -> dict[str, float] | None:
         """Term counts by kind (`modevolve.solvers.describe`)."""
         return dict(self._s.describe(value).as_dict())
-
-
-def _solvers_expr() -> Any:
-    import modevolve.solvers.expr as expr
-
-    return expr

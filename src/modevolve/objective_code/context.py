@@ -49,7 +49,7 @@ class ZoneMatrix(Mapping[int, Mapping[int, float]]):
         cls, matrix: Any, zone_ids: Sequence[int], cast_int: bool = False
     ) -> ZoneMatrix:
         """From a square matrix indexed by zone position (numpy array or nested lists)."""
-        conv = int if cast_int else float
+        conv = int if cast_int else _num
         rows = {
             int(o): {int(d): conv(matrix[i][j]) for j, d in enumerate(zone_ids)}
             for i, o in enumerate(zone_ids)

@@ -15,7 +15,7 @@ import math
 import operator
 import re
 import time
-from collections.abc import Callable, ItemsView, Iterable, KeysView, Mapping, ValuesView
+from collections.abc import Callable, ItemsView, KeysView, Mapping, ValuesView
 from dataclasses import dataclass
 from types import GeneratorType, MappingProxyType
 from typing import Any
@@ -33,7 +33,6 @@ from modevolve.objective_code.check import (
 from modevolve.objective_code.context import ObjectiveContext, PassengerInfo, TaxiInfo, ZoneMatrix
 from modevolve.objective_code.verdict import ObjectiveCodeError
 
-Frame = Any  # _Frame; closures are typed loosely to keep the hot path cheap
 Expr = Callable[["_Frame"], Any]
 Stmt = Callable[["_Frame"], Any]
 Target = Callable[["_Frame", Any], None]
@@ -701,6 +700,11 @@ def _b_collect(name: str, conv: Callable[[list[Any]], Any]) -> Callable[..., Any
     return fn
 
 
+def _b_set(run: _Run, args: list[Any], kw: dict[str, Any], line: int) -> Any:
+    _nargs("set", args, 0, 1, line)
+    return {_hashable(run, x, line) for x in run.items(args[0], line)} if args else set()
+
+
 def _b_dict(run: _Run, args: list[Any], kw: dict[str, Any], line: int) -> Any:
     _nargs("dict", args, 0, 1, line)
     if not args:
@@ -917,11 +921,33 @@ def _m_update(run: _Run, obj: _ModelProxy, args: list[Any], kw: dict[str, Any], 
 
 
 _HASHABLE = frozenset({int, float, str, bool, type(None)})
+#: Tuples nested deeper than this are refused as keys: CPython hashes tuples recursively
+#: without a recursion guard, so hashing a tuple nested ~10**5 deep crashes the process.
+MAX_KEY_NESTING = 16
+
+
+def _flat_key(key: Any, line: int | None) -> Any:
+    """`key`, after checking that it is not a deeply nested tuple (before anything hashes it)."""
+    if type(key) is tuple:
+        stack = [(key, 1)]
+        while stack:
+            obj, depth = stack.pop()
+            for item in obj:
+                if type(item) is tuple:
+                    if depth >= MAX_KEY_NESTING:
+                        raise refuse(
+                            "too_large",
+                            f"a tuple nested more than {MAX_KEY_NESTING} deep cannot be a key.",
+                            line,
+                        )
+                    stack.append((item, depth + 1))
+    return key
 
 
 def _hashable(run: _Run, key: Any, line: int | None) -> Any:
     if type(key) in _HASHABLE:
         return key
+    _flat_key(key, line)
     if run.is_expr(key):
         raise refuse(
             "type", "an expression with decision variables cannot be used as an index.", line
@@ -992,7 +1018,7 @@ BUILTIN_FUNCTIONS: dict[str, _Builtin] = {
         "sorted": _b_sorted,
         "list": _b_collect("list", list),
         "tuple": _b_collect("tuple", tuple),
-        "set": _b_collect("set", set),
+        "set": _b_set,
         "dict": _b_dict,
         "any": _b_anyall("any", True),
         "all": _b_anyall("all", False),
@@ -1064,6 +1090,7 @@ def get_attr(run: _Run, obj: Any, name: str, line: int | None) -> Any:
 def get_item(run: _Run, obj: Any, key: Any, line: int | None) -> Any:
     t = type(obj)
     if t is YTable or t is ZoneMatrix or t is _Table or t in (dict, MappingProxyType):
+        _flat_key(key, line)
         if run.is_expr(key):
             _hashable(run, key, line)
         try:
@@ -1100,12 +1127,17 @@ def get_item(run: _Run, obj: Any, key: Any, line: int | None) -> Any:
             raise refuse(
                 "type", f"index {key} is out of range for {_describe(obj)}.", line
             ) from None
+    if t in (TaxiInfo, PassengerInfo) and key in TAXI_FIELDS + PASSENGER_FIELDS:
+        raise refuse(
+            "type", f"records are not dicts: write .{key} (e.g. self.taxi[v].{key}).", line
+        )
     raise refuse("type", f"{_describe(obj)} cannot be indexed.", line)
 
 
 def set_item(run: _Run, obj: Any, key: Any, value: Any, line: int | None) -> None:
     t = type(obj)
     if t is dict:
+        _flat_key(key, line)
         if key not in obj and len(obj) >= run.limits.max_container:
             raise refuse("too_large", f"a dict exceeds {run.limits.max_container} keys.", line)
         obj[_hashable(run, key, line)] = value
@@ -1204,7 +1236,11 @@ class _Translator:
 
     def stmt(self, node: ast.stmt) -> Stmt:
         inner = self._stmt(node)
-        if isinstance(node, ast.For | ast.If | ast.AugAssign):
+        if isinstance(node, ast.For | ast.If | ast.AugAssign) or (
+            isinstance(node, ast.Assign)
+            and len(node.targets) == 1
+            and isinstance(node.targets[0], ast.Name)
+        ):
             return inner  # these convert exceptions themselves
         line = node.lineno
 
@@ -1225,6 +1261,18 @@ class _Translator:
         if isinstance(node, ast.Assign):
             value = self.expr(node.value)
             targets = tuple(self.target(t) for t in node.targets)
+            if len(targets) == 1 and isinstance(node.targets[0], ast.Name):
+                name = node.targets[0].id
+
+                def assign_name(f: _Frame) -> None:
+                    try:
+                        f.vars[name] = value(f)
+                    except ObjectiveCodeError:
+                        raise
+                    except Exception as exc:
+                        raise _convert_any(exc, f.run, line) from None
+
+                return assign_name
             if len(targets) == 1:
                 target = targets[0]
 
@@ -1498,6 +1546,10 @@ class _Translator:
             def self_subscript(f: _Frame) -> Any:
                 obj = table(f.run.self_view)
                 k = key(f)
+                if type(k) is tuple:
+                    for item in k:
+                        if type(item) is tuple:
+                            _flat_key(k, line)
                 try:
                     return obj._data[k]
                 except (KeyError, TypeError):
@@ -1509,6 +1561,8 @@ class _Translator:
             obj = value(f)
             k = key(f)
             t = type(obj)
+            if type(k) is tuple:
+                _flat_key(k, line)
             if t is _Table or t is YTable or t is ZoneMatrix:
                 try:
                     return obj._data[k]
@@ -1531,14 +1585,17 @@ class _Translator:
 
     def e_Tuple(self, node: ast.Tuple) -> Expr:
         elts = tuple(self.expr(e) for e in node.elts)
+        if len(elts) == 1:
+            (a,) = elts
+            return lambda f: (a(f),)
         if len(elts) == 2:
             a, b = elts
             return lambda f: (a(f), b(f))
-        return lambda f: tuple(e(f) for e in elts)
+        return lambda f: tuple([e(f) for e in elts])
 
     def e_List(self, node: ast.List) -> Expr:
         elts = tuple(self.expr(e) for e in node.elts)
-        return lambda f: [e(f) for e in elts]
+        return lambda f: [e(f) for e in elts]  # bounded by the syntax-tree size
 
     def e_Set(self, node: ast.Set) -> Expr:
         elts = tuple(self.expr(e) for e in node.elts)
@@ -1660,9 +1717,9 @@ class _Translator:
                 if op_type in (ast.In, ast.NotIn):
                     if type(b) in (list, tuple, str):
                         run.charge(len(b), line)
-                    elif not (
-                        type(b) in _CONTAINERS or isinstance(b, KeysView | ValuesView | ItemsView)
-                    ):
+                    elif type(b) in _CONTAINERS or isinstance(b, KeysView | ValuesView | ItemsView):
+                        _flat_key(a, line)
+                    else:
                         raise refuse("type", f"`in` needs a container, not {_describe(b)}.", line)
                 elif type(a) in (list, tuple, str) and type(b) in (list, tuple, str):
                     run.charge(min(len(a), len(b)), line)
@@ -1883,8 +1940,3 @@ def components(variables: Mapping[str, Any]) -> list[tuple[str, float | None, An
             out.append((names.get(id(c), f"costs[{i}]"), w, c))
         return out
     return [(k, None, v) for k, v in variables.items() if _COST_NAME.match(k)]
-
-
-def all_iterables() -> Iterable[type]:
-    """Python types a program may loop over (besides the interpreter's tables)."""
-    return sorted(_ITERABLE_TYPES, key=lambda t: t.__name__)

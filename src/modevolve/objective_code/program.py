@@ -46,8 +46,8 @@ class ObjectiveProgram:
     description: str
     format: str
     notes: tuple[str, ...]
+    compiled: CompiledProgram = field(repr=False)
     limits: Limits = DEFAULT_LIMITS
-    compiled: CompiledProgram = field(repr=False, default=None)  # type: ignore[assignment]
 
     def build(self, context: ObjectiveContext, algebra: Algebra | None = None) -> BuiltObjective:
         """Run the program against `context` (numbers by default); raise ObjectiveCodeError."""
@@ -117,7 +117,7 @@ def parse_code(
     """Check already extracted objective code; raise ObjectiveCodeError if it is refused."""
     checked = check_code(code, limits)
     compiled = CompiledProgram(checked)
-    return ObjectiveProgram(checked.source, description, fmt, checked.notes, limits, compiled)
+    return ObjectiveProgram(checked.source, description, fmt, checked.notes, compiled, limits)
 
 
 def parse_answer(text: str, limits: Limits = DEFAULT_LIMITS) -> ObjectiveProgram:
@@ -129,7 +129,7 @@ def parse_answer(text: str, limits: Limits = DEFAULT_LIMITS) -> ObjectiveProgram
         raise ObjectiveCodeError(exc.verdict.with_notes(extracted.notes)) from None
     notes = tuple(dict.fromkeys((*extracted.notes, *program.notes)))
     return ObjectiveProgram(
-        program.code, program.description, program.format, notes, limits, program.compiled
+        program.code, program.description, program.format, notes, program.compiled, limits
     )
 
 
@@ -187,7 +187,9 @@ def _lower(model: Any, built: BuiltObjective) -> None:
         model.set_objective(built.expr, "max" if built.sense == "maximize" else "min")
         model.compile()
     except ModevolveError as exc:
-        kind = "nonlinear" if type(exc).__name__ == "NonlinearExpressionError" else "solver"
+        from modevolve.solvers import NonlinearExpressionError
+
+        kind = "nonlinear" if isinstance(exc, NonlinearExpressionError) else "solver"
         raise ObjectiveCodeError(Verdict.failure(kind, str(exc), notes=built.notes)) from None
     except (ValueError, TypeError, MemoryError) as exc:
         raise ObjectiveCodeError(

@@ -46,6 +46,7 @@ class Verdict:
 
     @classmethod
     def success(cls, notes: Iterable[str] = (), message: str = "ok") -> Verdict:
+        """An accepted answer."""
         return cls(True, None, "", message, None, tuple(notes))
 
     @classmethod
@@ -56,6 +57,7 @@ class Verdict:
         line: int | None = None,
         notes: Iterable[str] = (),
     ) -> Verdict:
+        """A refusal; `message` becomes "<kind>: line <n>: <message_llm>"."""
         where = f"line {line}: " if line is not None else ""
         return cls(False, kind, message_llm, f"{kind}: {where}{message_llm}", line, tuple(notes))
 
@@ -65,6 +67,7 @@ class Verdict:
         return Verdict(self.ok, self.error_kind, self.message_llm, self.message, self.line, merged)
 
     def to_dict(self) -> dict[str, object]:
+        """JSON-ready fields."""
         return {
             "ok": self.ok,
             "error_kind": self.error_kind,
@@ -84,6 +87,7 @@ class ObjectiveCodeError(ModevolveError, ValueError):
 
     @classmethod
     def of(cls, kind: str, message_llm: str, line: int | None = None) -> ObjectiveCodeError:
+        """Shorthand for ObjectiveCodeError(Verdict.failure(...))."""
         return cls(Verdict.failure(kind, message_llm, line))
 
 
@@ -95,6 +99,7 @@ class ErrorTally:
     counts: Counter[str] = field(default_factory=Counter)
 
     def add(self, verdict: Verdict) -> None:
+        """Count one response."""
         self.total += 1
         if not verdict.ok:
             self.counts[verdict.error_kind or "solver"] += 1
@@ -114,6 +119,7 @@ class ErrorTally:
         return (self.invalid if kind is None else self.counts.get(kind, 0)) / self.total
 
     def as_row(self) -> dict[str, float | int]:
+        """Responses, invalid, one count per error kind and the error rate (a table row)."""
         row: dict[str, float | int] = {"responses": self.total, "invalid": self.invalid}
         row.update({k: self.counts.get(k, 0) for k in ERROR_KINDS})
         row["error_rate"] = self.rate()
