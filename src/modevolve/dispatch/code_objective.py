@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +28,10 @@ from modevolve.objective_code import (
 )
 from modevolve.sim.state import PlanningState
 from modevolve.solvers import Model
+
+#: Interpreter work allowed per (taxi, passenger) pair of a step: the paper's objectives need a
+#: few units per pair and component; hostile code is still stopped by the other caps.
+WORK_PER_PAIR = 60
 
 
 class CodeObjective:
@@ -69,8 +74,12 @@ class CodeObjective:
             for p, pid in enumerate(problem.passenger_ids)
         }
         context = ObjectiveContext.from_problem(problem, y=ymap)
+        program = self.program
+        budget = WORK_PER_PAIR * len(ymap)
+        if budget > program.limits.max_iterations:  # the default cap is sized for small steps
+            program = replace(program, limits=replace(program.limits, max_iterations=budget))
         try:
-            built = self.program.build(context, SolverAlgebra())
+            built = program.build(context, SolverAlgebra())
             model.set_objective(built.expr, "max" if built.sense == "maximize" else "min")
         except ObjectiveCodeError as e:
             if self.on_build:

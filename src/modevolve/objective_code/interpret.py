@@ -473,15 +473,9 @@ class _Run:
                 )
             self.charge(size, line)
         elif base == "**" and self.is_expr(a) and type(b) in (int, float) and b == 2:
-            size = alg.size(a) ** 2
-            if size > self.limits.max_terms:
-                raise refuse(
-                    "too_large",
-                    f"squaring an expression would give about {size} terms "
-                    f"(limit {self.limits.max_terms}).",
-                    line,
-                )
-            self.charge(size, line)
+            # A square costs O(size) here: the solver layer lowers a load square with convex
+            # increments and caps the pairwise expansion of other squares itself.
+            self.charge(alg.size(a), line)
         elif base == "/" and self.is_expr(b):
             raise refuse(
                 "nonlinear",
