@@ -22,10 +22,10 @@ from modevolve.cli_llm import llm_app
 from modevolve.cli_objective import objective_app
 from modevolve.cli_prompt import prompt_app
 from modevolve.dispatch.objectives import MANUAL_OBJECTIVES
-from modevolve.dispatch.registry import METHODS, make_planner
 from modevolve.errors import ModevolveError
+from modevolve.methods import METHODS, run_method
 from modevolve.scenarios import SUITE, SUITE_SEED_BASE, resolve_scenario, save_instance
-from modevolve.sim import check_invariants, simulate
+from modevolve.sim import check_invariants
 
 app = typer.Typer(
     help="LLM-designed objectives for two-level ride-hailing dispatch (NeurIPS 2025 method).",
@@ -181,6 +181,9 @@ def simulate_cmd(
     level1: Annotated[
         str, typer.Option(help="auto (exact assignment algorithm when it applies) or milp.")
     ] = "auto",
+    model: Annotated[
+        str | None, typer.Option(help="A saved Full RL table / RL-Seq policy (else trained).")
+    ] = None,
     json_out: Annotated[Path | None, typer.Option("--json", help="Write the JSON summary.")] = None,
     records: Annotated[
         Path | None, typer.Option(help="Write per-passenger records as CSV.")
@@ -191,10 +194,14 @@ def simulate_cmd(
     sc = resolve_scenario(city, scenario, seed=seed, horizon=horizon)
 
     def one(tseed: int | None) -> Any:
-        planner = make_planner(
-            method, objective=objective, tie_seed=tseed, backend=backend, level1=level1
+        opts = (
+            {"objective": objective, "tie_seed": tseed, "backend": backend, "level1": level1}
+            if method == "two-level"
+            else {}
         )
-        result = simulate(sc, planner, semantics=semantics, interval=interval)
+        result = run_method(
+            sc, method, semantics=semantics, interval=interval, seed=seed, model=model, **opts
+        )
         if check:
             problems = check_invariants(result)
             if problems:

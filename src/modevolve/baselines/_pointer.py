@@ -1,0 +1,93 @@
+"""The pointer policy of RL-Seq in PyTorch (imported only when torch is installed).
+
+An attention decoder in the style of Nazari et al. (2018, "Reinforcement Learning for Solving the
+Vehicle Routing Problem"), without glimpse: passengers are embedded from static features, a GRU
+cell carries the decoder state from the embedding of the last chosen element (the taxi's at step
+0), and the pointer scores u_j = v^T tanh(W_s e_j + W_d x_j(t) + W_h h_t) with dynamic features
+x_j(t) of the current taxi time and place; served passengers are masked.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+TIME_SCALE_S = 600.0
+N_DYNAMIC = 3
+
+
+def static_features(tt: torch.Tensor, o, d, r_rel) -> torch.Tensor:
+    """(B, n, 4Z + 1): travel times from and to all zones of origin and destination, and the
+    request time relative to the taxi's free time, all in units of TIME_SCALE_S."""
+    return torch.cat([tt[o], tt.T[o], tt[d], tt.T[d], r_rel.unsqueeze(-1)], dim=-1) / TIME_SCALE_S
+
+
+def taxi_features(tt: torch.Tensor, start) -> torch.Tensor:
+    """(B, 2Z): travel times from and to all zones of the taxi's start, scaled."""
+    return torch.cat([tt[start], tt.T[start]], dim=-1) / TIME_SCALE_S
+
+
+class PointerNet(nn.Module):
+    """Scores the next passenger; `rollout` decodes whole orders (greedy or sampled)."""
+
+    def __init__(self, n_zones: int, hidden: int = 64) -> None:
+        super().__init__()
+        self.n_zones, self.hidden = n_zones, hidden
+        self.embed_p = nn.Linear(4 * n_zones + 1, hidden)
+        self.embed_t = nn.Linear(2 * n_zones, hidden)
+        self.cell = nn.GRUCell(hidden, hidden)
+        self.w_s = nn.Linear(hidden, hidden, bias=False)
+        self.w_d = nn.Linear(N_DYNAMIC, hidden, bias=False)
+        self.w_h = nn.Linear(hidden, hidden)
+        self.v = nn.Linear(hidden, 1, bias=False)
+
+    def rollout(
+        self,
+        tt: torch.Tensor,
+        start: torch.Tensor,
+        o: torch.Tensor,
+        d: torch.Tensor,
+        r_rel: torch.Tensor,
+        *,
+        greedy: bool,
+        generator: torch.Generator | None = None,
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Decode B instances of n passengers (taxi free at time 0, requests at r_rel seconds).
+
+        Returns (orders (B, n) long, sum of log-probabilities (B,), total wait in s (B,)).
+        """
+        b, n = o.shape
+        ar = torch.arange(b)
+        e = self.embed_p(static_features(tt, o, d, r_rel))  # (B, n, H)
+        es = self.w_s(e)
+        h = torch.zeros(b, self.hidden)
+        x = self.embed_t(taxi_features(tt, start))
+        t = torch.zeros(b)
+        zone = start.clone()
+        serve = tt[o, d]
+        mask = torch.zeros(b, n, dtype=torch.bool)
+        logp = torch.zeros(b)
+        wait = torch.zeros(b)
+        orders = torch.empty(b, n, dtype=torch.long)
+        for k in range(n):
+            h = self.cell(x, h)
+            travel = tt[zone.unsqueeze(1), o]  # (B, n)
+            late = torch.relu(t.unsqueeze(1) + travel - r_rel)
+            dyn = torch.stack([(r_rel - t.unsqueeze(1)), travel, late], dim=-1) / TIME_SCALE_S
+            u = self.v(torch.tanh(es + self.w_d(dyn) + self.w_h(h).unsqueeze(1))).squeeze(-1)
+            u = u.masked_fill(mask, float("-inf"))
+            lp = torch.log_softmax(u, dim=-1)
+            if greedy:
+                j = lp.argmax(dim=-1)
+            else:
+                j = torch.multinomial(lp.exp(), 1, generator=generator).squeeze(-1)
+            logp = logp + lp[ar, j]
+            orders[:, k] = j
+            mask = mask.clone()
+            mask[ar, j] = True
+            dep = torch.maximum(t + travel[ar, j], r_rel[ar, j])
+            wait = wait + dep - r_rel[ar, j]
+            t = dep + serve[ar, j]
+            zone = d[ar, j]
+            x = e[ar, j]
+        return orders, logp, wait

@@ -1,0 +1,78 @@
+"""Every method of `modevolve simulate --method`: one code path for the CLI, the experiments and
+the library. Dispatchers live in `dispatch/`, baselines in `baselines/`; this module names them.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from modevolve.dispatch.registry import METHODS as DISPATCH_METHODS
+from modevolve.dispatch.registry import make_planner as make_dispatch_planner
+from modevolve.errors import ModevolveError
+from modevolve.scenarios import Scenario
+from modevolve.sim import Planner, SimResult, simulate
+
+METHODS: dict[str, str] = {
+    **DISPATCH_METHODS,
+    "insertion": "batch cheapest insertion + relocate local search (FleetPy / MATSim-DRT style)",
+    "full-rl": "Full RL (Xu et al. 2018): TD(0) value table, max-advantage matching "
+    "(trains on first use, cached)",
+    "rl-seq": "default objective + learned pointer sequencing (Nazari et al. 2018); "
+    "needs modevolve[rl]",
+    "clairvoyant": "reference, not a policy: all requests known at t=0, planned once",
+}
+
+
+def make_planner(
+    method: str = "two-level",
+    *,
+    scenario: Scenario | None = None,
+    seed: int = 0,
+    model: str | None = None,
+    **options: Any,
+) -> Planner:
+    """The planner of a method; `options` go to the two-level dispatcher (objective, tie_seed...).
+
+    `model` is a saved Full RL table or RL-Seq policy; without it they train on first use.
+    """
+    if method in DISPATCH_METHODS:
+        return make_dispatch_planner(method, **options)
+    if method == "insertion":
+        from modevolve.baselines.insertion import InsertionPlanner
+
+        return InsertionPlanner()
+    if method == "full-rl":
+        from modevolve.baselines.full_rl import FullRLPlanner
+
+        return FullRLPlanner.load(model) if model else FullRLPlanner(seed=seed)
+    if method == "rl-seq":
+        from modevolve.baselines.rl_seq import RLSeqPlanner
+
+        return RLSeqPlanner.load(model) if model else RLSeqPlanner(seed=seed)
+    if method == "clairvoyant":
+        from modevolve.baselines.clairvoyant import ClairvoyantPlanner
+
+        if scenario is None:
+            raise ModevolveError("method 'clairvoyant' needs the scenario")
+        return ClairvoyantPlanner(scenario)
+    raise ModevolveError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
+
+
+def run_method(
+    scenario: Scenario,
+    method: str = "two-level",
+    *,
+    semantics: str = "paper",
+    interval: int | None = None,
+    seed: int = 0,
+    model: str | None = None,
+    **options: Any,
+) -> SimResult:
+    """Simulate `method` on `scenario`. The clairvoyant reference plans once with every request
+    known at t=0 (its own simulation); every other method goes through `simulate`."""
+    if method == "clairvoyant":
+        from modevolve.baselines.clairvoyant import simulate_clairvoyant
+
+        return simulate_clairvoyant(scenario)
+    planner = make_planner(method, scenario=scenario, seed=seed, model=model, **options)
+    return simulate(scenario, planner, semantics=semantics, interval=interval)
