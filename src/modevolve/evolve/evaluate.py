@@ -50,13 +50,10 @@ class Task:
 class _StepObjectives:
     """The per-step objective source handed to the dispatcher; records every step."""
 
-    def __init__(
-        self, task: Task, proposer: Proposer, settings: EvolveSettings, sample: int = 0
-    ) -> None:
+    def __init__(self, task: Task, proposer: Proposer, settings: EvolveSettings) -> None:
         self.task = task
         self.proposer = proposer
         self.settings = settings
-        self.sample = sample
         self.records: dict[int, StepRecord] = {}
         self.current: tuple[CodeObjective | None, StepRecord] | None = None
         self.last_query_time: int | None = None
@@ -127,7 +124,7 @@ class _StepObjectives:
             parent=parent_info,
             individual=self.task.individual,
             step=state.step,
-            sample=self.sample,
+            sample=self.task.individual,  # each individual's query is its own draw
             rng_seed=query_seed(self.settings.seed, self.task.individual, state.step),
         )
         proposal = self.proposer.propose(req)
