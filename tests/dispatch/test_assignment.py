@@ -119,3 +119,13 @@ def test_tie_seed_breaks_ties_only() -> None:
         assert obj.value(problem, a) == pytest.approx(plain.objective)
         choices.add(tuple(res.taxi_of))
     assert len(choices) > 1  # different seeds pick different equal optima
+
+
+def test_ties_spread_without_load_term() -> None:
+    """Identical taxis, no load term: the batch is spread, and the choice stays optimal."""
+    from modevolve.dispatch.assignment import spread_argmin
+
+    cost = np.array([[5.0, 5.0, 5.0, 1.0], [5.0, 5.0, 5.0, 2.0], [5.0, 5.0, 5.0, 1.0]])
+    taxi_of = spread_argmin(cost)
+    assert taxi_of.tolist() == [0, 1, 2, 0]
+    assert cost[taxi_of, np.arange(4)].sum() == cost.min(axis=0).sum()

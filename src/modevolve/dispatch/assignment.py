@@ -6,7 +6,8 @@ The objective is pluggable: a `LinearLoadObjective` (the manual objectives) or a
 A linear cost plus w * sum_v (sum_p y[v,p])^2 (w >= 0) is a transportation problem with convex
 taxi loads, so `method="auto"` solves it exactly as a rectangular linear assignment of passengers
 to (taxi, k-th slot) pairs with cost c[v,p] + w(2k-1) (increasing marginal costs make the optimal
-slots contiguous); tests check it against the MILP. Everything else goes to the MILP.
+slots contiguous); tests check it against the MILP. With no load term, each passenger goes to a
+cheapest taxi, ties spread over the least-loaded. Everything else goes to the MILP.
 
 `--tie-seed` adds a perturbation below the objectives' integer resolution so that a user can see
 how much the choice among equal optima moves the result (`paper-semantics.md`, "Ties").
@@ -172,7 +173,7 @@ def solve_linear_load(
         return AssignmentResult(np.zeros(0, dtype=np.int64), "optimal", 0.0, 0.0, 0.0)
     t1 = time.perf_counter()
     if w <= 0:
-        taxi_of = np.argmin(cost, axis=0)  # first minimum: smallest taxi index
+        taxi_of = spread_argmin(cost)
     else:
         k = max_useful_load(cost, w)
         marginal = w * (2 * np.arange(1, k + 1) - 1)  # slot k of a taxi costs w(2k-1)
@@ -186,3 +187,20 @@ def solve_linear_load(
     return AssignmentResult(
         taxi_of, "optimal", value, t1 - t0, t2 - t1, info={"method": "linear-assignment"}
     )
+
+
+def spread_argmin(cost: np.ndarray) -> np.ndarray:
+    """Each passenger (column) to a cheapest taxi (row); among equally cheap taxis the one with the
+    fewest passengers so far, then the smallest index. Every choice is optimal for a purely linear
+    objective; spreading ties avoids stacking a whole batch on the first of many identical taxis
+    (which a MILP solver's vertex choice rarely does either)."""
+    nv, npas = cost.shape
+    best = cost.min(axis=0)
+    load = np.zeros(nv, dtype=np.int64)
+    taxi_of = np.empty(npas, dtype=np.int64)
+    for p in range(npas):
+        tied = np.flatnonzero(cost[:, p] <= best[p] + 1e-9)
+        v = int(tied[np.argmin(load[tied])])
+        taxi_of[p] = v
+        load[v] += 1
+    return taxi_of
