@@ -16,6 +16,7 @@ from rich.console import Console
 from rich.table import Table
 
 from modevolve.cities import BUILTIN_CITIES, load_city
+from modevolve.cli_bench import bench_cmd
 from modevolve.cli_data import data_app
 from modevolve.cli_evolve import evolve_cmd, report_cmd
 from modevolve.cli_llm import llm_app
@@ -184,6 +185,9 @@ def simulate_cmd(
     model: Annotated[
         str | None, typer.Option(help="A saved Full RL table / RL-Seq policy (else trained).")
     ] = None,
+    proposer: Annotated[
+        str, typer.Option(help="funsearch/eoh: offline (no LLM), llm, or auto (llm if configured).")
+    ] = "auto",
     json_out: Annotated[Path | None, typer.Option("--json", help="Write the JSON summary.")] = None,
     records: Annotated[
         Path | None, typer.Option(help="Write per-passenger records as CSV.")
@@ -194,11 +198,13 @@ def simulate_cmd(
     sc = resolve_scenario(city, scenario, seed=seed, horizon=horizon)
 
     def one(tseed: int | None) -> Any:
-        opts = (
+        opts: dict[str, Any] = (
             {"objective": objective, "tie_seed": tseed, "backend": backend, "level1": level1}
             if method == "two-level"
             else {}
         )
+        if method in ("funsearch", "eoh"):
+            opts["proposer"] = proposer
         result = run_method(
             sc, method, semantics=semantics, interval=interval, seed=seed, model=model, **opts
         )
@@ -277,6 +283,7 @@ def demo(
 
 app.command("evolve")(friendly(evolve_cmd))
 app.command("report")(friendly(report_cmd))
+app.command("bench")(friendly(bench_cmd))
 
 if __name__ == "__main__":
     app()

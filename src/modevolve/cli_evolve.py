@@ -12,7 +12,7 @@ from rich.live import Live
 from rich.table import Table
 
 from modevolve.evolve import EvolveSettings, Individual, evolve, load_evolve_settings
-from modevolve.evolve.report import report_evolution
+from modevolve.experiments.report import report_any
 from modevolve.proposers.factory import make_proposer
 from modevolve.scenarios import resolve_scenario
 
@@ -153,6 +153,6 @@ def run_with_progress(sc, prop, settings: EvolveSettings, run_dir: Path, resume:
 
 
 def report_cmd(run_dir: Annotated[Path, typer.Argument(help="A run directory.")]) -> None:
-    """Write report.md and figures for a run directory."""
-    out = report_evolution(run_dir)
-    console.print(f"wrote {out} and {out.parent / 'convergence.png'}")
+    """Write report.md and figures for a run directory (an evolution or a bench directory)."""
+    out = report_any(run_dir)
+    console.print(f"wrote {out}")

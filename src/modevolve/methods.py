@@ -20,6 +20,8 @@ METHODS: dict[str, str] = {
     "rl-seq": "default objective + learned pointer sequencing (Nazari et al. 2018); "
     "needs modevolve[rl]",
     "clairvoyant": "reference, not a policy: all requests known at t=0, planned once",
+    "funsearch": "FunSearch-style LLM-only search of a priority function (20 samples, islands)",
+    "eoh": "EoH-style LLM-only search of thought + priority function (population 5, 10 gens)",
 }
 
 
@@ -29,11 +31,17 @@ def make_planner(
     scenario: Scenario | None = None,
     seed: int = 0,
     model: str | None = None,
+    proposer: str = "auto",
+    population: int | None = None,
+    iterations: int | None = None,
+    semantics: str = "paper",
     **options: Any,
 ) -> Planner:
     """The planner of a method; `options` go to the two-level dispatcher (objective, tie_seed...).
 
     `model` is a saved Full RL table or RL-Seq policy; without it they train on first use.
+    FunSearch and EoH search on `scenario` first (with `proposer`: offline, llm or auto) and
+    return a planner with the best priority function found.
     """
     if method in DISPATCH_METHODS:
         return make_dispatch_planner(method, **options)
@@ -55,6 +63,20 @@ def make_planner(
         if scenario is None:
             raise ModevolveError("method 'clairvoyant' needs the scenario")
         return ClairvoyantPlanner(scenario)
+    if method in ("funsearch", "eoh"):
+        from modevolve.baselines.llm_search import make_search_planner
+
+        if scenario is None:
+            raise ModevolveError(f"method {method!r} searches on the scenario first: pass it")
+        return make_search_planner(
+            method,
+            scenario,
+            proposer,
+            seed=seed,
+            population=population,
+            iterations=iterations,
+            semantics=semantics,
+        )
     raise ModevolveError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
 
 
@@ -74,5 +96,7 @@ def run_method(
         from modevolve.baselines.clairvoyant import simulate_clairvoyant
 
         return simulate_clairvoyant(scenario)
-    planner = make_planner(method, scenario=scenario, seed=seed, model=model, **options)
+    planner = make_planner(
+        method, scenario=scenario, seed=seed, model=model, semantics=semantics, **options
+    )
     return simulate(scenario, planner, semantics=semantics, interval=interval)

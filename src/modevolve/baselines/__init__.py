@@ -1,6 +1,6 @@
 """Baselines of the paper's tables and references: Full RL (Xu et al. 2018), Default + RL-Seq
-(Nazari et al. 2018; needs the `rl` extra), batch insertion, the clairvoyant reference and a lower
-bound on the mean wait."""
+(Nazari et al. 2018; needs the `rl` extra), FunSearch and EoH (LLM-only priority-function search),
+batch insertion, the clairvoyant reference and a lower bound on the mean wait."""
 
 from modevolve.baselines.clairvoyant import (
     ClairvoyantPlanner,
@@ -12,20 +12,32 @@ from modevolve.baselines.clairvoyant import (
 )
 from modevolve.baselines.full_rl import FullRLPlanner, FullRLSettings, ValueTable, train_full_rl
 from modevolve.baselines.insertion import InsertionPlanner, InsertionSettings
+from modevolve.baselines.llm_search import (
+    EoHSettings,
+    FunSearchSettings,
+    PriorityPlanner,
+    make_search_planner,
+    run_search,
+)
 from modevolve.baselines.rl_seq import RLSeqPlanner, RLSeqSettings, SeqPolicy, train_rl_seq
 
 __all__ = [
     "ClairvoyantPlanner",
     "ClairvoyantSettings",
+    "EoHSettings",
     "FullRLPlanner",
     "FullRLSettings",
+    "FunSearchSettings",
     "InsertionPlanner",
     "InsertionSettings",
+    "PriorityPlanner",
     "RLSeqPlanner",
     "RLSeqSettings",
     "SeqPolicy",
     "ValueTable",
     "clairvoyant_plan",
+    "make_search_planner",
+    "run_search",
     "simulate_clairvoyant",
     "train_full_rl",
     "train_rl_seq",

@@ -9,7 +9,14 @@ interpreter over an `Algebra` (numbers, or the solver expression IR). Nothing is
 """
 
 from modevolve.objective_code.algebra import Algebra, NumericAlgebra, SolverAlgebra
-from modevolve.objective_code.check import DEFAULT_LIMITS, Limits, allowed_names, check_code
+from modevolve.objective_code.check import (
+    DEFAULT_LIMITS,
+    OBJECTIVE_ENTRY,
+    EntryPoint,
+    Limits,
+    allowed_names,
+    check_code,
+)
 from modevolve.objective_code.context import (
     DEFAULT_M,
     ObjectiveContext,
@@ -19,6 +26,7 @@ from modevolve.objective_code.context import (
     probe_context,
 )
 from modevolve.objective_code.extract import Extracted, extract_answer
+from modevolve.objective_code.interpret import BoundProgram, CompiledProgram
 from modevolve.objective_code.program import (
     BuiltObjective,
     Component,
@@ -35,9 +43,13 @@ __all__ = [
     "DEFAULT_LIMITS",
     "DEFAULT_M",
     "ERROR_KINDS",
+    "OBJECTIVE_ENTRY",
     "Algebra",
+    "BoundProgram",
     "BuiltObjective",
+    "CompiledProgram",
     "Component",
+    "EntryPoint",
     "ErrorTally",
     "Extracted",
     "Limits",

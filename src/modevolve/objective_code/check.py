@@ -1,11 +1,13 @@
 """Static allow-list check of untrusted objective code, on its `ast` syntax tree.
 
-The code must be one `def dynamic_obj_func(self):` built from assignments, `for` loops, `if`s,
-comprehensions, arithmetic and comparisons over the blueprint names (`self.y`, `self.distMatrix`,
-`self.taxi[v].*`, `self.passenger[p].*`, `self.M`, `self.model.setObjective`, `gb.quicksum/max_/
-min_/abs_`, `gb.GRB.MINIMIZE`), a few builtins and `math` functions. Everything else is refused with
-a message naming the construct and its line. `import gurobipy as gb` / `import math` lines are
-dropped with a note. Nothing is executed here; the interpreter runs only what passes.
+The code must be one `def dynamic_obj_func(self):` (or another `EntryPoint`, such as the
+`def priority(self, v, p):` of the LLM-only baselines, which returns a number) built from
+assignments, `for` loops, `if`s, comprehensions, arithmetic and comparisons over the blueprint
+names (`self.y`, `self.distMatrix`, `self.taxi[v].*`, `self.passenger[p].*`, `self.M`,
+`self.model.setObjective`, `gb.quicksum/max_/min_/abs_`, `gb.GRB.MINIMIZE`), a few builtins and
+`math` functions. Everything else is refused with a message naming the construct and its line.
+`import gurobipy as gb` / `import math` lines are dropped with a note.
+Nothing is executed here; the interpreter runs only what passes.
 """
 
 from __future__ import annotations
@@ -110,6 +112,39 @@ DEFAULT_LIMITS = Limits()
 
 
 @dataclass(frozen=True, slots=True)
+class EntryPoint:
+    """The function an answer must define.
+
+    `name` (or one of `aliases`) with `self` and as many further positional parameters as
+    `params` names (the code may call them anything; the interpreter binds them by position).
+    `returns`: the result is the value of a `return <expr>` (a number) instead of a
+    `self.model.setObjective(...)` call. `self_attrs` are the attributes of `self` the code may
+    read. The default is the paper's objective.
+    """
+
+    name: str = FUNCTION_NAME
+    params: tuple[str, ...] = ()
+    aliases: tuple[str, ...] = ()
+    returns: bool = False
+    self_attrs: tuple[str, ...] = SELF_ATTRS
+    #: How the answer must end, in the checker's messages.
+    finish: str = "call self.model.setObjective(objective, gb.GRB.MINIMIZE)"
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return (self.name, *self.aliases)
+
+    @property
+    def signature(self) -> str:
+        args = ", ".join(("self", *self.params))
+        return f"def {self.name}({args}):"
+
+
+#: The paper's `def dynamic_obj_func(self):` ending in `self.model.setObjective(...)`.
+OBJECTIVE_ENTRY = EntryPoint()
+
+
+@dataclass(frozen=True, slots=True)
 class CheckedProgram:
     """A syntax tree that passed the allow-list, with the meaning of each free name."""
 
@@ -120,21 +155,28 @@ class CheckedProgram:
     #: Names assigned somewhere in the function (loop and comprehension targets included).
     assigned: frozenset[str]
     notes: tuple[str, ...] = field(default=())
+    #: The entry point checked against, and the names of its parameters after `self`.
+    entry: EntryPoint = OBJECTIVE_ENTRY
+    params: tuple[str, ...] = ()
 
 
 def _fail(kind: str, message: str, node: ast.AST | None = None) -> ObjectiveCodeError:
     return ObjectiveCodeError.of(kind, message, getattr(node, "lineno", None))
 
 
-def check_code(code: str, limits: Limits = DEFAULT_LIMITS) -> CheckedProgram:
-    """Parse and check `code`; raise ObjectiveCodeError with a Verdict if anything is refused."""
+def check_code(
+    code: str, limits: Limits = DEFAULT_LIMITS, entry: EntryPoint = OBJECTIVE_ENTRY
+) -> CheckedProgram:
+    """Parse and check `code` as `entry` (default: the paper's objective); raise
+    ObjectiveCodeError with a Verdict if anything is refused."""
+    sig = f"`{entry.signature}`" if entry != OBJECTIVE_ENTRY else "`def dynamic_obj_func(self):`"
     if len(code) > limits.max_source_chars:
         raise _fail(
             "too_large",
             f"the code has {len(code)} characters (limit {limits.max_source_chars}); "
             "write a shorter objective with 1-5 cost terms.",
         )
-    tree, notes = _parse(code)
+    tree, notes = _parse(code, sig)
     _check_size(tree, limits)
     globals_map: dict[str, str] = {"self": "self", "gb": "gurobi", "gp": "gurobi"}
     globals_map.update({"GRB": "GRB", "math": "math"})
@@ -151,26 +193,25 @@ def check_code(code: str, limits: Limits = DEFAULT_LIMITS) -> CheckedProgram:
             raise _fail(
                 "forbidden",
                 "class definitions are not allowed: answer with only the function "
-                "`def dynamic_obj_func(self):` (no class around it).",
+                f"{sig} (no class around it).",
                 stmt,
             )
         else:
             raise _fail(
                 "forbidden",
-                f"statement `{_snippet(stmt)}` is outside the function; put all code inside "
-                "`def dynamic_obj_func(self):`.",
+                f"statement `{_snippet(stmt)}` is outside the function; put all code inside {sig}.",
                 stmt,
             )
     if len(functions) != 1:
         what = "no function" if not functions else f"{len(functions)} functions"
         raise _fail(
             "forbidden",
-            f"the code defines {what}; define exactly one `def dynamic_obj_func(self):`.",
+            f"the code defines {what}; define exactly one {sig}.",
             functions[1] if len(functions) > 1 else None,
         )
     fn = functions[0]
-    _check_signature(fn)
-    checker = _Checker(limits, globals_map)
+    params = _check_signature(fn, entry)
+    checker = _Checker(limits, globals_map, entry)
     body: list[ast.stmt] = []
     for stmt in fn.body:
         if isinstance(stmt, ast.Import | ast.ImportFrom):
@@ -178,8 +219,8 @@ def check_code(code: str, limits: Limits = DEFAULT_LIMITS) -> CheckedProgram:
             continue
         body.append(stmt)
     if not body:
-        raise _fail("forbidden", "the function body is empty; build the objective and call "
-                    "self.model.setObjective(objective, gb.GRB.MINIMIZE).", fn)  # fmt: skip
+        what = "build the objective and call" if not entry.returns else "compute and"
+        raise _fail("forbidden", f"the function body is empty; {what} {entry.finish}.", fn)
     fn = ast.FunctionDef(
         name=fn.name,
         args=fn.args,
@@ -190,21 +231,25 @@ def check_code(code: str, limits: Limits = DEFAULT_LIMITS) -> CheckedProgram:
         lineno=fn.lineno,
         col_offset=fn.col_offset,
     )
-    checker.assigned = _assigned_names(fn)
+    checker.assigned = _assigned_names(fn) | set(params)
     for name in checker.assigned:
         checker.check_target_name(name, fn)
     checker.block(fn.body, loops=0)
-    if not checker.calls_set_objective:
+    if entry.returns and not checker.returns_value:
+        raise _fail("forbidden", f"the function never returns a value; {entry.finish}.", fn)
+    if not entry.returns and not checker.calls_set_objective:
         raise _fail(
             "forbidden",
-            "the function never calls self.model.setObjective(objective, gb.GRB.MINIMIZE); "
+            f"the function never calls {entry.finish.removeprefix('call ')}; "
             "end it with that call.",
             fn,
         )
-    return CheckedProgram(code, fn, globals_map, frozenset(checker.assigned), tuple(notes))
+    return CheckedProgram(
+        code, fn, globals_map, frozenset(checker.assigned), tuple(notes), entry, params
+    )
 
 
-def _parse(code: str) -> tuple[ast.Module, list[str]]:
+def _parse(code: str, sig: str) -> tuple[ast.Module, list[str]]:
     notes: list[str] = []
     try:
         return ast.parse(code), notes
@@ -212,7 +257,7 @@ def _parse(code: str) -> tuple[ast.Module, list[str]]:
         code = code.expandtabs(4)
         notes.append("expanded tabs to 4 spaces")
     except SyntaxError as exc:
-        raise _syntax(exc) from None
+        raise _syntax(exc, sig) from None
     except (RecursionError, MemoryError):
         raise _fail(
             "too_large", "the code is nested too deeply to parse; flatten the expressions."
@@ -222,12 +267,12 @@ def _parse(code: str) -> tuple[ast.Module, list[str]]:
     try:
         return ast.parse(code), notes
     except SyntaxError as exc:
-        raise _syntax(exc) from None
+        raise _syntax(exc, sig) from None
     except (RecursionError, MemoryError, ValueError):
         raise _fail("too_large", "the code is nested too deeply to parse.") from None
 
 
-def _syntax(exc: SyntaxError) -> ObjectiveCodeError:
+def _syntax(exc: SyntaxError, sig: str) -> ObjectiveCodeError:
     text = (exc.text or "").strip()
     near = f" near `{text[:80]}`" if text else ""
     hint = ""
@@ -235,8 +280,7 @@ def _syntax(exc: SyntaxError) -> ObjectiveCodeError:
         hint = " Indent the function body consistently with 4 spaces, the def at column 0."
     return ObjectiveCodeError.of(
         "syntax",
-        f"Python syntax error: {exc.msg}{near}.{hint} Return valid Python for "
-        "`def dynamic_obj_func(self):`.",
+        f"Python syntax error: {exc.msg}{near}.{hint} Return valid Python for {sig}.",
         exc.lineno,
     )
 
@@ -305,19 +349,40 @@ def _import_refused(name: str, node: ast.AST) -> ObjectiveCodeError:
     )
 
 
-def _check_signature(fn: ast.FunctionDef) -> None:
+def _check_signature(fn: ast.FunctionDef, entry: EntryPoint = OBJECTIVE_ENTRY) -> tuple[str, ...]:
+    """Check name, parameters and decorators; return the parameter names after `self`."""
     a = fn.args
     plain = [arg.arg for arg in a.posonlyargs + a.args]
-    if fn.name != FUNCTION_NAME:
+    if fn.name not in entry.names:
+        if entry == OBJECTIVE_ENTRY:
+            raise _fail(
+                "forbidden",
+                f"the function is named `{fn.name}`; name it `{FUNCTION_NAME}(self)`.",
+                fn,
+            )
         raise _fail(
-            "forbidden",
-            f"the function is named `{fn.name}`; name it `{FUNCTION_NAME}(self)`.",
-            fn,
+            "forbidden", f"the function is named `{fn.name}`; write `{entry.signature}`.", fn
         )
     bad = a.vararg or a.kwarg or a.kwonlyargs or a.defaults or a.kw_defaults
     annotations = [arg.annotation for arg in a.posonlyargs + a.args] + [fn.returns]
     if any(not _simple_annotation(x) for x in annotations):
         raise _fail("forbidden", "annotations must be plain names (or be left out).", fn)
+    if entry != OBJECTIVE_ENTRY:
+        params = plain[1:]
+        if (
+            plain[:1] != ["self"]
+            or len(params) != len(entry.params)
+            or len(set(params)) != len(params)
+            or bad
+            or fn.decorator_list
+        ):
+            raise _fail(
+                "forbidden",
+                f"the signature must be exactly `{entry.signature}` ({len(entry.params)} "
+                "parameter(s) after self, no defaults, *args, **kwargs or decorators).",
+                fn,
+            )
+        return tuple(params)
     if plain != ["self"] or bad or fn.decorator_list:
         raise _fail(
             "forbidden",
@@ -325,6 +390,7 @@ def _check_signature(fn: ast.FunctionDef) -> None:
             "parameters or decorators.",
             fn,
         )
+    return ()
 
 
 def _simple_annotation(node: ast.expr | None) -> bool:
@@ -354,11 +420,15 @@ def _snippet(node: ast.AST, limit: int = 60) -> str:
 class _Checker:
     """Walks the function body; raises on the first construct outside the allow-list."""
 
-    def __init__(self, limits: Limits, globals_map: dict[str, str]) -> None:
+    def __init__(
+        self, limits: Limits, globals_map: dict[str, str], entry: EntryPoint = OBJECTIVE_ENTRY
+    ) -> None:
         self.limits = limits
         self.globals = globals_map
+        self.entry = entry
         self.assigned: set[str] = set()
         self.calls_set_objective = False
+        self.returns_value = False
 
     # statements -----------------------------------------------------------------------------
     def block(self, stmts: list[ast.stmt], loops: int) -> None:
@@ -402,6 +472,7 @@ class _Checker:
             self.expr_statement(node, loops)
         elif isinstance(node, ast.Return):
             if node.value is not None:
+                self.returns_value = True
                 self.expr(node.value, loops)
         elif not isinstance(node, _SIMPLE_STMTS):
             raise _fail("forbidden", f"`{_snippet(node)}` is not an allowed statement.", node)
@@ -532,10 +603,8 @@ class _Checker:
         name = node.id
         if name in DANGEROUS or name.startswith("__"):
             raise _fail("forbidden", f"`{name}` is not available in the objective.", node)
-        if name == FUNCTION_NAME:
-            raise _fail(
-                "forbidden", f"`{FUNCTION_NAME}` must not call itself (no recursion).", node
-            )
+        if name == FUNCTION_NAME or name in self.entry.names:
+            raise _fail("forbidden", f"`{name}` must not call itself (no recursion).", node)
         if name in self.assigned:
             return
         kind = self.globals.get(name)
@@ -557,18 +626,16 @@ class _Checker:
             )
         if attr == "format":
             raise _fail("forbidden", "string formatting with `.format` is not allowed.", node)
-        if attr == FUNCTION_NAME:
-            raise _fail(
-                "forbidden", f"`{FUNCTION_NAME}` must not call itself (no recursion).", node
-            )
+        if attr == FUNCTION_NAME or attr in self.entry.names:
+            raise _fail("forbidden", f"`{attr}` must not call itself (no recursion).", node)
         root = node.value
         kind = self._module_kind(root)
         if kind == "self":
-            if attr not in SELF_ATTRS:
+            if attr not in self.entry.self_attrs:
                 raise _fail(
                     "unknown_name",
                     f"`self.{attr}` does not exist; the model exposes "
-                    + ", ".join(f"self.{a}" for a in SELF_ATTRS)
+                    + ", ".join(f"self.{a}" for a in self.entry.self_attrs)
                     + ".",
                     node,
                 )
@@ -605,6 +672,8 @@ class _Checker:
             and self._module_kind(root.value) == "self"
             and root.attr == "model"
         ):
+            if "model" not in self.entry.self_attrs:
+                self.attribute(root, loops, comps)
             if attr not in MODEL_METHODS:
                 raise _fail(
                     "forbidden",

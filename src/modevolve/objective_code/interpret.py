@@ -504,11 +504,12 @@ _CONTAINERS = frozenset({dict, set, frozenset, range, MappingProxyType, _Table, 
 
 
 class _Frame:
-    __slots__ = ("run", "vars")
+    __slots__ = ("ret", "run", "vars")
 
     def __init__(self, variables: dict[str, Any], run: _Run) -> None:
         self.vars = variables
         self.run = run
+        self.ret: Any = _MISSING
 
 
 def _describe(value: Any) -> str:
@@ -1160,12 +1161,16 @@ def set_item(run: _Run, obj: Any, key: Any, value: Any, line: int | None) -> Non
 
 @dataclass(frozen=True, slots=True)
 class RunResult:
-    """What one build produced: the objective, its sense, notes, and the final local variables."""
+    """What one build produced: the objective, its sense, notes, and the final local variables.
+
+    For an entry point that `returns` (e.g. a priority function) `expr` and `value` are the
+    returned number and `sense` is GRB_MINIMIZE."""
 
     expr: Any
     sense: int
     notes: tuple[str, ...]
     variables: Mapping[str, Any]
+    value: Any = None
 
 
 class CompiledProgram:
@@ -1177,15 +1182,25 @@ class CompiledProgram:
         self.checked = checked
         self._body = _Translator(checked).block(checked.function.body)
 
-    def run(self, context: ObjectiveContext, algebra: Algebra, limits: Limits) -> RunResult:
+    def run(
+        self,
+        context: ObjectiveContext,
+        algebra: Algebra,
+        limits: Limits,
+        args: tuple[Any, ...] = (),
+    ) -> RunResult:
+        """Run against `context`; `args` are the entry point's parameters after `self`."""
         run = _Run(context, algebra, limits)
-        frame = _Frame({}, run)
+        frame = _Frame(self._bind_args(args), run)
         try:
             self._body(frame)
         except ObjectiveCodeError:
             raise
         except (RecursionError, MemoryError):
             raise refuse("too_large", "the objective is too large to build.", None) from None
+        if self.checked.entry.returns:
+            value = _returned(frame, self.checked)
+            return RunResult(value, GRB_MINIMIZE, tuple(run.notes), dict(frame.vars), value)
         calls = run.model.calls
         if not calls:
             raise refuse(
@@ -1206,6 +1221,77 @@ class CompiledProgram:
         if not algebra.is_expression(expr) and algebra.name != "numeric":
             notes.append("the objective is a constant: it has no decision variables")
         return RunResult(expr, sense, tuple(dict.fromkeys(notes)), dict(frame.vars))
+
+    def _bind_args(self, args: tuple[Any, ...]) -> dict[str, Any]:
+        names = self.checked.params
+        if len(args) != len(names):
+            raise ValueError(f"{self.checked.function.name} takes {len(names)} argument(s)")
+        return dict(zip(names, args, strict=True))
+
+    def bind(self, context: ObjectiveContext, algebra: Algebra, limits: Limits) -> BoundProgram:
+        """The program bound to one context, to be called many times with different arguments
+        (a priority function over every pair of a step)."""
+        return BoundProgram(self, context, algebra, limits)
+
+
+class BoundProgram:
+    """A compiled program and one context: `call(*args)` runs it with fresh limits per call.
+
+    Building the `self` view once per context makes repeated calls cheap. `work` totals the loop
+    iterations of all calls (each call is also capped by `limits.max_iterations` and
+    `limits.max_seconds`); `rebind` swaps the context (e.g. after a taxi took a passenger).
+    """
+
+    __slots__ = ("_program", "_run", "work")
+
+    def __init__(
+        self, program: CompiledProgram, context: ObjectiveContext, algebra: Algebra, limits: Limits
+    ) -> None:
+        self._program = program
+        self._run = _Run(context, algebra, limits)
+        self.work = 0
+
+    def rebind(self, context: ObjectiveContext) -> None:
+        run = self._run
+        self._run = _Run(context, run.algebra, run.limits)
+
+    def call(self, *args: Any) -> Any:
+        """The value the entry point returns for `args` (it must be an entry that `returns`)."""
+        program = self._program
+        run = self._run
+        run.work = 0
+        run.next_check = 256
+        run.deadline = time.monotonic() + run.limits.max_seconds
+        run.notes.clear()  # per-call remarks are not kept (they would pile up over many calls)
+        frame = _Frame(program._bind_args(args), run)
+        try:
+            program._body(frame)
+        except ObjectiveCodeError:
+            raise
+        except (RecursionError, MemoryError):
+            raise refuse("too_large", "the function is too large to run.", None) from None
+        finally:
+            self.work += run.work
+        return _returned(frame, program.checked)
+
+
+def _returned(frame: _Frame, checked: CheckedProgram) -> Any:
+    """The number a `returns` entry point gave back (refused when missing or not a number)."""
+    value = frame.ret
+    name = checked.function.name
+    if value is _MISSING or value is None:
+        raise refuse(
+            "type",
+            f"{name} finished without returning a value; {checked.entry.finish}.",
+            None,
+        )
+    if type(value) not in _NUM_TYPES:
+        raise refuse("type", f"{name} returned {_describe(value)}; return a number.", None)
+    if type(value) is float and not math.isfinite(value):
+        raise refuse(
+            "type", f"{name} returned {value!r}; return a finite number (no inf or nan).", None
+        )
+    return value
 
 
 class _Translator:
@@ -1318,8 +1404,7 @@ class _Translator:
             value = self.expr(node.value) if node.value is not None else None
 
             def return_(f: _Frame) -> Any:
-                if value is not None:
-                    value(f)
+                f.ret = value(f) if value is not None else None
                 return _RETURN
 
             return return_

@@ -1,0 +1,97 @@
+"""Run a search on a scenario and hand back its best priority function as a planner."""
+
+from __future__ import annotations
+
+from modevolve.baselines.llm_search.eoh import EoHSettings, eoh
+from modevolve.baselines.llm_search.funsearch import FunSearchSettings, funsearch
+from modevolve.baselines.llm_search.priority import MatchSettings, PriorityPlanner
+from modevolve.baselines.llm_search.search import (
+    METHODS,
+    SearchProposer,
+    SearchResult,
+    make_search_proposer,
+)
+from modevolve.errors import ModevolveError
+from modevolve.scenarios import Scenario
+
+
+def run_search(
+    method: str,
+    scenario: Scenario,
+    proposer: str | SearchProposer = "offline",
+    seed: int = 0,
+    samples: int | None = None,
+    *,
+    population: int | None = None,
+    iterations: int | None = None,
+    semantics: str = "paper",
+    interval: int | None = None,
+    temperature: float | None = None,
+    match: MatchSettings | None = None,
+) -> SearchResult:
+    """FunSearch (`samples`, default population x iterations when both are given, else the
+    paper's 20) or EoH (`population`, default 5, and `iterations` generations, default 10) on
+    `scenario`. `proposer`: `offline`, `llm`, `auto` or a `SearchProposer`; `temperature`
+    overrides the LLM's sampling temperature (the paper: 0.9, the LLM settings' default)."""
+    if method not in METHODS:
+        raise ModevolveError(f"unknown LLM search {method!r}; choose one of {', '.join(METHODS)}")
+    if isinstance(proposer, str):
+        overrides = {} if temperature is None else {"temperature": temperature}
+        prop = make_search_proposer(proposer, seed=seed, llm_overrides=overrides)
+    else:
+        prop = proposer
+    if method == "funsearch":
+        if samples is None:
+            samples = population * iterations if population and iterations else 20
+        return funsearch(
+            scenario,
+            prop,
+            seed=seed,
+            settings=FunSearchSettings(samples=samples),
+            semantics=semantics,
+            match=match,
+            interval=interval,
+        )
+    return eoh(
+        scenario,
+        prop,
+        seed=seed,
+        settings=EoHSettings(population=population or 5, generations=iterations or 10),
+        semantics=semantics,
+        match=match,
+        interval=interval,
+    )
+
+
+def make_search_planner(
+    method: str,
+    scenario: Scenario,
+    proposer: str | SearchProposer = "offline",
+    seed: int = 0,
+    samples: int | None = None,
+    *,
+    population: int | None = None,
+    iterations: int | None = None,
+    semantics: str = "paper",
+    interval: int | None = None,
+    temperature: float | None = None,
+    match: MatchSettings | None = None,
+) -> PriorityPlanner:
+    """Search on `scenario` first (see `run_search`), then return the best program's planner
+    (named `method`; the search result is its `search` attribute)."""
+    result = run_search(
+        method,
+        scenario,
+        proposer,
+        seed,
+        samples,
+        population=population,
+        iterations=iterations,
+        semantics=semantics,
+        interval=interval,
+        temperature=temperature,
+        match=match,
+    )
+    planner = result.planner(match)
+    planner.search = result
+    return planner

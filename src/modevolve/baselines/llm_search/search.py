@@ -1,0 +1,425 @@
+"""What FunSearch and EoH share: the query a proposer answers, the LLM proposer for it, the
+problem text of the prompts, sample records, the evaluation cache and the search result."""
+
+from __future__ import annotations
+
+import logging
+import re
+import time
+import zlib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any, Protocol, runtime_checkable
+
+from modevolve.baselines.llm_search.priority import (
+    PRIORITY_NAME,
+    Evaluation,
+    MatchSettings,
+    PriorityPlanner,
+    PriorityProgram,
+    evaluate,
+    parse_priority,
+)
+from modevolve.errors import ModevolveError
+from modevolve.objective_code import ErrorTally, ObjectiveCodeError, Verdict
+from modevolve.proposers.base import Proposal
+from modevolve.scenarios import Scenario
+from modevolve.sim import SimSettings
+
+logger = logging.getLogger(__name__)
+
+METHODS = ("funsearch", "eoh")
+#: FunSearch's one strategy, EoH's initialisation and its five evolution strategies.
+STRATEGIES = ("best-shot", "I1", "E1", "E2", "M1", "M2", "M3")
+_DEF_LINE = re.compile(r"^([ \t]*def[ \t]+)priority(?:_v\d{1,3})?([ \t]*\()", re.MULTILINE)
+
+
+@dataclass(frozen=True, slots=True)
+class Shown:
+    """A program shown in a prompt: its code, its idea (EoH) and its fitness (mean wait, min)."""
+
+    code: str
+    thought: str = ""
+    fitness: float | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class SearchRequest:
+    """One query of a search: the chat `messages`, the `strategy` that wrote them, the programs
+    they show (`parents`, in prompt order), the function name asked for (`target`), the query's
+    number in the run (`sample`: distinct draws of the same prompt stay distinct in LLM caches)
+    and the run's seed."""
+
+    messages: list[dict[str, str]]
+    method: str
+    strategy: str
+    parents: tuple[Shown, ...]
+    sample: int
+    rng_seed: int = 0
+    target: str = PRIORITY_NAME
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise ValueError(f"method must be one of {METHODS}, got {self.method!r}")
+        if self.strategy not in STRATEGIES:
+            raise ValueError(f"strategy must be one of {STRATEGIES}, got {self.strategy!r}")
+        for name in ("sample", "rng_seed"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or isinstance(value, bool) or value < 0:
+                raise ValueError(f"{name} must be an int >= 0, got {value!r}")
+
+    @property
+    def key(self) -> list[int]:
+        """Integers identifying the query (for seeding a proposer's generator)."""
+        parents = zlib.crc32("\n\0".join(p.code for p in self.parents).encode())
+        return [self.rng_seed, self.sample, STRATEGIES.index(self.strategy), parents]
+
+
+@runtime_checkable
+class SearchProposer(Protocol):
+    """Anything that answers search queries with text: an LLM or the offline proposer."""
+
+    name: str
+    label: str
+
+    def propose(self, req: SearchRequest) -> Proposal: ...
+
+
+class _Completes(Protocol):
+    def complete(self, messages: list[dict[str, Any]], *, sample: int = 0) -> Any: ...
+
+
+class LLMSearchProposer:
+    """Sends a query's messages to an `LLMClient` (`complete(messages, sample=...)`).
+
+    An ordinary `LLMError` becomes a `Proposal` with `error` set (the sample is lost, the search
+    goes on); `LLMBudgetExceeded` and `LLMCacheMiss` are re-raised so the caller stops cleanly.
+    """
+
+    name = "llm"
+
+    def __init__(self, client: _Completes, *, label: str | None = None) -> None:
+        self.client = client
+        if label is None:
+            model = getattr(getattr(client, "settings", None), "model", None)
+            label = f"LLM {model}" if model else "LLM"
+        self.label = label
+
+    def __repr__(self) -> str:
+        return f"LLMSearchProposer({self.client!r})"
+
+    def propose(self, req: SearchRequest) -> Proposal:
+        from modevolve.llm import LLMBudgetExceeded, LLMCacheMiss, LLMError
+
+        try:
+            reply = self.client.complete(req.messages, sample=req.sample)
+        except (LLMBudgetExceeded, LLMCacheMiss):
+            raise
+        except LLMError as e:
+            kind = getattr(e, "kind", "llm")
+            logger.warning(
+                "LLM call failed (%s %s #%d): %s", req.method, req.strategy, req.sample, e
+            )
+            return Proposal(text="", proposer=self.label, error=f"{kind}: {e}")
+        text = reply.text or getattr(reply, "raw_text", "") or ""
+        return Proposal(
+            text=text,
+            proposer=self.label,
+            prompt_tokens=int(reply.prompt_tokens),
+            completion_tokens=int(reply.completion_tokens),
+            latency_s=float(reply.latency_s),
+            cached=bool(reply.cached),
+            error=None if text.strip() else "empty: the model returned no text",
+            reasoning=getattr(reply, "reasoning", "") or "",
+        )
+
+
+def make_search_proposer(
+    kind: str = "offline",
+    *,
+    seed: int = 0,
+    llm_config: str | None = None,
+    llm_overrides: Mapping[str, Any] | None = None,
+    cache_dir: str | None = None,
+) -> SearchProposer:
+    """`offline` (no LLM), `llm` (needs an endpoint) or `auto` (`llm` when configured)."""
+    from modevolve.baselines.llm_search.offline import OfflineSearchProposer
+
+    if kind == "offline":
+        return OfflineSearchProposer(seed)
+    if kind not in ("llm", "auto"):
+        raise ModevolveError(
+            f"unknown proposer {kind!r} for FunSearch/EoH; choose offline, llm or auto "
+            "(to replay, point the LLM cache at recorded answers)"
+        )
+    from modevolve.proposers.factory import make_proposer
+    from modevolve.proposers.llm import LLMProposer
+
+    base = make_proposer(
+        kind,
+        seed=seed,
+        llm_config=llm_config,
+        llm_overrides=dict(llm_overrides or {}),
+        cache_dir=cache_dir,
+    )
+    if isinstance(base, LLMProposer):
+        return LLMSearchProposer(base.client, label=base.label)
+    return OfflineSearchProposer(seed)
+
+
+# ------------------------------------------------------------------------------------------------
+# prompt text shared by both methods
+
+
+def problem_text(scenario: Scenario, step_s: int = 300) -> str:
+    """The task: what the priority function decides, on which data, to minimise what."""
+    city = scenario.city
+    tt = city.tt
+    off = tt[~_eye(len(city.zone_ids))]
+    return (
+        f"We dispatch {len(scenario.vehicles)} taxis to {len(scenario.requests)} passenger "
+        f"requests arriving over {scenario.horizon} s in {city.name} ({len(city.zone_ids)} "
+        f"zones; travel times between zones {int(off.min())}-{int(off.max())} s, mean "
+        f"{off.mean():.0f} s). Every {step_s} s a decision step matches the step's passengers to "
+        "taxis. A function `priority(self, v, p)` scores every (taxi v, passenger p) pair; "
+        "the pair with the LOWEST score is matched first, greedily, without any optimiser. The "
+        "matched taxi then stands at the passenger's destination, available at the drop-off, "
+        "and its scores for the remaining passengers are recomputed (a taxi can take several "
+        "passengers in a step, in the order it takes them). The goal is to minimise the mean "
+        "passenger waiting time (pickup time minus request time) while keeping the taxis "
+        "balanced and efficiently used."
+    )
+
+
+def data_text() -> str:
+    """The blueprint names a priority function may read, and the rules it must follow."""
+    return (
+        "Inside the function (all times in seconds, zones are ids):\n"
+        "- `self.taxi[v].start_pos`: the zone where taxi v becomes free; "
+        "`self.taxi[v].arrival_time`: when it becomes free there;\n"
+        "- `self.passenger[p].origin`, `self.passenger[p].destination`: zones; "
+        "`self.passenger[p].arrTime`: the request time;\n"
+        "- `self.distMatrix[o][d]`: travel time from zone o to zone d; `self.M`: a large "
+        "constant;\n"
+        "- `self.taxi` and `self.passenger` map ids to records (all taxis and all passengers of "
+        "the step).\n"
+        "Rules: plain Python only: assignments, `for` loops over these tables or `range`, `if`, "
+        "arithmetic, comparisons, `min`/`max`/`abs`/`sum`/`len`, `math.*`. No other imports, "
+        "no `while`, no classes or nested functions, no file or network access. The function is "
+        "called for every pair, so keep it cheap. Return one finite number: lower is better."
+    )
+
+
+def rename(code: str, name: str) -> str:
+    """The code with its `def priority...(` line naming `name` instead (text only)."""
+    return _DEF_LINE.sub(lambda m: f"{m.group(1)}{name}{m.group(2)}", code, count=1)
+
+
+def canonical(code: str) -> str:
+    """The code as the database and the caches key it: function named `priority`, stripped."""
+    return rename(code, PRIORITY_NAME).strip() + "\n"
+
+
+def _eye(n: int) -> Any:
+    import numpy as np
+
+    return np.eye(n, dtype=bool)
+
+
+# ------------------------------------------------------------------------------------------------
+# records and results
+
+
+@dataclass(frozen=True, slots=True)
+class SampleRecord:
+    """One query of a search and what became of its answer.
+
+    `fitness` is the mean wait (min) of the simulation (None when the answer was refused or no
+    answer came); `valid` is False when it was refused or failed at some step (then it is not
+    kept); `duplicate` marks a program already evaluated (its cached fitness is reused).
+    """
+
+    index: int
+    method: str
+    strategy: str
+    generation: int
+    island: int | None
+    parents: tuple[float | None, ...]
+    text: str
+    code: str
+    thought: str
+    fitness: float | None
+    valid: bool
+    verdict: Verdict
+    error: str | None = None
+    duplicate: bool = False
+    prompt_tokens: int = 0
+    completion_tokens: int = 0
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "index": self.index,
+            "method": self.method,
+            "strategy": self.strategy,
+            "generation": self.generation,
+            "island": self.island,
+            "parents": list(self.parents),
+            "fitness": self.fitness,
+            "valid": self.valid,
+            "duplicate": self.duplicate,
+            "error": self.error,
+            "verdict": self.verdict.to_dict(),
+            "thought": self.thought,
+            "code": self.code,
+            "text": self.text,
+            "prompt_tokens": self.prompt_tokens,
+            "completion_tokens": self.completion_tokens,
+        }
+
+
+@dataclass(frozen=True, eq=False)
+class SearchResult:
+    """A finished search: the best program and its fitness on the search scenario, every
+    sample, the verdict tally, and costs."""
+
+    method: str
+    proposer: str
+    scenario: str
+    seed: int
+    best: PriorityProgram
+    best_fitness: float
+    samples: tuple[SampleRecord, ...]
+    tally: ErrorTally
+    evaluations: int
+    wall_s: float
+    history: tuple[float, ...] = ()
+    settings: Mapping[str, Any] = field(default_factory=dict)
+
+    def planner(self, settings: MatchSettings | None = None) -> PriorityPlanner:
+        return PriorityPlanner(self.best, settings, name=self.method)
+
+    def summary(self) -> dict[str, Any]:
+        return {
+            "method": self.method,
+            "proposer": self.proposer,
+            "scenario": self.scenario,
+            "seed": self.seed,
+            "best_fitness_min": self.best_fitness,
+            "best_thought": self.best.thought,
+            "best_code": self.best.code,
+            "samples": len(self.samples),
+            "valid_samples": sum(s.valid for s in self.samples),
+            "evaluations": self.evaluations,
+            "error_rate": self.tally.rate(),
+            "errors": self.tally.as_row(),
+            "history_min": list(self.history),
+            "wall_s": self.wall_s,
+            "settings": dict(self.settings),
+        }
+
+
+class Evaluator:
+    """Simulates programs on the search scenario, once per distinct code (a cache by text)."""
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        semantics: str = "paper",
+        match: MatchSettings | None = None,
+        interval: int | None = None,
+    ) -> None:
+        self.scenario = scenario
+        self.semantics = semantics
+        self.match = match
+        self.interval = interval
+        self.step_s = SimSettings(semantics, interval).step_s
+        self.cache: dict[str, Evaluation] = {}
+        self.evaluations = 0
+
+    def __call__(self, program: PriorityProgram) -> tuple[Evaluation, bool]:
+        """(evaluation, whether it came from the cache)."""
+        key = canonical(program.code)
+        hit = self.cache.get(key)
+        if hit is not None:
+            return hit, True
+        ev = evaluate(program, self.scenario, self.semantics, self.match, self.interval)
+        ev = Evaluation(ev.fitness, ev.valid, ev.verdict, None, ev.fallback_steps)  # drop the run
+        self.cache[key] = ev
+        self.evaluations += 1
+        return ev, False
+
+
+@dataclass(frozen=True, slots=True)
+class Answer:
+    """A proposal turned into a program (or the reason it was not)."""
+
+    program: PriorityProgram | None
+    verdict: Verdict
+    proposal: Proposal
+
+
+def read_answer(proposal: Proposal, tally: ErrorTally) -> Answer:
+    """Extract and check a proposal's text (counted in `tally`)."""
+    if not proposal.ok:
+        verdict = Verdict.failure("extraction", f"no answer: {proposal.error}")
+        tally.add(verdict)
+        return Answer(None, verdict, proposal)
+    try:
+        program = parse_priority(proposal.text)
+    except ObjectiveCodeError as exc:
+        tally.add(exc.verdict)
+        return Answer(None, exc.verdict, proposal)
+    return Answer(program, Verdict.success(program.notes), proposal)
+
+
+def record(
+    *,
+    index: int,
+    method: str,
+    strategy: str,
+    generation: int,
+    island: int | None,
+    parents: tuple[Shown, ...],
+    answer: Answer,
+    evaluation: Evaluation | None,
+    duplicate: bool,
+    tally: ErrorTally,
+) -> SampleRecord:
+    """The record of one sample; a program that failed at a step is counted in `tally` too."""
+    program = answer.program
+    verdict = answer.verdict
+    valid = False
+    fitness = None
+    if program is not None and evaluation is not None:
+        fitness = evaluation.fitness if evaluation.valid else None
+        valid = evaluation.valid
+        verdict = evaluation.verdict
+        tally.add(verdict)
+    return SampleRecord(
+        index=index,
+        method=method,
+        strategy=strategy,
+        generation=generation,
+        island=island,
+        parents=tuple(p.fitness for p in parents),
+        text=answer.proposal.text,
+        code=program.code if program is not None else "",
+        thought=program.thought if program is not None else "",
+        fitness=fitness,
+        valid=valid,
+        verdict=verdict,
+        error=answer.proposal.error,
+        duplicate=duplicate,
+        prompt_tokens=answer.proposal.prompt_tokens,
+        completion_tokens=answer.proposal.completion_tokens,
+    )
+
+
+class Clock:
+    """Wall time of a search."""
+
+    def __init__(self) -> None:
+        self.t0 = time.perf_counter()
+
+    def elapsed(self) -> float:
+        return time.perf_counter() - self.t0

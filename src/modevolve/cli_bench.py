@@ -1,0 +1,106 @@
+"""`modevolve bench SUITE --out DIR`: run a suite of experiments (resumable) and report it."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from modevolve.errors import ModevolveError
+from modevolve.evolve.executor import LocalExecutor
+from modevolve.experiments.report import report_dir
+from modevolve.experiments.runner import RunOptions, run_suite
+from modevolve.experiments.suites import SUITES, get_suite, unique_runs
+
+console = Console()
+EXECUTORS = ("local", "serial", "ray")
+
+
+def _list_suites() -> None:
+    table = Table(title="modevolve bench suites")
+    for col in ("suite", "runs", "quick runs", "what", "quick budget"):
+        table.add_column(col, overflow="fold")
+    for name, s in SUITES.items():
+        full, quick = len(unique_runs(s.runs())), len(unique_runs(s.runs(quick=True)))
+        table.add_row(name, str(full), str(quick), s.description, s.quick_note)
+    console.print(table)
+
+
+def bench_cmd(
+    suite: Annotated[
+        str | None, typer.Argument(help="Suite name (see --list), e.g. table1.")
+    ] = None,
+    out: Annotated[Path, typer.Option("--out", "-o", help="Bench directory.")] = Path("runs/bench"),
+    quick: Annotated[
+        bool, typer.Option(help="Reduced budget (minutes on a laptop); see --list.")
+    ] = False,
+    executor: Annotated[
+        str, typer.Option(help="local (processes), serial (in-process) or ray.")
+    ] = "local",
+    workers: Annotated[int, typer.Option(help="Parallel runs (0: one per CPU core).")] = 0,
+    ray_address: Annotated[
+        str | None, typer.Option(help="Join this Ray cluster (default: a local Ray instance).")
+    ] = None,
+    list_suites: Annotated[
+        bool, typer.Option("--list", help="List the suites and their budgets, then exit.")
+    ] = False,
+    proposer: Annotated[
+        str, typer.Option(help="Proposer of ours: offline (no LLM, default), llm or auto.")
+    ] = "offline",
+    llm_config: Annotated[
+        Path | None, typer.Option(help="TOML with an [llm] table (for --proposer llm).")
+    ] = None,
+    inner_workers: Annotated[
+        int, typer.Option(help="Parallel evaluations inside one evolution (1: serial).")
+    ] = 1,
+    retry_failed: Annotated[
+        bool, typer.Option(help="Run again the runs whose result is an error.")
+    ] = False,
+    report: Annotated[bool, typer.Option(help="Write DIR/report.md when done.")] = True,
+) -> None:
+    """Run an experiment suite (the paper's tables, ablations, studies); skip what is done."""
+    if list_suites:
+        _list_suites()
+        return
+    if suite is None:
+        raise ModevolveError("name a suite (modevolve bench --list shows them)")
+    spec = get_suite(suite)
+    if executor not in EXECUTORS:
+        raise ModevolveError(f"--executor must be one of {', '.join(EXECUTORS)}, got {executor!r}")
+    if executor == "ray":
+        from modevolve.experiments.ray_executor import RayExecutor
+
+        ex = RayExecutor(address=ray_address, workers=workers)
+    elif executor == "serial":
+        ex = LocalExecutor("serial", 1)
+    else:
+        ex = LocalExecutor("process", workers)
+    console.print(
+        f"[bold]{spec.title}[/bold]{' (quick)' if quick else ''} -> {out} "
+        f"({executor}, {getattr(ex, 'workers', 1)} workers)"
+    )
+    try:
+        outcome = run_suite(
+            spec,
+            out,
+            ex,
+            quick=quick,
+            proposer=proposer,
+            retry_failed=retry_failed,
+            options=RunOptions(
+                inner_workers=inner_workers, llm_config=str(llm_config) if llm_config else None
+            ),
+        )
+    finally:
+        ex.close()
+    console.print(
+        f"{len(outcome.executed)} runs executed, {len(outcome.skipped)} already done; "
+        f"ok {outcome.count('ok')}, missing {outcome.count('missing')}, "
+        f"error {outcome.count('error')}; {outcome.wall_s:.1f} s"
+    )
+    if report:
+        path = report_dir(out)
+        console.print(f"wrote {path}")

@@ -1,0 +1,231 @@
+"""Matplotlib (Agg) figures of the bench report; every function writes one PNG and returns it."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+
+def _plt() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig: Any, path: Path) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    _plt().close(fig)
+    return path
+
+
+def _grid(n: int, max_cols: int = 4) -> tuple[int, int]:
+    cols = max(1, min(max_cols, n))
+    return math.ceil(n / cols), cols
+
+
+def plot_heatmaps(
+    panels: Sequence[tuple[str, np.ndarray]],
+    zone_ids: Sequence[int],
+    slot_s: int,
+    path: Path,
+    title: str,
+    max_slots: int | None = None,
+) -> Path:
+    """One panel per method: mean wait (min) per origin zone (rows) and pickup slot (columns),
+    on one shared colour scale (the paper's spatiotemporal figures, as matrices)."""
+    plt = _plt()
+    n_slots = max(m.shape[1] for _, m in panels)
+    finite = np.concatenate([m[np.isfinite(m)] for _, m in panels])
+    # A shared scale, clipped at the 95th percentile so one bad method does not wash out the rest.
+    vmax = float(np.percentile(finite, 95)) if finite.size else 1.0
+    vmax = vmax if vmax > 0 else 1.0
+    rows, cols = _grid(len(panels), 3)
+    fig, axes = plt.subplots(
+        rows,
+        cols,
+        figsize=(1.6 + cols * (1.0 + 0.3 * n_slots), 0.6 + rows * 3.4),
+        dpi=110,
+        squeeze=False,
+        layout="constrained",
+    )
+    cmap = plt.get_cmap("YlOrRd").with_extremes(bad="#eeeeee")
+    image = None
+    for k, ax in enumerate(axes.flat):
+        if k >= len(panels):
+            ax.axis("off")
+            continue
+        label, m = panels[k]
+        full = np.full((len(zone_ids), n_slots), np.nan)
+        full[:, : m.shape[1]] = m
+        image = ax.imshow(np.ma.masked_invalid(full), aspect="auto", cmap=cmap, vmin=0, vmax=vmax)
+        ax.set_title(label, fontsize=9)
+        ax.set_xticks(range(n_slots))
+        ticks = [str(s) for s in range(n_slots)]
+        if max_slots is not None and n_slots == max_slots:
+            ticks[-1] += "+"
+        ax.set_xticklabels(ticks, fontsize=7)
+        ax.set_yticks(range(len(zone_ids)))
+        ax.set_yticklabels([str(z) for z in zone_ids], fontsize=6)
+        ax.set_xlabel(f"pickup slot ({slot_s} s)", fontsize=8)
+        if k % cols == 0:
+            ax.set_ylabel("origin zone", fontsize=8)
+    if image is not None:
+        fig.colorbar(image, ax=axes, shrink=0.8, label="mean wait (min)", extend="max")
+    fig.suptitle(title, fontsize=10)
+    return _save(fig, path)
+
+
+def plot_wait_distributions(
+    panels: Sequence[tuple[str, Sequence[tuple[str, np.ndarray]]]], path: Path, title: str
+) -> Path:
+    """Box plots of the passengers' waits (min) per method, one panel per scenario."""
+    plt = _plt()
+    rows, cols = _grid(len(panels), 3)
+    n_methods = max((len(g) for _, g in panels), default=1)
+    fig, axes = plt.subplots(
+        rows, cols, figsize=(cols * (1.2 + 0.45 * n_methods), rows * 3.4), dpi=110, squeeze=False
+    )
+    for k, ax in enumerate(axes.flat):
+        if k >= len(panels):
+            ax.axis("off")
+            continue
+        name, groups = panels[k]
+        data = [w if w.size else np.array([np.nan]) for _, w in groups]
+        ax.boxplot(data, showfliers=True, flierprops={"markersize": 2})
+        ax.set_xticks(range(1, len(groups) + 1))
+        ax.set_xticklabels([g for g, _ in groups], rotation=60, ha="right", fontsize=7)
+        ax.set_title(name, fontsize=9)
+        ax.set_ylabel("wait (min, symlog)", fontsize=8)
+        ax.set_yscale("symlog", linthresh=5)
+        ax.grid(axis="y", alpha=0.3)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_fleet(
+    panels: Sequence[tuple[str, np.ndarray, np.ndarray, np.ndarray, np.ndarray]],
+    path: Path,
+    title: str,
+) -> Path:
+    """Stacked occupied / empty / idle taxi counts over time, one panel per method."""
+    plt = _plt()
+    rows, cols = _grid(len(panels), 3)
+    fig, axes = plt.subplots(
+        rows, cols, figsize=(cols * 4.2, rows * 2.8), dpi=110, squeeze=False, sharey=True
+    )
+    for k, ax in enumerate(axes.flat):
+        if k >= len(panels):
+            ax.axis("off")
+            continue
+        label, t, occ, empty, idle = panels[k]
+        ax.stackplot(
+            t / 60.0,
+            occ,
+            empty,
+            idle,
+            labels=("occupied", "empty (to pickup)", "idle"),
+            colors=("#d62728", "#ff7f0e", "#c7c7c7"),
+        )
+        ax.set_title(label, fontsize=9)
+        ax.set_xlabel("time (min)", fontsize=8)
+        if k % cols == 0:
+            ax.set_ylabel("taxis", fontsize=8)
+    axes.flat[0].legend(fontsize=7, loc="upper right")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_curves(
+    panels: Sequence[tuple[str, Sequence[tuple[str, Sequence[float], Sequence[float]]]]],
+    path: Path,
+    title: str,
+    xlabel: str = "generation",
+    ylabel: str = "best mean wait (min)",
+) -> Path:
+    """Line plots (e.g. convergence: best mean wait per generation), one panel per group."""
+    plt = _plt()
+    rows, cols = _grid(len(panels), 3)
+    fig, axes = plt.subplots(rows, cols, figsize=(cols * 4.0, rows * 3.0), dpi=110, squeeze=False)
+    for k, ax in enumerate(axes.flat):
+        if k >= len(panels):
+            ax.axis("off")
+            continue
+        name, lines = panels[k]
+        for label, x, y in lines:
+            ax.plot(list(x), list(y), marker=".", label=label)
+        ax.set_title(name, fontsize=9)
+        ax.set_xlabel(xlabel, fontsize=8)
+        ax.set_ylabel(ylabel, fontsize=8)
+        ax.grid(alpha=0.3)
+        if lines:
+            ax.legend(fontsize=6)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_grid(
+    matrices: Sequence[tuple[str, np.ndarray]],
+    rows_values: Sequence[float],
+    cols_values: Sequence[float],
+    path: Path,
+    title: str,
+    row_label: str = "HMCR",
+    col_label: str = "PAR",
+) -> Path:
+    """Annotated heat maps of a 2-parameter grid (e.g. HMCR x PAR: best and mean cost)."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, len(matrices), figsize=(4.2 * len(matrices), 3.6), dpi=110)
+    axes = np.atleast_1d(axes)
+    for ax, (name, m) in zip(axes, matrices, strict=True):
+        im = ax.imshow(m, cmap="viridis_r", origin="lower")
+        for i in range(m.shape[0]):
+            for j in range(m.shape[1]):
+                if np.isfinite(m[i, j]):
+                    ax.text(j, i, f"{m[i, j]:.2f}", ha="center", va="center", color="w", fontsize=8)
+        ax.set_xticks(range(len(cols_values)))
+        ax.set_xticklabels([str(v) for v in cols_values])
+        ax.set_yticks(range(len(rows_values)))
+        ax.set_yticklabels([str(v) for v in rows_values])
+        ax.set_xlabel(col_label)
+        ax.set_ylabel(row_label)
+        ax.set_title(name, fontsize=9)
+        fig.colorbar(im, ax=ax, shrink=0.8, label="mean wait (min)")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_landscape(
+    panels: Sequence[tuple[str, Sequence[float], Sequence[float], np.ndarray]],
+    path: Path,
+    title: str,
+) -> Path:
+    """Filled contours of the best mean wait over iterations (x) and temperatures (y)."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.4), dpi=110)
+    axes = np.atleast_1d(axes)
+    for ax, (name, x, y, z) in zip(axes, panels, strict=True):
+        if z.shape[0] >= 2 and z.shape[1] >= 2 and np.isfinite(z).all():
+            cs = ax.contourf(list(x), list(y), z, levels=12, cmap="viridis_r")
+            fig.colorbar(cs, ax=ax, shrink=0.8, label="best mean wait (min)")
+        else:
+            im = ax.imshow(z, aspect="auto", origin="lower", cmap="viridis_r")
+            fig.colorbar(im, ax=ax, shrink=0.8, label="best mean wait (min)")
+        ax.set_yticks(list(y) if z.shape[0] >= 2 else [0])
+        ax.set_xlabel("iteration")
+        ax.set_ylabel("temperature")
+        ax.set_title(name, fontsize=9)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return _save(fig, path)

@@ -1,0 +1,492 @@
+"""Run a suite: what is missing is run, what is done is skipped (resumable run by run).
+
+Layout of a bench directory::
+
+    suites/<suite>[-quick].json    the suite's manifest (its runs, with their tags)
+    runs/<run_id>.json             one result per run, written atomically (the "done" marker)
+    runs/<run_id>.records.csv      per-passenger records of the run
+    runs/<run_id>.events.csv       its event log (fleet state over time)
+    evolve/<run_id>/               an evolution's run directory (resumed there after a kill)
+
+A run's result has `status` ``ok``, ``missing`` (the method is not available, or the run it
+depends on has no result: retried on every resume, cheap), or ``error`` (kept; rerun with
+`retry_failed=True`). Runs are deterministic, so any executor gives the same `metrics`; only
+`timing` differs.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import logging
+import os
+import time
+import traceback
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from modevolve.errors import ModevolveError
+from modevolve.evolve.executor import Executor, LocalExecutor
+from modevolve.evolve.individual import write_json_atomic
+from modevolve.experiments.methods import (
+    MethodInfo,
+    MethodUnavailable,
+    method_info,
+    run_planner_method,
+)
+from modevolve.experiments.suites import RunSpec, Suite, get_suite, unique_runs
+from modevolve.scenarios import Scenario, resolve_scenario
+from modevolve.sim import PassengerRecord, SimResult, simulate
+
+log = logging.getLogger(__name__)
+
+#: Metrics that measure the machine, not the run (kept apart so results compare exactly).
+TIMING_KEYS = ("wall_s", "planner_s", "level1_s", "level2_s")
+STATUSES = ("ok", "missing", "error")
+
+
+class DependencyMissing(ModevolveError):
+    """The run this one replays has no successful result."""
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """How runs execute (never part of a run's identity): `inner_workers` parallel evaluations
+    inside one evolution (1: serial; the suite's executor already parallelises runs);
+    `llm_config` the TOML of an `[llm]` table for ``--proposer llm``."""
+
+    inner_workers: int = 1
+    llm_config: str | None = None
+
+
+@dataclass
+class SuiteOutcome:
+    """What `run_suite` did: counts per status, the runs it executed and skipped."""
+
+    out_dir: Path
+    suite: str
+    manifest: Path
+    executed: list[str] = field(default_factory=list)
+    skipped: list[str] = field(default_factory=list)
+    status: dict[str, str] = field(default_factory=dict)
+    wall_s: float = 0.0
+
+    def count(self, status: str) -> int:
+        return sum(1 for s in self.status.values() if s == status)
+
+
+def result_path(out_dir: Path, run_id: str) -> Path:
+    return out_dir / "runs" / f"{run_id}.json"
+
+
+def load_result(out_dir: Path, run_id: str) -> dict[str, Any] | None:
+    """A run's result, or None when absent or unreadable (then it is run again)."""
+    path = result_path(out_dir, run_id)
+    if not path.is_file():
+        return None
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        log.warning("ignoring unreadable result %s (the run is repeated)", path)
+        return None
+    return data if isinstance(data, dict) and data.get("status") in STATUSES else None
+
+
+def _needs_run(result: dict[str, Any] | None, retry_failed: bool) -> bool:
+    if result is None or result["status"] == "missing":
+        return True
+    return result["status"] == "error" and retry_failed
+
+
+# ---------------------------------------------------------------------------------------------
+# One run (executes in a worker: a process, a thread, or a Ray task)
+
+
+def execute_run(spec_data: dict[str, Any], out_dir: str, options: dict[str, Any]) -> dict:
+    """Run one spec and return its result (the caller writes it). Never raises for a run's
+    own failure: a missing method or any error becomes the result's status."""
+    spec = RunSpec.from_dict(spec_data)
+    opts = RunOptions(**options)
+    info = method_info(spec.method)
+    t0 = time.perf_counter()
+    result: dict[str, Any] = {
+        "run_id": spec.run_id,
+        "spec": {k: v for k, v in spec.to_dict().items() if k != "tags"},
+        "method": spec.method,
+        "label": info.label,
+        "category": info.category,
+        "status": "ok",
+        "error": None,
+    }
+    try:
+        result.update(_execute(spec, info, Path(out_dir), opts))
+    except (MethodUnavailable, DependencyMissing) as e:
+        result.update(status="missing", error=str(e))
+    except Exception as e:
+        log.warning("run %s failed: %s: %s", spec.run_id, type(e).__name__, e)
+        result.update(
+            status="error",
+            error=f"{type(e).__name__}: {e}",
+            traceback=traceback.format_exc(limit=8),
+        )
+    result.setdefault("timing", {})["run_s"] = time.perf_counter() - t0
+    return result
+
+
+def scenario_of(spec: RunSpec) -> Scenario:
+    seed = spec.scenario_seed if spec.scenario_seed is not None else 0
+    return resolve_scenario(spec.city, spec.scenario, seed=seed)
+
+
+def _execute(spec: RunSpec, info: MethodInfo, out_dir: Path, opts: RunOptions) -> dict:
+    scenario = scenario_of(spec)
+    extra: dict[str, Any] = {}
+    if info.kind == "evolve":
+        res, extra = _run_evolve(spec, scenario, out_dir, opts)
+    elif info.kind == "transfer":
+        res, extra = _run_transfer(spec, scenario, out_dir)
+    else:
+        res = run_planner_method(
+            info, scenario, spec.run, spec.search, spec.semantics, spec.proposer
+        )
+    metrics = {k: v for k, v in res.metrics.items() if k not in TIMING_KEYS}
+    timing = {k: float(res.metrics[k]) for k in TIMING_KEYS if k in res.metrics}
+    timing.update(extra.pop("timing", {}))
+    return {
+        "scenario": scenario.summary(),
+        "metrics": metrics,
+        "timing": timing,
+        **extra,
+        "records_csv": _records_csv(res),
+        "events_csv": _events_csv(res),
+    }
+
+
+def _run_evolve(
+    spec: RunSpec, scenario: Scenario, out_dir: Path, opts: RunOptions
+) -> tuple[SimResult, dict[str, Any]]:
+    from modevolve.dispatch.code_objective import StepwiseObjective
+    from modevolve.dispatch.two_level import TwoLevelDispatcher
+    from modevolve.evolve import EvolveSettings, evolve
+    from modevolve.proposers.factory import make_proposer
+
+    b = spec.search
+    if b is None:
+        raise ModevolveError(f"run {spec.run_id}: method ours needs a search budget")
+    settings = EvolveSettings(
+        population=b.population,
+        iterations=b.iterations,
+        hmcr=b.hmcr,
+        par=b.par,
+        temperature=b.temperature,
+        composition=b.composition,
+        loop=b.loop,  # type: ignore[arg-type]
+        seed=spec.run,
+        semantics=spec.semantics,  # type: ignore[arg-type]
+    )
+    run_dir = out_dir / "evolve" / spec.run_id
+    proposer = make_proposer(
+        spec.proposer or "offline",
+        seed=spec.run,
+        llm_config=opts.llm_config,
+        llm_overrides={"temperature": b.temperature},
+        cache_dir=run_dir / "llm_cache",
+    )
+    is_llm = "no LLM" not in getattr(proposer, "label", "")
+    if opts.inner_workers > 1:
+        inner = LocalExecutor("thread" if is_llm else "process", opts.inner_workers)
+    else:
+        inner = LocalExecutor("serial", 1)
+    resume = (run_dir / "config.json").is_file()
+    try:
+        evo = evolve(
+            scenario,
+            proposer,
+            settings,
+            run_dir,
+            resume=resume,
+            executor=inner,
+            meta={"bench_run_id": spec.run_id},
+        )
+    finally:
+        inner.close()
+    s = evo.summary
+    steps = StepwiseObjective(Path(s["best_steps_dir"]))
+    res = simulate(scenario, TwoLevelDispatcher(steps, name="ours"), spec.semantics)
+    conv = _read_convergence(run_dir / "convergence.csv")
+    last = conv[-1] if conv else {}
+    search = {
+        k: s.get(k)
+        for k in (
+            "proposer",
+            "best_individual",
+            "best_fitness",
+            "best_mean_wait_min",
+            "default_mean_wait_min",
+            "first_job_wait_mean_wait_min",
+            "evaluations",
+            "llm_calls",
+            "queries",
+            "cached_queries",
+            "tokens",
+            "error_rate",
+            "errors_by_kind",
+            "failed_runs",
+        )
+    }
+    queries = float(last.get("queries") or 0)
+    search["last_error_rate"] = float(last.get("errors") or 0) / queries if queries else 0.0
+    search["replay_matches"] = float(res.total_wait_s) == s["best_fitness"]
+    if not search["replay_matches"]:
+        log.warning(
+            "run %s: replaying the best objective gives %s s of wait, the search recorded %s",
+            spec.run_id,
+            res.total_wait_s,
+            s["best_fitness"],
+        )
+    extra = {
+        "search": search,
+        "convergence": conv,
+        "evolve_dir": str(run_dir.relative_to(out_dir)),
+        "timing": {"search_wall_s": float(s.get("wall_s", 0.0))},
+    }
+    return res, extra
+
+
+def _run_transfer(
+    spec: RunSpec, scenario: Scenario, out_dir: Path
+) -> tuple[SimResult, dict[str, Any]]:
+    from modevolve.dispatch.code_objective import StepwiseObjective
+    from modevolve.dispatch.two_level import TwoLevelDispatcher
+
+    assert spec.source is not None
+    src = load_result(out_dir, spec.source.run_id)
+    if src is None or src["status"] != "ok" or "evolve_dir" not in src:
+        raise DependencyMissing(f"transfer: source run {spec.source.run_id} has no result yet")
+    steps_dir = out_dir / src["evolve_dir"] / "best" / "steps"
+    steps = StepwiseObjective(steps_dir)
+    res = simulate(scenario, TwoLevelDispatcher(steps, name="transfer"), spec.semantics)
+    n_files = len(steps.by_step)
+    return res, {
+        "transfer": {
+            "source": spec.source.run_id,
+            "source_scenario": src.get("scenario", {}).get("name"),
+            "source_city": src.get("scenario", {}).get("city"),
+            "step_files": n_files,
+            "steps_reusing_last_file": max(0, int(res.metrics["n_decisions"]) - n_files),
+        }
+    }
+
+
+def _read_convergence(path: Path) -> list[dict[str, Any]]:
+    if not path.is_file():
+        return []
+    with path.open(newline="", encoding="utf-8") as fh:
+        rows = list(csv.DictReader(fh))
+    out = []
+    for r in rows:
+        out.append({k: (float(v) if v not in ("", None) else None) for k, v in r.items()})
+    return out
+
+
+def _records_csv(res: SimResult) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    names = list(PassengerRecord.__dataclass_fields__)
+    w.writerow(names)
+    for rec in res.records:
+        w.writerow([getattr(rec, f) for f in names])
+    return buf.getvalue()
+
+
+def _events_csv(res: SimResult) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["time", "kind", "vehicle", "passenger", "zone"])
+    for e in res.events:
+        w.writerow([e.time, e.kind, e.vehicle, e.passenger, e.zone])
+    return buf.getvalue()
+
+
+# ---------------------------------------------------------------------------------------------
+# The suite
+
+
+def _write_text_atomic(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, path)
+
+
+def store_result(out_dir: Path, result: dict[str, Any]) -> Path:
+    """Write a run's CSVs, then its JSON (last: its presence means the run is done)."""
+    run_id = result["run_id"]
+    runs = out_dir / "runs"
+    files = {}
+    for key, suffix in (("records_csv", "records"), ("events_csv", "events")):
+        text = result.pop(key, None)
+        if text is not None:
+            path = runs / f"{run_id}.{suffix}.csv"
+            _write_text_atomic(path, text)
+            files[suffix] = str(path.relative_to(out_dir))
+    result["files"] = files
+    path = result_path(out_dir, run_id)
+    write_json_atomic(path, result)
+    return path
+
+
+def write_manifest(
+    out_dir: Path, suite: Suite, specs: Sequence[RunSpec], quick: bool, proposer: str
+) -> Path:
+    path = out_dir / "suites" / f"{suite.manifest_name(quick)}.json"
+    write_json_atomic(
+        path,
+        {
+            "suite": suite.name,
+            "version": suite.version,
+            "kind": suite.kind,
+            "title": suite.title,
+            "description": suite.description,
+            "quick": quick,
+            "quick_note": suite.quick_note if quick else "",
+            "proposer": proposer,
+            "runs": [s.to_dict() for s in specs],
+        },
+    )
+    return path
+
+
+def _waves(todo: list[RunSpec]) -> Iterator[list[RunSpec]]:
+    """Runs whose dependencies are not pending first, then those that depended on them."""
+    pending = list(todo)
+    while pending:
+        ids = {s.run_id for s in pending}
+        ready = [s for s in pending if not any(d in ids for d in s.depends_on)]
+        if not ready:  # a cycle cannot be built from RunSpec values, but never loop forever
+            ready = pending
+        yield ready
+        pending = [s for s in pending if s not in ready]
+
+
+def run_suite(
+    suite: str | Suite,
+    out_dir: str | Path,
+    executor: Executor | None = None,
+    *,
+    quick: bool = False,
+    proposer: str = "offline",
+    retry_failed: bool = False,
+    options: RunOptions | None = None,
+    progress: bool = True,
+    on_result: Callable[[RunSpec, dict[str, Any]], None] | None = None,
+    only: Callable[[RunSpec], bool] | None = None,
+) -> SuiteOutcome:
+    """Run what `suite` still lacks in `out_dir`; skip runs that are done.
+
+    `executor` maps runs over workers (default: one process per core); `on_result` is called
+    after each run's result is written; `only` restricts the runs (the manifest still lists
+    all). A kill loses at most the runs in flight; an evolution resumes in its own run dir.
+    """
+    t_start = time.perf_counter()
+    suite = get_suite(suite) if isinstance(suite, str) else suite
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    specs = suite.runs(quick=quick, proposer=proposer)
+    manifest = write_manifest(out, suite, specs, quick, proposer)
+    outcome = SuiteOutcome(out, suite.name, manifest)
+    todo = []
+    for spec in unique_runs(specs):
+        if only is not None and not only(spec):
+            continue
+        done = load_result(out, spec.run_id)
+        if _needs_run(done, retry_failed):
+            todo.append(spec)
+        else:
+            assert done is not None
+            outcome.skipped.append(spec.run_id)
+            outcome.status[spec.run_id] = done["status"]
+    log.info(
+        "suite %s: %d runs to do, %d done already", suite.name, len(todo), len(outcome.skipped)
+    )
+    own = executor is None
+    executor = executor or LocalExecutor("process")
+    opts = asdict(options or RunOptions())
+    bar = _Progress(suite.manifest_name(quick), todo, enabled=progress)
+    try:
+        with bar:
+            for wave in _waves(todo):
+                # longest first, so that the slowest run does not start last (results do not
+                # depend on the order: runs are deterministic)
+                wave = sorted(wave, key=lambda s: -s.cost)
+                items = [(s.to_dict(), str(out), opts) for s in wave]
+                for k, result in executor.map_unordered(execute_run, items):
+                    spec = wave[k]
+                    store_result(out, result)
+                    outcome.executed.append(spec.run_id)
+                    outcome.status[spec.run_id] = result["status"]
+                    bar.advance(spec, result["status"])
+                    if on_result is not None:
+                        on_result(spec, result)
+    finally:
+        if own:
+            executor.close()
+    outcome.wall_s = time.perf_counter() - t_start
+    return outcome
+
+
+class _Progress:
+    """A rich progress bar weighted by each run's rough cost, so the ETA means something."""
+
+    def __init__(self, name: str, todo: list[RunSpec], enabled: bool) -> None:
+        self.enabled = enabled and bool(todo)
+        self.counts = {s: 0 for s in STATUSES}
+        self.n = len(todo)
+        self.done = 0
+        self.name = name
+        self._total = sum(s.cost for s in todo)
+        self._progress: Any = None
+        self._task: Any = None
+
+    def __enter__(self) -> _Progress:
+        if self.enabled:
+            from rich.progress import (
+                BarColumn,
+                Progress,
+                TextColumn,
+                TimeElapsedColumn,
+                TimeRemainingColumn,
+            )
+
+            self._progress = Progress(
+                TextColumn("[bold]{task.description}"),
+                BarColumn(),
+                TextColumn("{task.fields[runs]}"),
+                TimeElapsedColumn(),
+                TextColumn("ETA"),
+                TimeRemainingColumn(),
+            )
+            self._progress.__enter__()
+            self._task = self._progress.add_task(
+                self.name, total=self._total, runs=self._runs_text()
+            )
+        return self
+
+    def _runs_text(self) -> str:
+        c = self.counts
+        return (
+            f"{self.done}/{self.n} runs (ok {c['ok']}, missing {c['missing']}, error {c['error']})"
+        )
+
+    def advance(self, spec: RunSpec, status: str) -> None:
+        self.counts[status] = self.counts.get(status, 0) + 1
+        self.done += 1
+        if self._progress is not None:
+            self._progress.update(self._task, advance=spec.cost, runs=self._runs_text())
+
+    def __exit__(self, *exc: object) -> None:
+        if self._progress is not None:
+            self._progress.__exit__(None, None, None)

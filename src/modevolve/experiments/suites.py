@@ -1,0 +1,574 @@
+"""Suites: named, versioned descriptions of runs (methods x cities x scenarios x seeds x runs).
+
+A suite expands to a deterministic tuple of `RunSpec`. A run's `run_id` is a hash of its content
+(method, city, scenario, scenario seed, repetition, semantics, search budget, proposer, and the
+run it depends on), never of the suite that names it: two suites that need the same run share one
+result in a bench directory. `quick=True` gives each suite a reduced budget (documented per suite
+in `Suite.quick_note`) that finishes in minutes on a laptop.
+
+The LLM methods (FunSearch, EoH, ours) are repeated 3 times as in the paper (repetition `run` is
+the search seed); deterministic methods run once.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import re
+from collections.abc import Callable
+from dataclasses import dataclass, field, fields, replace
+from typing import Any
+
+from modevolve.errors import ModevolveError
+from modevolve.experiments.methods import method_info
+from modevolve.prompts import COMPOSITIONS, DEFAULT_COMPOSITION
+from modevolve.scenarios import SUITE
+
+#: Bumped when the meaning of a run's fields changes (it is part of every run id).
+SPEC_VERSION = 1
+CITIES = ("nyc", "chicago")
+PROPOSER_KINDS = ("offline", "llm", "auto")
+_SCENARIO = re.compile(r"^(S[1-9]|P\d+_C\d+_T\d+)$")
+
+
+@dataclass(frozen=True, slots=True)
+class SearchBudget:
+    """The search of an LLM method: harmony search settings for ours, the sample budget
+    (population x iterations) for FunSearch / EoH."""
+
+    population: int = 5
+    iterations: int = 10
+    hmcr: float = 0.9
+    par: float = 0.5
+    temperature: float = 0.9
+    composition: str = DEFAULT_COMPOSITION
+    loop: str = "closed"
+
+    def __post_init__(self) -> None:
+        if self.population < 1 or self.iterations < 0:
+            raise ModevolveError(f"search budget: bad population/iterations in {self}")
+        if self.composition not in COMPOSITIONS:
+            raise ModevolveError(f"search budget: unknown composition {self.composition!r}")
+        if self.loop not in ("closed", "open"):
+            raise ModevolveError(f"search budget: loop must be closed or open, not {self.loop!r}")
+
+    @property
+    def evaluations(self) -> int:
+        return self.population * (self.iterations + 1)
+
+
+#: The paper's budgets (Sec. 4.1): EoH and ours 10 iterations x population 5; FunSearch 20 samples.
+PAPER_SEARCH = SearchBudget()
+FUNSEARCH_SEARCH = SearchBudget(population=1, iterations=20)
+#: `--quick`: population 3 x 2 iterations (9 evaluations) for every LLM method.
+QUICK_SEARCH = SearchBudget(population=3, iterations=2)
+
+
+@dataclass(frozen=True, slots=True)
+class RunSpec:
+    """One run: a method on one scenario of one city, with its repetition and search budget.
+
+    `scenario` is S1..S9 (the paper's instance of the city) or a shape `P.._C.._T..` generated
+    with `scenario_seed`. `source` (method ``transfer``) is the run whose best objective is
+    replayed here. `tags` label the run's place in a suite's tables; they are not part of the
+    run's identity.
+    """
+
+    method: str
+    city: str
+    scenario: str
+    scenario_seed: int | None = None
+    run: int = 0
+    semantics: str = "paper"
+    search: SearchBudget | None = None
+    proposer: str | None = None
+    source: RunSpec | None = None
+    tags: tuple[tuple[str, str], ...] = field(default=(), compare=False)
+
+    def __post_init__(self) -> None:
+        if not _SCENARIO.match(self.scenario):
+            raise ModevolveError(f"run spec: scenario must be S1..S9 or P.._C.._T.., got {self}")
+        if self.scenario.startswith("S") and self.scenario_seed is not None:
+            raise ModevolveError(f"run spec: {self.scenario} is a fixed instance; drop the seed")
+        if self.semantics not in ("paper", "online"):
+            raise ModevolveError(f"run spec: semantics must be paper or online, got {self}")
+        if self.method == "transfer" and self.source is None:
+            raise ModevolveError("run spec: method transfer needs a source run")
+        if self.proposer is not None and self.proposer not in PROPOSER_KINDS:
+            raise ModevolveError(f"run spec: proposer must be one of {PROPOSER_KINDS}")
+
+    def identity(self) -> dict[str, Any]:
+        """What the run id hashes: every field but the tags (a source by its own run id)."""
+        out: dict[str, Any] = {"spec_version": SPEC_VERSION}
+        for f in fields(self):
+            if f.name == "tags":
+                continue
+            value = getattr(self, f.name)
+            if f.name == "source":
+                value = value.run_id if value is not None else None
+            elif f.name == "search":
+                value = _budget_dict(value)
+            out[f.name] = value
+        return out
+
+    @property
+    def run_id(self) -> str:
+        text = json.dumps(self.identity(), sort_keys=True, separators=(",", ":"))
+        digest = hashlib.sha256(text.encode()).hexdigest()[:12]
+        seed = f"-s{self.scenario_seed}" if self.scenario_seed is not None else ""
+        return f"{self.method}_{self.city}_{self.scenario}{seed}_r{self.run}_{digest}"
+
+    @property
+    def depends_on(self) -> tuple[str, ...]:
+        return (self.source.run_id,) if self.source is not None else ()
+
+    @property
+    def scenario_key(self) -> tuple[str, str, int | None, str]:
+        """What identifies the scenario a run is played on (for pairing with a reference)."""
+        return (self.city, self.scenario, self.scenario_seed, self.semantics)
+
+    @property
+    def scenario_label(self) -> str:
+        if self.scenario in SUITE:
+            p, c, t = SUITE[self.scenario]
+            return f"{self.scenario} P{p}_C{c}_T{t}"
+        seed = f" seed {self.scenario_seed}" if self.scenario_seed is not None else ""
+        return self.scenario + seed
+
+    def tag(self, key: str, default: str = "") -> str:
+        return dict(self.tags).get(key, default)
+
+    def with_tags(self, **tags: str) -> RunSpec:
+        return replace(self, tags=tuple(sorted({**dict(self.tags), **tags}.items())))
+
+    @property
+    def cost(self) -> float:
+        """A rough relative cost (for the progress bar's ETA): passengers x steps x evaluations."""
+        p, _, t = shape_of(self.scenario)
+        evals = self.search.evaluations if self.search is not None else 1
+        factor = 4.0 if self.method == "clairvoyant" else 1.0
+        return max(1.0, p * (t / 300 + 1) * evals * factor / 100)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            **{k: v for k, v in self.identity().items() if k != "spec_version"},
+            "source": self.source.to_dict() if self.source is not None else None,
+            "tags": dict(self.tags),
+            "run_id": self.run_id,
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> RunSpec:
+        search = data.get("search")
+        source = data.get("source")
+        return cls(
+            method=data["method"],
+            city=data["city"],
+            scenario=data["scenario"],
+            scenario_seed=data.get("scenario_seed"),
+            run=int(data.get("run", 0)),
+            semantics=data.get("semantics", "paper"),
+            search=SearchBudget(**search) if search else None,
+            proposer=data.get("proposer"),
+            source=cls.from_dict(source) if source else None,
+            tags=tuple(sorted((data.get("tags") or {}).items())),
+        )
+
+
+def _budget_dict(b: SearchBudget | None) -> dict[str, Any] | None:
+    return None if b is None else {f.name: getattr(b, f.name) for f in fields(b)}
+
+
+def shape_of(scenario: str) -> tuple[int, int, int]:
+    """(P, C, T) of S1..S9 or of a `P.._C.._T..` name."""
+    if scenario in SUITE:
+        return SUITE[scenario]
+    p, c, t = (int(x) for x in re.findall(r"\d+", scenario))
+    return p, c, t
+
+
+@dataclass(frozen=True)
+class Suite:
+    """A named, versioned set of runs; `kind` tells the report how to render it."""
+
+    name: str
+    version: int
+    kind: str
+    title: str
+    description: str
+    quick_note: str
+    build: Callable[[bool, str], list[RunSpec]] = field(repr=False)
+
+    def runs(self, quick: bool = False, proposer: str = "offline") -> tuple[RunSpec, ...]:
+        """The runs in a deterministic order; a run named twice (other tags) is listed twice."""
+        if proposer not in PROPOSER_KINDS:
+            raise ModevolveError(f"proposer must be one of {PROPOSER_KINDS}, got {proposer!r}")
+        return tuple(self.build(quick, proposer))
+
+    def manifest_name(self, quick: bool) -> str:
+        return f"{self.name}-quick" if quick else self.name
+
+
+# ---------------------------------------------------------------------------------------------
+# Builders
+
+
+def _spec(
+    method: str,
+    city: str,
+    scenario: str,
+    *,
+    run: int = 0,
+    seed: int | None = None,
+    search: SearchBudget | None = None,
+    proposer: str = "offline",
+    source: RunSpec | None = None,
+    **tags: str,
+) -> RunSpec:
+    info = method_info(method)
+    uses_search = info.kind == "evolve" or (info.searches and info.kind == "planner")
+    return RunSpec(
+        method=method,
+        city=city,
+        scenario=scenario,
+        scenario_seed=seed,
+        run=run,
+        search=search if uses_search else None,
+        proposer=proposer if uses_search else None,
+        source=source,
+        tags=tuple(sorted(tags.items())),
+    )
+
+
+#: The rows of Tables 1 and 2 (the paper's methods) and the extra methods of this package.
+PAPER_TABLE_METHODS = (
+    "distance",
+    "distance-utilization",
+    "temporal-utilization",
+    "default",
+    "rl-seq",
+    "full-rl",
+    "funsearch",
+    "eoh",
+    "ours",
+)
+EXTRA_TABLE_METHODS = ("greedy", "insertion", "first-job-wait", "clairvoyant")
+TABLE_METHODS = PAPER_TABLE_METHODS + EXTRA_TABLE_METHODS
+LLM_METHODS = ("funsearch", "eoh", "ours")
+PAPER_RUNS = 3
+QUICK_TABLE_SCENARIOS = ("S1", "S5", "S9")
+#: The ablation scenarios of Table 3 / the error-rate table. P100_C80_T900 and P130_C80_T1200
+#: are the shapes of S5 and S8 (the paper's numbers for them equal Table 1's "Ours" on S5 / S8),
+#: so the suite uses those instances; the two smaller shapes are generated with seed 0.
+ABLATION_SCENARIOS = ("P50_C30_T300", "P70_C60_T600", "S5", "S8")
+HEATMAP_METHODS = ("default", "rl-seq", "full-rl", "funsearch", "eoh", "ours")
+
+
+def _search_for(method: str, quick: bool) -> SearchBudget:
+    if quick:
+        return QUICK_SEARCH
+    return FUNSEARCH_SEARCH if method == "funsearch" else PAPER_SEARCH
+
+
+def _gen_seed(scenario: str) -> int | None:
+    return None if scenario in SUITE else 0
+
+
+def _table(city: str) -> Callable[[bool, str], list[RunSpec]]:
+    def build(quick: bool, proposer: str) -> list[RunSpec]:
+        scenarios = QUICK_TABLE_SCENARIOS if quick else tuple(SUITE)
+        out = []
+        for method in TABLE_METHODS:
+            runs = (1 if quick else PAPER_RUNS) if method in LLM_METHODS else 1
+            for sc in scenarios:
+                for r in range(runs):
+                    s = _search_for(method, quick)
+                    out.append(_spec(method, city, sc, run=r, search=s, proposer=proposer))
+        return out
+
+    return build
+
+
+def _composition(quick: bool, proposer: str) -> list[RunSpec]:
+    scenarios = ABLATION_SCENARIOS[:2] if quick else ABLATION_SCENARIOS
+    runs = 1 if quick else PAPER_RUNS
+    base = QUICK_SEARCH if quick else PAPER_SEARCH
+    out = []
+    for comp in COMPOSITIONS:
+        for sc in scenarios:
+            for r in range(runs):
+                s = replace(base, composition=comp)
+                out.append(
+                    _spec(
+                        "ours",
+                        "nyc",
+                        sc,
+                        run=r,
+                        seed=_gen_seed(sc),
+                        search=s,
+                        proposer=proposer,
+                        composition=comp,
+                    )
+                )
+    return out
+
+
+def _query(quick: bool, proposer: str) -> list[RunSpec]:
+    sc = "S4" if quick else "S8"
+    runs = 1 if quick else PAPER_RUNS
+    base = QUICK_SEARCH if quick else PAPER_SEARCH
+    return [
+        _spec(
+            "ours", "nyc", sc, run=r, search=replace(base, loop=loop), proposer=proposer, loop=loop
+        )
+        for loop in ("open", "closed")
+        for r in range(runs)
+    ]
+
+
+HMCR_VALUES = (0.1, 0.5, 0.9)
+PAR_VALUES = (0.2, 0.5, 0.8)
+TEMPERATURES = (0.1, 0.5, 0.9, 1.3)
+
+
+def _grid(quick: bool, proposer: str) -> list[RunSpec]:
+    sc = "P50_C30_T300" if quick else "S5"
+    runs = 1 if quick else PAPER_RUNS
+    base = QUICK_SEARCH if quick else PAPER_SEARCH
+    return [
+        _spec(
+            "ours",
+            "nyc",
+            sc,
+            run=r,
+            seed=_gen_seed(sc),
+            search=replace(base, hmcr=h, par=p),
+            proposer=proposer,
+            hmcr=str(h),
+            par=str(p),
+        )
+        for h in HMCR_VALUES
+        for p in PAR_VALUES
+        for r in range(runs)
+    ]
+
+
+def _temperature(quick: bool, proposer: str) -> list[RunSpec]:
+    scenarios = ("P50_C30_T300",) if quick else ("P50_C30_T300", "P70_C60_T600", "S5")
+    runs = 1 if quick else PAPER_RUNS
+    base = QUICK_SEARCH if quick else PAPER_SEARCH
+    return [
+        _spec(
+            "ours",
+            "nyc",
+            sc,
+            run=r,
+            seed=_gen_seed(sc),
+            search=replace(base, temperature=t),
+            proposer=proposer,
+            temperature=str(t),
+        )
+        for sc in scenarios
+        for t in TEMPERATURES
+        for r in range(runs)
+    ]
+
+
+def _heatmaps(quick: bool, proposer: str) -> list[RunSpec]:
+    return [
+        _spec(m, city, "S9", search=_search_for(m, quick), proposer=proposer)
+        for city in CITIES
+        for m in HEATMAP_METHODS
+    ]
+
+
+SEEDS_METHODS = ("default", "greedy", "insertion", "first-job-wait", "ours")
+SEEDS = (0, 1, 2, 3, 4)
+
+
+def _seeds(quick: bool, proposer: str) -> list[RunSpec]:
+    cities = ("nyc",) if quick else CITIES
+    keys = ("S1", "S4") if quick else tuple(SUITE)
+    seeds = SEEDS[:2] if quick else SEEDS
+    methods = ("default", "greedy", "ours") if quick else SEEDS_METHODS
+    out = []
+    for city in cities:
+        for key in keys:
+            p, c, t = SUITE[key]
+            shape = f"P{p}_C{c}_T{t}"
+            for seed in seeds:
+                for m in methods:
+                    s = _search_for(m, quick)
+                    out.append(_spec(m, city, shape, seed=seed, search=s, proposer=proposer))
+    return out
+
+
+#: Transfer: (train city, train scenario) -> held-out targets (group, city, scenario, seed).
+TRANSFER_FULL = {
+    ("nyc", "S5"): (
+        ("held-out seed", "nyc", "P100_C80_T900", 1),
+        ("held-out seed", "nyc", "P100_C80_T900", 2),
+        ("held-out seed", "nyc", "P100_C80_T900", 3),
+        ("held-out size", "nyc", "S2", None),
+        ("held-out size", "nyc", "S8", None),
+        ("held-out size", "nyc", "S9", None),
+        ("other city", "chicago", "S5", None),
+        ("other city", "chicago", "S9", None),
+    ),
+    ("chicago", "S5"): (
+        ("held-out seed", "chicago", "P100_C80_T900", 1),
+        ("held-out seed", "chicago", "P100_C80_T900", 2),
+        ("held-out seed", "chicago", "P100_C80_T900", 3),
+        ("held-out size", "chicago", "S2", None),
+        ("held-out size", "chicago", "S8", None),
+        ("held-out size", "chicago", "S9", None),
+        ("other city", "nyc", "S5", None),
+        ("other city", "nyc", "S9", None),
+    ),
+}
+TRANSFER_QUICK = {
+    ("nyc", "S1"): (
+        ("held-out seed", "nyc", "P35_C60_T600", 1),
+        ("held-out seed", "nyc", "P35_C60_T600", 2),
+        ("held-out size", "nyc", "S4", None),
+        ("other city", "chicago", "S1", None),
+    ),
+}
+
+
+def _transfer(quick: bool, proposer: str) -> list[RunSpec]:
+    plan = TRANSFER_QUICK if quick else TRANSFER_FULL
+    runs = 1 if quick else PAPER_RUNS
+    search = QUICK_SEARCH if quick else PAPER_SEARCH
+    out = []
+    for (city, sc), targets in plan.items():
+        train = f"{city} {sc}"
+        sources = [
+            _spec(
+                "ours", city, sc, run=r, search=search, proposer=proposer, role="train", train=train
+            )
+            for r in range(runs)
+        ]
+        out += sources
+        for group, tcity, tsc, seed in targets:
+            target = dict(group=group, train=train)
+            out.append(_spec("default", tcity, tsc, seed=seed, role="reference", **target))
+            out += [
+                replace(
+                    _spec("transfer", tcity, tsc, seed=seed, source=src, role="transfer", **target),
+                    run=src.run,
+                )
+                for src in sources
+            ]
+    return out
+
+
+SUITES: dict[str, Suite] = {
+    s.name: s
+    for s in (
+        Suite(
+            "table1",
+            1,
+            "table",
+            "Table 1: mean passenger wait (min), New York",
+            "All methods of the paper's Table 1 plus greedy, insertion, first-job-wait and the "
+            "clairvoyant reference on S1..S9 of NYC; LLM methods 3 runs each.",
+            "S1, S5, S9; LLM methods 1 run with population 3 x 2 iterations.",
+            _table("nyc"),
+        ),
+        Suite(
+            "table2",
+            1,
+            "table",
+            "Table 2: mean passenger wait (min), Chicago",
+            "As table1 on Chicago.",
+            "S1, S5, S9; LLM methods 1 run with population 3 x 2 iterations.",
+            _table("chicago"),
+        ),
+        Suite(
+            "prompt-composition",
+            1,
+            "composition",
+            "Table 3 and the error-rate table: prompt composition",
+            "Ours with the 3 prompt compositions on P50_C30_T300, P70_C60_T600, P100_C80_T900 "
+            "(S5) and P130_C80_T1200 (S8) of NYC, 3 runs each.",
+            "P50_C30_T300 and P70_C60_T600; 1 run with population 3 x 2 iterations.",
+            _composition,
+        ),
+        Suite(
+            "query-mechanism",
+            1,
+            "query",
+            "Table 4: open-loop vs closed-loop queries",
+            "Ours with a single open-loop query vs a query per step on P130_C80_T1200 (S8), "
+            "3 runs; queries and tokens per iteration.",
+            "S4 (P50_C60_T900, 3 decision steps); 1 run with population 3 x 2 iterations.",
+            _query,
+        ),
+        Suite(
+            "hmcr-par",
+            1,
+            "grid",
+            "HMCR x PAR grid",
+            "Ours with HMCR in {0.1, 0.5, 0.9} x PAR in {0.2, 0.5, 0.8} on P100_C80_T900 (S5), "
+            "3 runs each.",
+            "P50_C30_T300; 1 run with population 3 x 2 iterations.",
+            _grid,
+        ),
+        Suite(
+            "temperature",
+            1,
+            "temperature",
+            "LLM temperature landscape",
+            "Ours at temperature 0.1, 0.5, 0.9, 1.3 on P50_C30_T300, P70_C60_T600, "
+            "P100_C80_T900 (S5), 3 runs each.",
+            "P50_C30_T300; 1 run with population 3 x 2 iterations.",
+            _temperature,
+        ),
+        Suite(
+            "heatmaps",
+            1,
+            "heatmap",
+            "Spatiotemporal wait heat maps on S9",
+            "Default, RL-Seq, Full RL, FunSearch, EoH and ours on S9 of both cities (run 0): "
+            "mean wait per zone and pickup-time slot (600 s NYC, 800 s Chicago).",
+            "LLM methods with population 3 x 2 iterations.",
+            _heatmaps,
+        ),
+        Suite(
+            "seeds",
+            1,
+            "seeds",
+            "Across generated scenario seeds",
+            "Default, greedy, insertion, first-job-wait and ours on every (P, C, T) of S1..S9 "
+            "generated with seeds 0..4, both cities.",
+            "NYC, shapes of S1 and S4, seeds 0 and 1; default, greedy and ours (3 x 2).",
+            _seeds,
+        ),
+        Suite(
+            "transfer",
+            1,
+            "transfer",
+            "Transfer of an evolved objective",
+            "Ours evolved on S5 of each city (3 runs); the best objective replayed on held-out "
+            "seeds and sizes of the same city and on the other city, against the default.",
+            "Evolve on NYC S1 (1 run, 3 x 2); targets 2 seeds, S4, Chicago S1.",
+            _transfer,
+        ),
+    )
+}
+
+
+def get_suite(name: str) -> Suite:
+    try:
+        return SUITES[name]
+    except KeyError:
+        raise ModevolveError(f"unknown suite {name!r}; choose one of {', '.join(SUITES)}") from None
+
+
+def unique_runs(specs: tuple[RunSpec, ...] | list[RunSpec]) -> list[RunSpec]:
+    """The runs to execute: each run id once, in first-seen order."""
+    seen: dict[str, RunSpec] = {}
+    for s in specs:
+        seen.setdefault(s.run_id, s)
+    return list(seen.values())
