@@ -117,9 +117,15 @@ def _pick(rng: np.random.Generator, pool: list[Component]) -> Component:
     return pool[-1]
 
 
+_SIZE_CHANCES = np.array([0.4, 0.3, 0.2, 0.1])
+#: Chance that W2 keeps the parent's structure and only perturbs its weights.
+REWEIGHT_ONLY = 0.4
+
+
 def random_terms(rng: np.random.Generator) -> tuple[Term, ...]:
-    """W1: a time core term, a load term (80 %), and random others: 2-5 terms in all."""
-    n = int(rng.integers(2, MAX_TERMS + 1))
+    """W1: a time core term, a load term (80 %), and random others: 2-5 terms in all, sparse
+    objectives likelier (2, 3, 4, 5 terms with chances 0.4, 0.3, 0.2, 0.1)."""
+    n = 2 + int(rng.choice(MAX_TERMS - 1, p=_SIZE_CHANCES))
     chosen = [_pick(rng, [BY_NAME[k] for k in _CORE])]
     if rng.random() < 0.8:
         chosen.append(_pick(rng, [c for c in COMPONENTS if c.group == "load"]))
@@ -143,8 +149,11 @@ def _missing(terms: list[Term], names: tuple[str, ...] | None = None) -> list[Co
 
 def improve(parent: tuple[Term, ...], rng: np.random.Generator) -> tuple[Term, ...]:
     """W2: keep at least half of the parent's terms (in order) with perturbed weights; maybe add
-    a temporal-alignment term (50 %) and reweight or add a load term (resource weighting, 30 %)."""
+    a temporal-alignment term (50 %) and reweight or add a load term (resource weighting, 30 %).
+    With chance `REWEIGHT_ONLY` it only perturbs the weights of all the parent's terms."""
     n = len(parent)
+    if rng.random() < REWEIGHT_ONLY:  # pure refinement: the parent's structure, new weights
+        return tuple(perturb(t, rng) for t in parent)
     keep = int(rng.integers(math.ceil(n / 2), n + 1))
     idx = sorted(int(i) for i in rng.choice(n, size=keep, replace=False))
     terms = [perturb(parent[i], rng) for i in idx]
@@ -165,9 +174,15 @@ def improve(parent: tuple[Term, ...], rng: np.random.Generator) -> tuple[Term, .
 
 def innovate(parent: tuple[Term, ...], rng: np.random.Generator) -> tuple[Term, ...]:
     """W3: part of the parent (lightly perturbed) joined with a fresh draw's terms that the parent
-    lacks; at least one new component, 5 terms at most."""
+    lacks (half the time led by the first-job wait, the expected-wait goal of the W3 instruction
+    block); at least one new component, 5 terms at most."""
     n = len(parent)
     fresh = [t for t in random_terms(rng) if t.name not in {p.name for p in parent}]
+    goal = BY_NAME["first_job_wait"]
+    if goal.name not in {p.name for p in parent} and rng.random() < 0.5:
+        # W3 instruction (a): aim level 1 at the expected second-level wait; the first-job wait
+        # is that expectation for a taxi's next passenger.
+        fresh = [new_term(goal, rng), *(t for t in fresh if t.name != goal.name)]
     if not fresh:
         fresh = [new_term(_pick(rng, _missing(list(parent))), rng)]
     keep = int(rng.integers(1, min(n, MAX_TERMS - 1) + 1))
