@@ -75,3 +75,15 @@ def test_city_show() -> None:
     res = runner.invoke(app, ["city", "show", "chicago"])
     assert res.exit_code == 0
     assert "Loop" in res.output
+
+
+def test_entry_point_turns_subcommand_errors_into_one_line(monkeypatch, capsys) -> None:
+    import pytest
+
+    from modevolve.cli import main
+
+    monkeypatch.setattr("sys.argv", ["modevolve", "data", "compare", "/nonexistent", "nyc"])
+    with pytest.raises(SystemExit) as exc:
+        main()
+    assert exc.value.code == 2
+    assert "unknown city '/nonexistent'" in capsys.readouterr().err

@@ -285,5 +285,15 @@ app.command("evolve")(friendly(evolve_cmd))
 app.command("report")(friendly(report_cmd))
 app.command("bench")(friendly(bench_cmd))
 
+
+def main() -> None:
+    """Console entry point: any `ModevolveError` (also from sub-commands) is one line, exit 2."""
+    try:
+        app()
+    except ModevolveError as e:
+        err.print(f"[red]error:[/red] {e}", highlight=False, soft_wrap=True)
+        raise SystemExit(2) from None
+
+
 if __name__ == "__main__":
-    app()
+    main()
