@@ -4,8 +4,20 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, settings
 
 from modevolve.cities import City, load_city
+
+# Property tests: no per-example deadline (CI machines are shared and slow) and derandomised, so a
+# run is reproducible and a red CI is a real failure, not an unlucky draw.
+settings.register_profile(
+    "modevolve",
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.too_slow],
+    print_blob=True,
+)
+settings.load_profile("modevolve")
 
 
 @pytest.fixture(scope="session")

@@ -191,7 +191,7 @@ def test_random_objectives_with_a_continuous_variable(recipe: Any, maximize: boo
     res = HighsBackend().solve(m, mip_rel_gap=0.0, threads=1)
     assert res.status is SolveStatus.OPTIMAL, res.message
     assert close(evaluate(obj, res.values), res.objective)
-    assert -2.0 - 1e-9 <= res.values[N] <= 3.0 + 1e-9
+    assert -2.0 - 1e-6 <= res.values[N] <= 3.0 + 1e-6  # HiGHS primal feasibility tolerance
     grid = []
     for bits in itertools.product((0.0, 1.0), repeat=N):
         for cv in np.linspace(-2.0, 3.0, 21):

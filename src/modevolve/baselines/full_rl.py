@@ -23,9 +23,7 @@ terminal state). Updates sweep each episode backward in time, as Xu et al.'s pol
 
 from __future__ import annotations
 
-import hashlib
 import json
-import os
 import time
 from collections import defaultdict
 from dataclasses import asdict, dataclass, field
@@ -34,6 +32,13 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from modevolve.baselines._cache import (
+    cache_dir_of,
+    cache_path,
+    cache_root,
+    check_city,
+    city_fingerprint,
+)
 from modevolve.cities import City
 from modevolve.dispatch.problem import AssignmentProblem
 from modevolve.errors import DataError
@@ -190,15 +195,6 @@ class ValueTable:
         )
 
 
-def city_fingerprint(city: City) -> str:
-    """Hash of a city's zones and matrices (a cached table must match its city)."""
-    h = hashlib.sha256()
-    h.update(np.asarray(city.zone_ids, dtype=np.int64).tobytes())
-    h.update(np.ascontiguousarray(city.tt, dtype=np.int64).tobytes())
-    h.update(np.ascontiguousarray(city.od_frequency, dtype=np.float64).tobytes())
-    return h.hexdigest()[:16]
-
-
 def td_update(table: ValueTable, transitions: list[Transition], alpha: float) -> None:
     """TD(0), in the given order: V(s) += alpha (R + gamma^(dt / bin) V(s') - V(s))."""
     s, v = table.settings, table.values
@@ -302,7 +298,7 @@ class FullRLPlanner:
         self.table = table
         self.settings = table.settings if table is not None else settings or FullRLSettings()
         self.seed = seed
-        self.cache_dir = cache_root() / "full_rl" if cache_dir == "default" else cache_dir
+        self.cache_dir = cache_dir_of(cache_dir, "full_rl")
         self.noise = noise
 
     @classmethod
@@ -311,10 +307,7 @@ class FullRLPlanner:
 
     def table_for(self, city: City) -> ValueTable:
         if self.table is not None:
-            if self.table.zone_ids != city.zone_ids:
-                raise DataError(
-                    f"value table was trained for city {self.table.city!r}, not {city.name!r}"
-                )
+            check_city("value table", self.table.city, self.table.zone_ids, city)
             return self.table
         self.table = load_or_train(city, self.settings, self.seed, self.cache_dir)
         return self.table
@@ -369,21 +362,11 @@ def train_full_rl(
     )
 
 
-def cache_root() -> Path:
-    """`$MODEVOLVE_CACHE` or `~/.cache/modevolve`."""
-    return Path(os.environ.get("MODEVOLVE_CACHE", "~/.cache/modevolve")).expanduser()
-
-
-def _cache_key(city: City, settings: FullRLSettings, seed: int) -> str:
-    blob = json.dumps([city_fingerprint(city), asdict(settings), seed], sort_keys=True)
-    return f"{city.name}-{hashlib.sha256(blob.encode()).hexdigest()[:16]}"
-
-
 def load_or_train(
     city: City, settings: FullRLSettings, seed: int, cache_dir: str | Path | None
 ) -> ValueTable:
     """The cached table for (city, settings, seed), trained (and cached) when missing."""
-    path = Path(cache_dir) / f"{_cache_key(city, settings, seed)}.npz" if cache_dir else None
+    path = cache_path(city, settings, seed, cache_dir, ".npz")
     if path is not None and path.is_file():
         return ValueTable.load(path)
     table = train_full_rl(city, settings, np.random.default_rng(seed), seed=seed)

@@ -15,7 +15,6 @@ PyTorch is an optional extra: `pip install 'modevolve[rl]'`. Training runs on th
 
 from __future__ import annotations
 
-import hashlib
 import json
 import time
 from dataclasses import asdict, dataclass, field
@@ -24,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from modevolve.baselines.full_rl import cache_root, city_fingerprint
+from modevolve.baselines._cache import cache_dir_of, cache_path, check_city, city_fingerprint
 from modevolve.cities import City
 from modevolve.dispatch.assignment import AssignmentSettings
 from modevolve.dispatch.objectives import manual_objective
@@ -300,9 +299,7 @@ def load_or_train(
     city: City, settings: RLSeqSettings, seed: int, cache_dir: str | Path | None
 ) -> SeqPolicy:
     """The cached policy for (city, settings, seed), trained (and cached) when missing."""
-    blob = json.dumps([city_fingerprint(city), asdict(settings), seed], sort_keys=True)
-    key = f"{city.name}-{hashlib.sha256(blob.encode()).hexdigest()[:16]}"
-    path = Path(cache_dir) / f"{key}.pt" if cache_dir else None
+    path = cache_path(city, settings, seed, cache_dir, ".pt")
     if path is not None and path.is_file() and path.with_suffix(".json").is_file():
         return SeqPolicy.load(path)
     policy = train_rl_seq(city, settings, np.random.default_rng(seed), seed=seed)
@@ -334,7 +331,7 @@ class RLSeqPlanner:
         self.policy = policy
         self.settings = policy.settings if policy is not None else settings or RLSeqSettings()
         self.seed = seed
-        self.cache_dir = cache_root() / "rl_seq" if cache_dir == "default" else cache_dir
+        self.cache_dir = cache_dir_of(cache_dir, "rl_seq")
         self.level1 = TwoLevelDispatcher(manual_objective("default"), assignment=assignment)
 
     @classmethod
@@ -343,10 +340,7 @@ class RLSeqPlanner:
 
     def policy_for(self, city: City) -> SeqPolicy:
         if self.policy is not None:
-            if self.policy.zone_ids != city.zone_ids:
-                raise DataError(
-                    f"RL-Seq policy was trained for city {self.policy.city!r}, not {city.name!r}"
-                )
+            check_city("RL-Seq policy", self.policy.city, self.policy.zone_ids, city)
             return self.policy
         self.policy = load_or_train(city, self.settings, self.seed, self.cache_dir)
         return self.policy

@@ -12,7 +12,8 @@ import operator
 from collections.abc import Callable, Sequence
 from typing import Any, Protocol, runtime_checkable
 
-_OPS: dict[str, Callable[[Any, Any], Any]] = {
+#: Binary and augmented-assignment operators by their source symbol.
+OPS: dict[str, Callable[[Any, Any], Any]] = {
     "+": operator.add,
     "-": operator.sub,
     "*": operator.mul,
@@ -77,7 +78,7 @@ class NumericAlgebra:
         return False
 
     def binop(self, op: str, a: Any, b: Any) -> Any:
-        return _OPS[op](a, b)
+        return OPS[op](a, b)
 
     def quicksum(self, terms: Sequence[Any]) -> Any:
         total: Any = 0
@@ -138,7 +139,7 @@ class SolverAlgebra:
         return isinstance(value, self._expr_type)
 
     def binop(self, op: str, a: Any, b: Any) -> Any:
-        return _OPS[op](a, b)
+        return OPS[op](a, b)
 
     def quicksum(self, terms: Sequence[Any]) -> Any:
         return self._s.quicksum(terms)

@@ -21,7 +21,7 @@ from types import GeneratorType, MappingProxyType
 from typing import Any
 
 from modevolve.errors import ModevolveError
-from modevolve.objective_code.algebra import Algebra
+from modevolve.objective_code.algebra import OPS, Algebra
 from modevolve.objective_code.check import (
     MATH_CONSTS,
     MATH_FUNCS,
@@ -60,23 +60,7 @@ _BINOP_SYMBOL: dict[type, str] = {
     ast.Mod: "%",
     ast.Pow: "**",
 }
-_OPS: dict[str, Callable[[Any, Any], Any]] = {
-    "+": operator.add,
-    "-": operator.sub,
-    "*": operator.mul,
-    "/": operator.truediv,
-    "//": operator.floordiv,
-    "%": operator.mod,
-    "**": operator.pow,
-    "+=": operator.iadd,
-    "-=": operator.isub,
-    "*=": operator.imul,
-    "/=": operator.itruediv,
-    "//=": operator.ifloordiv,
-    "%=": operator.imod,
-    "**=": operator.ipow,
-}
-_BASE = {op: op.rstrip("=") for op in _OPS}
+_BASE = {op: op.rstrip("=") for op in OPS}
 _CMP: dict[type, Callable[[Any, Any], Any]] = {
     ast.Eq: operator.eq,
     ast.NotEq: operator.ne,
@@ -403,7 +387,7 @@ class _Run:
         ):
             raise refuse("too_large", f"an integer product exceeds {cap} bits.", line)
         try:
-            result = _OPS[base](a, b)
+            result = OPS[base](a, b)
         except ZeroDivisionError:
             raise refuse(
                 "type", f"division by zero in `{a!r:.20} {base} {b!r:.20}`.", line
@@ -436,7 +420,7 @@ class _Run:
                     line,
                 )
             self.charge(size, line)
-            return _OPS[op](a, b)
+            return OPS[op](a, b)
         if base == "+":
             if ta is not type(b):
                 raise refuse("type", f"cannot add {_describe(a)} and {_describe(b)}.", line)
@@ -447,7 +431,7 @@ class _Run:
                     "too_large", f"a {ta.__name__} would have {size} elements (limit {cap}).", line
                 )
             self.charge(size, line)
-            return _OPS[op](a, b)
+            return OPS[op](a, b)
         if base == "%" and ta is str:
             raise refuse("forbidden", "string formatting with `%` is not allowed.", line)
         raise refuse("type", f"unsupported operation {_describe(a)} {base} {_describe(b)}.", line)
@@ -1425,7 +1409,7 @@ class _Translator:
             load = self.name_load(target.id, line)
             name = target.id
 
-            fn = _OPS[op[:-1]]
+            fn = OPS[op[:-1]]
             simple = op in ("+=", "-=", "*=")
 
             def aug_name(f: _Frame) -> None:
@@ -1693,7 +1677,7 @@ class _Translator:
         left = self.expr(node.left)
         right = self.expr(node.right)
         line = node.lineno
-        fn = _OPS[op]
+        fn = OPS[op]
         if op in ("+", "-"):
 
             def fast_add(f: _Frame) -> Any:

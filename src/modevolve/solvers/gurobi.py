@@ -10,7 +10,7 @@ import numpy as np
 
 from modevolve.errors import SolverError
 from modevolve.solvers.model import CompiledModel, Model
-from modevolve.solvers.result import SolveResult, SolveStatus
+from modevolve.solvers.result import SolveResult, classify_stop, rounded_values
 
 __all__ = ["GurobiBackend", "available"]
 
@@ -135,26 +135,20 @@ def _result(
     GRB = gp.GRB
     st = m.Status
     has_sol = m.SolCount > 0
-    if st == GRB.OPTIMAL:
-        status, msg = SolveStatus.OPTIMAL, "optimal"
-    elif st == GRB.INFEASIBLE:
-        status, msg, has_sol = SolveStatus.INFEASIBLE, "infeasible", False
-    elif st == GRB.UNBOUNDED:
-        status, msg, has_sol = SolveStatus.UNBOUNDED, "unbounded", False
-    elif st == GRB.TIME_LIMIT:
-        if has_sol:
-            status, msg = SolveStatus.TIME_LIMIT_FEASIBLE, "time limit reached with incumbent"
-        else:
-            status, msg = SolveStatus.TIME_LIMIT_NO_SOLUTION, "time limit reached, no solution"
-    else:
-        status, msg, has_sol = SolveStatus.ERROR, f"Gurobi stopped with status code {st}", False
+    status, msg, has_sol = classify_stop(
+        st,
+        has_sol,
+        optimal=GRB.OPTIMAL,
+        infeasible=GRB.INFEASIBLE,
+        unbounded=GRB.UNBOUNDED,
+        time_limit=GRB.TIME_LIMIT,
+        error=lambda: f"Gurobi stopped with status code {st}",
+    )
     sign = cm.objective_sign
     values = objective = bound = gap = None
     is_mip = bool(m.IsMIP)
     if has_sol:
-        values = np.asarray(x.X, dtype=np.float64)[: cm.n_orig].copy()
-        ints = cm.integer[: cm.n_orig]
-        values[ints] = np.rint(values[ints]) + 0.0  # + 0.0 turns -0.0 into 0.0
+        values = rounded_values(cm, np.asarray(x.X, dtype=np.float64)[: cm.n_orig].copy())
         objective = sign * float(m.ObjVal)
         gap = float(m.MIPGap) if is_mip else 0.0
         bound = sign * float(m.ObjBound) if is_mip else objective

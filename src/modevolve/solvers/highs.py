@@ -13,7 +13,7 @@ import numpy as np
 
 from modevolve.errors import SolverError
 from modevolve.solvers.model import CompiledModel, Model
-from modevolve.solvers.result import SolveResult, SolveStatus
+from modevolve.solvers.result import SolveResult, SolveStatus, classify_stop, rounded_values
 
 __all__ = ["HighsBackend"]
 
@@ -214,22 +214,18 @@ def _result(
     info = h.getInfo()
     has_sol = info.primal_solution_status == highspy.SolutionStatus.kSolutionStatusFeasible
     sign = cm.objective_sign
-    if ms == M.kOptimal:
-        status, msg = SolveStatus.OPTIMAL, "optimal"
-    elif ms == M.kModelEmpty:
+    if ms == M.kModelEmpty:
         status, msg, has_sol = SolveStatus.OPTIMAL, "optimal (empty model)", True
-    elif ms == M.kInfeasible:
-        status, msg, has_sol = SolveStatus.INFEASIBLE, "infeasible", False
-    elif ms == M.kUnbounded:
-        status, msg, has_sol = SolveStatus.UNBOUNDED, "unbounded", False
-    elif ms == M.kTimeLimit:
-        if has_sol:
-            status, msg = SolveStatus.TIME_LIMIT_FEASIBLE, "time limit reached with incumbent"
-        else:
-            status, msg = SolveStatus.TIME_LIMIT_NO_SOLUTION, "time limit reached, no solution"
     else:
-        status, has_sol = SolveStatus.ERROR, False
-        msg = f"HiGHS stopped with model status {h.modelStatusToString(ms)}"
+        status, msg, has_sol = classify_stop(
+            ms,
+            has_sol,
+            optimal=M.kOptimal,
+            infeasible=M.kInfeasible,
+            unbounded=M.kUnbounded,
+            time_limit=M.kTimeLimit,
+            error=lambda: f"HiGHS stopped with model status {h.modelStatusToString(ms)}",
+        )
     if status is SolveStatus.OPTIMAL and not is_mip and cm.integer.any():
         msg = "optimal (integral LP relaxation)"
     values = objective = bound = gap = None
@@ -237,9 +233,7 @@ def _result(
         x = _col_values(h)
         # the objective of exactly the point returned (HiGHS' own value can lag after presolve)
         objective = sign * (float(cm.col_cost @ x) + cm.offset)
-        values = x[: cm.n_orig]
-        ints = cm.integer[: cm.n_orig]
-        values[ints] = np.rint(values[ints]) + 0.0  # + 0.0 turns -0.0 into 0.0
+        values = rounded_values(cm, x)
         gap = float(info.mip_gap) if is_mip else 0.0
         bound = sign * float(info.mip_dual_bound) if is_mip else objective
         if status is SolveStatus.TIME_LIMIT_FEASIBLE and math.isfinite(gap):

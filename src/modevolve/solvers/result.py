@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from enum import Enum
-from typing import TYPE_CHECKING, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
@@ -75,3 +76,36 @@ class Backend(Protocol):
         seed: int | None = None,
         verbose: bool = False,
     ) -> SolveResult: ...
+
+
+def classify_stop(
+    code: Any,
+    has_sol: bool,
+    *,
+    optimal: Any,
+    infeasible: Any,
+    unbounded: Any,
+    time_limit: Any,
+    error: Callable[[], str],
+) -> tuple[SolveStatus, str, bool]:
+    """Status, message and whether a solution is to be read, for a backend's stop `code`
+    compared (==) with the backend's own codes; any other code is an ERROR worded by `error`."""
+    if code == optimal:
+        return SolveStatus.OPTIMAL, "optimal", has_sol
+    if code == infeasible:
+        return SolveStatus.INFEASIBLE, "infeasible", False
+    if code == unbounded:
+        return SolveStatus.UNBOUNDED, "unbounded", False
+    if code == time_limit:
+        if has_sol:
+            return SolveStatus.TIME_LIMIT_FEASIBLE, "time limit reached with incumbent", has_sol
+        return SolveStatus.TIME_LIMIT_NO_SOLUTION, "time limit reached, no solution", has_sol
+    return SolveStatus.ERROR, error(), False
+
+
+def rounded_values(cm: CompiledModel, x: np.ndarray) -> np.ndarray:
+    """The original variables' values of `x` (a view), integer ones rounded in place."""
+    values = x[: cm.n_orig]
+    ints = cm.integer[: cm.n_orig]
+    values[ints] = np.rint(values[ints]) + 0.0  # + 0.0 turns -0.0 into 0.0
+    return values

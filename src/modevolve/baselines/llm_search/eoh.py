@@ -35,8 +35,7 @@ from modevolve.baselines.llm_search.search import (
     canonical,
     data_text,
     problem_text,
-    read_answer,
-    record,
+    run_query,
 )
 from modevolve.errors import ModevolveError
 from modevolve.objective_code import ErrorTally
@@ -222,27 +221,14 @@ def eoh(
             counter,
             seed,
         )
-        answer = read_answer(proposer.propose(req), tally)
-        ev, dup = (None, False)
-        if answer.program is not None:
-            ev, dup = evaluate(answer.program)
+        answer, ev, rec = run_query(
+            req, proposer, evaluate, tally, generation=generation, island=None
+        )
+        if answer.program is not None and ev is not None:
             key = canonical(answer.program.code)
             if ev.valid and all(ind.key != key for ind in population):
                 population.append(Individual(answer.program, ev.fitness, counter))
-        records.append(
-            record(
-                index=counter,
-                method="eoh",
-                strategy=strategy,
-                generation=generation,
-                island=None,
-                parents=shown,
-                answer=answer,
-                evaluation=ev,
-                duplicate=dup,
-                tally=tally,
-            )
-        )
+        records.append(rec)
         counter += 1
 
     for _ in range(settings.population * settings.init_attempts):

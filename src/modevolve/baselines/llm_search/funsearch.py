@@ -34,9 +34,8 @@ from modevolve.baselines.llm_search.search import (
     canonical,
     data_text,
     problem_text,
-    read_answer,
-    record,
     rename,
+    run_query,
 )
 from modevolve.errors import ModevolveError
 from modevolve.objective_code import ErrorTally
@@ -211,26 +210,10 @@ def funsearch(
             rng_seed=seed,
             target=target,
         )
-        answer = read_answer(proposer.propose(req), tally)
-        ev, dup = (None, False)
-        if answer.program is not None:
-            ev, dup = evaluate(answer.program)
-            if ev.valid:
-                db.register(Entry(answer.program, ev.fitness, s), island)
-        records.append(
-            record(
-                index=s,
-                method="funsearch",
-                strategy="best-shot",
-                generation=s,
-                island=island,
-                parents=req.parents,
-                answer=answer,
-                evaluation=ev,
-                duplicate=dup,
-                tally=tally,
-            )
-        )
+        answer, ev, rec = run_query(req, proposer, evaluate, tally, generation=s, island=island)
+        if answer.program is not None and ev is not None and ev.valid:
+            db.register(Entry(answer.program, ev.fitness, s), island)
+        records.append(rec)
         history.append(db.best().score)
     best = db.best()
     program = best.program

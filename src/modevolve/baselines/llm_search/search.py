@@ -415,6 +415,36 @@ def record(
     )
 
 
+def run_query(
+    req: SearchRequest,
+    proposer: SearchProposer,
+    evaluate: Evaluator,
+    tally: ErrorTally,
+    *,
+    generation: int,
+    island: int | None,
+) -> tuple[Answer, Evaluation | None, SampleRecord]:
+    """Ask `proposer`, read and evaluate its answer; the answer, its evaluation (None when it
+    was refused) and the sample's record (index, method, strategy and parents from `req`)."""
+    answer = read_answer(proposer.propose(req), tally)
+    ev, dup = (None, False)
+    if answer.program is not None:
+        ev, dup = evaluate(answer.program)
+    rec = record(
+        index=req.sample,
+        method=req.method,
+        strategy=req.strategy,
+        generation=generation,
+        island=island,
+        parents=req.parents,
+        answer=answer,
+        evaluation=ev,
+        duplicate=dup,
+        tally=tally,
+    )
+    return answer, ev, rec
+
+
 class Clock:
     """Wall time of a search."""
 

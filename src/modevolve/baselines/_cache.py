@@ -1,0 +1,52 @@
+"""The on-disk cache of trained RL baselines: where it is, its keys, and city checks."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from collections.abc import Sequence
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from modevolve.cities import City
+from modevolve.errors import DataError
+
+
+def cache_root() -> Path:
+    """`$MODEVOLVE_CACHE` or `~/.cache/modevolve`."""
+    return Path(os.environ.get("MODEVOLVE_CACHE", "~/.cache/modevolve")).expanduser()
+
+
+def cache_dir_of(cache_dir: str | Path | None, name: str) -> str | Path | None:
+    """`cache_root() / name` for `"default"`, else `cache_dir` as given (None: no cache)."""
+    return cache_root() / name if cache_dir == "default" else cache_dir
+
+
+def city_fingerprint(city: City) -> str:
+    """Hash of a city's zones and matrices (a cached table must match its city)."""
+    h = hashlib.sha256()
+    h.update(np.asarray(city.zone_ids, dtype=np.int64).tobytes())
+    h.update(np.ascontiguousarray(city.tt, dtype=np.int64).tobytes())
+    h.update(np.ascontiguousarray(city.od_frequency, dtype=np.float64).tobytes())
+    return h.hexdigest()[:16]
+
+
+def cache_path(
+    city: City, settings: Any, seed: int, cache_dir: str | Path | None, suffix: str
+) -> Path | None:
+    """The cache file of (city, dataclass `settings`, seed) in `cache_dir` (None: no cache)."""
+    if not cache_dir:
+        return None
+    blob = json.dumps([city_fingerprint(city), asdict(settings), seed], sort_keys=True)
+    key = f"{city.name}-{hashlib.sha256(blob.encode()).hexdigest()[:16]}"
+    return Path(cache_dir) / f"{key}{suffix}"
+
+
+def check_city(what: str, trained_city: str, zone_ids: Sequence[int], city: City) -> None:
+    """Raise DataError unless a model trained on `trained_city` (`zone_ids`) fits `city`."""
+    if zone_ids != city.zone_ids:
+        raise DataError(f"{what} was trained for city {trained_city!r}, not {city.name!r}")
