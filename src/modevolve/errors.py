@@ -17,3 +17,7 @@ class PlanError(ModevolveError, ValueError):
 
 class SolverError(ModevolveError, RuntimeError):
     """A solver backend failed or is unavailable."""
+
+
+class MissingDependencyError(ModevolveError, ImportError):
+    """An optional extra is not installed; the message names the `pip install` to run."""

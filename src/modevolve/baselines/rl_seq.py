@@ -30,7 +30,7 @@ from modevolve.dispatch.objectives import manual_objective
 from modevolve.dispatch.problem import AssignmentProblem
 from modevolve.dispatch.sequencing import SequenceJob, SequenceResult, evaluate_order
 from modevolve.dispatch.two_level import TwoLevelDispatcher
-from modevolve.errors import DataError, ModevolveError
+from modevolve.errors import DataError, MissingDependencyError
 from modevolve.sim import Plan, PlanningState
 
 __all__ = [
@@ -50,7 +50,7 @@ def require_torch() -> Any:
     try:
         import torch
     except ImportError:
-        raise ModevolveError(
+        raise MissingDependencyError(
             "RL-Seq needs PyTorch, which is not installed: pip install 'modevolve[rl]'"
         ) from None
     return torch

@@ -13,7 +13,7 @@ import logging
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any, TypeVar
 
-from modevolve.errors import ModevolveError
+from modevolve.errors import MissingDependencyError
 
 log = logging.getLogger(__name__)
 R = TypeVar("R")
@@ -37,7 +37,7 @@ class RayExecutor:
         try:
             import ray
         except ImportError:
-            raise ModevolveError(INSTALL_HINT) from None
+            raise MissingDependencyError(INSTALL_HINT) from None
         self._ray = ray
         self._owns = False
         if not ray.is_initialized():
