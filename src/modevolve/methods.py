@@ -6,14 +6,13 @@ from __future__ import annotations
 
 from typing import Any
 
-from modevolve.dispatch.registry import METHODS as DISPATCH_METHODS
-from modevolve.dispatch.registry import make_planner as make_dispatch_planner
+from modevolve.dispatch.registry import DISPATCHERS, make_dispatcher
 from modevolve.errors import ModevolveError
 from modevolve.scenarios import Scenario
 from modevolve.sim import Planner, SimResult, simulate
 
 METHODS: dict[str, str] = {
-    **DISPATCH_METHODS,
+    **DISPATCHERS,
     "insertion": "batch cheapest insertion + relocate local search (FleetPy / MATSim-DRT style)",
     "full-rl": "Full RL (Xu et al. 2018): TD(0) value table, max-advantage matching "
     "(trains on first use, cached)",
@@ -43,8 +42,8 @@ def make_planner(
     FunSearch and EoH search on `scenario` first (with `proposer`: offline, llm or auto) and
     return a planner with the best priority function found.
     """
-    if method in DISPATCH_METHODS:
-        return make_dispatch_planner(method, **options)
+    if method in DISPATCHERS:
+        return make_dispatcher(method, **options)
     if method == "insertion":
         from modevolve.baselines.insertion import InsertionPlanner
 

@@ -1,6 +1,6 @@
 """Dispatchers: level 1 (assignment), level 2 (sequencing), manual objectives, baselines."""
 
 from modevolve.dispatch.greedy import GreedyDispatcher
-from modevolve.dispatch.registry import METHODS, make_planner
+from modevolve.dispatch.registry import DISPATCHERS, make_dispatcher
 
-__all__ = ["METHODS", "GreedyDispatcher", "make_planner"]
+__all__ = ["DISPATCHERS", "GreedyDispatcher", "make_dispatcher"]

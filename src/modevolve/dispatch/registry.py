@@ -13,7 +13,7 @@ from modevolve.dispatch.two_level import SequencingSettings, TwoLevelDispatcher
 from modevolve.errors import ModevolveError
 from modevolve.sim.state import Planner
 
-METHODS: dict[str, str] = {
+DISPATCHERS: dict[str, str] = {
     "two-level": "the paper's two-level dispatcher with a level-1 objective (--objective)",
     "greedy": "nearest-available-taxi greedy, FIFO by request time",
 }
@@ -34,7 +34,7 @@ def resolve_objective(spec: str) -> Any:
     )
 
 
-def make_planner(
+def make_dispatcher(
     method: str = "two-level",
     *,
     objective: str | Any = "default",
@@ -56,4 +56,4 @@ def make_planner(
             ),
             sequencing=SequencingSettings(workers=workers),
         )
-    raise ModevolveError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
+    raise ModevolveError(f"unknown method {method!r}; choose one of {', '.join(DISPATCHERS)}")
