@@ -1,33 +1,58 @@
 """modevolve: LLM-designed assignment objectives, solver-enforced constraints, harmony search.
 
-The small public surface; everything the CLI does is one of these calls.
+The small public surface; everything the CLI does is one of these calls. Names are imported on
+first use (PEP 562), so `import modevolve` stays cheap and the solver, the LLM client and the
+plotting stack load only when a program uses them.
 """
 
-from modevolve.cities import City, load_city
-from modevolve.dispatch import GreedyDispatcher
-from modevolve.dispatch.code_objective import CodeObjective, StepwiseObjective
-from modevolve.dispatch.objectives import MANUAL_OBJECTIVES, manual_objective
-from modevolve.dispatch.two_level import TwoLevelDispatcher
-from modevolve.errors import DataError, ModevolveError, PlanError
-from modevolve.evolve import EvolveResult, EvolveSettings, evolve
-from modevolve.methods import METHODS, make_planner, run_method
-from modevolve.proposers import LLMProposer, OfflineProposer, RecordedProposer
-from modevolve.scenarios import (
-    SUITE,
-    Request,
-    Scenario,
-    Vehicle,
-    load_instance,
-    make_scenario,
-    resolve_scenario,
-    save_instance,
-    suite_scenario,
-)
-from modevolve.sim import Plan, Planner, PlanningState, SimResult, check_invariants, simulate
+from __future__ import annotations
 
-load_scenario = resolve_scenario
+import importlib
+import sys
+import types
+from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
+
+#: Public name -> (module, attribute in that module).
+_LAZY: dict[str, tuple[str, str]] = {
+    "City": ("modevolve.cities", "City"),
+    "load_city": ("modevolve.cities", "load_city"),
+    "GreedyDispatcher": ("modevolve.dispatch", "GreedyDispatcher"),
+    "CodeObjective": ("modevolve.dispatch.code_objective", "CodeObjective"),
+    "StepwiseObjective": ("modevolve.dispatch.code_objective", "StepwiseObjective"),
+    "MANUAL_OBJECTIVES": ("modevolve.dispatch.objectives", "MANUAL_OBJECTIVES"),
+    "manual_objective": ("modevolve.dispatch.objectives", "manual_objective"),
+    "TwoLevelDispatcher": ("modevolve.dispatch.two_level", "TwoLevelDispatcher"),
+    "DataError": ("modevolve.errors", "DataError"),
+    "ModevolveError": ("modevolve.errors", "ModevolveError"),
+    "PlanError": ("modevolve.errors", "PlanError"),
+    "EvolveResult": ("modevolve.evolve", "EvolveResult"),
+    "EvolveSettings": ("modevolve.evolve", "EvolveSettings"),
+    "evolve": ("modevolve.evolve", "evolve"),
+    "METHODS": ("modevolve.methods", "METHODS"),
+    "make_planner": ("modevolve.methods", "make_planner"),
+    "run_method": ("modevolve.methods", "run_method"),
+    "LLMProposer": ("modevolve.proposers", "LLMProposer"),
+    "OfflineProposer": ("modevolve.proposers", "OfflineProposer"),
+    "RecordedProposer": ("modevolve.proposers", "RecordedProposer"),
+    "SUITE": ("modevolve.scenarios", "SUITE"),
+    "Request": ("modevolve.scenarios", "Request"),
+    "Scenario": ("modevolve.scenarios", "Scenario"),
+    "Vehicle": ("modevolve.scenarios", "Vehicle"),
+    "load_instance": ("modevolve.scenarios", "load_instance"),
+    "load_scenario": ("modevolve.scenarios", "resolve_scenario"),
+    "make_scenario": ("modevolve.scenarios", "make_scenario"),
+    "resolve_scenario": ("modevolve.scenarios", "resolve_scenario"),
+    "save_instance": ("modevolve.scenarios", "save_instance"),
+    "suite_scenario": ("modevolve.scenarios", "suite_scenario"),
+    "Plan": ("modevolve.sim", "Plan"),
+    "Planner": ("modevolve.sim", "Planner"),
+    "PlanningState": ("modevolve.sim", "PlanningState"),
+    "SimResult": ("modevolve.sim", "SimResult"),
+    "check_invariants": ("modevolve.sim", "check_invariants"),
+    "simulate": ("modevolve.sim", "simulate"),
+}
 
 __all__ = [
     "MANUAL_OBJECTIVES",
@@ -67,3 +92,56 @@ __all__ = [
     "simulate",
     "suite_scenario",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    """Import a public name on first access and keep it as a module attribute."""
+    try:
+        module, attr = _LAZY[name]
+    except KeyError:
+        raise AttributeError(f"module 'modevolve' has no attribute {name!r}") from None
+    value = getattr(importlib.import_module(module), attr)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_LAZY})
+
+
+class _Package(types.ModuleType):
+    """`modevolve.evolve` is the function: importing the subpackage must not rebind the name."""
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        if name in _LAZY and isinstance(value, types.ModuleType):
+            return
+        super().__setattr__(name, value)
+
+
+sys.modules[__name__].__class__ = _Package
+
+
+if TYPE_CHECKING:
+    from modevolve.cities import City, load_city
+    from modevolve.dispatch import GreedyDispatcher
+    from modevolve.dispatch.code_objective import CodeObjective, StepwiseObjective
+    from modevolve.dispatch.objectives import MANUAL_OBJECTIVES, manual_objective
+    from modevolve.dispatch.two_level import TwoLevelDispatcher
+    from modevolve.errors import DataError, ModevolveError, PlanError
+    from modevolve.evolve import EvolveResult, EvolveSettings, evolve
+    from modevolve.methods import METHODS, make_planner, run_method
+    from modevolve.proposers import LLMProposer, OfflineProposer, RecordedProposer
+    from modevolve.scenarios import (
+        SUITE,
+        Request,
+        Scenario,
+        Vehicle,
+        load_instance,
+        make_scenario,
+        resolve_scenario,
+        save_instance,
+        suite_scenario,
+    )
+    from modevolve.sim import Plan, Planner, PlanningState, SimResult, check_invariants, simulate
+
+    load_scenario = resolve_scenario

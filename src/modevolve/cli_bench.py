@@ -7,25 +7,31 @@ from typing import Annotated
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
+from modevolve.cli_common import (
+    EXIT_INTERRUPTED,
+    check_output_dir,
+    preflight_llm,
+    print_error,
+    rerun_command,
+)
 from modevolve.errors import ModevolveError
-from modevolve.evolve.executor import LocalExecutor
-from modevolve.experiments.report import report_dir
-from modevolve.experiments.runner import RunOptions, run_suite
-from modevolve.experiments.suites import SUITES, get_suite, unique_runs
 
 console = Console()
 EXECUTORS = ("local", "serial", "ray")
 
 
 def _list_suites() -> None:
+    from modevolve.experiments.suites import SUITES, unique_runs
+
     table = Table(title="modevolve bench suites")
     for col in ("suite", "runs", "quick runs", "what", "quick budget"):
         table.add_column(col, overflow="fold")
     for name, s in SUITES.items():
         full, quick = len(unique_runs(s.runs())), len(unique_runs(s.runs(quick=True)))
-        table.add_row(name, str(full), str(quick), s.description, s.quick_note)
+        table.add_row(name, str(full), str(quick), escape(s.description), escape(s.quick_note))
     console.print(table)
 
 
@@ -67,9 +73,17 @@ def bench_cmd(
         return
     if suite is None:
         raise ModevolveError("name a suite (modevolve bench --list shows them)")
+    from modevolve.evolve.executor import LocalExecutor
+    from modevolve.experiments.report import report_dir
+    from modevolve.experiments.runner import RunOptions, run_suite
+    from modevolve.experiments.suites import get_suite
+
     spec = get_suite(suite)
     if executor not in EXECUTORS:
         raise ModevolveError(f"--executor must be one of {', '.join(EXECUTORS)}, got {executor!r}")
+    check_output_dir(out, "--out")
+    if proposer == "llm":
+        _preflight_llm(llm_config)
     if executor == "ray":
         from modevolve.experiments.ray_executor import RayExecutor
 
@@ -79,7 +93,7 @@ def bench_cmd(
     else:
         ex = LocalExecutor("process", workers)
     console.print(
-        f"[bold]{spec.title}[/bold]{' (quick)' if quick else ''} -> {out} "
+        f"[bold]{escape(spec.title)}[/bold]{' (quick)' if quick else ''} -> {escape(str(out))} "
         f"({executor}, {getattr(ex, 'workers', 1)} workers)"
     )
     try:
@@ -94,6 +108,13 @@ def bench_cmd(
                 inner_workers=inner_workers, llm_config=str(llm_config) if llm_config else None
             ),
         )
+    except KeyboardInterrupt:
+        print_error(
+            f"interrupted; finished runs are kept in {out / 'runs'}; continue with: "
+            f"{rerun_command('')} (finished runs are skipped)",
+            prefix="stopped",
+        )
+        raise typer.Exit(EXIT_INTERRUPTED) from None
     finally:
         ex.close()
     console.print(
@@ -101,6 +122,29 @@ def bench_cmd(
         f"ok {outcome.count('ok')}, missing {outcome.count('missing')}, "
         f"error {outcome.count('error')}; {outcome.wall_s:.1f} s"
     )
+    for status in ("missing", "error"):
+        for why, n in sorted(outcome.reasons(status).items(), key=lambda kv: -kv[1]):
+            runs = f"{n} run{'s' if n > 1 else ''}"
+            console.print(escape(f"  {status} ({runs}): {why}"), soft_wrap=True)
     if report:
         path = report_dir(out)
-        console.print(f"wrote {path}")
+        console.print(escape(f"wrote {path}"))
+    if outcome.count("error"):
+        print_error(
+            f"{outcome.count('error')} runs failed (see above and {out / 'runs'}); "
+            "rerun with --retry-failed once fixed"
+        )
+        raise typer.Exit(1)
+
+
+def _preflight_llm(llm_config: Path | None) -> None:
+    """`--proposer llm`: the endpoint must be configured and answer before any run starts."""
+    from modevolve.llm import load_settings
+
+    settings = load_settings(config_file=llm_config)
+    if not settings.configured():
+        raise ModevolveError(
+            "--proposer llm: no endpoint configured; set MODEVOLVE_LLM_BASE_URL and "
+            "MODEVOLVE_LLM_MODEL (or an [llm] table in --llm-config); see `modevolve llm ping`"
+        )
+    preflight_llm(settings)

@@ -12,6 +12,7 @@ from typing import Annotated
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 from modevolve.errors import DataError
@@ -85,14 +86,15 @@ def build(
         datetime_format=datetime_format,
         overwrite=force,
     )
-    table = Table(title=f"built {report.out} ({report.source}, {len(report.inputs)} files)")
+    title = f"built {report.out} ({report.source}, {len(report.inputs)} files)"
+    table = Table(title=escape(title))
     table.add_column("count")
     table.add_column("value", justify="right")
     table.add_row("rows read", f"{report.rows_read:,}")
     table.add_row("rows kept", f"{report.rows_kept:,}")
     for reason, n in report.dropped.items():
         if n:
-            table.add_row(f"dropped: {reason}", f"{n:,}")
+            table.add_row(escape(f"dropped: {reason}"), f"{n:,}")
     table.add_row("zone pairs observed", str(report.pairs_observed))
     table.add_row("zone pairs filled (shortest path)", str(report.pairs_filled))
     table.add_row("seconds", f"{report.elapsed_s:.1f}")

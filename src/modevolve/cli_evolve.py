@@ -2,21 +2,42 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 from rich.console import Console
 from rich.live import Live
+from rich.markup import escape
 from rich.table import Table
 
-from modevolve.evolve import EvolveSettings, Individual, evolve, load_evolve_settings
-from modevolve.experiments.report import report_any
-from modevolve.proposers.factory import make_proposer
-from modevolve.scenarios import resolve_scenario
+from modevolve.cli_common import (
+    EXIT_ERROR,
+    EXIT_INTERRUPTED,
+    check_output_dir,
+    check_output_file,
+    preflight_llm,
+    print_error,
+    rerun_command,
+    resolve_city_scenario,
+    write_json_file,
+)
+from modevolve.errors import ModevolveError
+
+if TYPE_CHECKING:
+    from modevolve.evolve import EvolveResult, EvolveSettings
+    from modevolve.proposers import Proposer
+    from modevolve.scenarios import Scenario
 
 console = Console()
+
+
+def _status_text(state: dict[str, Any]) -> str:
+    return (
+        f"generation {state['gen']}/{state['iterations']}  "
+        f"individuals {state['done']}/{state['total']}  best {state['best']}  "
+        f"queries {state['queries']} (errors {state['errors']})  tokens {state['tokens']}"
+    )
 
 
 def _status(state: dict[str, Any]) -> Table:
@@ -31,9 +52,26 @@ def _status(state: dict[str, Any]) -> Table:
     return t
 
 
+def preflight_proposer(prop: Proposer) -> None:
+    """Before the first generation: an LLM proposer's endpoint must answer (as `llm ping`)."""
+    settings = getattr(getattr(prop, "client", None), "settings", None)
+    if settings is not None and hasattr(settings, "replay_only"):
+        preflight_llm(settings)
+
+
+def _count_individuals(run_dir: Path) -> int:
+    folder = run_dir / "individuals"
+    return len(list(folder.glob("ind_*.json"))) if folder.is_dir() else 0
+
+
 def evolve_cmd(
-    city: Annotated[str, typer.Option("--city", "-c")] = "nyc",
-    scenario: Annotated[str, typer.Option("--scenario", "-s")] = "S2",
+    city: Annotated[
+        str | None,
+        typer.Option("--city", "-c", help="nyc (default), chicago, or a city folder."),
+    ] = None,
+    scenario: Annotated[
+        str, typer.Option("--scenario", "-s", help="S1..S9, P65_C80_T600-style, or a folder.")
+    ] = "S2",
     seed: Annotated[
         int, typer.Option(help="Seed of the search (and of a generated scenario).")
     ] = 0,
@@ -69,6 +107,12 @@ def evolve_cmd(
     json_out: Annotated[Path | None, typer.Option("--json", help="Write the summary JSON.")] = None,
 ) -> None:
     """Evolve level-1 objectives with harmony search over prompts (the paper's method)."""
+    from modevolve.evolve import load_evolve_settings
+    from modevolve.llm import LLMEndpointDown
+    from modevolve.proposers.factory import make_proposer
+
+    check_output_dir(run_dir, "--run-dir")
+    check_output_file(json_out, "--json")
     settings = load_evolve_settings(
         config,
         population=population,
@@ -82,7 +126,7 @@ def evolve_cmd(
         seed=seed,
         workers=workers,
     )
-    sc = resolve_scenario(city, scenario, seed=seed)
+    sc = resolve_city_scenario(city, scenario, seed=seed)
     llm_overrides = {
         "base_url": base_url,
         "model": model,
@@ -97,31 +141,68 @@ def evolve_cmd(
         llm_overrides=llm_overrides,
         cache_dir=run_dir / "llm_cache",
     )
-    console.print(f"[bold]{sc.city.name} {sc.label}[/bold] with {prop.label}; run dir {run_dir}")
-    result = run_with_progress(
-        sc, prop, settings, run_dir, resume, {"city": city, "scenario": scenario}
+    preflight_proposer(prop)
+    total = settings.population * (settings.iterations + 1)
+    console.print(
+        escape(f"{sc.city.name} {sc.label} with {prop.label}; run dir {run_dir}"), style="bold"
     )
+    try:
+        result = run_with_progress(
+            sc, prop, settings, run_dir, resume, {"city": city, "scenario": scenario}
+        )
+    except KeyboardInterrupt:
+        print_error(
+            f"interrupted after {_count_individuals(run_dir)} of {total} individuals; "
+            f"continue with: {rerun_command()}",
+            prefix="stopped",
+        )
+        raise typer.Exit(EXIT_INTERRUPTED) from None
+    except LLMEndpointDown as e:
+        print_error(
+            f"{e}; the run stopped after {_count_individuals(run_dir)} of {total} individuals; "
+            f"once the endpoint answers, continue with: {rerun_command()}"
+        )
+        raise typer.Exit(EXIT_ERROR) from None
     s = result.summary
-    table = Table(title=f"{s['city']} {s['scenario']}: best evolved vs manual objectives")
+    table = Table(title=escape(f"{s['city']} {s['scenario']}: best evolved vs manual objectives"))
     table.add_column("objective")
-    table.add_column("mean wait (min)", justify="right")
-    table.add_row(f"best evolved ({s['proposer']})", f"{s['best_mean_wait_min']:.2f}")
+    table.add_column("mean wait (min, lower is better)", justify="right")
+    table.add_row(escape(f"best evolved ({s['proposer']})"), f"{s['best_mean_wait_min']:.2f}")
     table.add_row("default (paper)", f"{s['default_mean_wait_min']:.2f}")
     table.add_row("first-job-wait", f"{s['first_job_wait_mean_wait_min']:.2f}")
     console.print(table)
     console.print(
-        f"{s['evaluations']} evaluations, {s['llm_calls']} LLM calls, {s['tokens']} tokens, "
-        f"error rate {100 * s['error_rate']:.1f}%, {s['wall_s']:.1f} s; "
-        f"best objective: {s['best_objective_file']}"
+        escape(
+            f"{s['evaluations']} evaluations, {s['llm_calls']} LLM calls, {s['tokens']} tokens, "
+            f"error rate {100 * s['error_rate']:.1f}%, {s['wall_s']:.1f} s; "
+            f"best objective: {s['best_objective_file']}"
+        )
     )
     if json_out:
-        json_out.parent.mkdir(parents=True, exist_ok=True)
-        json_out.write_text(json.dumps(s, indent=2) + "\n", encoding="utf-8")
+        write_json_file(json_out, s)
+    if s["queries"] and s["error_rate"] >= 1.0:
+        kinds = ", ".join(f"{k} {n}" for k, n in sorted(s["errors_by_kind"].items()))
+        print_error(
+            f"every one of the {s['queries']} answers failed ({kinds}), so the 'best evolved' "
+            "objective is the default objective; see the messages in "
+            f"{run_dir / 'individuals'}"
+        )
+        raise typer.Exit(1)
 
 
-def run_with_progress(sc, prop, settings: EvolveSettings, run_dir: Path, resume: bool, meta):
-    """Run `evolve` with a live status line (generation, individuals, best, queries, tokens)."""
-    state = {
+def run_with_progress(
+    sc: Scenario,
+    prop: Proposer,
+    settings: EvolveSettings,
+    run_dir: Path,
+    resume: bool,
+    meta: dict[str, Any],
+) -> EvolveResult:
+    """Run `evolve` with a live status line (generation, individuals, best, queries, tokens) on
+    a terminal, and one plain line per generation otherwise (logs, CI, pipes)."""
+    from modevolve.evolve import evolve
+
+    state: dict[str, Any] = {
         "gen": 0,
         "iterations": settings.iterations,
         "done": 0,
@@ -132,27 +213,36 @@ def run_with_progress(sc, prop, settings: EvolveSettings, run_dir: Path, resume:
         "tokens": 0,
     }
     best: list[float] = []
-    with Live(_status(state), console=console, refresh_per_second=4, transient=False) as live:
+    live = console.is_terminal
 
-        def on_event(e: dict[str, Any]) -> None:
-            if e["kind"] == "generation":
-                state["gen"] = e["generation"]
-                state["done"] += e["size"] - e["todo"]
-            elif e["kind"] == "individual":
-                ind: Individual = e["individual"]
-                state["done"] += 1
-                state["queries"] += ind.n_queries
-                state["errors"] += ind.n_errors
-                state["tokens"] += ind.tokens
-                if ind.mean_wait_min is not None:
-                    best.append(ind.mean_wait_min)
-                    state["best"] = f"{min(best):.3f} min"
-            live.update(_status(state))
+    def on_event(e: dict[str, Any]) -> None:
+        if e["kind"] == "generation":
+            state["gen"] = e["generation"]
+        elif e["kind"] in ("individual", "loaded"):  # loaded: finished before a resume
+            ind = e["individual"]
+            state["done"] += 1
+            state["queries"] += ind.n_queries
+            state["errors"] += ind.n_errors
+            state["tokens"] += ind.tokens
+            if ind.mean_wait_min is not None:
+                best.append(ind.mean_wait_min)
+                state["best"] = f"{min(best):.3f} min"
+        elif e["kind"] == "generation_done" and not live:
+            console.print(escape(_status_text(state)), soft_wrap=True)
+        if live:
+            display.update(_status(state))
 
+    if not live:
+        return evolve(sc, prop, settings, run_dir, resume=resume, meta=meta, on_event=on_event)
+    with Live(_status(state), console=console, refresh_per_second=4, transient=False) as display:
         return evolve(sc, prop, settings, run_dir, resume=resume, meta=meta, on_event=on_event)
 
 
 def report_cmd(run_dir: Annotated[Path, typer.Argument(help="A run directory.")]) -> None:
     """Write report.md and figures for a run directory (an evolution or a bench directory)."""
+    from modevolve.experiments.report import report_any
+
+    if not run_dir.is_dir():
+        raise ModevolveError(f"{run_dir}: no such run directory")
     out = report_any(run_dir)
-    console.print(f"wrote {out}")
+    console.print(escape(f"wrote {out}"))

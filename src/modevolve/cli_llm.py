@@ -3,21 +3,13 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from modevolve.llm.cache import LLMCache
-from modevolve.llm.client import LLMClient, LLMModelNotFound, LLMResponseError
-from modevolve.llm.settings import (
-    CONFIG_ENV,
-    LLMError,
-    LLMSettings,
-    env_name,
-    load_settings,
-    redact,
-    redact_url,
-)
+if TYPE_CHECKING:
+    from modevolve.llm.client import LLMClient
+    from modevolve.llm.settings import LLMSettings
 
 llm_app = typer.Typer(
     help="The LLM endpoint: check it, inspect the reply cache.", no_args_is_help=True
@@ -26,7 +18,12 @@ llm_app = typer.Typer(
 PING_MAX_TOKENS = 256
 PING_MESSAGES = [{"role": "user", "content": "Reply with the single word: pong"}]
 
-NOT_CONFIGURED = f"""No LLM endpoint is configured, so modevolve uses its offline proposer.
+
+def not_configured() -> str:
+    """What to do when no endpoint is configured."""
+    from modevolve.llm.settings import CONFIG_ENV, env_name
+
+    return f"""No LLM endpoint is configured, so modevolve uses its offline proposer.
 To use a model, set the endpoint and model, for example:
   export {env_name("base_url")}=http://localhost:8000/v1   # vLLM; Ollama: :11434/v1
   export {env_name("model")}=Qwen/Qwen2.5-7B-Instruct
@@ -53,6 +50,9 @@ def ping(
     timeout: Annotated[float, typer.Option("--timeout", help="Seconds per request.")] = 20.0,
 ) -> None:
     """List the endpoint's models and ask for a tiny completion; exit 1 saying what is wrong."""
+    from modevolve.llm.client import LLMClient
+    from modevolve.llm.settings import LLMError, load_settings, redact, redact_url
+
     try:
         settings = load_settings(
             config_file=config,
@@ -67,7 +67,7 @@ def ping(
     except LLMError as e:
         raise _fail(str(e)) from None
     if not settings.configured():
-        typer.echo(NOT_CONFIGURED, err=True)
+        typer.echo(not_configured(), err=True)
         raise typer.Exit(1)
     cap = min(settings.max_tokens or PING_MAX_TOKENS, PING_MAX_TOKENS)
     settings = settings.model_copy(
@@ -90,6 +90,9 @@ def ping(
 
 def _check_models(client: LLMClient, settings: LLMSettings) -> list[str] | None:
     """The served model list, or None where the server has no usable /models."""
+    from modevolve.llm.client import LLMModelNotFound, LLMResponseError
+    from modevolve.llm.settings import LLMError
+
     try:
         served = client.list_models()
     except (LLMModelNotFound, LLMResponseError) as e:
@@ -105,6 +108,9 @@ def _check_models(client: LLMClient, settings: LLMSettings) -> list[str] | None:
 
 
 def _check_chat(client: LLMClient, settings: LLMSettings, served: list[str] | None) -> None:
+    from modevolve.llm.client import LLMModelNotFound, LLMResponseError
+    from modevolve.llm.settings import LLMError, env_name
+
     if settings.model is None and served is not None and len(served) > 1:
         raise _fail(
             f"no model set; choose one with --model or {env_name('model')}: "
@@ -136,6 +142,9 @@ def cache_stats(
     directory: Annotated[Path, typer.Argument(help="The cache folder (cache_dir).")],
 ) -> None:
     """Count the replies in a cache folder: entries, corrupt files, tokens, models."""
+    from modevolve.llm.cache import LLMCache
+    from modevolve.llm.settings import LLMError
+
     if not directory.is_dir():
         raise _fail(f"{directory} is not a folder")
     try:

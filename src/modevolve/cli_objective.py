@@ -10,22 +10,17 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 from modevolve.errors import ModevolveError
-from modevolve.objective_code import (
-    DEFAULT_M,
-    ObjectiveCodeError,
-    ObjectiveContext,
-    SolverAlgebra,
-    Verdict,
-    parse_answer,
-    solver_variables,
-)
+
+if TYPE_CHECKING:
+    from modevolve.objective_code import ObjectiveContext, Verdict
 
 objective_app = typer.Typer(
     help="LLM objective answers: extract, check and compile them (never executed).",
@@ -55,6 +50,7 @@ def _read(file: str) -> str:
 
 def default_context(city: str = "nyc", scenario: str = "S2", before: int = 300) -> ObjectiveContext:
     """The first decision step of a suite scenario (requests before `before` seconds)."""
+    from modevolve.objective_code import DEFAULT_M, ObjectiveContext
     from modevolve.scenarios import suite_scenario
 
     return ObjectiveContext.from_scenario(
@@ -64,6 +60,14 @@ def default_context(city: str = "nyc", scenario: str = "S2", before: int = 300) 
 
 def check_file_text(text: str, context: ObjectiveContext) -> tuple[Verdict, dict[str, Any]]:
     """Verdict and a JSON-ready report for one answer compiled against `context`."""
+    from modevolve.objective_code import (
+        ObjectiveCodeError,
+        SolverAlgebra,
+        Verdict,
+        parse_answer,
+        solver_variables,
+    )
+
     report: dict[str, Any] = {
         "context": {"taxis": len(context.taxis), "passengers": len(context.passengers)}
     }
@@ -110,9 +114,15 @@ def check(
     console = Console()
     try:
         text = _read(file)
+        if not text.strip():
+            where = "stdin" if file == "-" else file
+            raise ModevolveError(
+                f"{where} is empty: give the saved answer of an LLM, or objective code "
+                "(def dynamic_obj_func(self): ...)"
+            )
         context = default_context(city, scenario, before)
     except ModevolveError as exc:
-        typer.echo(f"FAILED: {exc}", err=True)
+        typer.echo(f"FAILED: {' '.join(str(exc).split())}", err=True)
         raise typer.Exit(2) from None
     verdict, report = check_file_text(text, context)
     if as_json:
@@ -126,15 +136,15 @@ def check(
 def _print(console: Console, verdict: Verdict, report: dict[str, Any]) -> None:
     ctx = report["context"]
     if verdict.ok:
-        console.print(f"[bold green]OK[/] ({report.get('format', '?')} answer)")
+        console.print(f"[bold green]OK[/] ({escape(str(report.get('format', '?')))} answer)")
     else:
-        console.print(f"[bold red]REFUSED[/] [{verdict.error_kind}] {verdict.message}")
+        console.print(f"[bold red]REFUSED[/] {escape(f'[{verdict.error_kind}] {verdict.message}')}")
         if verdict.message_llm and verdict.message_llm not in verdict.message:
-            console.print(f"  for the LLM: {verdict.message_llm}")
+            console.print(escape(f"  for the LLM: {verdict.message_llm}"))
     for note in verdict.notes:
-        console.print(f"  note: {note}")
+        console.print(escape(f"  note: {note}"))
     if report.get("description"):
-        console.print(f"description: {report['description']}")
+        console.print(escape(f"description: {report['description']}"))
     summary = report.get("summary")
     if summary is None:
         return
@@ -153,7 +163,7 @@ def _print(console: Console, verdict: Verdict, report: dict[str, Any]) -> None:
         terms = comp["terms"]
         weight = "?" if comp["weight"] is None else f"{comp['weight']:g}"
         table.add_row(
-            comp["name"],
+            escape(str(comp["name"])),
             weight,
             *[str(int(terms.get(k, 0))) for k, _ in _KINDS],
             f"{float(terms.get('constant', 0)):g}",

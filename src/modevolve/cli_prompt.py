@@ -20,7 +20,9 @@ from modevolve.prompts import (
     DEFAULT_OBJECTIVE_CODE,
     DEFAULT_OBJECTIVE_DESCRIPTION,
     OPERATORS,
+    TOKEN_ESTIMATE_LABEL,
     ParentInfo,
+    Prompt,
     build_prompt,
     state_at_step,
 )
@@ -46,6 +48,15 @@ def _friendly(fn: F) -> F:
             raise typer.Exit(2) from None
 
     return wrapper  # type: ignore[return-value]
+
+
+def token_table(prompt: Prompt) -> str:
+    """The estimated tokens of each block of `prompt` and their total, as printed by `show`."""
+    counts = prompt.token_estimates()
+    width = max(len("total"), *(len(name) for name in counts))
+    rows = [f"{name.ljust(width)}  {n:>6}" for name, n in counts.items()]
+    rows.append(f"{'total'.ljust(width)}  {sum(counts.values()):>6}")
+    return f"\n=== {TOKEN_ESTIMATE_LABEL} ===\n" + "\n".join(rows) + "\n"
 
 
 @prompt_app.command("list")
@@ -75,7 +86,9 @@ def prompt_show(
         Path | None,
         typer.Option(help="File with the parent's objective code (W2/W3; default objective)."),
     ] = None,
-    fitness: Annotated[float | None, typer.Option(help="The parent's fitness.")] = None,
+    fitness: Annotated[
+        float | None, typer.Option(help="The parent's fitness (total passenger wait, s).")
+    ] = None,
     feedback: Annotated[
         str | None, typer.Option(help="Checker message on the previous answer.")
     ] = None,
@@ -85,25 +98,32 @@ def prompt_show(
     ] = False,
 ) -> None:
     """Print the prompt of a decision step (for W2/W3 the parent defaults to the default
-    objective, its fitness unknown)."""
+    objective, its fitness unknown), then the estimated tokens of each block."""
     sc = resolve_scenario(city, scenario, seed=seed)
     state = state_at_step(sc, step, semantics=semantics)
     par: ParentInfo | None = None
     if operator in ("W2", "W3"):
         if parent is None:
-            par = ParentInfo(DEFAULT_OBJECTIVE_CODE, fitness, DEFAULT_OBJECTIVE_DESCRIPTION)
+            code, desc = DEFAULT_OBJECTIVE_CODE, DEFAULT_OBJECTIVE_DESCRIPTION
         else:
             if not parent.is_file():
                 raise ModevolveError(f"{parent}: no such file")
-            par = ParentInfo(parent.read_text(encoding="utf-8"), fitness, f"from {parent.name}")
+            code, desc = parent.read_text(encoding="utf-8"), f"from {parent.name}"
+        par = ParentInfo(code, fitness, desc, n_passengers=len(sc.requests))
     prompt = build_prompt(
         state, composition=composition, operator=operator, parent=par, feedback=feedback
     )
     if as_json:
-        doc = {"blocks": list(prompt.blocks), "messages": prompt.messages}
+        doc = {
+            "blocks": list(prompt.blocks),
+            "messages": prompt.messages,
+            "tokens": prompt.token_estimates(),
+            "tokens_note": TOKEN_ESTIMATE_LABEL,
+        }
         typer.echo(json.dumps(doc, indent=2))
     else:
         typer.echo(prompt.text(), nl=False)
+        typer.echo(token_table(prompt), nl=False)
     if offline_answer:
         req = ProposalRequest(prompt, state, operator, par, individual=0, step=state.step)
         answer = OfflineProposer(0).propose(req)

@@ -4,15 +4,32 @@ the library. Dispatchers live in `dispatch/`, baselines in `baselines/`; this mo
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from modevolve.dispatch.registry import DISPATCHERS, make_dispatcher
 from modevolve.errors import ModevolveError
-from modevolve.scenarios import Scenario
-from modevolve.sim import Planner, SimResult, simulate
+
+if TYPE_CHECKING:
+    from modevolve.scenarios import Scenario
+    from modevolve.sim import Planner, SimResult
+
+#: The dispatch-level methods (`modevolve.dispatch.registry.DISPATCHERS`, kept equal by a test),
+#: named here so that listing the methods does not import the solver stack.
+DISPATCH_METHODS: dict[str, str] = {
+    "two-level": "the paper's two-level dispatcher with a level-1 objective (--objective)",
+    "greedy": "nearest-available-taxi greedy, FIFO by request time",
+}
+#: The manual objectives' names (`modevolve.dispatch.objectives.MANUAL_OBJECTIVES`, kept equal by
+#: a test), for help texts that must not import the solver stack.
+MANUAL_OBJECTIVE_NAMES: tuple[str, ...] = (
+    "distance",
+    "distance-utilization",
+    "temporal-utilization",
+    "default",
+    "first-job-wait",
+)
 
 METHODS: dict[str, str] = {
-    **DISPATCHERS,
+    **DISPATCH_METHODS,
     "insertion": "batch cheapest insertion + relocate local search (FleetPy / MATSim-DRT style)",
     "full-rl": "Full RL (Xu et al. 2018): TD(0) value table, max-advantage matching "
     "(trains on first use, cached)",
@@ -42,7 +59,11 @@ def make_planner(
     FunSearch and EoH search on `scenario` first (with `proposer`: offline, llm or auto) and
     return a planner with the best priority function found.
     """
-    if method in DISPATCHERS:
+    if method in DISPATCH_METHODS:
+        from modevolve.dispatch.registry import make_dispatcher
+        from modevolve.solvers import require_backend
+
+        require_backend(str(options.get("backend", "highs")))
         return make_dispatcher(method, **options)
     if method == "insertion":
         from modevolve.baselines.insertion import InsertionPlanner
@@ -95,6 +116,8 @@ def run_method(
         from modevolve.baselines.clairvoyant import simulate_clairvoyant
 
         return simulate_clairvoyant(scenario)
+    from modevolve.sim import simulate
+
     planner = make_planner(
         method, scenario=scenario, seed=seed, model=model, semantics=semantics, **options
     )

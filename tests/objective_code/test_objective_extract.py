@@ -209,3 +209,37 @@ def test_error_tally_counts_kinds() -> None:
     assert row["syntax"] == 2 and row["nonlinear"] == 1 and row["error_rate"] == 0.75
     with pytest.raises(ValueError):
         Verdict(ok=False)
+
+
+def test_body_only_answer_starting_with_print_is_wrapped() -> None:
+    """The paper's examples start with `print("Creating dynamic objectives ...")`; a body
+    without its def line (uniformly indented, in the JSON) is wrapped and the prints dropped."""
+    import json
+
+    from modevolve.objective_code import check_answer
+
+    body = (
+        '    print("Creating dynamic objectives ...")\n'
+        "    cost1 = gb.quicksum(self.y[v, p] for v in self.taxi for p in self.passenger)\n"
+        "    for v in self.taxi:\n"
+        "        print(v)\n"
+        '    print(f"cost1 {cost1}")\n'
+        "    self.model.setObjective(cost1, gb.GRB.MINIMIZE)\n"
+    )
+    for text in (json.dumps({"obj_description": "d", "obj_code": body}), body):
+        verdict = check_answer(text)
+        assert verdict.ok, verdict.message
+        notes = " ".join(verdict.notes)
+        assert "wrapped a function body" in notes
+        assert "dropped 3 print(...) call(s)" in notes
+
+
+def test_print_with_a_call_inside_is_left_to_the_checker() -> None:
+    from modevolve.objective_code import check_answer
+
+    code = (
+        "def dynamic_obj_func(self):\n    print(open('x', 'w'))\n"
+        "    self.model.setObjective(0, gb.GRB.MINIMIZE)\n"
+    )
+    verdict = check_answer(code)
+    assert not verdict.ok and verdict.error_kind == "forbidden"

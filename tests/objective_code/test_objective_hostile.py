@@ -20,7 +20,9 @@ from pathlib import Path
 import pytest
 
 import modevolve.cli_objective
+import modevolve.dispatch.code_objective
 import modevolve.objective_code as oc
+import modevolve.solvers
 from modevolve.objective_code import check_answer
 
 HEAD = "def dynamic_obj_func(self):\n"

@@ -229,17 +229,22 @@ def test_wall_clock_limit_gives_timeout() -> None:
     assert v.error_kind == "timeout"
 
 
-def test_product_of_large_expressions_is_refused_before_expansion() -> None:
+def test_product_of_large_expressions_is_capped_by_the_canonical_form() -> None:
+    """A product is one lazy node while interpreting; its expansion into pairs of assignment
+    variables is capped when the canonical form is built (never allocated first)."""
+    from modevolve.objective_code.canonical import CanonicalTooLarge, from_expression
+
     ctx = tiny_context()
     _, y = solver_variables(ctx)
     code = prog(
         "s = gb.quicksum(self.y[v, p] for v in self.taxi for p in self.passenger)",
         "obj = s * s",
     )
-    program = parse_code(code, limits=Limits(max_terms=50))
-    with pytest.raises(ObjectiveCodeError) as info:
-        program.build(ctx.with_y(y), SolverAlgebra())
-    assert info.value.verdict.error_kind == "too_large"
+    built = parse_code(code).build(ctx.with_y(y), SolverAlgebra())
+    nv, npas = len(ctx.taxis), len(ctx.passengers)
+    with pytest.raises(CanonicalTooLarge, match="pairs of assignment variables"):
+        from_expression(built.expr, nv, npas, max_pairs=5)
+    assert from_expression(built.expr, nv, npas).n_pairs > 5
 
 
 def test_context_tables_are_read_only_mappings() -> None:

@@ -10,6 +10,7 @@ from modevolve.cities import load_city
 from modevolve.errors import DataError
 from modevolve.prompts import (
     DEFAULT_OBJECTIVE_CODE,
+    Feedback,
     ParentInfo,
     build_prompt,
     state_at_step,
@@ -65,14 +66,18 @@ def test_dyn_counts_busy_taxis_and_replanned(nyc_s2_step0: PlanningState) -> Non
 
 
 def test_parent_feedback_and_fitness(nyc_s2_step0: PlanningState) -> None:
-    parent = ParentInfo(DEFAULT_OBJECTIVE_CODE, 4.8812, "the default")
+    parent = ParentInfo(DEFAULT_OBJECTIVE_CODE, 11700.0, "the default", n_passengers=65)
     p = build_prompt(nyc_s2_step0, operator="W3", parent=parent, feedback="syntax: line 2: bad")
     assert p.blocks[-4:] == ("parent", "feedback", "W3", "format")
-    assert "lower is better): 4.8812" in p.user
+    assert (
+        "Fitness of the parent: total passenger wait 11700 s over 65 passengers (mean 3.00 min); "
+        "lower is better." in p.user
+    )
     assert "syntax: line 2: bad" in p.user
     assert DEFAULT_OBJECTIVE_CODE.strip() in p.user
     blank = build_prompt(nyc_s2_step0, feedback="   ")
     assert "feedback" not in blank.blocks
+    assert "feedback" not in build_prompt(nyc_s2_step0, feedback=Feedback(" ")).blocks
 
 
 def test_w1_ignores_parent(nyc_s2_step0: PlanningState) -> None:

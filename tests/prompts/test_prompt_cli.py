@@ -8,7 +8,7 @@ from typer.testing import CliRunner
 
 from modevolve.cli_prompt import prompt_app
 from modevolve.objective_code import parse_answer
-from modevolve.prompts import build_prompt
+from modevolve.prompts import TOKEN_ESTIMATE_LABEL, build_prompt
 from modevolve.sim import PlanningState
 
 runner = CliRunner()
@@ -17,7 +17,14 @@ runner = CliRunner()
 def test_show_prints_the_prompt(nyc_s2_step0: PlanningState) -> None:
     res = runner.invoke(prompt_app, ["show", "--city", "nyc", "--scenario", "S2", "--step", "0"])
     assert res.exit_code == 0, res.output
-    assert res.output == build_prompt(nyc_s2_step0).text()
+    prompt = build_prompt(nyc_s2_step0)
+    text, tokens = res.output.split(f"\n=== {TOKEN_ESTIMATE_LABEL} ===\n")
+    assert text == prompt.text()
+    rows = dict(line.split() for line in tokens.splitlines())
+    estimates = prompt.token_estimates()
+    assert list(rows) == [*prompt.blocks, "total"]
+    assert {k: int(v) for k, v in rows.items() if k != "total"} == estimates
+    assert int(rows["total"]) == sum(estimates.values())
 
 
 def test_show_w2_uses_the_default_parent_and_json() -> None:
@@ -27,8 +34,16 @@ def test_show_w2_uses_the_default_parent_and_json() -> None:
     doc = json.loads(res.output)
     assert doc["blocks"] == ["sys", "geo", "data", "dyn", "parent", "W2", "format"]
     user = doc["messages"][1]["content"]
-    assert "lower is better): unknown" in user and "weights = [1, 1, 1, 100]" in user
+    assert "Fitness of the parent: unknown" in user and "weights = [1, 1, 1, 100]" in user
+    assert set(doc["tokens"]) == set(doc["blocks"]) and "no tokenizer" in doc["tokens_note"]
     assert "decision step 1 (time t = 300 s)" in user
+
+
+def test_show_fitness_has_unit_and_scale() -> None:
+    res = runner.invoke(prompt_app, ["show", "--operator", "W2", "--fitness", "11700"])
+    assert res.exit_code == 0, res.output
+    want = "total passenger wait 11700 s over 65 passengers (mean 3.00 min); lower is better"
+    assert want in res.output
 
 
 def test_show_offline_answer() -> None:

@@ -102,4 +102,29 @@ def test_operator_contents(nyc_s2_step0: PlanningState) -> None:
     for item in ("expected second-level waiting", "Multi-horizon", "Dynamic weight adaptation"):
         assert item in w3 and item not in w2
     assert "Fitness of the parent" not in w1 and "cost4 = " not in w1.split("[P_dyn]")[1]
-    assert "lower is better): unknown" in w2
+    assert "Fitness of the parent: unknown (not evaluated); lower is better." in w2
+
+
+def test_snapshot_parent_steps_and_feedback() -> None:
+    """A W2 prompt at NYC S2 step 1 with a parent's two steps (one refused) and feedback."""
+    from modevolve.prompts import Feedback, ParentStep, state_at_step
+    from modevolve.scenarios import suite_scenario
+
+    state = state_at_step(suite_scenario("nyc", "S2"), 1)
+    refused = "def dynamic_obj_func(self):\n    x = self.model.addVar(vtype=GRB.BINARY)\n"
+    steps = (
+        ParentStep(0, 0, True, DEFAULT_OBJECTIVE_CODE, DEFAULT_OBJECTIVE_DESCRIPTION),
+        ParentStep(1, 300, False, refused, "", "`self.model.addVar` is not allowed"),
+    )
+    parent = ParentInfo(
+        DEFAULT_OBJECTIVE_CODE, 11700.0, DEFAULT_OBJECTIVE_DESCRIPTION, 65, 3.0, steps
+    )
+    feedback = Feedback("`self.model.addVar` is not allowed", 2, refused)
+    text = build_prompt(state, operator="W2", parent=parent, feedback=feedback).text()
+    path = SNAPSHOTS / "nyc_S2_step1_W2_parent_steps_feedback.txt"
+    if UPDATE:
+        path.write_text(text, encoding="utf-8")
+    assert path.exists(), f"missing snapshot {path.name}; run with MODEVOLVE_UPDATE_SNAPSHOTS=1"
+    assert text == path.read_text(encoding="utf-8"), (
+        f"{path.name} changed; if intended, rerun with MODEVOLVE_UPDATE_SNAPSHOTS=1"
+    )

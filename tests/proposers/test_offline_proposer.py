@@ -23,7 +23,7 @@ from modevolve.proposers import (
     read_terms,
     render_code,
 )
-from modevolve.proposers.components import BY_NAME, DEFAULT_TERMS, format_weight
+from modevolve.proposers.components import BY_NAME, DEFAULT_TERMS, LIBRARIES, format_weight
 from modevolve.proposers.offline import improve, innovate, random_terms
 from modevolve.sim import PlanningState
 
@@ -119,7 +119,9 @@ def test_w1_draws(make_request: MakeRequest) -> None:
     with_load = sum(any(x.component.group == "load" for x in t) for t in draws)
     assert 0.8 <= with_load / len(draws) < 1.0
     used = {x.name for t in draws for x in t}
-    assert used == set(BY_NAME)
+    assert used == {c.name for c in LIBRARIES["paper"]}  # the paper preset's library
+    best = {x.name for _ in range(300) for x in random_terms(rng, "best")}
+    assert best == set(BY_NAME)
 
 
 def test_w2_keeps_at_least_half_of_the_parent() -> None:

@@ -1,16 +1,22 @@
 """Level 1 (the paper's "First-level assignment problem"): min J_1st s.t. sum_v y[v,p] = 1.
 
-The objective is pluggable: a `LinearLoadObjective` (the manual objectives) or anything with
-`add_to(model, problem, y)` (compiled LLM code), solved as a MILP by the solver backend.
+Every objective, a manual one or compiled objective code, is first brought to its canonical form
+(`modevolve.objective_code.canonical`: constant + linear + separable functions of taxi loads +
+pairwise products + residual) and solved by the route its structure allows, recorded per step:
 
-A linear cost plus w * sum_v (sum_p y[v,p])^2 (w >= 0) is a transportation problem with convex
-taxi loads, so `method="auto"` solves it exactly as a rectangular linear assignment of passengers
-to (taxi, k-th slot) pairs with cost c[v,p] + w(2k-1) (increasing marginal costs make the optimal
-slots contiguous); tests check it against the MILP. With no load term, each passenger goes to a
-cheapest taxi, ties spread over the least-loaded. Everything else goes to the MILP.
+- `linear`: each passenger to a cheapest taxi, ties spread over the least-loaded (exact).
+- `load-assignment`: linear + convex functions of each taxi's load (any non-negative weights of
+  squares, hinges max(load - c, 0), ...) is a transportation problem with convex loads, solved
+  exactly as a rectangular linear assignment of passengers to (taxi, k-th slot) pairs with the
+  marginal slot costs f_v(k) - f_v(k-1) (non-decreasing marginals make the optimal slots
+  contiguous).
+- `milp`: anything else, with an exact linearisation (loads through per-taxi slot binaries,
+  never passengers^2 products), warm-started with the `load-assignment` solution of the linear
+  + load part, and a deterministic node limit instead of a wall-clock one (`limited` records
+  when it bound).
 
 `--tie-seed` adds a perturbation below the objectives' integer resolution so that a user can see
-how much the choice among equal optima moves the result (`paper-semantics.md`, "Ties").
+how much the choice among equal optima moves the result (`docs/paper-semantics.md`, "Ties").
 """
 
 from __future__ import annotations
@@ -24,43 +30,64 @@ from scipy.optimize import linear_sum_assignment
 
 from modevolve.dispatch.objectives import LinearLoadObjective
 from modevolve.dispatch.problem import AssignmentProblem
-from modevolve.solvers import Model, SolveStatus, get_backend
+from modevolve.errors import ModevolveError
+from modevolve.objective_code.canonical import CanonicalObjective, linear_load
+from modevolve.solvers import Model, SolveStatus, get_backend, quicksum
+
+#: Level-1 routes, in order of preference.
+ROUTES = ("linear", "load-assignment", "milp")
+#: `AssignmentSettings.method` values: `auto` picks the route by structure.
+METHODS = ("auto", "milp", "assignment")
 
 
 class ObjectiveBuilder(Protocol):
-    """Anything that can put its objective on a level-1 model (e.g. a compiled LLM program)."""
+    """Anything that can state its objective for a step in canonical form (compiled LLM code)."""
 
     name: str
 
-    def add_to(self, model: Model, problem: AssignmentProblem, y: np.ndarray) -> None: ...
+    def canonical(self, problem: AssignmentProblem) -> CanonicalObjective: ...
 
 
 Objective = LinearLoadObjective | ObjectiveBuilder
 
 
+class RouteError(ModevolveError):
+    """An explicitly requested level-1 route cannot solve this objective (never a fallback)."""
+
+
 @dataclass(frozen=True)
 class AssignmentSettings:
-    """Solver settings of level 1 (the paper: Gurobi, 10 s limit, MIPGap 0.05; exact by default)."""
+    """Level-1 settings. The paper used Gurobi with a 10 s limit and MIPGap 0.05; we solve
+    exactly, and bound the MILP route by `node_limit` (deterministic) rather than by wall
+    clock. `time_limit` (seconds, None = none) is an opt-in safety net whose result depends on
+    the machine; `method`: "auto" (by structure), "milp" (always the MILP) or "assignment"
+    (the load-assignment route, an error for objectives it cannot solve)."""
 
     backend: str = "highs"
-    time_limit: float = 10.0
+    time_limit: float | None = None
+    node_limit: int = 5_000
     mip_gap: float = 1e-9
     tie_seed: int | None = None
     threads: int = 1
     method: str = "auto"
 
     def __post_init__(self) -> None:
-        if self.method not in ("auto", "milp"):
-            raise ValueError(f"method must be 'auto' or 'milp', got {self.method!r}")
-        if self.time_limit <= 0:
+        if self.method not in METHODS:
+            raise ValueError(f"method must be one of {', '.join(METHODS)}, got {self.method!r}")
+        if self.time_limit is not None and self.time_limit <= 0:
             raise ValueError(f"time_limit must be positive, got {self.time_limit}")
+        if self.node_limit < 1:
+            raise ValueError(f"node_limit must be at least 1, got {self.node_limit}")
         if not 0 <= self.mip_gap < 1:
             raise ValueError(f"mip_gap must be in [0, 1), got {self.mip_gap}")
 
 
 @dataclass(frozen=True)
 class AssignmentResult:
-    """Which taxi serves each passenger (index into `problem.taxi_ids` per passenger column)."""
+    """Which taxi serves each passenger (index into `problem.taxi_ids` per passenger column).
+
+    `info` holds the route taken (`route`), why (`route_reason`), whether a work limit bound
+    (`limited`) and the canonical form's size."""
 
     taxi_of: np.ndarray
     status: str
@@ -71,6 +98,122 @@ class AssignmentResult:
     info: dict[str, Any] = field(default_factory=dict)
 
 
+def canonical_objective(objective: Objective, problem: AssignmentProblem) -> CanonicalObjective:
+    """The step's objective in canonical form (manual objectives directly, code compiled)."""
+    if isinstance(objective, LinearLoadObjective):
+        return linear_load(objective.cost_matrix(problem), objective.load_weight)
+    return objective.canonical(problem)
+
+
+def choose_route(canon: CanonicalObjective, method: str = "auto") -> tuple[str, str]:
+    """(route, reason) for a canonical objective under `method` (see the module docstring)."""
+    if method == "milp":
+        return "milp", "requested (--level1 milp)"
+    if canon.is_linear:
+        return "linear", "linear objective"
+    if canon.is_separable and canon.is_convex_in_loads():
+        return "load-assignment", "linear + convex functions of taxi loads"
+    if canon.residual is not None:
+        why = "max/min/abs of assignment expressions"
+    elif canon.n_pairs:
+        why = f"{canon.n_pairs} products of assignment variables"
+    else:
+        why = "non-convex functions of taxi loads"
+    if method == "assignment":
+        raise RouteError(f"--level1 assignment cannot solve this objective: it has {why}")
+    return "milp", why
+
+
+def solve_assignment(
+    problem: AssignmentProblem, objective: Objective, settings: AssignmentSettings
+) -> AssignmentResult:
+    """Solve level 1 by the route the objective's structure allows; report everything."""
+    t0 = time.perf_counter()
+    nv, npas = problem.n_taxis, problem.n_passengers
+    canon = canonical_objective(objective, problem)
+    if settings.tie_seed is not None:
+        canon = canon.with_linear(tie_perturbation(nv, npas, settings.tie_seed))
+    route, reason = choose_route(canon, settings.method)
+    info: dict[str, Any] = {"route": route, "route_reason": reason, "limited": False}
+    info.update(canon.size())
+    t1 = time.perf_counter()
+    if npas == 0:
+        empty = np.zeros(0, dtype=np.int64)
+        return AssignmentResult(empty, "optimal", 0.0, t1 - t0, 0.0, None, info)
+    if route == "linear":
+        taxi_of = spread_argmin(canon.linear)
+        return _done(canon, taxi_of, "optimal", t1 - t0, t1, info)
+    if route == "load-assignment":
+        taxi_of = load_assignment(canon)
+        return _done(canon, taxi_of, "optimal", t1 - t0, t1, info)
+    return _solve_milp(problem, canon, settings, info, t0)
+
+
+def _done(
+    canon: CanonicalObjective,
+    taxi_of: np.ndarray,
+    status: str,
+    build_s: float,
+    t1: float,
+    info: dict[str, Any],
+) -> AssignmentResult:
+    value = canon.value(assignment_matrix(taxi_of, canon.n_taxis))
+    return AssignmentResult(taxi_of, status, value, build_s, time.perf_counter() - t1, None, info)
+
+
+def assignment_matrix(taxi_of: np.ndarray, n_taxis: int) -> np.ndarray:
+    """The 0/1 taxis x passengers matrix of an assignment."""
+    x = np.zeros((n_taxis, len(taxi_of)))
+    x[taxi_of, np.arange(len(taxi_of))] = 1.0
+    return x
+
+
+def _solve_milp(
+    problem: AssignmentProblem,
+    canon: CanonicalObjective,
+    settings: AssignmentSettings,
+    info: dict[str, Any],
+    t0: float,
+) -> AssignmentResult:
+    nv, npas = problem.n_taxis, problem.n_passengers
+    start = assignment_matrix(load_assignment(canon.separable_part()), nv).ravel()
+    model = build_milp(canon)
+    build_s = time.perf_counter() - t0
+    backend = get_backend(settings.backend)
+    res = backend.solve(
+        model,
+        time_limit=settings.time_limit,
+        mip_rel_gap=settings.mip_gap,
+        threads=settings.threads,
+        node_limit=settings.node_limit,
+        start=start,
+    )
+    info.update(
+        n_vars=res.n_vars, n_rows=res.n_rows, mip_gap=res.mip_gap, nodes=res.nodes,
+        limited=res.status.limited,
+    )  # fmt: skip
+    if res.status in (SolveStatus.WORK_LIMIT_NO_SOLUTION, SolveStatus.TIME_LIMIT_NO_SOLUTION):
+        # the warm start is feasible: keep it rather than failing the step
+        taxi_of = np.argmax(start.reshape(nv, npas) > 0.5, axis=0)
+        info["message"] = res.message + "; kept the warm start"
+        return AssignmentResult(
+            taxi_of, res.status.value, canon.value(start.reshape(nv, npas)), build_s,
+            res.wall_s, info=info,
+        )  # fmt: skip
+    if not res.status.has_solution:
+        info["message"] = res.message
+        return AssignmentResult(
+            np.full(npas, -1), res.status.name.lower(), None, build_s, res.wall_s, info=info
+        )
+    assert res.values is not None
+    y = np.asarray(res.values[: nv * npas]).reshape(nv, npas)
+    taxi_of = np.argmax(y > 0.5, axis=0)
+    if not np.all(y[taxi_of, np.arange(npas)] > 0.5):
+        raise RuntimeError("solver returned a solution that assigns a passenger to no taxi")
+    status = "optimal" if res.status is SolveStatus.OPTIMAL else res.status.value
+    return AssignmentResult(taxi_of, status, res.objective, build_s, res.wall_s, info=info)
+
+
 def _assignment_rows(n_taxis: int, n_pass: int) -> tuple[np.ndarray, ...]:
     """CSR rows 'sum_v y[v,p] = 1' with y laid out taxi-major: y[v,p] = v * n_pass + p."""
     indices = (np.arange(n_taxis)[None, :] * n_pass + np.arange(n_pass)[:, None]).ravel()
@@ -79,23 +222,74 @@ def _assignment_rows(n_taxis: int, n_pass: int) -> tuple[np.ndarray, ...]:
     return indptr, indices, np.ones(n_pass * n_taxis), ones, ones
 
 
-def build_model(problem: AssignmentProblem, objective: Objective, tie_seed: int | None) -> Model:
-    """The level-1 MILP with `objective`; y is taxi-major (`model` var index v * P + p)."""
-    nv, npas = problem.n_taxis, problem.n_passengers
-    model = Model()
-    y = model.add_binaries(nv * npas, "y").reshape(nv, npas)
-    model.add_rows(*_assignment_rows(nv, npas))
-    if isinstance(objective, LinearLoadObjective):
-        cost = objective.cost_matrix(problem)
-        model.add_linear_objective(y.ravel(), cost.ravel())
-        if objective.load_weight:
-            indptr = np.arange(0, nv * npas + 1, npas)
-            model.add_convex_squares(indptr, y.ravel(), 1.0, objective.load_weight)
-    else:
-        objective.add_to(model, problem, y)
+def build_model(
+    problem: AssignmentProblem, objective: Objective, tie_seed: int | None = None
+) -> Model:
+    """The level-1 MILP of `objective` (y taxi-major: variable index v * P + p)."""
+    canon = canonical_objective(objective, problem)
     if tie_seed is not None:
-        model.add_linear_objective(y.ravel(), tie_perturbation(nv, npas, tie_seed).ravel())
+        canon = canon.with_linear(tie_perturbation(problem.n_taxis, problem.n_passengers, tie_seed))
+    return build_milp(canon)
+
+
+def build_milp(canon: CanonicalObjective) -> Model:
+    """An exact MILP of a canonical objective under 'each passenger exactly one taxi'.
+
+    A uniform load square uses the solver layer's convex increments; other load functions get
+    per-taxi slot binaries z[v,k] (load_v = sum_k z[v,k], cost sum_k f_v'(k) z[v,k], ordered
+    z[v,k] >= z[v,k+1] where f_v is not convex); pairwise products and the residual are lowered
+    exactly by the solver layer. A residual's variables belong to the model it was built on,
+    which is then reused (its first V*P variables are y)."""
+    nv, npas = canon.n_taxis, canon.n_passengers
+    n = nv * npas
+    if canon.residual is not None and getattr(canon.residual, "_model", None) is not None:
+        model = canon.residual._model
+        if model.n_vars < n or model.n_rows:
+            raise ValueError("the residual's model must start with the V*P assignment binaries")
+    else:
+        model = Model("level1")
+        model.add_binaries(n, "y")
+    model.add_rows(*_assignment_rows(nv, npas))
+    model.add_linear_objective(np.arange(n), canon.linear.ravel())
+    constant = canon.constant
+    w = canon.is_uniform_square
+    if w is not None and w > 0:
+        model.add_convex_squares(np.arange(0, n + 1, npas), np.arange(n), 1.0, w)
+    elif canon.loads:
+        constant += _add_load_slots(model, canon)
+    expr: Any = constant
+    if canon.pairs is not None:
+        i, j, q = canon.pairs
+        expr = expr + quicksum(
+            float(c) * (model.var(int(a)) * model.var(int(b)))
+            for a, b, c in zip(i, j, q, strict=True)
+        )
+    if canon.residual is not None:
+        expr = expr + canon.residual
+    model.set_objective(expr, "min")
     return model
+
+
+def _add_load_slots(model: Model, canon: CanonicalObjective) -> float:
+    """Per-taxi load functions as slot binaries; returns the constant sum_v f_v(0)."""
+    npas = canon.n_passengers
+    table = canon.load_table(npas)
+    marg = np.diff(table, axis=1)
+    scale = max(1.0, float(np.abs(table).max()))
+    convex = (np.diff(marg, axis=1) >= -1e-9 * scale).all(axis=1)
+    for v in np.flatnonzero(np.any(marg != 0, axis=1)):
+        z = model.add_binaries(npas, f"load{v}_")
+        y = np.arange(v * npas, (v + 1) * npas)
+        model.add_rows([0, 2 * npas], np.concatenate([y, z]),
+                       np.concatenate([np.ones(npas), -np.ones(npas)]), [0.0], [0.0])  # fmt: skip
+        model.add_linear_objective(z, marg[v])
+        if not convex[v] and npas > 1:
+            m = npas - 1
+            ip = np.arange(0, 2 * m + 1, 2)
+            ix = np.stack([z[:-1], z[1:]], axis=1).ravel()
+            data = np.tile([1.0, -1.0], m)
+            model.add_rows(ip, ix, data, np.zeros(m), np.full(m, np.inf))
+    return float(table[:, 0].sum())
 
 
 def tie_perturbation(n_taxis: int, n_pass: int, seed: int) -> np.ndarray:
@@ -103,47 +297,6 @@ def tie_perturbation(n_taxis: int, n_pass: int, seed: int) -> np.ndarray:
     resolution of the objectives, so it only breaks ties between equal optima."""
     rng = np.random.default_rng(seed)
     return rng.random((n_taxis, n_pass)) * (0.25 / max(n_pass, 1))
-
-
-def solve_assignment(
-    problem: AssignmentProblem, objective: Objective, settings: AssignmentSettings
-) -> AssignmentResult:
-    """Solve level 1; on timeout use the incumbent; report everything, swallow nothing."""
-    if settings.method == "auto" and isinstance(objective, LinearLoadObjective):
-        return solve_linear_load(problem, objective, settings.tie_seed)
-    t0 = time.perf_counter()
-    model = build_model(problem, objective, settings.tie_seed)
-    build_s = time.perf_counter() - t0
-    backend = get_backend(settings.backend)
-    res = backend.solve(
-        model,
-        time_limit=settings.time_limit,
-        mip_rel_gap=settings.mip_gap,
-        threads=settings.threads,
-    )
-    ok = res.status in (SolveStatus.OPTIMAL, SolveStatus.TIME_LIMIT_FEASIBLE)
-    if not ok:
-        return AssignmentResult(
-            np.full(problem.n_passengers, -1),
-            res.status.name.lower(),
-            None,
-            build_s,
-            res.wall_s,
-            info={"message": res.message},
-        )
-    nv, npas = problem.n_taxis, problem.n_passengers
-    y = np.asarray(res.values[: nv * npas]).reshape(nv, npas)
-    taxi_of = np.argmax(y > 0.5, axis=0)
-    if not np.all(y[taxi_of, np.arange(npas)] > 0.5):
-        raise RuntimeError("solver returned a solution that assigns a passenger to no taxi")
-    return AssignmentResult(
-        taxi_of,
-        res.status.name.lower(),
-        res.objective,
-        build_s,
-        res.wall_s,
-        info={"n_vars": res.n_vars, "n_rows": res.n_rows, "mip_gap": res.mip_gap},
-    )
 
 
 def max_useful_load(cost: np.ndarray, weight: float) -> int:
@@ -159,34 +312,102 @@ def max_useful_load(cost: np.ndarray, weight: float) -> int:
     return int(min(npas, npas // nv + 2 + int(np.ceil(spread / (2 * weight)))))
 
 
+def useful_slots(cost: np.ndarray, marg: np.ndarray) -> int:
+    """How many load slots per taxi an optimum can use, for non-decreasing marginals `marg`.
+
+    Some taxi has load L <= P // V; moving a passenger from a taxi of load k to it must not pay:
+    marg[v, k-1] <= max_u marg[u, L] + range(cost). Slots beyond that bound are never used."""
+    nv, npas = cost.shape
+    if nv <= 1 or npas == 0:
+        return npas
+    lo = npas // nv
+    spread = float(cost.max() - cost.min())
+    bound = float(marg[:, min(lo, npas - 1)].max()) + spread
+    scale = max(1.0, abs(bound))
+    k = int((marg <= bound + 1e-9 * scale).sum(axis=1).max())
+    return int(min(npas, max(k + 1, lo + 1)))
+
+
+def load_assignment(canon: CanonicalObjective) -> np.ndarray:
+    """Linear + convex loads exactly: passengers to (taxi, slot) pairs by linear assignment.
+
+    Exact when each taxi's marginal slot costs are non-decreasing; for other load functions the
+    answer is still a feasible assignment (used as the MILP route's warm start)."""
+    cost = canon.linear
+    nv, npas = cost.shape
+    if npas == 0:
+        return np.zeros(0, dtype=np.int64)
+    if not canon.loads:
+        return spread_argmin(cost)
+    w = canon.is_uniform_square
+    if w is not None and w > 0:
+        k = max_useful_load(cost, w)
+        slots = np.broadcast_to(w * (2 * np.arange(1, k + 1) - 1), (nv, k))
+    else:
+        marg = np.diff(canon.load_table(npas), axis=1)
+        k = useful_slots(cost, marg)
+        slots = marg[:, :k]
+    if npas * nv * k > DENSE_LIMIT and npas < nv:
+        return _sparse_slot_assignment(cost, np.ascontiguousarray(slots))
+    big = (cost.T[:, :, None] + slots[None, :, :]).reshape(npas, nv * k)
+    rows, cols = linear_sum_assignment(big)
+    taxi_of = np.empty(npas, dtype=np.int64)
+    taxi_of[rows] = cols // k
+    return taxi_of
+
+
+#: Above this many (passenger, taxi, slot) entries the slot assignment is solved sparsely.
+DENSE_LIMIT = 2_000_000
+
+
+def _sparse_slot_assignment(cost: np.ndarray, slots: np.ndarray) -> np.ndarray:
+    """The slot assignment on the (taxi, slot) columns an optimum can use, exactly.
+
+    With fewer passengers than taxis, the other P - 1 passengers leave at least one of any P
+    taxis other than p's own empty, so every optimum puts p at a cost no higher than
+    T_p = the (P+1)-th smallest of cost[u, p] + slots[u, 0] (else moving p to that empty taxi
+    would pay). Columns above T_p are dropped; the rest is a sparse min-weight full matching
+    (same optimum value; among equal optima the choice may differ from the dense solver)."""
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import min_weight_full_bipartite_matching
+
+    nv, npas = cost.shape
+    k = slots.shape[1]
+    first = cost + slots[:, :1]
+    bound = np.partition(first, npas, axis=0)[npas]
+    slack = bound[None, :] - cost
+    scale = max(1.0, float(np.abs(bound).max()))
+    tol = 1e-9 * scale
+    n_slots = np.empty((nv, npas), dtype=np.int64)
+    for v in range(nv):
+        n_slots[v] = np.searchsorted(slots[v], slack[v] + tol, side="right")
+    # every passenger of a taxi with load L pays slots[v, L-1] at most its slack, so a taxi
+    # holds L passengers only if its L-th largest slack reaches slots[v, L-1]
+    kk = min(k, npas)
+    ranked = -np.sort(-slack, axis=1)[:, :kk]
+    ok = ranked + tol >= slots[:, :kk]
+    cap = np.where(ok.any(axis=1), kk - np.argmax(ok[:, ::-1], axis=1), 0)
+    np.minimum(n_slots, cap[:, None], out=n_slots)
+    rows, cols, vals = [], [], []
+    for j in range(int(n_slots.max())):
+        v_idx, p_idx = np.nonzero(n_slots > j)
+        rows.append(p_idx)
+        cols.append(v_idx * k + j)
+        vals.append(cost[v_idx, p_idx] + slots[v_idx, j])
+    r, c, w = np.concatenate(rows), np.concatenate(cols), np.concatenate(vals)
+    w = w - w.min() + 1.0  # a constant shift keeps the argmin; zeros would be dropped
+    graph = csr_matrix((w, (r, c)), shape=(npas, nv * k))
+    prow, pcol = min_weight_full_bipartite_matching(graph)
+    taxi_of = np.empty(npas, dtype=np.int64)
+    taxi_of[prow] = pcol // k
+    return taxi_of
+
+
 def solve_linear_load(
     problem: AssignmentProblem, objective: LinearLoadObjective, tie_seed: int | None = None
 ) -> AssignmentResult:
-    """Exact level 1 for linear + convex-load objectives as a linear assignment (see module doc)."""
-    t0 = time.perf_counter()
-    nv, npas = problem.n_taxis, problem.n_passengers
-    cost = objective.cost_matrix(problem)
-    if tie_seed is not None:
-        cost = cost + tie_perturbation(nv, npas, tie_seed)
-    w = float(objective.load_weight)
-    if npas == 0:
-        return AssignmentResult(np.zeros(0, dtype=np.int64), "optimal", 0.0, 0.0, 0.0)
-    t1 = time.perf_counter()
-    if w <= 0:
-        taxi_of = spread_argmin(cost)
-    else:
-        k = max_useful_load(cost, w)
-        marginal = w * (2 * np.arange(1, k + 1) - 1)  # slot k of a taxi costs w(2k-1)
-        big = (cost.T[:, :, None] + marginal[None, None, :]).reshape(npas, nv * k)
-        rows, cols = linear_sum_assignment(big)
-        taxi_of = np.empty(npas, dtype=np.int64)
-        taxi_of[rows] = cols // k
-    load = np.bincount(taxi_of, minlength=nv)
-    value = float(cost[taxi_of, np.arange(npas)].sum() + w * (load.astype(float) ** 2).sum())
-    t2 = time.perf_counter()
-    return AssignmentResult(
-        taxi_of, "optimal", value, t1 - t0, t2 - t1, info={"method": "linear-assignment"}
-    )
+    """Exact level 1 for a manual (linear + load square) objective by its fast route."""
+    return solve_assignment(problem, objective, AssignmentSettings(tie_seed=tie_seed))
 
 
 def spread_argmin(cost: np.ndarray) -> np.ndarray:

@@ -1,8 +1,9 @@
 """Objective code (an LLM's answer, or a file in the same format) as a level-1 objective.
 
-The text is parsed and checked by `modevolve.objective_code` and interpreted against the step's
-solver variables; nothing is executed by Python. A refused program raises `ObjectiveCodeError`,
-which the dispatcher turns into a fallback to the default objective (as in the paper).
+The text is parsed and checked by `modevolve.objective_code` and compiled for each step into the
+canonical form that level 1 routes on; nothing is executed by Python. A refused program raises
+`ObjectiveCodeError`, which the dispatcher turns into a fallback to the default objective (as in
+the paper).
 """
 
 from __future__ import annotations
@@ -12,40 +13,53 @@ from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 
-import numpy as np
-
 from modevolve.dispatch.assignment import Objective
 from modevolve.dispatch.objectives import manual_objective
+from modevolve.dispatch.presets import run_dir_preset
 from modevolve.dispatch.problem import AssignmentProblem
 from modevolve.errors import ModevolveError
 from modevolve.objective_code import (
-    BuiltObjective,
     ObjectiveCodeError,
     ObjectiveContext,
     ObjectiveProgram,
     SolverAlgebra,
     parse_answer,
 )
+from modevolve.objective_code.canonical import (
+    CanonicalObjective,
+    CanonicalTooLarge,
+    from_expression,
+)
+from modevolve.objective_code.vectorize import NotVectorizable, vectorize
+from modevolve.objective_code.verdict import Verdict
 from modevolve.sim.state import PlanningState
 from modevolve.solvers import Model
 
-#: Interpreter work allowed per (taxi, passenger) pair of a step: the paper's objectives need a
-#: few units per pair and component; hostile code is still stopped by the other caps.
+#: Interpreter work allowed per (taxi, passenger) pair of a step on the scalar path (the
+#: vectorised compiler has no loop counts; its caps are on the canonical form's size).
 WORK_PER_PAIR = 60
 
 
 class CodeObjective:
-    """A checked objective program; `add_to` compiles it onto a level-1 model."""
+    """A checked objective program; `canonical(problem)` compiles it for one step.
+
+    The program is first compiled by the vectorising compiler (arrays over taxis and
+    passengers, straight to the canonical form); what it does not cover is interpreted exactly
+    by the scalar interpreter over solver expressions, whose result is brought to the same
+    canonical form. `on_build(canonical | None, error | None)` reports each step's outcome, and
+    `last_compile` says which compiler ran and why."""
 
     def __init__(
         self,
         program: ObjectiveProgram,
         name: str = "code",
-        on_build: Callable[[BuiltObjective | None, ObjectiveCodeError | None], None] | None = None,
+        on_build: Callable[[CanonicalObjective | None, ObjectiveCodeError | None], None]
+        | None = None,
     ) -> None:
         self.program = program
         self.name = name
         self.on_build = on_build
+        self.last_compile: tuple[str, str] = ("", "")
 
     @classmethod
     def from_text(cls, text: str, name: str = "code") -> CodeObjective:
@@ -67,26 +81,76 @@ class CodeObjective:
         except ObjectiveCodeError as e:
             raise ModevolveError(f"{p}: {e.verdict.message}") from None
 
-    def add_to(self, model: Model, problem: AssignmentProblem, y: np.ndarray) -> None:
-        ymap = {
-            (int(tid), int(pid)): model.var(int(y[v, p]))
-            for v, tid in enumerate(problem.taxi_ids)
-            for p, pid in enumerate(problem.passenger_ids)
-        }
-        context = ObjectiveContext.from_problem(problem, y=ymap)
-        program = self.program
-        budget = WORK_PER_PAIR * len(ymap)
-        if budget > program.limits.max_iterations:  # the default cap is sized for small steps
-            program = replace(program, limits=replace(program.limits, max_iterations=budget))
+    def canonical(self, problem: AssignmentProblem) -> CanonicalObjective:
+        """The step's objective in canonical form; ObjectiveCodeError when refused."""
         try:
-            built = program.build(context, SolverAlgebra())
-            model.set_objective(built.expr, "max" if built.sense == "maximize" else "min")
+            canon = self._compile(problem)
+            if canon.n_pairs > MAX_PAIRS:
+                raise ObjectiveCodeError(
+                    Verdict.failure("too_large", _too_many_pairs(canon.n_pairs), notes=canon.notes)
+                )
         except ObjectiveCodeError as e:
             if self.on_build:
                 self.on_build(None, e)
             raise
         if self.on_build:
-            self.on_build(built, None)
+            self.on_build(canon, None)
+        return canon
+
+    def _compile(self, problem: AssignmentProblem) -> CanonicalObjective:
+        try:
+            canon = vectorize(self.program, problem)
+        except NotVectorizable as e:
+            self.last_compile = ("scalar", e.reason)
+            return scalar_canonical(self.program, problem)
+        self.last_compile = ("vectorized", "")
+        return canon
+
+
+#: Products of two assignment variables an objective may have (the MILP route linearises each
+#: one exactly; beyond this the quadratic assignment problem is out of reach of exact solvers
+#: in the time of a decision step).
+MAX_PAIRS = 20_000
+
+
+def _too_many_pairs(n: int) -> str:
+    return (
+        f"the objective multiplies {n} pairs of assignment variables (limit {MAX_PAIRS}): "
+        "products such as y[v, p] * y[v, q] for every pair of passengers make a quadratic "
+        "assignment problem that no exact solver finishes in a decision step. Price what a "
+        "taxi's later passengers wait with linear terms (its available time plus the travel "
+        "to the pickup) and the load square gb.quicksum(self.y[v, p] for p in ...) ** 2 instead."
+    )
+
+
+def scalar_canonical(
+    program: ObjectiveProgram, problem: AssignmentProblem, context: ObjectiveContext | None = None
+) -> CanonicalObjective:
+    """Interpret `program` over fresh solver variables and bring the result to canonical form."""
+    nv, npas = problem.n_taxis, problem.n_passengers
+    model = Model("level1")
+    y = model.add_binaries(nv * npas, "y").reshape(nv, npas)
+    ymap = {
+        (int(tid), int(pid)): model.var(int(y[v, p]))
+        for v, tid in enumerate(problem.taxi_ids)
+        for p, pid in enumerate(problem.passenger_ids)
+    }
+    context = ObjectiveContext.from_problem(problem) if context is None else context
+    budget = WORK_PER_PAIR * len(ymap)
+    if budget > program.limits.max_iterations:  # the default cap is sized for small steps
+        program = replace(program, limits=replace(program.limits, max_iterations=budget))
+    built = program.build(context.with_y(ymap), SolverAlgebra())
+    try:
+        return from_expression(
+            built.expr,
+            nv,
+            npas,
+            maximize=built.sense == "maximize",
+            notes=built.notes,
+            max_pairs=MAX_PAIRS,
+        )
+    except CanonicalTooLarge as e:
+        raise ObjectiveCodeError(Verdict.failure("too_large", str(e), notes=built.notes)) from None
 
 
 FALLBACK_MARKER = "# modevolve: this step fell back to the default objective"
@@ -95,7 +159,9 @@ FALLBACK_MARKER = "# modevolve: this step fell back to the default objective"
 class StepwiseObjective:
     """One objective file per decision step (`step_000.txt`, ...), as an evolution's best
         individual writes them; a step without its own file uses the latest earlier one. A file that
-    starts with `FALLBACK_MARKER` stands for the manual default objective (what the step used)."""
+    starts with `FALLBACK_MARKER` stands for the manual default objective (what the step used).
+    `preset` is the preset recorded in the run's `config.json` (None outside a run directory);
+    `make_dispatcher` replays with it."""
 
     def __init__(self, folder: str | Path) -> None:
         self.folder = Path(folder)
@@ -104,6 +170,8 @@ class StepwiseObjective:
             raise ModevolveError(f"{self.folder}: no step_*.txt objective files")
         self.by_step = {int(f.stem.split("_")[1]): _step_objective(f) for f in files}
         self.name = f"stepwise:{self.folder.name}"
+        #: The preset of the evolution that wrote the folder (`dispatch.presets`), if recorded.
+        self.preset = run_dir_preset(self.folder)
 
     def __call__(self, state: PlanningState, problem: AssignmentProblem) -> Objective:
         earlier = [k for k in self.by_step if k <= state.step]

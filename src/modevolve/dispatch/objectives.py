@@ -111,3 +111,37 @@ def manual_objective(name: str) -> LinearLoadObjective:
         raise ModevolveError(
             f"unknown objective {name!r}; choose one of {', '.join(MANUAL_OBJECTIVES)} or a file"
         ) from None
+
+
+def _code(terms: dict[str, str], weights: dict[str, float]) -> str:
+    """The paper's objective-code format for a weighted sum of named cost terms."""
+    lines = ["def dynamic_obj_func(self):"]
+    lines += [f"    {name} = {expr}" for name, expr in terms.items()]
+    total = " + ".join(f"{weights[n]:g} * {n}" for n in terms)
+    lines.append(f"    self.model.setObjective({total}, gb.GRB.MINIMIZE)")
+    return "\n".join(lines) + "\n"
+
+
+_PAIRS = "for v in self.taxi for p in self.passenger"
+_TERMS = {
+    "c1": f"gb.quicksum(self.y[v, p] * self.distMatrix[self.taxi[v].start_pos]"
+    f"[self.passenger[p].origin] {_PAIRS})",
+    "c2": f"gb.quicksum(self.y[v, p] * self.distMatrix[self.taxi[v].start_pos]"
+    f"[self.passenger[p].destination] {_PAIRS})",
+    "c3": f"gb.quicksum(self.y[v, p] * max(self.taxi[v].arrival_time - self.passenger[p].arrTime,"
+    f" 0) {_PAIRS})",
+    "first_job_wait": "gb.quicksum(self.y[v, p] * max(self.taxi[v].arrival_time + "
+    "self.distMatrix[self.taxi[v].start_pos][self.passenger[p].origin] - "
+    f"self.passenger[p].arrTime, 0) {_PAIRS})",
+    "c4": "gb.quicksum(gb.quicksum(self.y[v, p] for p in self.passenger) ** 2 for v in self.taxi)",
+}
+
+#: Each manual objective written as objective code in the paper's format (it compiles to the
+#: same canonical form and takes the same level-1 route as the built-in; tested).
+MANUAL_OBJECTIVE_CODE: dict[str, str] = {
+    name: _code(
+        {k: _TERMS[k] for k in (*o.weights, *(["c4"] if o.load_weight else []))},
+        {**dict(o.weights), "c4": o.load_weight},
+    )
+    for name, o in MANUAL_OBJECTIVES.items()
+}

@@ -9,6 +9,7 @@ from modevolve.dispatch.assignment import AssignmentSettings
 from modevolve.dispatch.code_objective import CodeObjective, StepwiseObjective
 from modevolve.dispatch.greedy import GreedyDispatcher
 from modevolve.dispatch.objectives import MANUAL_OBJECTIVES, manual_objective
+from modevolve.dispatch.presets import get_preset
 from modevolve.dispatch.two_level import SequencingSettings, TwoLevelDispatcher
 from modevolve.errors import ModevolveError
 from modevolve.sim.state import Planner
@@ -41,19 +42,23 @@ def make_dispatcher(
     tie_seed: int | None = None,
     backend: str = "highs",
     level1: str = "auto",
-    time_limit: float = 10.0,
+    time_limit: float | None = None,
     workers: int = 1,
+    preset: str | None = None,
 ) -> Planner:
-    """Build the planner for a method name."""
+    """Build the planner for a method name. `preset` (`dispatch.presets`) sets the level-1
+    mode; by default an evolution's best steps replay with the preset their run recorded."""
     if method == "greedy":
         return GreedyDispatcher()
     if method == "two-level":
         obj = resolve_objective(objective) if isinstance(objective, str) else objective
+        chosen = get_preset(preset or getattr(obj, "preset", None) or "paper")
         return TwoLevelDispatcher(
             obj,
             assignment=AssignmentSettings(
                 backend=backend, time_limit=time_limit, tie_seed=tie_seed, method=level1
             ),
             sequencing=SequencingSettings(workers=workers),
+            level1_mode=chosen.level1_mode,
         )
     raise ModevolveError(f"unknown method {method!r}; choose one of {', '.join(DISPATCHERS)}")

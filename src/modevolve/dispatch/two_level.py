@@ -18,12 +18,16 @@ from modevolve.dispatch.assignment import (
     AssignmentResult,
     AssignmentSettings,
     Objective,
+    RouteError,
+    canonical_objective,
     solve_assignment,
 )
 from modevolve.dispatch.objectives import manual_objective
 from modevolve.dispatch.problem import AssignmentProblem
+from modevolve.dispatch.rounds import LEVEL1_MODES, assign_in_rounds
 from modevolve.dispatch.sequencing import DEFAULT_EXACT_LIMIT, SequenceJob, sequence_many
 from modevolve.errors import ModevolveError
+from modevolve.objective_code.canonical import CanonicalObjective
 from modevolve.sim.state import Plan, PlanningState
 
 ObjectiveSource = Objective | Callable[[PlanningState, AssignmentProblem], Objective]
@@ -37,11 +41,25 @@ class SequencingSettings:
     workers: int = 1
 
 
+class _Compiled:
+    """A step's objective already in canonical form (compiled once per round)."""
+
+    def __init__(self, name: str, canon: CanonicalObjective) -> None:
+        self.name = name
+        self._canon = canon
+
+    def canonical(self, problem: AssignmentProblem) -> CanonicalObjective:
+        return self._canon
+
+
 class TwoLevelDispatcher:
     """Planner of the paper's hierarchical framework (Methodology, Sec. 3.1).
 
     `objective` is a fixed objective or a callable returning the objective for a step (the LLM
-    loop: one proposal per step in closed loop). Step diagnostics land in `Plan.stats`.
+    loop: one proposal per step in closed loop). `level1_mode`: "batch" (the paper's level 1,
+    one solve per step) or "rounds" (`modevolve.dispatch.rounds`: the step's objective re-solved
+    on updated taxi states until every passenger is committed). Step diagnostics land in
+    `Plan.stats`.
     """
 
     def __init__(
@@ -52,7 +70,11 @@ class TwoLevelDispatcher:
         sequencing: SequencingSettings | None = None,
         fallback: Objective | None = None,
         name: str | None = None,
+        level1_mode: str = "batch",
     ) -> None:
+        if level1_mode not in LEVEL1_MODES:
+            raise ValueError(f"level1_mode must be one of {LEVEL1_MODES}, got {level1_mode!r}")
+        self.level1_mode = level1_mode
         self.objective = objective if objective is not None else manual_objective("default")
         self.assignment = assignment or AssignmentSettings()
         self.sequencing = sequencing or SequencingSettings()
@@ -61,17 +83,40 @@ class TwoLevelDispatcher:
 
     def _objective_for(self, state: PlanningState, problem: AssignmentProblem) -> Objective:
         obj = self.objective
-        if callable(obj) and not hasattr(obj, "cost_matrix") and not hasattr(obj, "add_to"):
+        if callable(obj) and not hasattr(obj, "cost_matrix") and not hasattr(obj, "canonical"):
             return obj(state, problem)
         return obj  # type: ignore[return-value]
 
     def assign(self, state: PlanningState, problem: AssignmentProblem) -> AssignmentResult:
-        """Level 1 with the step's objective, falling back to the default one on failure."""
+        """Level 1 with the step's objective (asked once per step), in the dispatcher's mode."""
         objective = self._objective_for(state, problem)
+        if self.level1_mode == "rounds":
+            solve = lambda sub: self._solve_round(sub, objective)  # noqa: E731
+            return assign_in_rounds(problem, solve)
+        return self._solve(problem, objective)
+
+    def _solve_round(
+        self, problem: AssignmentProblem, objective: Objective
+    ) -> tuple[AssignmentResult, np.ndarray | None]:
+        """One round: the objective compiled once on the round's state, solved, and its linear
+        costs (None after a fallback) for the commit rule."""
+        try:
+            canon = canonical_objective(objective, problem)
+        except RouteError:
+            raise
+        except ModevolveError:
+            return self._solve(problem, objective), None
+        res = self._solve(problem, _Compiled(getattr(objective, "name", "objective"), canon))
+        return res, (None if res.fallback else canon.linear)
+
+    def _solve(self, problem: AssignmentProblem, objective: Objective) -> AssignmentResult:
+        """One exact level-1 solve, falling back to the default objective on failure."""
         try:
             res = solve_assignment(problem, objective, self.assignment)
             failed = bool(res.taxi_of.size and res.taxi_of[0] < 0)
             reason = f"{getattr(objective, 'name', 'objective')}: {res.status}"
+        except RouteError:
+            raise  # an explicitly requested route that cannot run is the user's error
         except ModevolveError as e:  # refused objective code, a term the solver cannot take
             res, failed = None, True
             reason = f"{getattr(objective, 'name', 'objective')}: {e}"
@@ -127,6 +172,10 @@ class TwoLevelDispatcher:
             "planned_wait_s": sum(s.total_wait for s in seqs),
             "max_route_len": max((len(s.order) for s in seqs), default=0),
             "fallbacks": int(a.fallback is not None),
+            "level1_route": a.info.get("route", ""),
+            "level1_route_reason": a.info.get("route_reason", ""),
+            "level1_limited": int(bool(a.info.get("limited", False))),
+            "level1_rounds": int(a.info.get("rounds", 1)),
         }
         if a.fallback:
             stats["fallback_reason"] = a.fallback

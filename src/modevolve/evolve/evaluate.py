@@ -18,15 +18,28 @@ import numpy as np
 
 from modevolve.dispatch.code_objective import CodeObjective
 from modevolve.dispatch.objectives import manual_objective
+from modevolve.dispatch.presets import ROUNDS_MODEL_NOTE, get_preset
 from modevolve.dispatch.problem import AssignmentProblem
 from modevolve.dispatch.two_level import TwoLevelDispatcher
 from modevolve.errors import ModevolveError
 from modevolve.evolve.harmony import StepPlan
 from modevolve.evolve.individual import Individual, StepRecord
 from modevolve.evolve.settings import EvolveSettings
-from modevolve.llm import LLMBudgetExceeded, LLMCacheMiss
-from modevolve.objective_code import BuiltObjective, ObjectiveCodeError, parse_answer
-from modevolve.prompts import DEFAULT_OBJECTIVE_CODE, ParentInfo, build_prompt
+from modevolve.llm import LLMBudgetExceeded, LLMCacheMiss, LLMEndpointDown
+from modevolve.objective_code import (
+    BuiltObjective,
+    ObjectiveCodeError,
+    extract_answer,
+    parse_answer,
+)
+from modevolve.prompts import (
+    DEFAULT_OBJECTIVE_CODE,
+    Feedback,
+    ParentInfo,
+    ParentStep,
+    Prompt,
+    build_prompt,
+)
 from modevolve.proposers import ProposalRequest, Proposer, ReplayError
 from modevolve.scenarios import Scenario
 from modevolve.sim import PlanningState, simulate
@@ -50,14 +63,21 @@ class Task:
 class _StepObjectives:
     """The per-step objective source handed to the dispatcher; records every step."""
 
-    def __init__(self, task: Task, proposer: Proposer, settings: EvolveSettings) -> None:
+    def __init__(
+        self,
+        task: Task,
+        proposer: Proposer,
+        settings: EvolveSettings,
+        n_passengers: int | None = None,
+    ) -> None:
         self.task = task
         self.proposer = proposer
         self.settings = settings
+        self.n_passengers = n_passengers
         self.records: dict[int, StepRecord] = {}
         self.current: tuple[CodeObjective | None, StepRecord] | None = None
         self.last_query_time: int | None = None
-        self.feedback: str | None = None
+        self.feedback: Feedback | None = None
 
     def _due(self, state: PlanningState) -> bool:
         if self.current is None:
@@ -93,7 +113,7 @@ class _StepObjectives:
                 self.records[step] = replace(
                     rec, ok=False, error_kind=v.error_kind, message=v.message_llm, fallback=True
                 )
-                self.feedback = v.message_llm
+                self.feedback = Feedback(v.message_llm, v.line, rec.objective_code)
             else:
                 self.records[step] = replace(rec, ok=True, fallback=False)
                 self.feedback = None
@@ -108,7 +128,14 @@ class _StepObjectives:
             parent = self.task.parents[plan.parent]
             used = parent.objective_at(state.step)
             code, desc = used or (DEFAULT_OBJECTIVE_CODE, "the default objective (fallback)")
-            parent_info = ParentInfo(code, parent.fitness, desc)
+            parent_info = ParentInfo(
+                code,
+                parent.fitness,
+                desc,
+                n_passengers=self.n_passengers,
+                mean_wait_min=parent.mean_wait_min,
+                steps=_parent_steps(parent),
+            )
         operator = plan.operator if parent_info is not None else "W1"
         prompt = build_prompt(
             state,
@@ -117,6 +144,8 @@ class _StepObjectives:
             parent=parent_info,
             feedback=self.feedback,
         )
+        if get_preset(self.settings.preset).level1_mode == "rounds":
+            prompt = _with_rounds_note(prompt)
         req = ProposalRequest(
             prompt=prompt,
             state=state,
@@ -151,10 +180,39 @@ class _StepObjectives:
             program = parse_answer(proposal.text)
         except ObjectiveCodeError as e:
             v = e.verdict
-            self.feedback = v.message_llm
+            self.feedback = Feedback(v.message_llm, v.line, _extracted_code(proposal.text))
             return None, replace(base, error_kind=v.error_kind, message=v.message_llm)
         rec = replace(base, objective_code=program.code, description=program.description)
         return CodeObjective(program, "llm"), rec
+
+
+def _with_rounds_note(prompt: Prompt) -> Prompt:
+    """The prompt with the rounds addendum of the model block (`presets.ROUNDS_MODEL_NOTE`),
+    placed before the dynamic state block."""
+    names, texts = list(prompt.blocks), list(prompt.texts)
+    at = names.index("dyn") if "dyn" in names else len(names)
+    names.insert(at, "rounds")
+    texts.insert(at, ROUNDS_MODEL_NOTE)
+    messages = [dict(m) for m in prompt.messages]
+    messages[1]["content"] = "\n\n".join(texts[1:])
+    return replace(prompt, messages=messages, blocks=tuple(names), texts=tuple(texts))
+
+
+def _parent_steps(parent: Individual) -> tuple[ParentStep, ...]:
+    """The parent's objective and verdict at every step it queried (shown in the parent block)."""
+    return tuple(
+        ParentStep(s.step, s.time, s.ok, s.objective_code, s.description, s.message)
+        for s in parent.steps
+        if s.queried
+    )
+
+
+def _extracted_code(text: str) -> str | None:
+    """The code the checker saw in `text` (its line numbers are the verdict's), if any."""
+    try:
+        return extract_answer(text).code
+    except ObjectiveCodeError:
+        return None
 
 
 def evaluate(
@@ -162,11 +220,16 @@ def evaluate(
 ) -> Individual:
     """Simulate one individual; a run that breaks has no fitness (it ranks last, never first)."""
     t0 = time.perf_counter()
-    steps = _StepObjectives(task, proposer, settings)
-    dispatcher = TwoLevelDispatcher(steps, name=f"evolved#{task.individual}")
+    preset = get_preset(settings.preset)
+    if preset.name != "paper" and hasattr(proposer, "with_library"):
+        proposer = proposer.with_library(preset.library)  # the offline proposer's library
+    steps = _StepObjectives(task, proposer, settings, n_passengers=len(scenario.requests))
+    dispatcher = TwoLevelDispatcher(
+        steps, name=f"evolved#{task.individual}", level1_mode=preset.level1_mode
+    )
     try:
         result = simulate(scenario, dispatcher, settings.semantics, settings.interval)
-    except (LLMBudgetExceeded, LLMCacheMiss, ReplayError):
+    except (LLMBudgetExceeded, LLMCacheMiss, LLMEndpointDown, ReplayError):
         raise  # the run stops cleanly; resume continues from the last finished individual
     except ModevolveError as e:
         return Individual(

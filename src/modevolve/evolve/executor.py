@@ -7,6 +7,7 @@ the model overlaps with solving). A distributed engine implements the same `Exec
 from __future__ import annotations
 
 import os
+import signal
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import (
     Executor as _FuturesExecutor,
@@ -32,6 +33,11 @@ class Executor(Protocol):
     def close(self) -> None: ...
 
 
+def _ignore_sigint() -> None:
+    """Worker processes leave Ctrl-C to the parent, which stops the run and says so."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def default_workers() -> int:
     return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1)
 
@@ -48,8 +54,12 @@ class LocalExecutor:
 
     def _get(self) -> _FuturesExecutor:
         if self._pool is None:
-            cls = ProcessPoolExecutor if self.kind == "process" else ThreadPoolExecutor
-            self._pool = cls(max_workers=self.workers)
+            if self.kind == "process":
+                self._pool = ProcessPoolExecutor(
+                    max_workers=self.workers, initializer=_ignore_sigint
+                )
+            else:
+                self._pool = ThreadPoolExecutor(max_workers=self.workers)
         return self._pool
 
     def map_unordered(self, fn: Callable[..., R], items: Sequence[Any]) -> Iterator[tuple[int, R]]:

@@ -81,7 +81,8 @@ class Individual:
         return s.objective_code or "", s.description
 
     def slim(self) -> Individual:
-        """What a child needs of its parent (TokenSelect): per-step objectives and fitness."""
+        """What a child needs of its parent (TokenSelect): per-step objectives, verdicts and
+        fitness."""
         steps = tuple(
             StepRecord(
                 s.step,
@@ -90,6 +91,8 @@ class Individual:
                 s.parent,
                 s.queried,
                 ok=s.ok,
+                error_kind=s.error_kind,
+                message=s.message,
                 objective_code=s.objective_code,
                 description=s.description,
                 fallback=s.fallback,

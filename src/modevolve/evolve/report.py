@@ -9,21 +9,31 @@ from pathlib import Path
 from modevolve.errors import ModevolveError
 
 
-def plot_convergence(rows: list[dict[str, str]], out: Path, title: str) -> Path:
-    """Best and mean fitness (total wait, minutes per passenger not assumed) per generation."""
+def plot_convergence(
+    rows: list[dict[str, str]], out: Path, title: str, n_passengers: int | None = None
+) -> Path:
+    """Best and population-mean fitness per generation, as mean wait per passenger (minutes)
+    when `n_passengers` is known (as everywhere else), else as total wait (seconds)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
+
+    scale = 1.0 / (60.0 * n_passengers) if n_passengers else 1.0
+
+    def value(text: str) -> float:
+        return float(text) * scale if text else float("nan")
 
     gens = [int(r["generation"]) for r in rows]
-    best = [float(r["best_fitness"]) if r["best_fitness"] else float("nan") for r in rows]
-    mean = [float(r["mean_fitness"]) if r["mean_fitness"] else float("nan") for r in rows]
+    best = [value(r["best_fitness"]) for r in rows]
+    mean = [value(r["mean_fitness"]) for r in rows]
     fig, ax = plt.subplots(figsize=(6, 3.6), dpi=120)
     ax.plot(gens, best, marker="o", label="best")
     ax.plot(gens, mean, marker=".", linestyle="--", label="population mean")
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_xlabel("generation")
-    ax.set_ylabel("total passenger wait (s)")
+    ax.set_ylabel("mean wait (min)" if n_passengers else "total passenger wait (s)")
     ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend()
@@ -31,6 +41,16 @@ def plot_convergence(rows: list[dict[str, str]], out: Path, title: str) -> Path:
     fig.savefig(out)
     plt.close(fig)
     return out
+
+
+def _passengers(run_dir: Path) -> int | None:
+    """The scenario's number of passengers, from the run's config.json."""
+    try:
+        cfg = json.loads((run_dir / "config.json").read_text(encoding="utf-8"))
+        n = int(cfg["scenario"]["passengers"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    return n if n > 0 else None
 
 
 def report_evolution(run_dir: str | Path) -> Path:
@@ -42,7 +62,9 @@ def report_evolution(run_dir: str | Path) -> Path:
     s = json.loads(summary_file.read_text(encoding="utf-8"))
     with (run_dir / "convergence.csv").open(encoding="utf-8") as fh:
         rows = list(csv.DictReader(fh))
-    png = plot_convergence(rows, run_dir / "convergence.png", f"{s['city']} {s['scenario']}")
+    png = plot_convergence(
+        rows, run_dir / "convergence.png", f"{s['city']} {s['scenario']}", _passengers(run_dir)
+    )
     best = json.loads((run_dir / "best" / "individual.json").read_text(encoding="utf-8"))
     ops = " ".join(st["operator"] for st in best["steps"])
     lines = [

@@ -10,6 +10,7 @@ same seeded decisions (LLM answers come back from the cache, never paid twice).
 from __future__ import annotations
 
 import csv
+import hashlib
 import json
 import logging
 import time
@@ -27,6 +28,7 @@ from modevolve.evolve.executor import Executor, LocalExecutor
 from modevolve.evolve.harmony import plan_individual, ranked, rng_for, survivors
 from modevolve.evolve.individual import Individual, write_json_atomic
 from modevolve.evolve.settings import EvolveSettings
+from modevolve.llm import LLMEndpointDown
 from modevolve.prompts import DEFAULT_OBJECTIVE_CODE
 from modevolve.proposers import OFFLINE_LABEL, Proposer
 from modevolve.scenarios import Scenario, save_instance
@@ -62,17 +64,76 @@ def _load_individual(path: Path) -> Individual | None:
         return None
 
 
-def _check_config(run_dir: Path, config: dict[str, Any], resume: bool) -> None:
+def scenario_fingerprint(scenario: Scenario) -> str:
+    """A hash of what the simulation sees: requests, vehicles, horizon and travel times."""
+    tt = scenario.city.travel_time
+    doc = {
+        "zones": list(scenario.city.zone_ids),
+        "travel_time": [list(tt.shape), str(tt.dtype), hashlib.sha256(tt.tobytes()).hexdigest()],
+        "requests": [[r.id, r.origin, r.destination, r.time] for r in scenario.requests],
+        "vehicles": [[v.id, v.start, v.available] for v in scenario.vehicles],
+        "horizon": scenario.horizon,
+    }
+    text = json.dumps(doc, separators=(",", ":"))
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
+
+
+#: Settings that do not change a run's results (a resume may change them).
+_FREE_SETTINGS = ("workers",)
+
+
+def _differences(old: dict[str, Any], new: dict[str, Any]) -> list[str]:
+    """What differs between a run directory's config and the run asked for, in words."""
+    diffs = []
+    old_city, new_city = old.get("scenario", {}).get("city"), new["scenario"]["city"]
+    if old_city is not None and old_city != new_city:
+        diffs.append(f"city {old_city!r} there, {new_city!r} here")
+    old_hash = old.get("scenario_hash")
+    if old_hash is not None and old_hash != new["scenario_hash"]:
+        names = (old.get("scenario", {}).get("name"), new["scenario"]["name"])
+        diffs.append(
+            f"scenario {names[0]!r} there, {names[1]!r} here (different contents)"
+            if names[0] != names[1]
+            else f"scenario {names[0]!r} has different contents"
+        )
+    if "proposer" in old and old["proposer"] != new["proposer"]:
+        diffs.append(f"proposer {old['proposer']!r} there, {new['proposer']!r} here")
+    old_s, new_s = old.get("settings", {}), new["settings"]
+    for key in sorted(set(old_s) | set(new_s)):
+        if key not in _FREE_SETTINGS and old_s.get(key) != new_s.get(key):
+            diffs.append(f"{key} {old_s.get(key)!r} there, {new_s.get(key)!r} here")
+    return diffs
+
+
+def _check_config(run_dir: Path, config: dict[str, Any], resume: bool) -> float:
+    """Check that `run_dir` may hold this run; returns the wall time already spent in it."""
     cfg = run_dir / "config.json"
+    spent = 0.0
     if cfg.exists():
         if not resume:
             raise ModevolveError(f"{run_dir} already holds a run; pass --resume or another dir")
-        old = json.loads(cfg.read_text(encoding="utf-8"))
-        if old.get("settings") != config["settings"]:
-            raise ModevolveError(f"{run_dir}: settings differ from the run being resumed")
+        try:
+            old = json.loads(cfg.read_text(encoding="utf-8"))
+        except (OSError, ValueError) as e:
+            raise ModevolveError(f"{cfg}: unreadable ({e}); cannot resume this run") from None
+        diffs = _differences(old, config)
+        if diffs:
+            raise ModevolveError(
+                f"{run_dir} holds a different run, cannot resume it: {'; '.join(diffs)}; "
+                "pass the same options as that run, or another --run-dir"
+            )
+        spent = _spent(run_dir)
     elif resume:
         raise ModevolveError(f"{run_dir}: nothing to resume (no config.json)")
     write_json_atomic(cfg, config)
+    return spent
+
+
+def _spent(run_dir: Path) -> float:
+    try:
+        return float(json.loads((run_dir / "progress.json").read_text("utf-8"))["wall_s"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return 0.0
 
 
 def evolve(
@@ -86,17 +147,26 @@ def evolve(
     meta: dict[str, Any] | None = None,
     on_event: Callable[[dict[str, Any]], None] | None = None,
 ) -> EvolveResult:
-    """Evolve level-1 objectives for `scenario` with `proposer`; write everything to `run_dir`."""
+    """Evolve level-1 objectives for `scenario` with `proposer`; write everything to `run_dir`.
+
+    `resume=True` continues the run in `run_dir`, which must be the same run (city, scenario
+    contents, proposer and settings; else a ModevolveError names what differs). `on_event` gets
+    dicts by `kind`: `generation` (one starts; `todo` of `size` to evaluate), `loaded` (an
+    individual finished before the resume), `individual` (one just evaluated) and
+    `generation_done` (its convergence row).
+    """
     settings = settings or EvolveSettings()
     run_dir = Path(run_dir)
     t_start = time.perf_counter()
     config = {
         "settings": settings.model_dump(),
         "scenario": scenario.summary(),
+        "scenario_hash": scenario_fingerprint(scenario),
         "proposer": getattr(proposer, "label", type(proposer).__name__),
         "meta": meta or {},
     }
-    _check_config(run_dir, config, resume)
+    spent = _check_config(run_dir, config, resume)
+    t_start -= spent  # a resumed run's wall time counts every session
     if not (run_dir / "scenario" / "passengers.csv").exists():
         save_instance(scenario, run_dir / "scenario")
     sim = SimSettings(settings.semantics, settings.interval)
@@ -141,9 +211,15 @@ def evolve(
                 else:
                     todo.append(slot)
             emit({"kind": "generation", "generation": gen, "todo": len(todo), "size": n})
+            for ind in new:
+                if ind is not None:
+                    emit({"kind": "loaded", "generation": gen, "individual": ind})
             items = [(scenario, tasks[s], proposer, settings) for s in todo]
             for k, ind in executor.map_unordered(_evaluate_task, items):
                 write_json_atomic(_ind_path(run_dir, ind.id), ind.to_dict())
+                write_json_atomic(
+                    run_dir / "progress.json", {"wall_s": time.perf_counter() - t_start}
+                )
                 new[todo[k]] = ind
                 evaluated.append(ind)
                 emit({"kind": "individual", "generation": gen, "individual": ind})
@@ -156,6 +232,9 @@ def evolve(
                 {**row, "population": [_brief(p) for p in population]},
             )
             emit({"kind": "generation_done", **row})
+    except LLMEndpointDown:
+        _drop_unanswered(run_dir, evaluated)
+        raise
     finally:
         if own_executor:
             executor.close()
@@ -168,6 +247,25 @@ def evolve(
     best = ranked(population)[0]
     summary = _finish(run_dir, scenario, settings, best, all_inds, history, t_start, config)
     return EvolveResult(run_dir, best, tuple(population), tuple(history), summary)
+
+
+def _unanswered(ind: Individual) -> bool:
+    """Every query of `ind` failed to reach the endpoint (its fitness says nothing)."""
+    queried = [s for s in ind.steps if s.queried]
+    return bool(queried) and all(
+        not s.ok and s.message.startswith(("no answer: connection", "no answer: timeout"))
+        for s in queried
+    )
+
+
+def _drop_unanswered(run_dir: Path, evaluated: list[Individual]) -> None:
+    """When the endpoint is lost, forget this session's last individuals that got no answer at
+    all, so that a resume asks for them again instead of keeping default-objective stand-ins."""
+    for ind in reversed(evaluated):
+        if not _unanswered(ind):
+            break
+        _ind_path(run_dir, ind.id).unlink(missing_ok=True)
+        log.info("forgetting individual %d (the endpoint never answered it)", ind.id)
 
 
 def _brief(ind: Individual) -> dict[str, Any]:
@@ -275,9 +373,11 @@ def _finish(
         "errors_by_kind": kinds,
         "failed_runs": sum(1 for i in inds if i.fitness is None),
         "wall_s": time.perf_counter() - t_start,
+        "scenario_hash": config["scenario_hash"],
         "settings": settings.model_dump(),
     }
     write_json_atomic(run_dir / "summary.json", summary)
+    write_json_atomic(run_dir / "progress.json", {"wall_s": summary["wall_s"]})
     return summary
 
 
@@ -288,4 +388,11 @@ def replay_best(run_dir: str | Path, scenario: Scenario, settings: EvolveSetting
     return float(res.total_wait_s)
 
 
-__all__ = ["FALLBACK_MARKER", "EvolveResult", "evolve", "replay_best", "write_best"]
+__all__ = [
+    "FALLBACK_MARKER",
+    "EvolveResult",
+    "evolve",
+    "replay_best",
+    "scenario_fingerprint",
+    "write_best",
+]

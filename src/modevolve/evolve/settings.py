@@ -6,8 +6,9 @@ import tomllib
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from modevolve.dispatch.presets import PRESETS
 from modevolve.errors import ModevolveError
 from modevolve.prompts import COMPOSITIONS, DEFAULT_COMPOSITION
 
@@ -18,6 +19,10 @@ class EvolveSettings(BaseModel):
     `par_selects`: the paper's text draws lambda ~ Bernoulli(PAR) and uses W2 when lambda = 1
     (so PAR is the probability of W2, the default here); the authors' code does the opposite.
     Set `par_selects="W3"` for the code's behaviour.
+
+    `preset`: `paper` (the paper's method exactly) or `best` (`modevolve.dispatch.presets`:
+    level 1 in rounds, the chain-aware component library, and its own population and
+    iterations unless they are given).
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid")
@@ -36,6 +41,16 @@ class EvolveSettings(BaseModel):
     interval: int | None = Field(None, ge=1)
     workers: int = Field(0, ge=0, description="0: one per CPU core (threads for an LLM)")
     selection: Literal["rank", "tournament"] = "rank"
+    preset: Literal["paper", "best"] = "paper"
+
+    @model_validator(mode="before")
+    @classmethod
+    def _preset_budget(cls, data: Any) -> Any:
+        """The preset's population and iterations where they are not given."""
+        if isinstance(data, dict) and data.get("preset") in PRESETS:
+            p = PRESETS[data["preset"]]
+            data = {"population": p.population, "iterations": p.iterations, **data}
+        return data
 
     def model_post_init(self, _: Any) -> None:
         if self.composition not in COMPOSITIONS:

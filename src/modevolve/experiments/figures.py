@@ -83,15 +83,22 @@ def plot_heatmaps(
     return _save(fig, path)
 
 
+#: Tick values of the waits axis (minutes); symlog's own ticks overlap near zero.
+_WAIT_TICKS = (0, 1, 2, 5, 10, 20, 30, 60, 120, 240, 480)
+
+
 def plot_wait_distributions(
     panels: Sequence[tuple[str, Sequence[tuple[str, np.ndarray]]]], path: Path, title: str
 ) -> Path:
     """Box plots of the passengers' waits (min) per method, one panel per scenario."""
     plt = _plt()
-    rows, cols = _grid(len(panels), 3)
+    from matplotlib.ticker import FixedLocator, NullLocator, ScalarFormatter
+
     n_methods = max((len(g) for _, g in panels), default=1)
+    panel_w = min(6.5, max(3.0, 1.0 + 0.32 * n_methods))
+    rows, cols = _grid(len(panels), max(1, int(15 // panel_w)))
     fig, axes = plt.subplots(
-        rows, cols, figsize=(cols * (1.2 + 0.45 * n_methods), rows * 3.4), dpi=110, squeeze=False
+        rows, cols, figsize=(cols * panel_w, rows * 4.2), dpi=110, squeeze=False
     )
     for k, ax in enumerate(axes.flat):
         if k >= len(panels):
@@ -104,10 +111,16 @@ def plot_wait_distributions(
         ax.set_xticklabels([g for g, _ in groups], rotation=60, ha="right", fontsize=7)
         ax.set_title(name, fontsize=9)
         ax.set_ylabel("wait (min, symlog)", fontsize=8)
-        ax.set_yscale("symlog", linthresh=5)
+        ax.set_yscale("symlog", linthresh=2, linscale=0.6)
+        top = max((float(np.nanmax(d)) for d in data if np.isfinite(d).any()), default=1.0)
+        ax.set_ylim(bottom=0, top=max(top * 1.15, 1.0))
+        ax.yaxis.set_major_locator(FixedLocator([t for t in _WAIT_TICKS if t <= top * 1.05]))
+        ax.yaxis.set_major_formatter(ScalarFormatter())
+        ax.yaxis.set_minor_locator(NullLocator())
+        ax.tick_params(axis="y", labelsize=7)
         ax.grid(axis="y", alpha=0.3)
     fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 0.98))
     return _save(fig, path)
 
 
@@ -163,6 +176,10 @@ def plot_curves(
         name, lines = panels[k]
         for label, x, y in lines:
             ax.plot(list(x), list(y), marker=".", label=label)
+        if lines and all(float(v).is_integer() for _, x, _ in lines for v in x):
+            from matplotlib.ticker import MaxNLocator
+
+            ax.xaxis.set_major_locator(MaxNLocator(integer=True))  # generations, not 0.5
         ax.set_title(name, fontsize=9)
         ax.set_xlabel(xlabel, fontsize=8)
         ax.set_ylabel(ylabel, fontsize=8)

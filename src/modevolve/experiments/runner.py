@@ -72,10 +72,20 @@ class SuiteOutcome:
     executed: list[str] = field(default_factory=list)
     skipped: list[str] = field(default_factory=list)
     status: dict[str, str] = field(default_factory=dict)
+    errors: dict[str, str] = field(default_factory=dict)
     wall_s: float = 0.0
 
     def count(self, status: str) -> int:
         return sum(1 for s in self.status.values() if s == status)
+
+    def reasons(self, status: str) -> dict[str, int]:
+        """Why runs have `status` (missing or error): each distinct message and its count."""
+        out: dict[str, int] = {}
+        for run_id, s in self.status.items():
+            if s == status:
+                why = self.errors.get(run_id) or "no reason recorded"
+                out[why] = out.get(why, 0) + 1
+        return out
 
 
 def result_path(out_dir: Path, run_id: str) -> Path:
@@ -409,6 +419,8 @@ def run_suite(
             assert done is not None
             outcome.skipped.append(spec.run_id)
             outcome.status[spec.run_id] = done["status"]
+            if done.get("error"):
+                outcome.errors[spec.run_id] = str(done["error"])
     log.info(
         "suite %s: %d runs to do, %d done already", suite.name, len(todo), len(outcome.skipped)
     )
@@ -428,6 +440,8 @@ def run_suite(
                     store_result(out, result)
                     outcome.executed.append(spec.run_id)
                     outcome.status[spec.run_id] = result["status"]
+                    if result.get("error"):
+                        outcome.errors[spec.run_id] = str(result["error"])
                     bar.advance(spec, result["status"])
                     if on_result is not None:
                         on_result(spec, result)

@@ -17,6 +17,7 @@ from modevolve.llm.client import (
     LLMBudgetExceeded,
     LLMClient,
     LLMConnectionError,
+    LLMEndpointDown,
     LLMHTTPError,
     LLMModelNotFound,
     LLMRateLimited,
@@ -25,6 +26,7 @@ from modevolve.llm.client import (
     LLMServerError,
     LLMTimeoutError,
     LLMUsage,
+    check_endpoint,
     split_reasoning,
 )
 from modevolve.llm.settings import (
@@ -48,6 +50,7 @@ __all__ = [
     "LLMClient",
     "LLMConfigError",
     "LLMConnectionError",
+    "LLMEndpointDown",
     "LLMError",
     "LLMHTTPError",
     "LLMModelNotFound",
@@ -59,6 +62,7 @@ __all__ = [
     "LLMTimeoutError",
     "LLMUsage",
     "canonical_json",
+    "check_endpoint",
     "env_name",
     "load_settings",
     "redact",

@@ -21,13 +21,14 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from datetime import UTC, datetime
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 from urllib.parse import urlsplit
-
-import openai
 
 from modevolve.llm.cache import CacheEntry, LLMCache, LLMCacheError, LLMCacheMiss, request_key
 from modevolve.llm.settings import ENV_PREFIX, LLMConfigError, LLMError, LLMSettings, redact_url
+
+if TYPE_CHECKING:
+    import openai
 
 logger = logging.getLogger(__name__)
 
@@ -50,6 +51,13 @@ class LLMTimeoutError(LLMConnectionError, TimeoutError):
     """The endpoint did not answer within `timeout_s` after the allowed retries."""
 
     kind = "timeout"
+
+
+class LLMEndpointDown(LLMConnectionError):
+    """`max_consecutive_failures` calls in a row could not reach the endpoint: the run stops
+    (resumably) instead of recording every further answer as a failure."""
+
+    kind = "endpoint_down"
 
 
 class LLMHTTPError(LLMError):
@@ -219,6 +227,8 @@ class LLMClient:
         self._model: str | None = settings.model
         self._started = 0
         self._usage = LLMUsage()
+        self._consecutive_failures = 0
+        self._down: str | None = None
 
     def __enter__(self) -> LLMClient:
         return self
@@ -292,12 +302,22 @@ class LLMClient:
         hit = self._replay(key)
         if hit is not None:
             return hit
+        with self._lock:
+            down = self._down
+        if down is not None:
+            raise LLMEndpointDown(down)
         self._reserve(key)
         try:
             parsed, attempts, latency = self._fetch(request, key)
+        except LLMConnectionError as e:
+            self._add(failed_calls=1)
+            self._count_failure(e)
+            raise
         except LLMError:
             self._add(failed_calls=1)
             raise
+        with self._lock:
+            self._consecutive_failures = 0
         self._add(calls=1, latency_s=latency)
         reply = _reply(parsed, key, latency_s=latency, cached=False, attempts=attempts)
         self._store(key, request, parsed, latency)
@@ -314,6 +334,21 @@ class LLMClient:
         return models
 
     # -- internals ---------------------------------------------------------------------------
+
+    def _count_failure(self, e: LLMConnectionError) -> None:
+        """Count a call that could not reach the endpoint; raise LLMEndpointDown at the limit."""
+        limit = self.settings.max_consecutive_failures
+        with self._lock:
+            self._consecutive_failures += 1
+            n = self._consecutive_failures
+            if limit and n >= limit and self._down is None:
+                self._down = (
+                    f"the LLM endpoint failed {n} calls in a row ({e}); stopped calling it "
+                    f"(max_consecutive_failures={limit})"
+                )
+            down = self._down
+        if down is not None:
+            raise LLMEndpointDown(down) from e
 
     def _replay(self, key: str) -> LLMReply | None:
         if self.cache is None:
@@ -381,7 +416,7 @@ class LLMClient:
     def _openai(self) -> openai.OpenAI:
         with self._lock:
             if self._sdk is None:
-                self._sdk = openai.OpenAI(
+                self._sdk = _sdk().OpenAI(
                     base_url=self.settings.effective_base_url,
                     api_key=self.settings.api_key_value() or _NO_KEY,
                     timeout=self.settings.timeout_s,
@@ -441,7 +476,7 @@ class LLMClient:
                     return call(), attempt
             except LLMResponseError as e:
                 failure = _Failure(e, retryable=True)
-            except openai.APIError as e:
+            except _sdk().APIError as e:
                 failure = _classify(e, s, self._model)
             if not failure.retryable or attempt >= attempts:
                 err = failure.error
@@ -649,8 +684,16 @@ def describe_connection_error(exc: BaseException, url: str) -> str:
     return f"cannot connect to {redact_url(url)}: {inner}"
 
 
+def _sdk() -> Any:
+    """The `openai` package, imported on first use (it costs a third of a second)."""
+    import openai
+
+    return openai
+
+
 def _classify(e: openai.APIError, s: LLMSettings, model: str | None) -> _Failure:
     """Map an `openai` exception to an `LLMError` and whether to retry it."""
+    openai = _sdk()
     url = redact_url(s.effective_base_url)
     if isinstance(e, openai.APITimeoutError):
         err: LLMError = LLMTimeoutError(
@@ -700,3 +743,39 @@ def _classify(e: openai.APIError, s: LLMSettings, model: str | None) -> _Failure
     return _Failure(
         err, retryable=status in _RETRY_STATUS or status >= 500, retry_after=retry_after
     )
+
+
+PREFLIGHT_MESSAGES = [{"role": "user", "content": "Reply with the single word: pong"}]
+
+
+def check_endpoint(settings: LLMSettings, *, timeout_s: float = 15.0) -> None:
+    """Before a run: raise an `LLMError` saying what is wrong if the endpoint cannot answer.
+
+    Lists the served models (as `modevolve llm ping` does) without retries and within
+    `timeout_s`; a tiny completion decides where the list is missing or lacks the model. Nothing
+    is cached or counted against the run's budget.
+    """
+    probe = settings.model_copy(
+        update={
+            "cache_dir": None,
+            "replay_only": False,
+            "budget_calls": None,
+            "budget_tokens": None,
+            "max_retries": 0,
+            "max_consecutive_failures": 0,
+            "timeout_s": min(settings.timeout_s, timeout_s),
+            "max_tokens": min(settings.max_tokens or 16, 16),
+        }
+    )
+    with LLMClient(probe) as client:
+        try:
+            served: list[str] | None = client.list_models()
+        except (LLMModelNotFound, LLMResponseError):
+            served = None
+        if served is not None and probe.model is not None and probe.model in served:
+            return
+        try:
+            client.complete(PREFLIGHT_MESSAGES, temperature=0.0)
+        except LLMResponseError as e:
+            if e.finish_reason != "length":  # an answer cut at max_tokens is still an answer
+                raise

@@ -80,6 +80,11 @@ class LLMSettings(BaseModel):
     backoff_max_s: float = Field(30.0, gt=0.0, description="Cap on any retry delay.")
     backoff_factor: float = Field(2.0, ge=1.0, le=10.0, description="Delay growth per retry.")
     concurrency: int = Field(4, ge=1, le=256, description="Most requests in flight at once.")
+    max_consecutive_failures: int = Field(
+        3,
+        ge=0,
+        description="Stop the run after this many calls in a row failed to connect (0: never).",
+    )
     budget_calls: int | None = Field(None, ge=0, description="Most paid calls per run.")
     budget_tokens: int | None = Field(None, ge=0, description="Most paid tokens per run.")
     cache_dir: Path | None = Field(None, description="Where replies are stored for replay.")
@@ -173,7 +178,14 @@ def _parse_bool(text: str) -> bool:
 
 
 _FLOATS = {"temperature", "timeout_s", "backoff_initial_s", "backoff_max_s", "backoff_factor"}
-_INTS = {"max_tokens", "max_retries", "concurrency", "budget_calls", "budget_tokens"}
+_INTS = {
+    "max_tokens",
+    "max_retries",
+    "concurrency",
+    "budget_calls",
+    "budget_tokens",
+    "max_consecutive_failures",
+}
 
 
 def _env_parser(field: str) -> Callable[[str], object]:

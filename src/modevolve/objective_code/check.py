@@ -3,9 +3,9 @@
 The code must be one `def dynamic_obj_func(self):` (or another `EntryPoint`, such as the
 `def priority(self, v, p):` of the LLM-only baselines, which returns a number) built from
 assignments, `for` loops, `if`s, comprehensions, arithmetic and comparisons over the blueprint
-names (`self.y`, `self.distMatrix`, `self.taxi[v].*`, `self.passenger[p].*`, `self.M`,
-`self.model.setObjective`, `gb.quicksum/max_/min_/abs_`, `gb.GRB.MINIMIZE`), a few builtins and
-`math` functions. Everything else is refused with a message naming the construct and its line.
+names, a few builtins and `math` functions: exactly what `allowlist.py` declares (the prompt's
+"what you may write" section is generated from the same declarations). Everything else is
+refused with a message naming the first forbidden thing and its line.
 `import gurobipy as gb` / `import math` lines are dropped with a note.
 Nothing is executed here; the interpreter runs only what passes.
 """
@@ -16,99 +16,58 @@ import ast
 import re
 from dataclasses import dataclass, field
 
+from modevolve.objective_code.allowlist import (
+    BINOPS,
+    BUILTINS,
+    DANGEROUS,
+    DEFAULT_LIMITS,
+    DROPPABLE_MODULES,
+    FORBIDDEN_EXPRS,
+    FORBIDDEN_STMTS,
+    GRB_ATTRS,
+    GUROBI_ATTRS,
+    GUROBI_MODULES,
+    KEYWORDS,
+    MATH_CONSTS,
+    MATH_FUNCS,
+    METHODS,
+    MODEL_METHODS,
+    MODULE_NAMES,
+    PASSENGER_FIELDS,
+    SELF_ATTRS,
+    SIMPLE_STMTS,
+    TAXI_FIELDS,
+    Limits,
+    allowed_names,
+)
 from modevolve.objective_code.verdict import ObjectiveCodeError
 
 FUNCTION_NAME = "dynamic_obj_func"
 
-#: Attributes of `self` the blueprint exposes.
-SELF_ATTRS = ("y", "distMatrix", "taxi", "passenger", "M", "model")
-MODEL_METHODS = ("setObjective", "update")
-GUROBI_ATTRS = ("quicksum", "max_", "min_", "abs_", "GRB", "LinExpr", "QuadExpr")
-GRB_ATTRS = ("MINIMIZE", "MAXIMIZE", "INFINITY")
-TAXI_FIELDS = ("id", "start_pos", "arrival_time", "index")
-PASSENGER_FIELDS = ("id", "origin", "destination", "arrTime", "index")
-#: Methods usable on tables (`self.taxi.items()`), local lists and dicts.
-METHODS = ("keys", "values", "items", "get", "append", "extend", "sum")
-MATH_FUNCS = (
-    "sqrt", "exp", "log", "log2", "log10", "log1p", "ceil", "floor", "trunc", "pow", "fabs",
-    "sin", "cos", "tan", "atan", "atan2", "tanh", "hypot", "isclose", "isfinite", "copysign",
-)  # fmt: skip
-MATH_CONSTS = ("pi", "e", "inf", "tau")
-BUILTINS = (
-    "sum", "max", "min", "abs", "len", "range", "zip", "enumerate", "float", "int", "round",
-    "sorted", "list", "tuple", "dict", "set", "any", "all", "pow", "reversed", "bool", "print",
-)  # fmt: skip
-#: Names refused as forbidden (not merely unknown), with their reason.
-_DANGEROUS_WORDS = (
-    "exec eval open getattr setattr delattr hasattr globals locals vars __import__ compile "
-    "type input breakpoint help dir id hash object super memoryview bytearray bytes "
-    "classmethod staticmethod property iter next format repr str chr ord exit quit os sys "
-    "subprocess importlib builtins __builtins__ callable isinstance issubclass"
-)
-DANGEROUS = frozenset(_DANGEROUS_WORDS.split())
-#: Keyword arguments accepted per callee.
-KEYWORDS: dict[str, frozenset[str]] = {
-    "setObjective": frozenset({"sense", "expr"}),
-    "sorted": frozenset({"reverse"}),
-    "enumerate": frozenset({"start"}),
-    "zip": frozenset({"strict"}),
-    "round": frozenset({"ndigits"}),
-    "max_": frozenset({"constant"}),
-    "min_": frozenset({"constant"}),
-    "sum": frozenset({"start"}),
-    "max": frozenset({"default"}),
-    "min": frozenset({"default"}),
-    "quicksum": frozenset(),
-}
-_GUROBI_MODULES = ("gurobipy",)
-_DROPPABLE_MODULES = ("gurobipy", "math")
-_BINOPS = (ast.Add, ast.Sub, ast.Mult, ast.Div, ast.FloorDiv, ast.Mod, ast.Pow)
+__all__ = [
+    "BUILTINS",
+    "DANGEROUS",
+    "DEFAULT_LIMITS",
+    "FUNCTION_NAME",
+    "GRB_ATTRS",
+    "GUROBI_ATTRS",
+    "KEYWORDS",
+    "MATH_CONSTS",
+    "MATH_FUNCS",
+    "METHODS",
+    "MODEL_METHODS",
+    "OBJECTIVE_ENTRY",
+    "PASSENGER_FIELDS",
+    "SELF_ATTRS",
+    "TAXI_FIELDS",
+    "CheckedProgram",
+    "EntryPoint",
+    "Limits",
+    "allowed_names",
+    "check_code",
+]
+
 _SPEC = re.compile(r"^[ <>=^+\-#0-9,_.%a-zA-Z]{0,16}$")
-_SIMPLE_STMTS = (ast.Pass, ast.Break, ast.Continue)
-_FORBIDDEN_STMTS: dict[type, str] = {
-    ast.While: "`while` loops (use `for` over self.taxi / self.passenger / range)",
-    ast.Try: "`try` blocks",
-    ast.With: "`with` blocks",
-    ast.AsyncWith: "`async with`",
-    ast.AsyncFor: "`async for`",
-    ast.AsyncFunctionDef: "async functions",
-    ast.FunctionDef: "nested function definitions",
-    ast.ClassDef: "class definitions",
-    ast.Raise: "`raise`",
-    ast.Global: "`global`",
-    ast.Nonlocal: "`nonlocal`",
-    ast.Delete: "`del`",
-    ast.Assert: "`assert`",
-    ast.Match: "`match`",
-}
-_FORBIDDEN_EXPRS: dict[type, str] = {
-    ast.Lambda: "`lambda`",
-    ast.Yield: "`yield`",
-    ast.YieldFrom: "`yield from`",
-    ast.Await: "`await`",
-    ast.NamedExpr: "the walrus operator `:=`",
-    ast.Starred: "starred arguments or targets (`*x`)",
-}
-
-
-@dataclass(frozen=True, slots=True)
-class Limits:
-    """Caps on source, syntax tree and work. Defaults fit the paper's objectives with margin."""
-
-    max_source_chars: int = 20_000
-    max_ast_nodes: int = 8_000
-    max_ast_depth: int = 60
-    max_comprehension_nesting: int = 3
-    max_loop_nesting: int = 5
-    max_iterations: int = 500_000
-    max_seconds: float = 30.0
-    max_container: int = 1_000_000
-    max_str: int = 100_000
-    max_int_bits: int = 4_096
-    max_terms: int = 2_000_000
-
-
-DEFAULT_LIMITS = Limits()
 
 
 @dataclass(frozen=True, slots=True)
@@ -178,8 +137,7 @@ def check_code(
         )
     tree, notes = _parse(code, sig)
     _check_size(tree, limits)
-    globals_map: dict[str, str] = {"self": "self", "gb": "gurobi", "gp": "gurobi"}
-    globals_map.update({"GRB": "GRB", "math": "math"})
+    globals_map: dict[str, str] = dict(MODULE_NAMES)
     globals_map.update({b: f"builtin.{b}" for b in BUILTINS})
     functions: list[ast.FunctionDef] = []
     for stmt in tree.body:
@@ -317,25 +275,25 @@ def _drop_import(stmt: ast.Import | ast.ImportFrom, globals_map: dict[str, str])
     """Accept-and-drop `import gurobipy as gb`, `from gurobipy import GRB`, `import math`."""
     if isinstance(stmt, ast.Import):
         for alias in stmt.names:
-            if alias.name not in _DROPPABLE_MODULES:
+            if alias.name not in DROPPABLE_MODULES:
                 raise _import_refused(alias.name, stmt)
             bound = alias.asname or alias.name
             if bound in DANGEROUS or bound.startswith("_") or bound == "self":
                 raise _import_refused(alias.name, stmt)
-            globals_map[bound] = "gurobi" if alias.name in _GUROBI_MODULES else "math"
+            globals_map[bound] = "gurobi" if alias.name in GUROBI_MODULES else "math"
         names = ", ".join(a.name for a in stmt.names)
         return f"dropped `import {names}` (line {stmt.lineno}); gb, gp, GRB and math are provided"
     module = stmt.module or ""
-    if module not in _DROPPABLE_MODULES or stmt.level:
+    if module not in DROPPABLE_MODULES or stmt.level:
         raise _import_refused(module or ".", stmt)
-    allowed = GUROBI_ATTRS if module in _GUROBI_MODULES else MATH_FUNCS + MATH_CONSTS
+    allowed = GUROBI_ATTRS if module in GUROBI_MODULES else MATH_FUNCS + MATH_CONSTS
     for alias in stmt.names:
         if alias.name not in allowed:
             raise _import_refused(f"{module}.{alias.name}", stmt)
         bound = alias.asname or alias.name
         if bound in DANGEROUS or bound.startswith("_") or bound == "self":
             raise _import_refused(f"{module}.{alias.name}", stmt)
-        kind = "gurobi" if module in _GUROBI_MODULES else "math"
+        kind = "gurobi" if module in GUROBI_MODULES else "math"
         globals_map[bound] = "GRB" if alias.name == "GRB" else f"{kind}.{alias.name}"
     return f"dropped `from {module} import ...` (line {stmt.lineno}); the names are provided"
 
@@ -436,7 +394,7 @@ class _Checker:
             self.stmt(stmt, loops)
 
     def stmt(self, node: ast.stmt, loops: int) -> None:
-        reason = _FORBIDDEN_STMTS.get(type(node))
+        reason = FORBIDDEN_STMTS.get(type(node))
         if reason is not None:
             raise _fail("forbidden", f"{reason} are not allowed in the objective.", node)
         if isinstance(node, ast.Import | ast.ImportFrom):
@@ -446,7 +404,7 @@ class _Checker:
                 self.target(target)
             self.expr(node.value, loops)
         elif isinstance(node, ast.AugAssign):
-            if not isinstance(node.op, _BINOPS):
+            if not isinstance(node.op, BINOPS):
                 raise self._bad_op(node.op, node)
             self.target(node.target)
             self.expr(node.value, loops)
@@ -474,14 +432,14 @@ class _Checker:
             if node.value is not None:
                 self.returns_value = True
                 self.expr(node.value, loops)
-        elif not isinstance(node, _SIMPLE_STMTS):
+        elif not isinstance(node, SIMPLE_STMTS):
             raise _fail("forbidden", f"`{_snippet(node)}` is not an allowed statement.", node)
 
     def expr_statement(self, node: ast.Expr, loops: int) -> None:
         value = node.value
         if isinstance(value, ast.Constant):
             return
-        if type(value) in _FORBIDDEN_EXPRS:
+        if type(value) in FORBIDDEN_EXPRS:
             self.expr(value, loops)
         if not isinstance(value, ast.Call):
             raise _fail(
@@ -512,6 +470,11 @@ class _Checker:
                 )
             self.expr(node.slice, 0)
         elif isinstance(node, ast.Attribute):
+            base = node.value
+            while isinstance(base, ast.Attribute | ast.Subscript):
+                if isinstance(base, ast.Attribute) and self._is_self_model(base.value):
+                    self.attribute(base, 0, 0)  # `self.model.Params.X = ...`: name Params
+                base = base.value
             raise _fail(
                 "forbidden",
                 f"attribute writes such as `{_snippet(node)} = ...` are not allowed; use a "
@@ -532,7 +495,7 @@ class _Checker:
 
     # expressions ----------------------------------------------------------------------------
     def expr(self, node: ast.expr, loops: int, comps: int = 0) -> None:
-        reason = _FORBIDDEN_EXPRS.get(type(node))
+        reason = FORBIDDEN_EXPRS.get(type(node))
         if reason is not None:
             raise _fail("forbidden", f"{reason} is not allowed in the objective.", node)
         if isinstance(node, ast.Constant):
@@ -544,7 +507,7 @@ class _Checker:
         elif isinstance(node, ast.Call):
             self.call(node, loops, comps)
         elif isinstance(node, ast.BinOp):
-            if not isinstance(node.op, _BINOPS):
+            if not isinstance(node.op, BINOPS):
                 raise self._bad_op(node.op, node)
             self.expr(node.left, loops, comps)
             self.expr(node.right, loops, comps)
@@ -644,8 +607,9 @@ class _Checker:
             if attr not in GUROBI_ATTRS:
                 raise _fail(
                     "unknown_name",
-                    f"`{_snippet(node)}` is not available; use gb.quicksum, gb.max_, gb.min_, "
-                    "gb.abs_ and gb.GRB.MINIMIZE.",
+                    f"`{_snippet(node)}` is not available; gurobipy offers only "
+                    + ", ".join(f"gb.{a}" for a in GUROBI_ATTRS)
+                    + " (no new models or variables).",
                     node,
                 )
             return
@@ -653,7 +617,9 @@ class _Checker:
             if attr not in GRB_ATTRS:
                 raise _fail(
                     "unknown_name",
-                    f"`{_snippet(node)}` is not available; use gb.GRB.MINIMIZE.",
+                    f"`{_snippet(node)}` is not available; GRB offers only "
+                    + ", ".join(f"GRB.{a}" for a in GRB_ATTRS)
+                    + " (no new variables: the variables are self.y).",
                     node,
                 )
             return
@@ -677,9 +643,10 @@ class _Checker:
             if attr not in MODEL_METHODS:
                 raise _fail(
                     "forbidden",
-                    f"`self.model.{attr}` is not allowed; only "
-                    "self.model.setObjective(objective, gb.GRB.MINIMIZE) may be called "
-                    "(constraints are the solver's job).",
+                    f"`self.model.{attr}` is not allowed; the only model call is "
+                    "self.model.setObjective(objective, gb.GRB.MINIMIZE): no new variables, "
+                    "constraints or solver settings (the variables are self.y, the constraints "
+                    "are fixed).",
                     node,
                 )
             return
@@ -692,6 +659,13 @@ class _Checker:
                 node,
             )
         self.expr(root, loops, comps)
+
+    def _is_self_model(self, node: ast.expr) -> bool:
+        return (
+            isinstance(node, ast.Attribute)
+            and node.attr == "model"
+            and self._module_kind(node.value) == "self"
+        )
 
     def _module_kind(self, node: ast.expr) -> str | None:
         if isinstance(node, ast.Name) and node.id not in self.assigned:
@@ -717,6 +691,7 @@ class _Checker:
         callee = func.id if isinstance(func, ast.Name) else func.attr
         if isinstance(func, ast.Name) and func.id not in self.assigned:
             callee = self.globals.get(func.id, func.id).rsplit(".", 1)[-1]
+        self.expr(func, loops, comps)  # a refused callee is named before its arguments
         for arg in node.args:
             if isinstance(arg, ast.Starred):
                 raise _fail("forbidden", "starred arguments (`*args`) are not allowed.", node)
@@ -731,7 +706,6 @@ class _Checker:
                     + ".",
                     node,
                 )
-        self.expr(func, loops, comps)
         if (
             isinstance(func, ast.Attribute)
             and func.attr == "setObjective"
@@ -823,11 +797,6 @@ def _example(kind: str) -> str:
         "GRB": "GRB.MINIMIZE",
         "math": "math.sqrt(x)",
     }[kind]
-
-
-def allowed_names() -> tuple[str, ...]:
-    """Every free name an objective may use (besides its own local variables)."""
-    return ("self", "gb", "gp", "GRB", "math", *BUILTINS)
 
 
 def _unknown_name_message(name: str) -> str:

@@ -170,7 +170,17 @@ def _find(region: str) -> Found | None:
     for _lang, body in reversed(fences):
         if "setObjective" in body:
             return body, _prose(region), "def_fenced", ["took a fenced block without a def"]
+    if "setObjective" in region and _parses(textwrap.dedent(region.strip("\n"))):
+        return region, "", "body", ["took the whole answer as the function body"]
     return None
+
+
+def _parses(code: str) -> bool:
+    try:
+        ast.parse(code)
+    except (SyntaxError, ValueError, RecursionError, MemoryError):
+        return False
+    return True
 
 
 def _json_anywhere(text: str) -> tuple[str, str, str] | None:
@@ -407,4 +417,55 @@ def _normalise_code(code: str) -> tuple[str, list[str]]:
         shift = len(lines[0]) - len(lines[0].lstrip()) if lines else 0
         notes.append(f"removed {shift} characters of indentation common to every line")
         code = dedented
+    if code and "setObjective" in code and not _TOP_DEF.search(code):
+        code = f"def {FUNCTION_NAME}(self):\n" + textwrap.indent(code, "    ")
+        notes.append(f"wrapped a function body without a def line in `def {FUNCTION_NAME}(self):`")
+    code, dropped = _drop_prints(code)
+    if dropped:
+        notes.append(f"dropped {dropped} print(...) call(s): output is not shown anywhere")
     return code + "\n" if code else code, notes
+
+
+_TOP_DEF = re.compile(r"^def\s+\w+\s*\(", re.MULTILINE)
+
+
+def _drop_prints(code: str) -> tuple[str, int]:
+    """Remove `print(...)` statements (a block left empty gets `pass`); code that does not
+    parse is returned unchanged for the checker to report."""
+    try:
+        tree = ast.parse(code)
+    except (SyntaxError, ValueError, RecursionError, MemoryError):
+        return code, 0
+    spans: list[tuple[int, int, bool]] = []
+    for node in ast.walk(tree):
+        body_lists = [getattr(node, f, None) for f in ("body", "orelse", "finalbody")]
+        for body in body_lists:
+            if not isinstance(body, list):
+                continue
+            prints = [st for st in body if _is_print(st)]
+            for st in prints:
+                alone = len(prints) == len(body)
+                spans.append((st.lineno, st.end_lineno or st.lineno, alone and st is prints[0]))
+    if not spans:
+        return code, 0
+    lines = code.split("\n")
+    for start, end, keep_pass in sorted(spans, reverse=True):
+        first = lines[start - 1]
+        indent = first[: len(first) - len(first.lstrip())]
+        if any(";" in ln for ln in lines[start - 1 : end]):
+            return code, 0  # statements sharing a line: leave them to the interpreter
+        lines[start - 1 : end] = [f"{indent}pass"] if keep_pass else []
+    return "\n".join(lines), len(spans)
+
+
+def _is_print(stmt: ast.stmt) -> bool:
+    """A `print(...)` statement whose arguments call nothing (a call is left to the checker)."""
+    if not (
+        isinstance(stmt, ast.Expr)
+        and isinstance(stmt.value, ast.Call)
+        and isinstance(stmt.value.func, ast.Name)
+        and stmt.value.func.id == "print"
+    ):
+        return False
+    args = [*stmt.value.args, *(k.value for k in stmt.value.keywords)]
+    return not any(isinstance(n, ast.Call) for a in args for n in ast.walk(a))

@@ -22,14 +22,19 @@ from typing import Any
 
 from modevolve.errors import ModevolveError
 from modevolve.objective_code.algebra import OPS, Algebra
-from modevolve.objective_code.check import (
+from modevolve.objective_code.allowlist import (
+    BUILTINS,
+    GRB_VALUES,
+    GUROBI_ATTRS,
     MATH_CONSTS,
     MATH_FUNCS,
+    METHODS,
+    MODEL_METHODS,
     PASSENGER_FIELDS,
+    SELF_ATTRS,
     TAXI_FIELDS,
-    CheckedProgram,
-    Limits,
 )
+from modevolve.objective_code.check import CheckedProgram, Limits
 from modevolve.objective_code.context import ObjectiveContext, PassengerInfo, TaxiInfo, ZoneMatrix
 from modevolve.objective_code.verdict import ObjectiveCodeError
 
@@ -447,15 +452,9 @@ class _Run:
             except alg.nonlinear_errors() as exc:
                 raise refuse("nonlinear", str(exc), line) from None
         if base == "*" and self.is_expr(a) and self.is_expr(b):
-            size = alg.size(a) * alg.size(b)
-            if size > self.limits.max_terms:
-                raise refuse(
-                    "too_large",
-                    f"a product of two expressions would have about {size} terms "
-                    f"(limit {self.limits.max_terms}).",
-                    line,
-                )
-            self.charge(size, line)
+            # A product is one node here: a load square (sum_p y[v,p]) * (sum_p y[v,p]) stays
+            # one term of the canonical form, which caps other pairwise expansions itself.
+            self.charge(alg.size(a) + alg.size(b), line)
         elif base == "**" and self.is_expr(a) and type(b) in (int, float) and b == 2:
             # A square costs O(size) here: the solver layer lowers a load square with convex
             # increments and caps the pairwise expansion of other squares itself.
@@ -960,19 +959,20 @@ def _unpack(run: _Run, value: Any, n: int, line: int | None) -> list[Any]:
 # ------------------------------------------------------------------------------------------------
 # tables of what names and attributes mean
 
-_GRB = _Namespace("GRB", {"MINIMIZE": GRB_MINIMIZE, "MAXIMIZE": GRB_MAXIMIZE, "INFINITY": 1e100})
-_GUROBI = _Namespace(
-    "gurobipy",
-    {
-        "quicksum": _Builtin("gb.quicksum", _g_quicksum),
-        "max_": _Builtin("gb.max_", _g_maxmin("gb.max_", max, "max_")),
-        "min_": _Builtin("gb.min_", _g_maxmin("gb.min_", min, "min_")),
-        "abs_": _Builtin("gb.abs_", _g_abs),
-        "LinExpr": _Builtin("gb.LinExpr", _g_linexpr),
-        "QuadExpr": _Builtin("gb.QuadExpr", _g_linexpr),
-        "GRB": _GRB,
-    },
-)
+# Every table below is built from the allow-list (`allowlist.py`), and `_verify_tables` refuses
+# to import if an implementation is missing or one exists for a name the allow-list does not
+# declare: the checker, this interpreter and the prompt cannot disagree.
+_GRB = _Namespace("GRB", dict(GRB_VALUES))
+_GUROBI_IMPL: dict[str, Any] = {
+    "quicksum": _Builtin("gb.quicksum", _g_quicksum),
+    "max_": _Builtin("gb.max_", _g_maxmin("gb.max_", max, "max_")),
+    "min_": _Builtin("gb.min_", _g_maxmin("gb.min_", min, "min_")),
+    "abs_": _Builtin("gb.abs_", _g_abs),
+    "LinExpr": _Builtin("gb.LinExpr", _g_linexpr),
+    "QuadExpr": _Builtin("gb.QuadExpr", _g_linexpr),
+    "GRB": _GRB,
+}
+_GUROBI = _Namespace("gurobipy", {name: _GUROBI_IMPL[name] for name in GUROBI_ATTRS})
 _MATH = _Namespace(
     "math",
     {
@@ -980,40 +980,67 @@ _MATH = _Namespace(
         **{n: float(vars(math)[n]) for n in MATH_CONSTS},
     },
 )
-BUILTIN_FUNCTIONS: dict[str, _Builtin] = {
-    name: _Builtin(name, fn)
-    for name, fn in {
-        "sum": _b_sum,
-        "max": _b_minmax("max", max, "gb.max_"),
-        "min": _b_minmax("min", min, "gb.min_"),
-        "abs": _b_abs,
-        "len": _b_len,
-        "range": _b_range,
-        "zip": _b_zip,
-        "enumerate": _b_enumerate,
-        "float": _b_convert("float", float),
-        "int": _b_convert("int", int),
-        "round": _b_round,
-        "sorted": _b_sorted,
-        "list": _b_collect("list", list),
-        "tuple": _b_collect("tuple", tuple),
-        "set": _b_set,
-        "dict": _b_dict,
-        "any": _b_anyall("any", True),
-        "all": _b_anyall("all", False),
-        "pow": _b_pow,
-        "reversed": _b_reversed,
-        "bool": _b_bool,
-        "print": _b_print,
-    }.items()
+_BUILTIN_IMPL: dict[str, Callable[..., Any]] = {
+    "sum": _b_sum,
+    "max": _b_minmax("max", max, "gb.max_"),
+    "min": _b_minmax("min", min, "gb.min_"),
+    "abs": _b_abs,
+    "len": _b_len,
+    "range": _b_range,
+    "zip": _b_zip,
+    "enumerate": _b_enumerate,
+    "float": _b_convert("float", float),
+    "int": _b_convert("int", int),
+    "round": _b_round,
+    "sorted": _b_sorted,
+    "list": _b_collect("list", list),
+    "tuple": _b_collect("tuple", tuple),
+    "set": _b_set,
+    "dict": _b_dict,
+    "any": _b_anyall("any", True),
+    "all": _b_anyall("all", False),
+    "pow": _b_pow,
+    "reversed": _b_reversed,
+    "bool": _b_bool,
+    "print": _b_print,
 }
-_SELF_ATTRS = frozenset({"y", "distMatrix", "taxi", "passenger", "M", "model"})
+BUILTIN_FUNCTIONS: dict[str, _Builtin] = {
+    name: _Builtin(name, _BUILTIN_IMPL[name]) for name in BUILTINS
+}
+_SELF_ATTRS = frozenset(SELF_ATTRS)
+_MODEL_METHODS: dict[str, Callable[..., Any]] = {
+    "setObjective": _m_set_objective,
+    "update": _m_update,
+}
 _MAPPING_METHODS = {
     "keys": _m_view("keys"),
     "values": _m_view("values"),
     "items": _m_view("items"),
     "get": _m_get,
 }
+#: Methods of other objects: `self.y.sum`, and `.append`/`.extend` of local lists.
+_OTHER_METHODS = ("sum", "append", "extend")
+
+
+def _verify_tables() -> None:
+    """Raise if these tables and the allow-list disagree (a programming error)."""
+    pairs = {
+        "builtins": (set(_BUILTIN_IMPL), set(BUILTINS)),
+        "gurobipy": (set(_GUROBI_IMPL), set(GUROBI_ATTRS)),
+        "self": (set(_SelfView.__slots__), set(SELF_ATTRS)),
+        "self.model": (set(_MODEL_METHODS), set(MODEL_METHODS)),
+        "methods": ({*_MAPPING_METHODS, *_OTHER_METHODS}, set(METHODS)),
+    }
+    for what, (implemented, declared) in pairs.items():
+        if implemented != declared:
+            raise RuntimeError(
+                f"interpreter and allow-list disagree on {what}: {sorted(implemented ^ declared)}"
+            )
+    if (GRB_VALUES["MINIMIZE"], GRB_VALUES["MAXIMIZE"]) != (GRB_MINIMIZE, GRB_MAXIMIZE):
+        raise RuntimeError("GRB.MINIMIZE/MAXIMIZE differ between interpreter and allow-list")
+
+
+_verify_tables()
 
 
 def _global_value(kind: str) -> Any:
@@ -1042,11 +1069,8 @@ def get_attr(run: _Run, obj: Any, name: str, line: int | None) -> Any:
         return getattr(obj, name)
     if t is _Namespace and name in obj.members:
         return obj.members[name]
-    if t is _ModelProxy:
-        if name == "setObjective":
-            return _Bound("self.model.setObjective", obj, _m_set_objective)
-        if name == "update":
-            return _Bound("self.model.update", obj, _m_update)
+    if t is _ModelProxy and name in _MODEL_METHODS:
+        return _Bound(f"self.model.{name}", obj, _MODEL_METHODS[name])
     if (
         t in (dict, _Table, ZoneMatrix, MappingProxyType) or t is YTable
     ) and name in _MAPPING_METHODS:

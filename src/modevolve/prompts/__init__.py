@@ -5,7 +5,12 @@ from modevolve.prompts.blocks import (
     BLOCK_MARKERS,
     DEFAULT_OBJECTIVE_CODE,
     DEFAULT_OBJECTIVE_DESCRIPTION,
+    PARENT_TOKEN_BUDGET,
+    TOKEN_ESTIMATE_LABEL,
+    Feedback,
     ParentInfo,
+    ParentStep,
+    estimate_tokens,
 )
 from modevolve.prompts.compose import (
     COMPOSITIONS,
@@ -23,8 +28,13 @@ __all__ = [
     "DEFAULT_OBJECTIVE_CODE",
     "DEFAULT_OBJECTIVE_DESCRIPTION",
     "OPERATORS",
+    "PARENT_TOKEN_BUDGET",
+    "TOKEN_ESTIMATE_LABEL",
+    "Feedback",
     "ParentInfo",
+    "ParentStep",
     "Prompt",
     "build_prompt",
+    "estimate_tokens",
     "state_at_step",
 ]

@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from modevolve.prompts import blocks as b
-from modevolve.prompts.blocks import ParentInfo
+from modevolve.prompts.blocks import Feedback, ParentInfo, estimate_tokens
 from modevolve.sim.state import PlanningState
 
 #: Composition name -> its scenario blocks (the paper's ablation of P_sce and P_restriction).
@@ -32,6 +32,8 @@ class Prompt:
     blocks: tuple[str, ...]
     operator: str
     composition: str
+    #: The text of each block, in the order of `blocks`.
+    texts: tuple[str, ...] = ()
 
     @property
     def system(self) -> str:
@@ -40,6 +42,13 @@ class Prompt:
     @property
     def user(self) -> str:
         return self.messages[1]["content"]
+
+    def token_estimates(self) -> dict[str, int]:
+        """Block name -> its estimated tokens (`estimate_tokens`: no tokenizer, ~4 characters
+        per token)."""
+        if len(self.texts) != len(self.blocks):
+            raise ValueError("this Prompt has no per-block texts; build it with build_prompt()")
+        return {name: estimate_tokens(t) for name, t in zip(self.blocks, self.texts, strict=True)}
 
     def text(self) -> str:
         """Both messages as one readable text (for display and snapshots)."""
@@ -52,12 +61,13 @@ def build_prompt(
     composition: str = DEFAULT_COMPOSITION,
     operator: str = "W1",
     parent: ParentInfo | None = None,
-    feedback: str | None = None,
+    feedback: str | Feedback | None = None,
 ) -> Prompt:
     """The prompt of decision step `state.step` for `operator` under `composition`.
 
     W2 and W3 need a `parent`; W1 never shows one (a parent passed with W1 is ignored).
-    `feedback` is the checker's message on the previous step's answer when it was refused.
+    `feedback` is the checker's verdict on the previous step's answer when it was refused (a
+    `Feedback` quotes the refused line; a plain message is shown as it is).
     """
     if composition not in COMPOSITIONS:
         raise ValueError(f"unknown composition {composition!r}; choose one of {list(COMPOSITIONS)}")
@@ -79,13 +89,16 @@ def build_prompt(
     parts.append(("dyn", b.dyn_block(state)))
     if operator != "W1" and parent is not None:
         parts.append(("parent", b.parent_block(parent)))
-    if feedback is not None and feedback.strip():
+    message = feedback.message if isinstance(feedback, Feedback) else feedback
+    if feedback is not None and message is not None and message.strip():
         parts.append(("feedback", b.feedback_block(feedback)))
     parts.append((operator, b.operator_block(operator)))
     parts.append(("format", b.format_block()))
+    system = b.sys_block()
     messages = [
-        {"role": "system", "content": b.sys_block()},
+        {"role": "system", "content": system},
         {"role": "user", "content": "\n\n".join(text for _, text in parts)},
     ]
     names = ("sys", *(name for name, _ in parts))
-    return Prompt(messages, names, operator, composition)
+    texts = (system, *(text for _, text in parts))
+    return Prompt(messages, names, operator, composition, texts)

@@ -18,6 +18,7 @@ _VP = "for v in self.taxi for p in self.passenger"
 _PICKUP = "self.distMatrix[self.taxi[v].start_pos][self.passenger[p].origin]"
 _LOAD = "gb.quicksum(self.y[v, p] for p in self.passenger)"
 _ARRIVE = f"self.taxi[v].arrival_time + {_PICKUP}"
+_RIDE = "self.distMatrix[self.passenger[p].origin][self.passenger[p].destination]"
 
 
 @dataclass(frozen=True, slots=True)
@@ -25,7 +26,8 @@ class Component:
     """One cost term: `template` with `{name}` integer placeholders drawn from `params`.
 
     `log10_weight` is the (low, high) range of log10 of its weight; `group` is `time`, `load`
-    or `pair`; `prior` is its relative chance of being drawn.
+    or `pair`; `prior` is its relative chance of being drawn; `library` is the smallest library
+    that draws it (`paper`: both; `best`: only the `best` preset's library, see `LIBRARIES`).
     """
 
     name: str
@@ -35,6 +37,7 @@ class Component:
     group: str
     prior: float = 1.0
     params: tuple[tuple[str, tuple[int, ...]], ...] = ()
+    library: str = "paper"
     pattern: re.Pattern[str] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -185,6 +188,36 @@ COMPONENTS: tuple[Component, ...] = (
         params=(("window", (60, 120, 300)), ("radius", (0, 300))),
     ),
 )
+
+#: Drawn only by the `best` preset's library: with level 1 in rounds (`dispatch/rounds.py`) a
+#: taxi's `arrival_time` and `start_pos` are its state after the passengers it took in earlier
+#: rounds, so these terms price chains (when it reaches the next pickup, when it is free again).
+EXTENDED: tuple[Component, ...] = (
+    Component(
+        "reach_time",
+        f"gb.quicksum({_Y} * ({_ARRIVE}) {_VP})",
+        "reach time: when the taxi reaches the pickup (its current route's end plus the drive)",
+        (-0.5, 0.5),
+        "time",
+        prior=1.5,
+        library="best",
+    ),
+    Component(
+        "dropoff_time",
+        f"gb.quicksum({_Y} * (max({_ARRIVE}, self.passenger[p].arrTime) + {_RIDE}) {_VP})",
+        "drop-off time: when the taxi would be free again after serving the passenger",
+        (-1.0, 0.3),
+        "time",
+        prior=1.5,
+        library="best",
+    ),
+)
+COMPONENTS = COMPONENTS + EXTENDED
+#: The component libraries of the offline proposer: `paper` (the default) and `best`.
+LIBRARIES: dict[str, tuple[Component, ...]] = {
+    "paper": tuple(c for c in COMPONENTS if c.library == "paper"),
+    "best": COMPONENTS,
+}
 
 BY_NAME: dict[str, Component] = {c.name: c for c in COMPONENTS}
 #: The blueprint's default objective c1 + c2 + c3 + 100 c4 in library terms.

@@ -5,7 +5,7 @@ from __future__ import annotations
 import logging
 from typing import Any, Protocol
 
-from modevolve.llm import LLMBudgetExceeded, LLMCacheMiss, LLMError
+from modevolve.llm import LLMBudgetExceeded, LLMCacheMiss, LLMEndpointDown, LLMError
 from modevolve.proposers.base import Proposal, ProposalRequest
 
 logger = logging.getLogger(__name__)
@@ -20,7 +20,8 @@ class LLMProposer:
 
     An ordinary `LLMError` (connection, HTTP, empty answer, ...) becomes a `Proposal` with empty
     text and `error` set, so that the run falls back to the default objective and records why.
-    `LLMBudgetExceeded` and `LLMCacheMiss` are re-raised: the caller stops cleanly.
+    `LLMBudgetExceeded`, `LLMCacheMiss` and `LLMEndpointDown` are re-raised: the caller stops
+    cleanly.
     """
 
     name = "llm"
@@ -39,7 +40,7 @@ class LLMProposer:
     def propose(self, req: ProposalRequest) -> Proposal:
         try:
             reply = self.client.complete(req.prompt.messages, sample=req.sample)
-        except (LLMBudgetExceeded, LLMCacheMiss):
+        except (LLMBudgetExceeded, LLMCacheMiss, LLMEndpointDown):
             raise
         except LLMError as e:
             kind = getattr(e, "kind", "llm")

@@ -19,7 +19,7 @@ import numpy as np
 from modevolve.proposers.base import Proposal, ProposalRequest
 from modevolve.proposers.components import (
     BY_NAME,
-    COMPONENTS,
+    LIBRARIES,
     Component,
     Term,
     read_terms,
@@ -32,23 +32,36 @@ MAX_TERMS = 5
 #: Sigma of the log-normal weight perturbation of W2 (and, halved, of W3's kept terms).
 WEIGHT_SIGMA = 0.5
 _TEMPORAL = ("first_job_wait", "earliness", "availability_delay", "busy_taxi")
+_TEMPORAL_BEST = (*_TEMPORAL, "reach_time", "dropoff_time")
 _CORE = ("first_job_wait", "pickup_distance", "availability_delay", "first_job_wait_sq")
+#: Core terms of the `best` library add the chain-aware times (`components.EXTENDED`).
+_CORE_BEST = (*_CORE, "reach_time", "dropoff_time")
 _OPERATOR_CODE = {"W1": 1, "W2": 2, "W3": 3}
 
 
 class OfflineProposer:
-    """Objective code without an LLM, labelled "offline proposer (no LLM)" in every record."""
+    """Objective code without an LLM, labelled "offline proposer (no LLM)" in every record.
+
+    `library`: the component library (`components.LIBRARIES`): `paper` (the default) or `best`
+    (adds the chain-aware reach and drop-off times; the `best` preset)."""
 
     name = "offline"
     label = OFFLINE_LABEL
 
-    def __init__(self, seed: int = 0) -> None:
+    def __init__(self, seed: int = 0, library: str = "paper") -> None:
         if not isinstance(seed, int) or seed < 0:
             raise ValueError(f"seed must be an int >= 0, got {seed!r}")
+        if library not in LIBRARIES:
+            raise ValueError(f"library must be one of {', '.join(LIBRARIES)}, got {library!r}")
         self.seed = seed
+        self.library = library
 
     def __repr__(self) -> str:
-        return f"OfflineProposer(seed={self.seed})"
+        return f"OfflineProposer(seed={self.seed}, library={self.library!r})"
+
+    def with_library(self, library: str) -> OfflineProposer:
+        """The same proposer drawing from another component library."""
+        return OfflineProposer(self.seed, library)
 
     def rng(self, req: ProposalRequest) -> np.random.Generator:
         """The generator of one request: a function of the seed and the request's identity."""
@@ -66,7 +79,8 @@ class OfflineProposer:
 
     def propose(self, req: ProposalRequest) -> Proposal:
         rng = self.rng(req)
-        terms, how, notes = self.draw(req.operator, req.parent.code if req.parent else None, rng)
+        parent = req.parent.code if req.parent else None
+        terms, how, notes = self.draw(req.operator, parent, rng, self.library)
         description = f"[{OFFLINE_LABEL}] {how}: " + "; ".join(
             f"cost{i} {t.component.description} (weight {t.weight:g})"
             for i, t in enumerate(terms, 1)
@@ -75,11 +89,15 @@ class OfflineProposer:
         return Proposal(text=text, proposer=self.label, cached=False, notes=notes)
 
     def draw(
-        self, operator: str, parent_code: str | None, rng: np.random.Generator
+        self,
+        operator: str,
+        parent_code: str | None,
+        rng: np.random.Generator,
+        library: str = "paper",
     ) -> tuple[tuple[Term, ...], str, tuple[str, ...]]:
         """The terms of an answer, how they were made, and notes."""
         if operator == "W1":
-            return random_terms(rng), "W1 new combination", ()
+            return random_terms(rng, library), "W1 new combination", ()
         parent = read_terms(parent_code) if parent_code is not None else None
         if parent is None:
             note = (
@@ -87,13 +105,13 @@ class OfflineProposer:
                 "form (e.g. written by an LLM); answered as W1 with a new combination"
             )
             return (
-                random_terms(rng),
+                random_terms(rng, library),
                 f"W1 new combination (parent unreadable for {operator})",
                 (note,),
             )
         if operator == "W2":
-            return improve(parent, rng), "W2 refined the parent", ()
-        return innovate(parent, rng), "W3 recombined the parent with new components", ()
+            return improve(parent, rng, library), "W2 refined the parent", ()
+        return innovate(parent, rng, library), "W3 recombined the parent with new components", ()
 
 
 def draw_weight(comp: Component, rng: np.random.Generator) -> float:
@@ -122,16 +140,17 @@ _SIZE_CHANCES = np.array([0.4, 0.3, 0.2, 0.1])
 REWEIGHT_ONLY = 0.4
 
 
-def random_terms(rng: np.random.Generator) -> tuple[Term, ...]:
+def random_terms(rng: np.random.Generator, library: str = "paper") -> tuple[Term, ...]:
     """W1: a time core term, a load term (80 %), and random others: 2-5 terms in all, sparse
     objectives likelier (2, 3, 4, 5 terms with chances 0.4, 0.3, 0.2, 0.1)."""
+    comps = LIBRARIES[library]
     n = 2 + int(rng.choice(MAX_TERMS - 1, p=_SIZE_CHANCES))
-    chosen = [_pick(rng, [BY_NAME[k] for k in _CORE])]
+    chosen = [_pick(rng, [BY_NAME[k] for k in (_CORE_BEST if library == "best" else _CORE)])]
     if rng.random() < 0.8:
-        chosen.append(_pick(rng, [c for c in COMPONENTS if c.group == "load"]))
+        chosen.append(_pick(rng, [c for c in comps if c.group == "load"]))
     while len(chosen) < n:
         names = {c.name for c in chosen}
-        chosen.append(_pick(rng, [c for c in COMPONENTS if c.name not in names]))
+        chosen.append(_pick(rng, [c for c in comps if c.name not in names]))
     return tuple(new_term(c, rng) for c in chosen)
 
 
@@ -141,13 +160,17 @@ def perturb(term: Term, rng: np.random.Generator, sigma: float = WEIGHT_SIGMA) -
     return Term(term.name, w if w > 0 else term.weight, term.params)
 
 
-def _missing(terms: list[Term], names: tuple[str, ...] | None = None) -> list[Component]:
+def _missing(
+    terms: list[Term], names: tuple[str, ...] | None = None, library: str = "paper"
+) -> list[Component]:
     have = {t.name for t in terms}
-    pool = COMPONENTS if names is None else tuple(BY_NAME[k] for k in names)
+    pool = LIBRARIES[library] if names is None else tuple(BY_NAME[k] for k in names)
     return [c for c in pool if c.name not in have]
 
 
-def improve(parent: tuple[Term, ...], rng: np.random.Generator) -> tuple[Term, ...]:
+def improve(
+    parent: tuple[Term, ...], rng: np.random.Generator, library: str = "paper"
+) -> tuple[Term, ...]:
     """W2: keep at least half of the parent's terms (in order) with perturbed weights; maybe add
     a temporal-alignment term (50 %) and reweight or add a load term (resource weighting, 30 %).
     With chance `REWEIGHT_ONLY` it only perturbs the weights of all the parent's terms."""
@@ -158,7 +181,7 @@ def improve(parent: tuple[Term, ...], rng: np.random.Generator) -> tuple[Term, .
     idx = sorted(int(i) for i in rng.choice(n, size=keep, replace=False))
     terms = [perturb(parent[i], rng) for i in idx]
     if len(terms) < MAX_TERMS and rng.random() < 0.5:
-        pool = _missing(terms, _TEMPORAL)
+        pool = _missing(terms, _TEMPORAL_BEST if library == "best" else _TEMPORAL)
         if pool:
             terms.append(new_term(_pick(rng, pool), rng))
     if rng.random() < 0.3:
@@ -168,23 +191,26 @@ def improve(parent: tuple[Term, ...], rng: np.random.Generator) -> tuple[Term, .
             t = terms[i]
             terms[i] = Term(t.name, round_weight(t.weight * 10 ** rng.uniform(-0.5, 0.5)), t.params)
         elif len(terms) < MAX_TERMS:
-            terms.append(new_term(_pick(rng, [c for c in COMPONENTS if c.group == "load"]), rng))
+            loads = [c for c in LIBRARIES[library] if c.group == "load"]
+            terms.append(new_term(_pick(rng, loads), rng))
     return tuple(terms)
 
 
-def innovate(parent: tuple[Term, ...], rng: np.random.Generator) -> tuple[Term, ...]:
+def innovate(
+    parent: tuple[Term, ...], rng: np.random.Generator, library: str = "paper"
+) -> tuple[Term, ...]:
     """W3: part of the parent (lightly perturbed) joined with a fresh draw's terms that the parent
     lacks (half the time led by the first-job wait, the expected-wait goal of the W3 instruction
     block); at least one new component, 5 terms at most."""
     n = len(parent)
-    fresh = [t for t in random_terms(rng) if t.name not in {p.name for p in parent}]
+    fresh = [t for t in random_terms(rng, library) if t.name not in {p.name for p in parent}]
     goal = BY_NAME["first_job_wait"]
     if goal.name not in {p.name for p in parent} and rng.random() < 0.5:
         # W3 instruction (a): aim level 1 at the expected second-level wait; the first-job wait
         # is that expectation for a taxi's next passenger.
         fresh = [new_term(goal, rng), *(t for t in fresh if t.name != goal.name)]
     if not fresh:
-        fresh = [new_term(_pick(rng, _missing(list(parent))), rng)]
+        fresh = [new_term(_pick(rng, _missing(list(parent), library=library)), rng)]
     keep = int(rng.integers(1, min(n, MAX_TERMS - 1) + 1))
     idx = sorted(int(i) for i in rng.choice(n, size=keep, replace=False))
     terms = [perturb(parent[i], rng, WEIGHT_SIGMA / 2) for i in idx]

@@ -155,4 +155,8 @@ def summarise(
         vals = [s[key] for s in steps if key in s]
         if vals:
             metrics[key] = sum(vals)
+    if any("level1_route" in s for s in steps):
+        metrics["level1_limited_steps"] = sum(int(s.get("level1_limited", 0)) for s in steps)
+        routes = [s["level1_route"] for s in steps if s.get("level1_route")]
+        metrics["level1_routes"] = {r: routes.count(r) for r in dict.fromkeys(routes)}
     return SimResult(scenario, records, events, steps, metrics)

@@ -49,6 +49,7 @@ __all__ = [
     "max_",
     "min_",
     "quicksum",
+    "require_backend",
     "solve",
 ]
 
@@ -70,6 +71,30 @@ def get_backend(name: str = "highs") -> Backend:
                 "Gurobi backend unavailable: gurobipy is not installed or has no working licence"
             )
         return gurobi.GurobiBackend()
+    raise SolverError(f"unknown solver backend {name!r}; choose one of {', '.join(_NAMES)}")
+
+
+def require_backend(name: str) -> None:
+    """Check before any work that backend `name` can solve; a one-line SolverError if not."""
+    key = name.strip().lower()
+    if key == "highs":
+        return
+    if key == "gurobi":
+        from modevolve.solvers import gurobi
+
+        if gurobi.available():
+            return
+        try:
+            import gurobipy  # noqa: F401
+        except ImportError:
+            raise SolverError(
+                "--backend gurobi: gurobipy is not installed (pip install 'modevolve[gurobi]'); "
+                "use --backend highs (no licence needed)"
+            ) from None
+        raise SolverError(
+            "--backend gurobi: gurobipy is installed but cannot solve (no valid licence?); "
+            "use --backend highs (no licence needed)"
+        )
     raise SolverError(f"unknown solver backend {name!r}; choose one of {', '.join(_NAMES)}")
 
 

@@ -60,6 +60,8 @@ class GurobiBackend:
         threads: int | None = None,
         seed: int | None = None,
         verbose: bool = False,
+        node_limit: int | None = None,
+        start: np.ndarray | None = None,
     ) -> SolveResult:
         """Compile (if given a Model), load, solve; Gurobi errors raise SolverError."""
         t0 = time.perf_counter()
@@ -80,7 +82,13 @@ class GurobiBackend:
                         m.Params.Threads = int(threads)
                     if seed is not None:
                         m.Params.Seed = int(seed)
+                    if node_limit is not None:
+                        m.Params.NodeLimit = float(node_limit)
                     x = _load(gp, m, cm)
+                    if start is not None:
+                        vals = np.full(cm.n_cols, GRB.UNDEFINED)
+                        vals[: cm.n_orig] = np.asarray(start, dtype=np.float64)[: cm.n_orig]
+                        x.Start = vals
                     build_s = cm.compile_s + time.perf_counter() - t_load
                     t1 = time.perf_counter()
                     m.optimize()
@@ -143,6 +151,7 @@ def _result(
         unbounded=GRB.UNBOUNDED,
         time_limit=GRB.TIME_LIMIT,
         error=lambda: f"Gurobi stopped with status code {st}",
+        work_limit=GRB.NODE_LIMIT,
     )
     sign = cm.objective_sign
     values = objective = bound = gap = None

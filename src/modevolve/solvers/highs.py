@@ -92,6 +92,8 @@ class HighsBackend:
         threads: int | None = None,
         seed: int | None = None,
         verbose: bool = False,
+        node_limit: int | None = None,
+        start: np.ndarray | None = None,
     ) -> SolveResult:
         """Compile (if given a Model), load, solve; failures are a status + message.
 
@@ -114,6 +116,8 @@ class HighsBackend:
                 _set(h, highspy, "random_seed", int(seed))
             if threads is not None:
                 _set(h, highspy, "threads", int(threads))
+            if node_limit is not None:
+                _set(h, highspy, "mip_max_nodes", int(node_limit))
             int_idx = np.flatnonzero(cm.integer).astype(np.int32)
             is_mip = len(int_idx) > 0
             st = h.passModel(_highs_lp(cm, highspy))
@@ -142,6 +146,10 @@ class HighsBackend:
                 kint = np.full(len(int_idx), int(highspy.HighsVarType.kInteger), dtype=np.uint8)
                 if h.changeColsIntegrality(len(int_idx), int_idx, kint) != highspy.HighsStatus.kOk:
                     raise SolverError("HiGHS rejected the integrality of the model")
+                if start is not None:  # a partial start: HiGHS completes the auxiliaries
+                    vals = np.asarray(start, dtype=np.float64)[: cm.n_orig]
+                    idx = np.arange(len(vals), dtype=np.int32)
+                    h.setSolution(len(vals), idx, vals)
             _run(h, highspy, threads)
             ms = h.getModelStatus()
             if ms == highspy.HighsModelStatus.kUnboundedOrInfeasible:
@@ -224,6 +232,7 @@ def _result(
             infeasible=M.kInfeasible,
             unbounded=M.kUnbounded,
             time_limit=M.kTimeLimit,
+            work_limit=M.kSolutionLimit,
             error=lambda: f"HiGHS stopped with model status {h.modelStatusToString(ms)}",
         )
     if status is SolveStatus.OPTIMAL and not is_mip and cm.integer.any():

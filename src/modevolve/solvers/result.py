@@ -21,13 +21,29 @@ class SolveStatus(Enum):
     OPTIMAL = "optimal"
     TIME_LIMIT_FEASIBLE = "time_limit_feasible"  # stopped by the time limit with an incumbent
     TIME_LIMIT_NO_SOLUTION = "time_limit_no_solution"
+    WORK_LIMIT_FEASIBLE = "work_limit_feasible"  # stopped by a node limit with an incumbent
+    WORK_LIMIT_NO_SOLUTION = "work_limit_no_solution"
     INFEASIBLE = "infeasible"
     UNBOUNDED = "unbounded"
     ERROR = "error"
 
     @property
     def has_solution(self) -> bool:
-        return self in (SolveStatus.OPTIMAL, SolveStatus.TIME_LIMIT_FEASIBLE)
+        return self in (
+            SolveStatus.OPTIMAL,
+            SolveStatus.TIME_LIMIT_FEASIBLE,
+            SolveStatus.WORK_LIMIT_FEASIBLE,
+        )
+
+    @property
+    def limited(self) -> bool:
+        """Stopped by a limit (time or work) rather than by proving optimality."""
+        return self in (
+            SolveStatus.TIME_LIMIT_FEASIBLE,
+            SolveStatus.TIME_LIMIT_NO_SOLUTION,
+            SolveStatus.WORK_LIMIT_FEASIBLE,
+            SolveStatus.WORK_LIMIT_NO_SOLUTION,
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -75,7 +91,12 @@ class Backend(Protocol):
         threads: int | None = None,
         seed: int | None = None,
         verbose: bool = False,
-    ) -> SolveResult: ...
+        node_limit: int | None = None,
+        start: np.ndarray | None = None,
+    ) -> SolveResult:
+        """`node_limit`: a deterministic work limit (branch-and-bound nodes); `start`: a
+        feasible value for each original variable, given to the solver as a MIP start."""
+        ...
 
 
 def classify_stop(
@@ -87,6 +108,7 @@ def classify_stop(
     unbounded: Any,
     time_limit: Any,
     error: Callable[[], str],
+    work_limit: Any = None,
 ) -> tuple[SolveStatus, str, bool]:
     """Status, message and whether a solution is to be read, for a backend's stop `code`
     compared (==) with the backend's own codes; any other code is an ERROR worded by `error`."""
@@ -100,6 +122,10 @@ def classify_stop(
         if has_sol:
             return SolveStatus.TIME_LIMIT_FEASIBLE, "time limit reached with incumbent", has_sol
         return SolveStatus.TIME_LIMIT_NO_SOLUTION, "time limit reached, no solution", has_sol
+    if work_limit is not None and code == work_limit:
+        if has_sol:
+            return SolveStatus.WORK_LIMIT_FEASIBLE, "node limit reached with incumbent", has_sol
+        return SolveStatus.WORK_LIMIT_NO_SOLUTION, "node limit reached, no solution", has_sol
     return SolveStatus.ERROR, error(), False
 
 
