@@ -9,6 +9,11 @@ and the scaling of `modevolve bench` with workers (by hand: run this file).
    evaluated serially and with threads: how much of the waiting for the model the thread
    executor hides.
 3. `run_suite("table1", quick=True)` with 1 and 2 worker processes (fresh directories).
+4. Whole offline evolutions of NYC and Chicago S9 at the paper's defaults (5 x 10, seed 0,
+   2 worker processes): the structural level 1 (vectorised compile, routes) against the literal
+   compile emulated in the same run (every objective interpreted term by term and sent to the
+   HiGHS MILP with the paper's 10 s limit, as level 1 did before the canonical form), and
+   whether both find the same best objective (ties between equal optima may make them differ).
 
     .venv/bin/python benchmarks/bench_throughput.py [--city nyc] [--latency 0.5] [--json F]
 """
@@ -16,6 +21,7 @@ and the scaling of `modevolve bench` with workers (by hand: run this file).
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import tempfile
 import threading
@@ -117,6 +123,39 @@ def scaling(workers: tuple[int, ...] = (1, 2)) -> dict[int, dict[str, Any]]:
     return out
 
 
+def evolve_once(city: str, literal: bool) -> dict[str, Any]:
+    """One offline evolution of S9 (fresh directory); `literal` emulates the old level 1."""
+    import modevolve.dispatch.code_objective as code_objective
+    import modevolve.dispatch.two_level as two_level
+    from modevolve.dispatch.assignment import AssignmentSettings
+    from modevolve.evolve import evolve
+    from modevolve.objective_code.vectorize import NotVectorizable
+
+    def no_vectorize(program, problem):
+        raise NotVectorizable("literal compile (benchmark baseline)")
+
+    saved = code_objective.vectorize, two_level.AssignmentSettings
+    if literal:
+        code_objective.vectorize = no_vectorize
+        two_level.AssignmentSettings = functools.partial(  # type: ignore[misc]
+            AssignmentSettings, method="milp", time_limit=10.0
+        )
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            t0 = time.perf_counter()
+            res = evolve(
+                suite_scenario(city, "S9"),
+                OfflineProposer(0),
+                EvolveSettings(seed=0, workers=2),
+                Path(tmp) / "run",
+            )
+            wall = time.perf_counter() - t0
+            objective = (Path(tmp) / "run" / "best" / "objective.txt").read_text()
+    finally:
+        code_objective.vectorize, two_level.AssignmentSettings = saved
+    return {"wall_s": wall, "best_min": res.best.mean_wait_min, "objective": objective}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--city", default="nyc")
@@ -124,6 +163,7 @@ def main() -> None:
     ap.add_argument("--latency", type=float, default=0.5, help="fake LLM seconds per query")
     ap.add_argument("--overlap-scenario", default="S5")
     ap.add_argument("--no-scaling", action="store_true")
+    ap.add_argument("--no-evolve", action="store_true", help="skip part 4")
     ap.add_argument("--json", type=Path, default=None)
     args = ap.parse_args()
     settings = EvolveSettings(seed=0)
@@ -155,6 +195,19 @@ def main() -> None:
             f"\n3. bench table1 --quick ({s[1]['runs']} runs): 1 worker {s[1]['wall_s']:.1f} s, "
             f"2 workers {s[2]['wall_s']:.1f} s (x{s[1]['wall_s'] / s[2]['wall_s']:.2f})"
         )
+    if not args.no_evolve:
+        print("\n4. offline evolution, S9, paper defaults (5 x 10), 2 workers")
+        print(f"{'city':8} {'literal_s':>9} {'routes_s':>8} {'speed-up':>8}  same best objective")
+        report["evolve"] = {}
+        for city in ("nyc", "chicago"):
+            lit, fast = evolve_once(city, literal=True), evolve_once(city, literal=False)
+            report["evolve"][city] = {"literal": lit, "routes": fast}
+            same = lit["objective"] == fast["objective"]
+            print(
+                f"{city:8} {lit['wall_s']:9.1f} {fast['wall_s']:8.1f} "
+                f"{lit['wall_s'] / fast['wall_s']:8.1f}  {same} (best mean wait "
+                f"{lit['best_min']:.2f} / {fast['best_min']:.2f} min)"
+            )
     if args.json:
         args.json.write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
 

@@ -385,3 +385,25 @@ def test_a_success_resets_the_failure_streak() -> None:
                     outcomes.append("failed")
         assert server.chat_count == 6  # once down, nothing more is sent
     assert outcomes == ["failed", "failed", "ok", "failed", "failed", "down", "down"]
+
+
+def test_level1_route_errors_are_one_line(tmp_path: Path) -> None:
+    """An unknown --level1 and an explicitly requested route that cannot solve the objective
+    are the user's errors (exit 2), never a silent fallback."""
+    one_line_error(
+        run("simulate", "--scenario", "S2", "--level1", "bogus", cwd=tmp_path), 2, "'bogus'"
+    )
+    makespan = tmp_path / "makespan.txt"
+    makespan.write_text(
+        "def dynamic_obj_func(self):\n"
+        "    m = gb.max_([gb.quicksum(self.y[v, p] for p in self.passenger) for v in self.taxi])\n"
+        "    self.model.setObjective(m, gb.GRB.MINIMIZE)\n",
+        encoding="utf-8",
+    )
+    args = ("simulate", "--scenario", "S2", "--objective", str(makespan))
+    one_line_error(run(*args, "--level1", "assignment", cwd=tmp_path), 2, "--level1 assignment")
+    ok = run(*args, "--json", "out.json", cwd=tmp_path)
+    assert ok.returncode == 0, ok.stderr
+    summary = json.loads((tmp_path / "out.json").read_text())
+    assert summary["level1_routes"] == {"milp": summary["n_decisions"]}
+    assert summary["level1_limited_steps"] == 0 and summary["fallbacks"] == 0

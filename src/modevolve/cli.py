@@ -255,7 +255,11 @@ def simulate_cmd(
     ] = 0,
     backend: Annotated[str, typer.Option(help="MILP backend: highs or gurobi.")] = "highs",
     level1: Annotated[
-        str, typer.Option(help="auto (exact assignment algorithm when it applies) or milp.")
+        str,
+        typer.Option(
+            help="Level-1 route: auto (by the objective's structure), milp (always the MILP) "
+            "or assignment (the exact assignment route; an error where it cannot apply)."
+        ),
     ] = "auto",
     model: Annotated[
         str | None, typer.Option(help="A saved Full RL table / RL-Seq policy (else trained).")
@@ -423,17 +427,18 @@ def print_result(m: dict[str, Any], title: str | None = None) -> None:
     console.print(table)
 
 
-DEMO_NEXT = """\
-What this was: the paper's method on NYC scenario S2 = P65_C80_T600 (65 passengers, 80 taxis,
-requests within 600 s, the authors' released instance). Each individual is a level-1 objective
-written step by step (here by the offline proposer, no LLM); its fitness is the passengers' total
-wait, so lower is better. The table compares the best evolved objective with the paper's default
-and with first-job-wait, the yardstick to beat.
-Try next:
-  modevolve simulate --scenario S2 --objective {steps}     # replay the best exactly
-  modevolve evolve --scenario S9 --run-dir runs/s9          # a larger scenario (S1..S9)
-  modevolve llm ping                                        # then --proposer llm with a model
-  modevolve bench table1 --out runs/bench --quick           # the paper's Table 1, reduced"""
+DEMO_NEXT = (
+    "What this was: the paper's method on NYC scenario S2 = P65_C80_T600 (65 passengers, "
+    "80 taxis, requests within 600 s, the authors' released instance). Each individual is a "
+    "level-1 objective written step by step (here by the offline proposer, no LLM); its fitness "
+    "is the passengers' total wait, so lower is better. The table compares the best evolved "
+    "objective with the paper's default and with first-job-wait, the yardstick to beat.\n"
+    "Try next:\n"
+    "  modevolve simulate --scenario S2 --objective {steps}   (replay the best exactly)\n"
+    "  modevolve evolve --scenario S9 --run-dir runs/s9   (a larger scenario, S1..S9)\n"
+    "  modevolve llm ping   (then --proposer llm with a model)\n"
+    "  modevolve bench table1 --out runs/bench --quick   (the paper's Table 1, reduced)"
+)
 
 
 @app.command("demo")

@@ -21,3 +21,7 @@ class SolverError(ModevolveError, RuntimeError):
 
 class MissingDependencyError(ModevolveError, ImportError):
     """An optional extra is not installed; the message names the `pip install` to run."""
+
+
+class SettingsError(ModevolveError, ValueError):
+    """A setting outside its allowed values (a flag, a TOML entry, a constructor argument)."""

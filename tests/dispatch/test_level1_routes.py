@@ -273,3 +273,26 @@ def test_quadratic_assignment_beyond_the_pair_cap_is_refused_with_advice() -> No
     assert info.value.verdict.error_kind == "too_large"
     res = TwoLevelDispatcher(obj).assign(None, big)  # type: ignore[arg-type]
     assert res.fallback is not None and "too_large" in res.fallback
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_fast_load_paths_equal_the_dense_assignment(seed: int, monkeypatch) -> None:
+    """The run-transportation LP (hinges) and the sparse candidate matching (more taxis than
+    passengers) reach the dense slot assignment's optimum value."""
+    import modevolve.dispatch.assignment as level1
+    from modevolve.objective_code.canonical import CanonicalObjective, LoadTerm
+
+    rng = np.random.default_rng(seed)
+    for nv, npas in ((12, 30), (60, 25)):
+        cost = rng.integers(0, 900, size=(nv, npas)).astype(float)
+        hinge = LoadTerm("max", np.full(nv, 300.0), ((np.ones(nv), np.full(nv, -2.0)),), 0.0)
+        square = LoadTerm("square", np.full(nv, 40.0), ((np.ones(nv), np.zeros(nv)),))
+        for loads in ((hinge,), (square,), (hinge, square)):
+            canon = CanonicalObjective(nv, npas, 0.0, cost, loads)
+            monkeypatch.setattr(level1, "BLOCK_LIMIT", 0)
+            monkeypatch.setattr(level1, "DENSE_LIMIT", 0)
+            fast = canon.value(assignment_matrix(level1.load_assignment(canon), nv))
+            monkeypatch.setattr(level1, "BLOCK_LIMIT", 10**12)
+            monkeypatch.setattr(level1, "DENSE_LIMIT", 10**12)
+            dense = canon.value(assignment_matrix(level1.load_assignment(canon), nv))
+            assert fast == pytest.approx(dense, abs=1e-6)

@@ -896,10 +896,14 @@ def test_city_scale_default_objective() -> None:
 
 
 def test_city_scale_chaining_is_refused_quickly() -> None:
+    """Chain products over every pair of passengers beyond MAX_PAIRS are refused outright (the
+    scalar interpreter would only spend longer reaching the same cap)."""
+    from modevolve.objective_code.canonical import CanonicalTooLarge
+
     program = parse_answer(
         (DATA / "objectives" / "sequential_chaining_python_fence.txt").read_text()
     )
-    with pytest.raises(NotVectorizable, match="pairwise"):
+    with pytest.raises(CanonicalTooLarge, match="pairs of assignment variables"):
         vectorize(program, city_step())
 
 

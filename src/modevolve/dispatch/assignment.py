@@ -30,7 +30,7 @@ from scipy.optimize import linear_sum_assignment
 
 from modevolve.dispatch.objectives import LinearLoadObjective
 from modevolve.dispatch.problem import AssignmentProblem
-from modevolve.errors import ModevolveError
+from modevolve.errors import ModevolveError, SettingsError
 from modevolve.objective_code.canonical import CanonicalObjective, linear_load
 from modevolve.solvers import Model, SolveStatus, get_backend, quicksum
 
@@ -73,13 +73,15 @@ class AssignmentSettings:
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
-            raise ValueError(f"method must be one of {', '.join(METHODS)}, got {self.method!r}")
+            raise SettingsError(
+                f"--level1 must be one of {', '.join(METHODS)}, not {self.method!r}"
+            )
         if self.time_limit is not None and self.time_limit <= 0:
-            raise ValueError(f"time_limit must be positive, got {self.time_limit}")
+            raise SettingsError(f"time_limit must be positive, got {self.time_limit}")
         if self.node_limit < 1:
-            raise ValueError(f"node_limit must be at least 1, got {self.node_limit}")
+            raise SettingsError(f"node_limit must be at least 1, got {self.node_limit}")
         if not 0 <= self.mip_gap < 1:
-            raise ValueError(f"mip_gap must be in [0, 1), got {self.mip_gap}")
+            raise SettingsError(f"mip_gap must be in [0, 1), got {self.mip_gap}")
 
 
 @dataclass(frozen=True)
@@ -312,20 +314,38 @@ def max_useful_load(cost: np.ndarray, weight: float) -> int:
     return int(min(npas, npas // nv + 2 + int(np.ceil(spread / (2 * weight)))))
 
 
-def useful_slots(cost: np.ndarray, marg: np.ndarray) -> int:
-    """How many load slots per taxi an optimum can use, for non-decreasing marginals `marg`.
+#: How many load levels j `slot_bounds` tries (any subset of levels gives a valid bound).
+BOUND_DEPTH = 4
 
-    Some taxi has load L <= P // V; moving a passenger from a taxi of load k to it must not pay:
-    marg[v, k-1] <= max_u marg[u, L] + range(cost). Slots beyond that bound are never used."""
+
+def slot_bounds(cost: np.ndarray, marg: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Exact bounds for the slot assignment with non-decreasing marginals `marg` (V x K).
+
+    Returns (T, cap): every optimum puts passenger p at a cost cost[v,p] + marg[v, load_v - 1]
+    of at most T[p], and gives taxi v at most cap[v] passengers. At most floor((P-1)/j) taxis
+    other than p's own hold j or more of the other passengers, so among the floor((P-1)/j) + 2
+    cheapest taxis by cost[u,p] + marg[u, j-1] one other than p's holds fewer than j, and
+    moving p there would cost no more than that (T is the least such value over j). A taxi
+    holds L passengers only if L of them have cost[v,p] + marg[v, L-1] <= T[p]."""
     nv, npas = cost.shape
-    if nv <= 1 or npas == 0:
-        return npas
-    lo = npas // nv
-    spread = float(cost.max() - cost.min())
-    bound = float(marg[:, min(lo, npas - 1)].max()) + spread
-    scale = max(1.0, abs(bound))
-    k = int((marg <= bound + 1e-9 * scale).sum(axis=1).max())
-    return int(min(npas, max(k + 1, lo + 1)))
+    k = marg.shape[1]
+    bound = np.full(npas, np.inf)
+    first = 1 if nv > npas else -(-(npas - 1) // max(nv - 2, 1))  # smallest j with rank < V
+    for j in range(max(first, 1), min(k, npas, max(first, 1) + BOUND_DEPTH - 1) + 1):
+        rank = (npas - 1) // j + 1  # 0-based: the (floor((P-1)/j) + 2)-th smallest
+        if rank >= nv:
+            continue
+        vals = cost + marg[:, j - 1 : j]
+        bound = np.minimum(bound, np.partition(vals, rank, axis=0)[rank])
+    if not np.isfinite(bound).all():
+        return bound, np.full(nv, min(k, npas), dtype=np.int64)
+    slack = bound[None, :] - cost
+    scale = max(1.0, float(np.abs(bound).max()))
+    kk = min(k, npas)
+    ranked = -np.sort(-slack, axis=1)[:, :kk]
+    ok = ranked + 1e-9 * scale >= marg[:, :kk]
+    cap = np.where(ok.any(axis=1), kk - np.argmax(ok[:, ::-1], axis=1), 0)
+    return bound, cap.astype(np.int64)
 
 
 def load_assignment(canon: CanonicalObjective) -> np.ndarray:
@@ -345,8 +365,13 @@ def load_assignment(canon: CanonicalObjective) -> np.ndarray:
         slots = np.broadcast_to(w * (2 * np.arange(1, k + 1) - 1), (nv, k))
     else:
         marg = np.diff(canon.load_table(npas), axis=1)
-        k = useful_slots(cost, marg)
+        bound, cap = slot_bounds(cost, marg)
+        k = max(1, int(cap.max()))
         slots = marg[:, :k]
+        if npas * nv * k > BLOCK_LIMIT:
+            taxi_of = _block_transportation(cost, slots, cap, bound)
+            if taxi_of is not None:
+                return taxi_of
     if npas * nv * k > DENSE_LIMIT and npas < nv:
         return _sparse_slot_assignment(cost, np.ascontiguousarray(slots))
     big = (cost.T[:, :, None] + slots[None, :, :]).reshape(npas, nv * k)
@@ -356,6 +381,59 @@ def load_assignment(canon: CanonicalObjective) -> np.ndarray:
     return taxi_of
 
 
+#: Above this many (passenger, taxi, slot) entries, load functions whose marginal slot costs
+#: come in runs of equal values (hinges, piecewise-linear loads) are solved as a transportation
+#: problem over the runs.
+BLOCK_LIMIT = 2_000_000
+
+
+def _block_transportation(
+    cost: np.ndarray, slots: np.ndarray, cap: np.ndarray, bound: np.ndarray
+) -> np.ndarray | None:
+    """Slots of one taxi with equal marginal cost are interchangeable: a transportation problem
+    with one column per run of equal slots (capacity = run length), solved by the simplex. Its
+    constraint matrix is totally unimodular, so a vertex is an integral assignment; None when
+    the runs do not make it smaller, or (never seen) the vertex is not integral. Only the
+    (passenger, run) pairs within `slot_bounds`' bound become variables (no optimum uses
+    others)."""
+    from scipy.optimize import linprog
+    from scipy.sparse import coo_matrix
+
+    nv, npas = cost.shape
+    taxis, values, sizes = [], [], []
+    for v in range(nv):
+        row = slots[v, : max(int(cap[v]), 1)]
+        starts = np.flatnonzero(np.r_[True, np.diff(row) != 0])
+        ends = np.r_[starts[1:], len(row)]
+        taxis.append(np.full(len(starts), v))
+        values.append(row[starts])
+        sizes.append(ends - starts)
+    taxi_b, value_b, size_b = np.concatenate(taxis), np.concatenate(values), np.concatenate(sizes)
+    nb = len(taxi_b)
+    if nb * 4 > nv * slots.shape[1]:
+        return None
+    full = (cost[taxi_b, :] + value_b[:, None]).T  # (passenger, run)
+    limit = bound if np.isfinite(bound).all() else np.full(npas, np.inf)
+    tol = 1e-9 * max(1.0, float(np.abs(full).max()))
+    p_idx, b_idx = np.nonzero(full <= limit[:, None] + tol)
+    n = len(p_idx)
+    cols = np.arange(n)
+    a_eq = coo_matrix((np.ones(n), (p_idx, cols)), shape=(npas, n))
+    a_ub = coo_matrix((np.ones(n), (b_idx, cols)), shape=(nb, n))
+    res = linprog(
+        full[p_idx, b_idx], A_ub=a_ub.tocsr(), b_ub=size_b.astype(float), A_eq=a_eq.tocsr(),
+        b_eq=np.ones(npas), bounds=(0, 1), method="highs-ds",
+    )  # fmt: skip
+    if res.status != 0:
+        return None
+    chosen = res.x > 0.5
+    if not (np.allclose(res.x[chosen], 1.0, atol=1e-7) and np.allclose(res.x[~chosen], 0.0)):
+        return None
+    taxi_of = np.full(npas, -1, dtype=np.int64)
+    taxi_of[p_idx[chosen]] = taxi_b[b_idx[chosen]]
+    return taxi_of if (taxi_of >= 0).all() else None
+
+
 #: Above this many (passenger, taxi, slot) entries the slot assignment is solved sparsely.
 DENSE_LIMIT = 2_000_000
 
@@ -363,30 +441,20 @@ DENSE_LIMIT = 2_000_000
 def _sparse_slot_assignment(cost: np.ndarray, slots: np.ndarray) -> np.ndarray:
     """The slot assignment on the (taxi, slot) columns an optimum can use, exactly.
 
-    With fewer passengers than taxis, the other P - 1 passengers leave at least one of any P
-    taxis other than p's own empty, so every optimum puts p at a cost no higher than
-    T_p = the (P+1)-th smallest of cost[u, p] + slots[u, 0] (else moving p to that empty taxi
-    would pay). Columns above T_p are dropped; the rest is a sparse min-weight full matching
-    (same optimum value; among equal optima the choice may differ from the dense solver)."""
+    Columns that no optimum uses (`slot_bounds`) are dropped; the rest is a sparse min-weight
+    full matching (same optimum value; among equal optima the choice may differ from the dense
+    solver)."""
     from scipy.sparse import csr_matrix
     from scipy.sparse.csgraph import min_weight_full_bipartite_matching
 
     nv, npas = cost.shape
     k = slots.shape[1]
-    first = cost + slots[:, :1]
-    bound = np.partition(first, npas, axis=0)[npas]
+    bound, cap = slot_bounds(cost, slots)
     slack = bound[None, :] - cost
-    scale = max(1.0, float(np.abs(bound).max()))
-    tol = 1e-9 * scale
+    tol = 1e-9 * max(1.0, float(np.abs(bound).max()))
     n_slots = np.empty((nv, npas), dtype=np.int64)
     for v in range(nv):
         n_slots[v] = np.searchsorted(slots[v], slack[v] + tol, side="right")
-    # every passenger of a taxi with load L pays slots[v, L-1] at most its slack, so a taxi
-    # holds L passengers only if its L-th largest slack reaches slots[v, L-1]
-    kk = min(k, npas)
-    ranked = -np.sort(-slack, axis=1)[:, :kk]
-    ok = ranked + tol >= slots[:, :kk]
-    cap = np.where(ok.any(axis=1), kk - np.argmax(ok[:, ::-1], axis=1), 0)
     np.minimum(n_slots, cap[:, None], out=n_slots)
     rows, cols, vals = [], [], []
     for j in range(int(n_slots.max())):

@@ -26,9 +26,11 @@ from modevolve.objective_code import (
     parse_answer,
 )
 from modevolve.objective_code.canonical import (
+    MAX_PAIRS,
     CanonicalObjective,
     CanonicalTooLarge,
     from_expression,
+    too_many_pairs,
 )
 from modevolve.objective_code.vectorize import NotVectorizable, vectorize
 from modevolve.objective_code.verdict import Verdict
@@ -86,9 +88,13 @@ class CodeObjective:
         try:
             canon = self._compile(problem)
             if canon.n_pairs > MAX_PAIRS:
-                raise ObjectiveCodeError(
-                    Verdict.failure("too_large", _too_many_pairs(canon.n_pairs), notes=canon.notes)
-                )
+                raise CanonicalTooLarge(too_many_pairs(canon.n_pairs))
+        except CanonicalTooLarge as e:
+            verdict = Verdict.failure("too_large", str(e), notes=self.program.notes)
+            error = ObjectiveCodeError(verdict)
+            if self.on_build:
+                self.on_build(None, error)
+            raise error from None
         except ObjectiveCodeError as e:
             if self.on_build:
                 self.on_build(None, e)
@@ -105,22 +111,6 @@ class CodeObjective:
             return scalar_canonical(self.program, problem)
         self.last_compile = ("vectorized", "")
         return canon
-
-
-#: Products of two assignment variables an objective may have (the MILP route linearises each
-#: one exactly; beyond this the quadratic assignment problem is out of reach of exact solvers
-#: in the time of a decision step).
-MAX_PAIRS = 20_000
-
-
-def _too_many_pairs(n: int) -> str:
-    return (
-        f"the objective multiplies {n} pairs of assignment variables (limit {MAX_PAIRS}): "
-        "products such as y[v, p] * y[v, q] for every pair of passengers make a quadratic "
-        "assignment problem that no exact solver finishes in a decision step. Price what a "
-        "taxi's later passengers wait with linear terms (its available time plus the travel "
-        "to the pickup) and the load square gb.quicksum(self.y[v, p] for p in ...) ** 2 instead."
-    )
 
 
 def scalar_canonical(
@@ -140,17 +130,14 @@ def scalar_canonical(
     if budget > program.limits.max_iterations:  # the default cap is sized for small steps
         program = replace(program, limits=replace(program.limits, max_iterations=budget))
     built = program.build(context.with_y(ymap), SolverAlgebra())
-    try:
-        return from_expression(
-            built.expr,
-            nv,
-            npas,
-            maximize=built.sense == "maximize",
-            notes=built.notes,
-            max_pairs=MAX_PAIRS,
-        )
-    except CanonicalTooLarge as e:
-        raise ObjectiveCodeError(Verdict.failure("too_large", str(e), notes=built.notes)) from None
+    return from_expression(
+        built.expr,
+        nv,
+        npas,
+        maximize=built.sense == "maximize",
+        notes=built.notes,
+        max_pairs=MAX_PAIRS,
+    )
 
 
 FALLBACK_MARKER = "# modevolve: this step fell back to the default objective"

@@ -26,6 +26,11 @@ from typing import Any
 
 import numpy as np
 
+#: Products of two assignment variables an objective may have: the MILP route linearises each
+#: one exactly, but beyond this the quadratic assignment problem is out of reach of exact
+#: solvers in the time of a decision step.
+MAX_PAIRS = 20_000
+
 #: Load-term operators: f(k) = weight * op(a_i * k + c_i, ...), with `constant` for max/min.
 LOAD_OPS = ("square", "product", "max", "min", "abs")
 
@@ -281,10 +286,7 @@ class _Acc:
     def add_pairs(self, i: np.ndarray, j: np.ndarray, q: np.ndarray) -> None:
         self.n_pairs += len(q)
         if self.n_pairs > self.max_pairs:
-            raise CanonicalTooLarge(
-                f"the objective multiplies more than {self.max_pairs} pairs of assignment "
-                "variables; write per-taxi loads as (sum of y) ** 2, or use linear terms"
-            )
+            raise CanonicalTooLarge(too_many_pairs(self.n_pairs))
         self.pair_parts.append((i, j, q))
 
     def product(self, a: tuple, b: tuple, w: float) -> None:
@@ -403,6 +405,17 @@ class _Acc:
 
 class CanonicalTooLarge(ValueError):
     """The canonical form would exceed its size caps; the message says what to simplify."""
+
+
+def too_many_pairs(n: int) -> str:
+    """The refusal of an objective with more than MAX_PAIRS products (for the LLM and people)."""
+    return (
+        f"the objective multiplies about {n} pairs of assignment variables (limit {MAX_PAIRS}): "
+        "products such as y[v, p] * y[v, q] for every pair of passengers make a quadratic "
+        "assignment problem that no exact solver finishes in a decision step. Price what a "
+        "taxi's later passengers wait with linear terms (its available time plus the travel "
+        "to the pickup) and the load square gb.quicksum(self.y[v, p] for p in ...) ** 2 instead."
+    )
 
 
 def _extremum_at(op: str, args: list[tuple], constant: float | None, x: float) -> float:

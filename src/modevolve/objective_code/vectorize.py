@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from modevolve.objective_code.canonical import CanonicalObjective
+from modevolve.objective_code.canonical import CanonicalObjective, CanonicalTooLarge
 from modevolve.objective_code.context import ObjectiveContext
 from modevolve.objective_code.vectorize_calls import Calls
 from modevolve.objective_code.vectorize_exprs import Exprs
@@ -79,8 +79,8 @@ def vectorize(program: Any, context: Any) -> CanonicalObjective:
         try:
             run = _Vectorizer(checked, arrays)
             return run.run(tuple(program.notes))
-        except NotVectorizable:
-            raise
+        except (NotVectorizable, CanonicalTooLarge):
+            raise  # too many pairwise products: refused, not interpreted term by term
         except (RecursionError, MemoryError):
             raise NotVectorizable("the program is too large to vectorise") from None
         except Exception as exc:  # a construct this compiler mishandles: the scalar path decides

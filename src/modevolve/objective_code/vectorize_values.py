@@ -17,12 +17,19 @@ from typing import Any
 
 import numpy as np
 
-from modevolve.objective_code.canonical import CanonicalObjective, LoadTerm
+from modevolve.objective_code.canonical import (
+    MAX_PAIRS,
+    CanonicalObjective,
+    CanonicalTooLarge,
+    LoadTerm,
+    too_many_pairs,
+)
 
-#: Caps: elements of one materialised array, its dimensions, and pairwise products.
+#: Caps: elements of one materialised array and its dimensions (pairwise products: MAX_PAIRS of
+#: the canonical form, beyond which the objective is refused, not interpreted term by term).
 MAX_ELEMENTS = 20_000_000
 MAX_DIMS = 3
-MAX_PAIRS = 5_000_000
+
 
 Num = float | int
 Val = Any  # Arr | Python number
@@ -582,7 +589,7 @@ def to_canonical(
         else:
             pairs = _merge_pairs(pair_parts, nv * npas)
         if pairs is not None and len(pairs[2]) > MAX_PAIRS:
-            raise NotVectorizable(f"{len(pairs[2])} pairwise products")
+            raise CanonicalTooLarge(too_many_pairs(len(pairs[2])))
     return _finish(nv, npas, const, linear, tuple(loads), pairs, notes)
 
 
@@ -668,7 +675,7 @@ def _pair_as_load(space: Space, pa: PairAtom, atoms: list[Atom], square_w: np.nd
         return True
     k = n * (n - 1) // 2
     if space.size(tdims) * k > MAX_PAIRS:
-        raise NotVectorizable(f"about {space.size(tdims) * k} pairwise products")
+        raise CanonicalTooLarge(too_many_pairs(space.size(tdims) * k))
     atoms.append(Atom(make(diag, (*rest, a)), pa.t1, pa.p1, union(tdims, (a,))))
     ia, ib = np.triu_indices(n, 1)
     upper = np.broadcast_to(expand(Arr(s, dims), (*tdims, a, b)), (*space.shape(tdims), n, n))
@@ -685,7 +692,7 @@ def _pair_flat(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     dims = atom_dims(pa)
     if space.size(dims) > MAX_PAIRS:
-        raise NotVectorizable(f"about {space.size(dims)} pairwise products")
+        raise CanonicalTooLarge(too_many_pairs(space.size(dims)))
     space.check(dims)
     i = (full(space, pa.t1, dims) * npas + full(space, pa.p1, dims)).reshape(-1)
     j = (full(space, pa.t2, dims) * npas + full(space, pa.p2, dims)).reshape(-1)
