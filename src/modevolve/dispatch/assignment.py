@@ -456,13 +456,13 @@ def _sparse_slot_assignment(cost: np.ndarray, slots: np.ndarray) -> np.ndarray:
     for v in range(nv):
         n_slots[v] = np.searchsorted(slots[v], slack[v] + tol, side="right")
     np.minimum(n_slots, cap[:, None], out=n_slots)
-    rows, cols, vals = [], [], []
-    for j in range(int(n_slots.max())):
-        v_idx, p_idx = np.nonzero(n_slots > j)
-        rows.append(p_idx)
-        cols.append(v_idx * k + j)
-        vals.append(cost[v_idx, p_idx] + slots[v_idx, j])
-    r, c, w = np.concatenate(rows), np.concatenate(cols), np.concatenate(vals)
+    flat = n_slots.ravel()
+    pair = np.repeat(np.arange(flat.size), flat)  # one edge per (taxi, passenger, slot)
+    first = np.cumsum(flat) - flat
+    j = np.arange(len(pair)) - np.repeat(first, flat)
+    v_idx, p_idx = pair // npas, pair % npas
+    r, c = p_idx, v_idx * k + j
+    w = cost[v_idx, p_idx] + slots[v_idx, j]
     w = w - w.min() + 1.0  # a constant shift keeps the argmin; zeros would be dropped
     graph = csr_matrix((w, (r, c)), shape=(npas, nv * k))
     prow, pcol = min_weight_full_bipartite_matching(graph)

@@ -79,9 +79,12 @@ def run_dir_preset(folder: str | Path) -> str | None:
         cfg = cand / "config.json"
         if cfg.is_file():
             try:
-                settings = json.loads(cfg.read_text(encoding="utf-8")).get("settings", {})
+                doc = json.loads(cfg.read_text(encoding="utf-8"))
             except (OSError, ValueError):
                 return None
+            settings = doc.get("settings") if isinstance(doc, dict) else None
+            if not isinstance(settings, dict):
+                return None  # not an evolution's config
             preset = settings.get("preset", "paper")
             return preset if preset in PRESETS else None
     return None
