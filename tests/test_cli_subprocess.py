@@ -407,3 +407,22 @@ def test_level1_route_errors_are_one_line(tmp_path: Path) -> None:
     summary = json.loads((tmp_path / "out.json").read_text())
     assert summary["level1_routes"] == {"milp": summary["n_decisions"]}
     assert summary["level1_limited_steps"] == 0 and summary["fallbacks"] == 0
+
+
+def test_preset_best_is_recorded_and_replays_exactly(tmp_path: Path) -> None:
+    """`evolve --preset best` records its preset; `simulate --objective RUN/best/steps` reads
+    it back (level 1 in rounds) and reproduces the best individual's mean wait."""
+    ev = run(
+        "evolve", "--proposer", "offline", "--preset", "best", *TINY,
+        "--run-dir", "run", "--json", "ev.json", cwd=tmp_path,
+    )  # fmt: skip
+    assert ev.returncode == 0, ev.stderr
+    config = json.loads((tmp_path / "run" / "config.json").read_text())
+    assert config["settings"]["preset"] == "best"
+    sim = run(
+        "simulate", "--scenario", "P10_C5_T600", "--objective", "run/best/steps",
+        "--json", "sim.json", cwd=tmp_path,
+    )  # fmt: skip
+    assert sim.returncode == 0, sim.stderr
+    best = json.loads((tmp_path / "ev.json").read_text())["best_mean_wait_min"]
+    assert json.loads((tmp_path / "sim.json").read_text())["mean_wait_min"] == best

@@ -81,6 +81,13 @@ def evolve_cmd(
     replay: Annotated[
         Path | None, typer.Option(help="Recorded answers for --proposer replay.")
     ] = None,
+    preset: Annotated[
+        str | None,
+        typer.Option(
+            help="paper (the paper's method, default) or best (level 1 in rounds, chain-aware "
+            "components, population 10 x 40 iterations unless given)."
+        ),
+    ] = None,
     population: Annotated[int | None, typer.Option(help="Population size N (paper: 5).")] = None,
     iterations: Annotated[
         int | None, typer.Option(help="Generations after the first (10).")
@@ -115,6 +122,7 @@ def evolve_cmd(
     check_output_file(json_out, "--json")
     settings = load_evolve_settings(
         config,
+        preset=preset,
         population=population,
         iterations=iterations,
         hmcr=hmcr,

@@ -21,6 +21,7 @@ from typing import Any
 
 from modevolve.dispatch.code_objective import FALLBACK_MARKER, StepwiseObjective
 from modevolve.dispatch.objectives import manual_objective
+from modevolve.dispatch.presets import get_preset
 from modevolve.dispatch.two_level import TwoLevelDispatcher
 from modevolve.errors import ModevolveError
 from modevolve.evolve.evaluate import Task, evaluate
@@ -100,8 +101,9 @@ def _differences(old: dict[str, Any], new: dict[str, Any]) -> list[str]:
         diffs.append(f"proposer {old['proposer']!r} there, {new['proposer']!r} here")
     old_s, new_s = old.get("settings", {}), new["settings"]
     for key in sorted(set(old_s) | set(new_s)):
-        if key not in _FREE_SETTINGS and old_s.get(key) != new_s.get(key):
-            diffs.append(f"{key} {old_s.get(key)!r} there, {new_s.get(key)!r} here")
+        was = old_s.get(key, "paper" if key == "preset" else None)  # runs before presets
+        if key not in _FREE_SETTINGS and was != new_s.get(key):
+            diffs.append(f"{key} {was!r} there, {new_s.get(key)!r} here")
     return diffs
 
 
@@ -384,7 +386,8 @@ def _finish(
 def replay_best(run_dir: str | Path, scenario: Scenario, settings: EvolveSettings) -> float:
     """Re-simulate the best individual from its step files; returns its total wait (seconds)."""
     steps = StepwiseObjective(Path(run_dir) / "best" / "steps")
-    res = simulate(scenario, TwoLevelDispatcher(steps), settings.semantics, settings.interval)
+    planner = TwoLevelDispatcher(steps, level1_mode=get_preset(settings.preset).level1_mode)
+    res = simulate(scenario, planner, settings.semantics, settings.interval)
     return float(res.total_wait_s)
 
 
