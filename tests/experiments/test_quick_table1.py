@@ -21,7 +21,7 @@ class Killed(Exception):
 def test_table1_quick_resumes_after_kill(tmp_path: Path) -> None:
     full = tmp_path / "full"
     done = run_suite("table1", full, LocalExecutor("serial"), quick=True, progress=False)
-    assert len(done.status) == 39 and done.count("error") == 0
+    assert len(done.status) == 42 and done.count("error") == 0
     seen = []
 
     def killer(spec, result):
@@ -35,7 +35,8 @@ def test_table1_quick_resumes_after_kill(tmp_path: Path) -> None:
             "table1", part, LocalExecutor("serial"), quick=True, progress=False, on_result=killer
         )
     again = run_suite("table1", part, LocalExecutor("process", 2), quick=True, progress=False)
-    assert len(again.executed) + len(again.skipped) == 39
+    assert len(again.executed) + len(again.skipped) == 42
     assert metrics_by_run(part) == metrics_by_run(full)
     text = report_dir(part).read_text()
-    assert "| Hybrid | Ours (LLM + optimizer) |" in text and "heatmap.png" in text
+    assert "| Hybrid | Ours (paper) |" in text and "| Hybrid | Ours (best) |" in text
+    assert "heatmap.png" in text

@@ -38,7 +38,7 @@ def test_table1_has_every_method_scenario_and_three_llm_runs() -> None:
         assert sorted({r.run for r in runs if r.method == m}) == [0, 1, 2]
         assert all(r.search is not None for r in runs if r.method == m)
     assert all(r.search is None and r.run == 0 for r in runs if r.method == "default")
-    assert len(runs) == 9 * (10 + 3 * 3)
+    assert len(runs) == 9 * (10 + 4 * 3)
     ours = next(r for r in runs if r.method == "ours")
     assert ours.search == PAPER_SEARCH and ours.proposer == "offline"
 

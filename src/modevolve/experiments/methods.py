@@ -68,7 +68,8 @@ METHOD_CATALOG: dict[str, MethodInfo] = {
         MethodInfo("full-rl", "Full RL", "RL methods", planner="full-rl"),
         MethodInfo("funsearch", "FunSearch", "LLM methods", planner="funsearch", searches=True),
         MethodInfo("eoh", "EoH", "LLM methods", planner="eoh", searches=True),
-        MethodInfo("ours", "Ours (LLM + optimizer)", "Hybrid", kind="evolve", searches=True),
+        MethodInfo("ours", "Ours (paper)", "Hybrid", kind="evolve", searches=True),
+        MethodInfo("ours-best", "Ours (best)", "Hybrid", kind="evolve", searches=True),
         MethodInfo(
             "first-job-wait",
             "First-job wait (manual yardstick)",

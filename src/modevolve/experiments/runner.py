@@ -37,7 +37,7 @@ from modevolve.experiments.methods import (
     method_info,
     run_planner_method,
 )
-from modevolve.experiments.suites import RunSpec, Suite, get_suite, unique_runs
+from modevolve.experiments.suites import METHOD_PRESETS, RunSpec, Suite, get_suite, unique_runs
 from modevolve.scenarios import Scenario, resolve_scenario
 from modevolve.sim import PassengerRecord, SimResult, simulate
 
@@ -179,6 +179,7 @@ def _run_evolve(
     spec: RunSpec, scenario: Scenario, out_dir: Path, opts: RunOptions
 ) -> tuple[SimResult, dict[str, Any]]:
     from modevolve.dispatch.code_objective import StepwiseObjective
+    from modevolve.dispatch.presets import get_preset
     from modevolve.dispatch.two_level import TwoLevelDispatcher
     from modevolve.evolve import EvolveSettings, evolve
     from modevolve.proposers.factory import make_proposer
@@ -196,6 +197,7 @@ def _run_evolve(
         loop=b.loop,  # type: ignore[arg-type]
         seed=spec.run,
         semantics=spec.semantics,  # type: ignore[arg-type]
+        preset=METHOD_PRESETS.get(spec.method, "paper"),  # type: ignore[arg-type]
     )
     run_dir = out_dir / "evolve" / spec.run_id
     proposer = make_proposer(
@@ -225,7 +227,10 @@ def _run_evolve(
         inner.close()
     s = evo.summary
     steps = StepwiseObjective(Path(s["best_steps_dir"]))
-    res = simulate(scenario, TwoLevelDispatcher(steps, name="ours"), spec.semantics)
+    mode = get_preset(settings.preset).level1_mode
+    res = simulate(
+        scenario, TwoLevelDispatcher(steps, name=spec.method, level1_mode=mode), spec.semantics
+    )
     conv = _read_convergence(run_dir / "convergence.csv")
     last = conv[-1] if conv else {}
     search = {

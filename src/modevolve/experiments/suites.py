@@ -60,6 +60,8 @@ class SearchBudget:
 #: The paper's budgets (Sec. 4.1): EoH and ours 10 iterations x population 5; FunSearch 20 samples.
 PAPER_SEARCH = SearchBudget()
 FUNSEARCH_SEARCH = SearchBudget(population=1, iterations=20)
+#: The `best` preset's budget (population 10 x 40 iterations).
+BEST_SEARCH = SearchBudget(population=10, iterations=40)
 #: `--quick`: population 3 x 2 iterations (9 evaluations) for every LLM method.
 QUICK_SEARCH = SearchBudget(population=3, iterations=2)
 
@@ -252,9 +254,12 @@ PAPER_TABLE_METHODS = (
     "eoh",
     "ours",
 )
-EXTRA_TABLE_METHODS = ("greedy", "insertion", "first-job-wait", "clairvoyant")
+#: `ours-best` is the `best` preset (`modevolve.dispatch.presets`), beside the paper's `ours`.
+EXTRA_TABLE_METHODS = ("ours-best", "greedy", "insertion", "first-job-wait", "clairvoyant")
 TABLE_METHODS = PAPER_TABLE_METHODS + EXTRA_TABLE_METHODS
-LLM_METHODS = ("funsearch", "eoh", "ours")
+LLM_METHODS = ("funsearch", "eoh", "ours", "ours-best")
+#: The evolve preset of each evolving method.
+METHOD_PRESETS = {"ours": "paper", "ours-best": "best", "transfer": "paper"}
 PAPER_RUNS = 3
 QUICK_TABLE_SCENARIOS = ("S1", "S5", "S9")
 #: The ablation scenarios of Table 3 / the error-rate table. P100_C80_T900 and P130_C80_T1200
@@ -267,6 +272,8 @@ HEATMAP_METHODS = ("default", "rl-seq", "full-rl", "funsearch", "eoh", "ours")
 def _search_for(method: str, quick: bool) -> SearchBudget:
     if quick:
         return QUICK_SEARCH
+    if method == "ours-best":
+        return BEST_SEARCH
     return FUNSEARCH_SEARCH if method == "funsearch" else PAPER_SEARCH
 
 
@@ -471,8 +478,9 @@ SUITES: dict[str, Suite] = {
             1,
             "table",
             "Table 1: mean passenger wait (min), New York",
-            "All methods of the paper's Table 1 plus greedy, insertion, first-job-wait and the "
-            "clairvoyant reference on S1..S9 of NYC; LLM methods 3 runs each.",
+            "All methods of the paper's Table 1 plus Ours (best), greedy, insertion, "
+            "first-job-wait and the clairvoyant reference on S1..S9 of NYC; LLM methods 3 runs "
+            "each.",
             "S1, S5, S9; LLM methods 1 run with population 3 x 2 iterations.",
             _table("nyc"),
         ),
