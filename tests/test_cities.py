@@ -21,7 +21,7 @@ def test_builtin_cities_are_valid(name: str) -> None:
     assert np.all(np.diag(city.tt) == 0)
     assert city.od_frequency.sum() == pytest.approx(1.0)
     off = ~np.eye(19, dtype=bool)
-    assert city.tt[off].min() >= 245  # paper-semantics.md: >= 245 s off the diagonal
+    assert city.tt[off].min() >= 245  # docs/paper-semantics.md: >= 245 s off the diagonal
 
 
 def test_int_cast_is_truncation(nyc) -> None:
