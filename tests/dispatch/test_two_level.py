@@ -20,7 +20,8 @@ def run(city: str, objective: str, **kw) -> float:
 
 
 def test_default_matches_reference_within_tie_spread() -> None:
-    # docs/paper-semantics.md: default objective over 50 tie draws, NYC 4.78..4.99, Chicago 11.70..15.81
+    # docs/paper-semantics.md, reference values: default objective over 50 tie draws,
+    # NYC 4.78..4.99, Chicago 11.70..15.81
     assert 4.775 <= run("nyc", "default") <= 4.995  # the reference range is rounded
     assert 11.70 <= run("chicago", "default") <= 15.81
 

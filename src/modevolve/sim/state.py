@@ -15,7 +15,7 @@ class VehicleView:
     """A taxi as the planner sees it: where and when it can take a new passenger.
 
     An idle taxi is at its zone, available now; a busy taxi is at the destination of its task in
-    execution, available at that task's planned drop-off (paper semantics, `docs/paper-semantics.md`).
+    execution, available at that task's planned drop-off (`docs/paper-semantics.md`, "The loop").
     """
 
     id: int
