@@ -224,16 +224,6 @@ def _assignment_rows(n_taxis: int, n_pass: int) -> tuple[np.ndarray, ...]:
     return indptr, indices, np.ones(n_pass * n_taxis), ones, ones
 
 
-def build_model(
-    problem: AssignmentProblem, objective: Objective, tie_seed: int | None = None
-) -> Model:
-    """The level-1 MILP of `objective` (y taxi-major: variable index v * P + p)."""
-    canon = canonical_objective(objective, problem)
-    if tie_seed is not None:
-        canon = canon.with_linear(tie_perturbation(problem.n_taxis, problem.n_passengers, tie_seed))
-    return build_milp(canon)
-
-
 def build_milp(canon: CanonicalObjective) -> Model:
     """An exact MILP of a canonical objective under 'each passenger exactly one taxi'.
 
