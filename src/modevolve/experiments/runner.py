@@ -3,6 +3,7 @@
 Layout of a bench directory::
 
     suites/<suite>[-quick].json    the suite's manifest (its runs, with their tags)
+    suites/<suite>[-quick].sessions.json  one entry per `run_suite` call: wall time, workers
     runs/<run_id>.json             one result per run, written atomically (the "done" marker)
     runs/<run_id>.records.csv      per-passenger records of the run
     runs/<run_id>.events.csv       its event log (fleet state over time)
@@ -433,6 +434,7 @@ def run_suite(
     executor = executor or LocalExecutor("process")
     opts = asdict(options or RunOptions())
     bar = _Progress(suite.manifest_name(quick), todo, enabled=progress)
+    interrupted = True
     try:
         with bar:
             for wave in _waves(todo):
@@ -450,11 +452,49 @@ def run_suite(
                     bar.advance(spec, result["status"])
                     if on_result is not None:
                         on_result(spec, result)
+        interrupted = False
     finally:
         if own:
             executor.close()
-    outcome.wall_s = time.perf_counter() - t_start
+        outcome.wall_s = time.perf_counter() - t_start
+        record_session(out, suite.manifest_name(quick), outcome, executor, interrupted)
     return outcome
+
+
+def sessions_path(out_dir: Path, manifest_name: str) -> Path:
+    return out_dir / "suites" / f"{manifest_name}.sessions.json"
+
+
+def record_session(
+    out_dir: Path, manifest_name: str, outcome: SuiteOutcome, executor: Executor, stopped: bool
+) -> None:
+    """Append this call's wall time to the suite's session log (a suite resumed over several
+    sessions reports the sum); a session that executed nothing is not recorded."""
+    if not outcome.executed and not stopped:
+        return
+    path = sessions_path(out_dir, manifest_name)
+    sessions = load_sessions(out_dir, manifest_name)
+    sessions.append(
+        {
+            "finished_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+            "wall_s": round(outcome.wall_s, 1),
+            "executed": len(outcome.executed),
+            "skipped": len(outcome.skipped),
+            "workers": int(getattr(executor, "workers", 1)),
+            "cpu_count": os.cpu_count(),
+            "interrupted": stopped,
+        }
+    )
+    write_json_atomic(path, sessions)
+
+
+def load_sessions(out_dir: Path, manifest_name: str) -> list[dict[str, Any]]:
+    path = sessions_path(out_dir, manifest_name)
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return []
+    return data if isinstance(data, list) else []
 
 
 class _Progress:
