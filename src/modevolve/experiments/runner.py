@@ -3,7 +3,7 @@
 Layout of a bench directory::
 
     suites/<suite>[-quick].json    the suite's manifest (its runs, with their tags)
-    suites/<suite>[-quick].sessions.json  one entry per `run_suite` call: wall time, workers
+    sessions/<suite>[-quick].json  one entry per `run_suite` call: its wall time and workers
     runs/<run_id>.json             one result per run, written atomically (the "done" marker)
     runs/<run_id>.records.csv      per-passenger records of the run
     runs/<run_id>.events.csv       its event log (fleet state over time)
@@ -462,7 +462,7 @@ def run_suite(
 
 
 def sessions_path(out_dir: Path, manifest_name: str) -> Path:
-    return out_dir / "suites" / f"{manifest_name}.sessions.json"
+    return out_dir / "sessions" / f"{manifest_name}.json"
 
 
 def record_session(
