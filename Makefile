@@ -3,7 +3,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: setup demo test lint format bench clean
+.PHONY: setup demo test results lint format bench clean
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -19,7 +19,14 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks
 	$(BIN)/ruff format --check src tests benchmarks
+	$(BIN)/mypy
 	$(BIN)/python -m pytest
+
+# Every suite at full budget (hours on 2 cores; resumable: rerun after a stop), then results/.
+results: $(STAMP)
+	@$(BIN)/python -c "import torch" 2>/dev/null || $(BIN)/python -m pip install -q -e ".[rl]" \
+		|| echo "make results: PyTorch (the rl extra) could not be installed; RL-Seq runs are reported as missing"
+	$(BIN)/modevolve results
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks

@@ -1,44 +1,43 @@
 """Every method of `modevolve simulate --method`: one code path for the CLI, the experiments and
-the library. Dispatchers live in `dispatch/`, baselines in `baselines/`; this module names them.
+the library. The methods are registered in `modevolve.registry`; this module makes and runs them.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
-from modevolve.errors import ModevolveError
+from modevolve.registry import REGISTRY, Method, MethodUnavailable, PlannerRequest, register
 
 if TYPE_CHECKING:
     from modevolve.scenarios import Scenario
     from modevolve.sim import Planner, SimResult
 
-#: The dispatch-level methods (`modevolve.dispatch.registry.DISPATCHERS`, kept equal by a test),
-#: named here so that listing the methods does not import the solver stack.
-DISPATCH_METHODS: dict[str, str] = {
-    "two-level": "the paper's two-level dispatcher with a level-1 objective (--objective)",
-    "greedy": "nearest-available-taxi greedy, FIFO by request time",
-}
+__all__ = [
+    "DISPATCH_METHODS",
+    "MANUAL_OBJECTIVE_NAMES",
+    "METHODS",
+    "Method",
+    "MethodUnavailable",
+    "make_planner",
+    "register",
+    "run_method",
+]
+
+#: The methods of `modevolve simulate --method`, name -> description (read from the registry,
+#: without importing the solver stack).
+METHODS: Mapping[str, str] = REGISTRY.simulated()
+#: The dispatch-level methods (`modevolve.dispatch.registry.DISPATCHERS`).
+DISPATCH_METHODS: Mapping[str, str] = REGISTRY.provided_by("modevolve.dispatch")
 #: The manual objectives' names (`modevolve.dispatch.objectives.MANUAL_OBJECTIVES`, kept equal by
-#: a test), for help texts that must not import the solver stack.
-MANUAL_OBJECTIVE_NAMES: tuple[str, ...] = (
-    "distance",
-    "distance-utilization",
-    "temporal-utilization",
-    "default",
-    "first-job-wait",
+#: a test): each is registered as a two-level variant of that name.
+MANUAL_OBJECTIVE_NAMES: tuple[str, ...] = tuple(
+    str(m.options["objective"]) for m in REGISTRY.variants_of("two-level")
 )
 
-METHODS: dict[str, str] = {
-    **DISPATCH_METHODS,
-    "insertion": "batch cheapest insertion + relocate local search (FleetPy / MATSim-DRT style)",
-    "full-rl": "Full RL (Xu et al. 2018): TD(0) value table, max-advantage matching "
-    "(trains on first use, cached)",
-    "rl-seq": "default objective + learned pointer sequencing (Nazari et al. 2018); "
-    "needs modevolve[rl]",
-    "clairvoyant": "reference, not a policy: all requests known at t=0, planned once",
-    "funsearch": "FunSearch-style LLM-only search of a priority function (20 samples, islands)",
-    "eoh": "EoH-style LLM-only search of thought + priority function (population 5, 10 gens)",
-}
+
+#: The keywords of `make_planner` that set a search (FunSearch, EoH), not the factory's options.
+_SEARCH_KEYS = ("proposer", "population", "iterations")
 
 
 def make_planner(
@@ -53,51 +52,17 @@ def make_planner(
     semantics: str = "paper",
     **options: Any,
 ) -> Planner:
-    """The planner of a method; `options` go to the two-level dispatcher (objective, tie_seed...).
+    """The planner of a registered method; `options` go to its factory (the two-level
+    dispatcher's objective, tie_seed...).
 
     `model` is a saved Full RL table or RL-Seq policy; without it they train on first use.
     FunSearch and EoH search on `scenario` first (with `proposer`: offline, llm or auto) and
     return a planner with the best priority function found.
     """
-    if method in DISPATCH_METHODS:
-        from modevolve.dispatch.registry import make_dispatcher
-        from modevolve.solvers import require_backend
-
-        require_backend(str(options.get("backend", "highs")))
-        return make_dispatcher(method, **options)
-    if method == "insertion":
-        from modevolve.baselines.insertion import InsertionPlanner
-
-        return InsertionPlanner()
-    if method == "full-rl":
-        from modevolve.baselines.full_rl import FullRLPlanner
-
-        return FullRLPlanner.load(model) if model else FullRLPlanner(seed=seed)
-    if method == "rl-seq":
-        from modevolve.baselines.rl_seq import RLSeqPlanner
-
-        return RLSeqPlanner.load(model) if model else RLSeqPlanner(seed=seed)
-    if method == "clairvoyant":
-        from modevolve.baselines.clairvoyant import ClairvoyantPlanner
-
-        if scenario is None:
-            raise ModevolveError("method 'clairvoyant' needs the scenario")
-        return ClairvoyantPlanner(scenario)
-    if method in ("funsearch", "eoh"):
-        from modevolve.baselines.llm_search import make_search_planner
-
-        if scenario is None:
-            raise ModevolveError(f"method {method!r} searches on the scenario first: pass it")
-        return make_search_planner(
-            method,
-            scenario,
-            proposer,
-            seed=seed,
-            population=population,
-            iterations=iterations,
-            semantics=semantics,
-        )
-    raise ModevolveError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
+    request = PlannerRequest(
+        scenario, seed, model, proposer, population, iterations, semantics, options
+    )
+    return REGISTRY.get_method(method).planner(request)
 
 
 def run_method(
@@ -110,15 +75,10 @@ def run_method(
     model: str | None = None,
     **options: Any,
 ) -> SimResult:
-    """Simulate `method` on `scenario`. The clairvoyant reference plans once with every request
-    known at t=0 (its own simulation); every other method goes through `simulate`."""
-    if method == "clairvoyant":
-        from modevolve.baselines.clairvoyant import simulate_clairvoyant
-
-        return simulate_clairvoyant(scenario)
-    from modevolve.sim import simulate
-
-    planner = make_planner(
-        method, scenario=scenario, seed=seed, model=model, semantics=semantics, **options
-    )
-    return simulate(scenario, planner, semantics=semantics, interval=interval)
+    """Simulate `method` on `scenario`; `options` as for `make_planner` (proposer, population,
+    iterations of a search, the rest to the factory). The clairvoyant reference plans once with
+    every request known at t=0 (its own simulation); every other method goes through
+    `simulate`."""
+    search = {k: options.pop(k) for k in _SEARCH_KEYS if k in options}
+    request = PlannerRequest(scenario, seed, model, semantics=semantics, options=options, **search)
+    return REGISTRY.get_method(method).run(scenario, request, interval)

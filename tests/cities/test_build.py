@@ -22,7 +22,7 @@ from modevolve.cities.build import (
     resolve_zones,
 )
 from modevolve.cities.compare import compare_cities, comparison_tables
-from modevolve.cli_data import data_app
+from modevolve.cli.data import data_app
 from modevolve.errors import DataError
 
 pl = pytest.importorskip("polars")

@@ -9,7 +9,7 @@ import typer
 from typer.testing import CliRunner
 
 from modevolve.cli import friendly
-from modevolve.cli_bench import bench_cmd
+from modevolve.cli.bench import bench_cmd
 from modevolve.experiments.suites import SUITES
 
 from ._tiny import TINY

@@ -18,7 +18,7 @@ from modevolve.scenarios import make_scenario
 def test_catalog_covers_the_tables_and_unknown_names_pass_through() -> None:
     assert set(TABLE_METHODS) <= set(METHOD_CATALOG)
     info = method_info("brand-new")
-    assert info.planner == "brand-new" and info.category == "Other"
+    assert info.name == info.label == "brand-new" and info.category == "Other"
 
 
 def test_unregistered_method_is_unavailable() -> None:
@@ -35,7 +35,6 @@ def test_search_methods_get_the_budget(monkeypatch) -> None:
         return "result"
 
     monkeypatch.setattr(methods, "run_method", run_method)
-    monkeypatch.setitem(methods.METHODS, "eoh", "test stand-in")
     sc = make_scenario("nyc", 5, 3, 300, seed=1)
     out = run_planner_method(method_info("eoh"), sc, 2, SearchBudget(4, 3), "paper", "offline")
     assert out == "result"

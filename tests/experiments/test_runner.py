@@ -101,7 +101,7 @@ def test_process_executor_gives_identical_results(tiny_bench: Path, tmp_path: Pa
 
 def test_errors_are_recorded_and_kept(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     def boom(info, *args):
-        if info.key == "greedy":
+        if info.name == "greedy":
             raise RuntimeError("solver exploded")
         return real(info, *args)
 

@@ -8,7 +8,7 @@ from pathlib import Path
 from fake_server import FakeLLMServer, answer, raw
 from typer.testing import CliRunner
 
-from modevolve.cli_llm import llm_app
+from modevolve.cli.llm import llm_app
 from modevolve.llm import LLMClient, LLMSettings
 
 runner = CliRunner()

@@ -25,7 +25,7 @@ from modevolve.llm import (
     LLMTimeoutError,
     split_reasoning,
 )
-from modevolve.llm.client import describe_connection_error
+from modevolve.llm.errors import describe_connection_error
 
 MSG = [{"role": "system", "content": "You design objectives."}, {"role": "user", "content": "Go"}]
 Make = Callable[..., LLMSettings]

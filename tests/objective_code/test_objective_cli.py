@@ -9,7 +9,7 @@ import typer
 from objective_direct import DATA
 from typer.testing import CliRunner
 
-from modevolve.cli_objective import objective_app
+from modevolve.cli.objective import objective_app
 
 app = typer.Typer()
 app.add_typer(objective_app, name="objective")

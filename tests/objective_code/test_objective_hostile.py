@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 
-import modevolve.cli_objective
+import modevolve.cli.objective
 import modevolve.dispatch.code_objective
 import modevolve.objective_code as oc
 import modevolve.solvers
@@ -218,7 +218,7 @@ def test_every_hostile_answer_is_refused_safely(tmp_path: Path, tripwires: list[
 
 SOURCES = [
     *sorted(Path(oc.__file__).parent.glob("*.py")),
-    Path(modevolve.cli_objective.__file__),
+    Path(modevolve.cli.objective.__file__),
 ]
 
 

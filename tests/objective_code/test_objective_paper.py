@@ -91,7 +91,7 @@ def test_compiled_objective_matches_direct_solver_objective(name: str) -> None:
 
 
 def test_paper_answers_compile_on_the_nyc_s2_first_step() -> None:
-    from modevolve.cli_objective import default_context
+    from modevolve.cli.objective import default_context
 
     ctx = default_context()
     assert len(ctx.taxis) == 80 and 0 < len(ctx.passengers) < 65

@@ -17,6 +17,7 @@ from hypothesis import strategies as st
 
 from modevolve.objective_code import ObjectiveCodeError, ObjectiveContext, parse_answer, parse_code
 from modevolve.objective_code.vectorize import NotVectorizable, StepArrays, vectorize
+from modevolve.objective_code.vectorize_step import StepProblem
 
 DATA = Path(__file__).resolve().parents[1] / "data"
 CORPUS = sorted((DATA / "level1_corpus").glob("*.txt"))
@@ -863,6 +864,9 @@ def test_step_arrays_from_problem_equal_context() -> None:
         assert np.allclose(a.linear, b.linear) and a.constant == pytest.approx(b.constant)
         assert_matches(program, ctx, random.Random(path.name))
         assert np.allclose(vectorize(program, problem).linear, b.linear)
+    assert isinstance(problem, StepProblem) and not isinstance(ctx, StepProblem)
+    with pytest.raises(TypeError, match="vectorize needs a step, not dict"):
+        vectorize(program, {"tt": tt, "taxi_ids": problem.taxi_ids})
 
 
 def city_step(nv: int = 2000, npas: int = 600, nz: int = 260) -> StepArrays:

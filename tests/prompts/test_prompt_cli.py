@@ -6,7 +6,7 @@ import json
 
 from typer.testing import CliRunner
 
-from modevolve.cli_prompt import prompt_app
+from modevolve.cli.prompt import prompt_app
 from modevolve.objective_code import parse_answer
 from modevolve.prompts import TOKEN_ESTIMATE_LABEL, build_prompt
 from modevolve.sim import PlanningState

@@ -50,3 +50,34 @@ def check_city(what: str, trained_city: str, zone_ids: Sequence[int], city: City
     """Raise DataError unless a model trained on `trained_city` (`zone_ids`) fits `city`."""
     if zone_ids != city.zone_ids:
         raise DataError(f"{what} was trained for city {trained_city!r}, not {city.name!r}")
+
+
+def artifact_path(path: str | Path, suffix: str) -> Path:
+    """`path` with `suffix`, its folder created: where a trained model is written."""
+    out = Path(path).with_suffix(suffix)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    return out
+
+
+def write_meta(path: Path, method: str, model: Any, **fields: Any) -> None:
+    """The metadata of the trained `model` (city, `fields`, seed, training time, settings and its
+    own `meta`), beside its file `path` with suffix .json."""
+    meta = {
+        "method": method,
+        "city": model.city,
+        **fields,
+        "seed": model.seed,
+        "train_s": model.train_s,
+        "settings": asdict(model.settings),
+        **model.meta,
+    }
+    path.with_suffix(".json").write_text(json.dumps(meta, indent=2) + "\n", encoding="utf-8")
+
+
+def read_meta(path: Path, what: str) -> dict[str, Any]:
+    """The .json metadata of the model file `path`; DataError naming `what` if either is missing."""
+    meta_file = path.with_suffix(".json")
+    if not path.is_file() or not meta_file.is_file():
+        raise DataError(f"{path}: {what} not found")
+    meta: dict[str, Any] = json.loads(meta_file.read_text(encoding="utf-8"))
+    return meta

@@ -24,12 +24,11 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from modevolve.baselines.insertion import InsertionPlanner, RouteSet, insertion_routes
-from modevolve.dispatch.greedy import GreedyDispatcher
+from modevolve.baselines.insertion import RouteSet, insertion_routes
 from modevolve.dispatch.problem import AssignmentProblem
 from modevolve.dispatch.sequencing import DEFAULT_EXACT_LIMIT, evaluate_order, sequence
-from modevolve.dispatch.two_level import TwoLevelDispatcher
 from modevolve.errors import PlanError
+from modevolve.registry import PlannerRequest
 from modevolve.scenarios import Scenario
 from modevolve.sim import Plan, PlanningState, SimResult, VehicleView, simulate
 
@@ -115,20 +114,25 @@ class _Search:
         self.cost = [0] * p.n_taxis
         self.order: list[tuple[int, ...]] = [() for _ in range(p.n_taxis)]
 
+    def _job(
+        self, v: int, cols: Sequence[int]
+    ) -> tuple[int, int, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The sequencing arguments of taxi row v serving the passenger columns `cols`."""
+        p, c = self.p, list(cols)
+        return (
+            int(p.start[v]),
+            int(p.available[v]),
+            p.origin[c],
+            p.destination[c],
+            p.request[c],
+            p.tt,
+        )
+
     def exact(self, v: int, cols: tuple[int, ...]) -> tuple[int, tuple[int, ...]]:
         key = (v, cols)
         hit = self.memo.get(key)
         if hit is None:
-            p, c = self.p, list(cols)
-            s = sequence(
-                int(p.start[v]),
-                int(p.available[v]),
-                p.origin[c],
-                p.destination[c],
-                p.request[c],
-                p.tt,
-                exact_limit=self.exact_limit,
-            )
+            s = sequence(*self._job(v, cols), exact_limit=self.exact_limit)
             hit = (s.total_wait, tuple(cols[k] for k in s.order))
             self.memo[key] = hit
         return hit
@@ -140,19 +144,10 @@ class _Search:
         self.sets[v] = key
         self.cost[v], self.order[v] = self.exact(v, key)
         if keep_order and cols:
-            p, c = self.p, list(cols)
-            w = evaluate_order(
-                int(p.start[v]),
-                int(p.available[v]),
-                p.origin[c],
-                p.destination[c],
-                p.request[c],
-                p.tt,
-                range(len(c)),
-            ).total_wait
+            w = evaluate_order(*self._job(v, cols), range(len(cols))).total_wait
             if w < self.cost[v]:
-                self.cost[v], self.order[v] = w, tuple(c)
-                self.memo[(v, key)] = (w, tuple(c))
+                self.cost[v], self.order[v] = w, tuple(cols)
+                self.memo[(v, key)] = (w, tuple(cols))
 
     def load(self, routes: Sequence[Sequence[int]]) -> int:
         for v, cols in enumerate(routes):
@@ -242,16 +237,13 @@ def clairvoyant_plan(
     s = settings or ClairvoyantSettings()
     t0 = time.perf_counter()
     state = full_state(scenario)
+    from modevolve.methods import make_planner
+
     p = AssignmentProblem.from_state(state)
     col = {int(pid): j for j, pid in enumerate(p.passenger_ids)}
     row = {int(vid): v for v, vid in enumerate(p.taxi_ids)}
     starts: dict[str, list[list[int]]] = {"one-shot-insertion": insertion_routes(p)[0]}
-    planners = {
-        "greedy": GreedyDispatcher,
-        "two-level": TwoLevelDispatcher,
-        "insertion": InsertionPlanner,
-    }
-    runs = [(m, simulate(scenario, planners[m]())) for m in s.seed_methods]
+    runs = [(m, simulate(scenario, make_planner(m))) for m in s.seed_methods]
     runs += [(f"seed:{r.metrics.get('method', k)}", r) for k, r in enumerate(seeds)]
     for name, res in runs:
         if res.scenario is not scenario and res.scenario.requests != scenario.requests:
@@ -372,3 +364,14 @@ def wait_lower_bound(scenario: Scenario) -> float:
     """`wait_lower_bound_s` as a mean wait in minutes (compare with `SimResult.mean_wait_min`)."""
     n = len(scenario.requests)
     return wait_lower_bound_s(scenario) / n / 60.0 if n else 0.0
+
+
+def clairvoyant_planner(request: PlannerRequest) -> ClairvoyantPlanner:
+    """Factory of the `clairvoyant` method (the registry checks that the scenario is given)."""
+    assert request.scenario is not None
+    return ClairvoyantPlanner(request.scenario)
+
+
+def clairvoyant_simulation(scenario: Scenario, request: PlannerRequest) -> SimResult:
+    """The `clairvoyant` method's own simulation (`simulate_clairvoyant`)."""
+    return simulate_clairvoyant(scenario)

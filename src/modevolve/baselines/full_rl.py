@@ -23,25 +23,28 @@ terminal state). Updates sweep each episode backward in time, as Xu et al.'s pol
 
 from __future__ import annotations
 
-import json
 import time
 from collections import defaultdict
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from modevolve.baselines._cache import (
+    artifact_path,
     cache_dir_of,
     cache_path,
     cache_root,
     check_city,
     city_fingerprint,
+    read_meta,
+    write_meta,
 )
 from modevolve.cities import City
 from modevolve.dispatch.problem import AssignmentProblem
 from modevolve.errors import DataError
+from modevolve.registry import PlannerRequest
 from modevolve.scenarios import SUITE, make_scenario
 from modevolve.sim import Plan, PlanningState, SimResult, simulate
 
@@ -148,32 +151,25 @@ class ValueTable:
 
     def save(self, path: str | Path) -> Path:
         """Write `path` (.npz with the table) and `path` with suffix .json (metadata)."""
-        path = Path(path).with_suffix(".npz")
-        path.parent.mkdir(parents=True, exist_ok=True)
+        path = artifact_path(path, ".npz")
         np.savez(path, values=self.values, zone_ids=np.array(self.zone_ids))
-        meta = {
-            "method": "full-rl",
-            "city": self.city,
-            "fingerprint": self.fingerprint,
-            "bins": self.settings.n_bins,
-            "bin_s": self.settings.bin_s,
-            "gamma": self.settings.gamma,
-            "episodes": self.settings.episodes,
-            "seed": self.seed,
-            "train_s": self.train_s,
-            "settings": asdict(self.settings),
-            **self.meta,
-        }
-        path.with_suffix(".json").write_text(json.dumps(meta, indent=2) + "\n", encoding="utf-8")
+        st = self.settings
+        write_meta(
+            path,
+            "full-rl",
+            self,
+            fingerprint=self.fingerprint,
+            bins=st.n_bins,
+            bin_s=st.bin_s,
+            gamma=st.gamma,
+            episodes=st.episodes,
+        )
         return path
 
     @classmethod
     def load(cls, path: str | Path) -> ValueTable:
         path = Path(path).with_suffix(".npz")
-        meta_file = path.with_suffix(".json")
-        if not path.is_file() or not meta_file.is_file():
-            raise DataError(f"{path}: value table or its .json metadata not found")
-        meta = json.loads(meta_file.read_text(encoding="utf-8"))
+        meta = read_meta(path, "value table or its .json metadata")
         raw = dict(meta["settings"])
         raw["shapes"] = tuple(tuple(x) for x in raw["shapes"])
         settings = FullRLSettings(**raw)
@@ -373,3 +369,10 @@ def load_or_train(
     if path is not None:
         table.save(path)
     return table
+
+
+def full_rl_planner(request: PlannerRequest) -> FullRLPlanner:
+    """Factory of the `full-rl` method: the saved table `request.model`, else trained."""
+    if request.model:
+        return FullRLPlanner.load(request.model)
+    return FullRLPlanner(seed=request.seed)

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from modevolve.dispatch.problem import AssignmentProblem
+from modevolve.registry import PlannerRequest
 from modevolve.sim.state import Plan, PlanningState
 
 __all__ = ["InsertionPlanner", "InsertionSettings", "RouteSet", "insertion_routes"]
@@ -233,3 +234,8 @@ class InsertionPlanner:
             **info,
         }
         return Plan(out, stats)
+
+
+def insertion_planner(request: PlannerRequest) -> InsertionPlanner:
+    """Factory of the `insertion` method (`modevolve.registry`)."""
+    return InsertionPlanner()

@@ -15,22 +15,30 @@ PyTorch is an optional extra: `pip install 'modevolve[rl]'`. Training runs on th
 
 from __future__ import annotations
 
-import json
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from modevolve.baselines._cache import cache_dir_of, cache_path, check_city, city_fingerprint
+from modevolve.baselines._cache import (
+    artifact_path,
+    cache_dir_of,
+    cache_path,
+    check_city,
+    city_fingerprint,
+    read_meta,
+    write_meta,
+)
 from modevolve.cities import City
 from modevolve.dispatch.assignment import AssignmentSettings
 from modevolve.dispatch.objectives import manual_objective
 from modevolve.dispatch.problem import AssignmentProblem
 from modevolve.dispatch.sequencing import SequenceJob, SequenceResult, evaluate_order
-from modevolve.dispatch.two_level import TwoLevelDispatcher
-from modevolve.errors import DataError, MissingDependencyError
+from modevolve.dispatch.two_level import TwoLevelDispatcher, level2_jobs, level2_routes
+from modevolve.errors import MissingDependencyError
+from modevolve.registry import PlannerRequest
 from modevolve.sim import Plan, PlanningState
 
 __all__ = [
@@ -123,20 +131,9 @@ class SeqPolicy:
     def save(self, path: str | Path) -> Path:
         """Write `path` (.pt, the weights) and `path` with suffix .json (metadata)."""
         torch = require_torch()
-        path = Path(path).with_suffix(".pt")
-        path.parent.mkdir(parents=True, exist_ok=True)
+        path = artifact_path(path, ".pt")
         torch.save(self.net.state_dict(), path)
-        meta = {
-            "method": "rl-seq",
-            "city": self.city,
-            "zone_ids": list(self.zone_ids),
-            "fingerprint": self.fingerprint,
-            "seed": self.seed,
-            "train_s": self.train_s,
-            "settings": asdict(self.settings),
-            **self.meta,
-        }
-        path.with_suffix(".json").write_text(json.dumps(meta, indent=2) + "\n", encoding="utf-8")
+        write_meta(path, "rl-seq", self, zone_ids=list(self.zone_ids), fingerprint=self.fingerprint)
         return path
 
     @classmethod
@@ -145,10 +142,7 @@ class SeqPolicy:
         from modevolve.baselines._pointer import PointerNet
 
         path = Path(path).with_suffix(".pt")
-        meta_file = path.with_suffix(".json")
-        if not path.is_file() or not meta_file.is_file():
-            raise DataError(f"{path}: policy weights or their .json metadata not found")
-        meta = json.loads(meta_file.read_text(encoding="utf-8"))
+        meta = read_meta(path, "policy weights or their .json metadata")
         raw = dict(meta.pop("settings"))
         raw["request_window_s"] = tuple(raw["request_window_s"])
         settings = RLSeqSettings(**raw)
@@ -351,25 +345,10 @@ class RLSeqPlanner:
         t0 = time.perf_counter()
         a = self.level1.assign(state, p)
         t1 = time.perf_counter()
-        jobs, taxis = [], []
-        for v in np.unique(a.taxi_of):
-            cols = np.flatnonzero(a.taxi_of == v)
-            jobs.append(
-                SequenceJob(
-                    int(p.start[v]),
-                    int(p.available[v]),
-                    tuple(p.origin[cols].tolist()),
-                    tuple(p.destination[cols].tolist()),
-                    tuple(p.request[cols].tolist()),
-                )
-            )
-            taxis.append((int(p.taxi_ids[v]), cols))
+        jobs, taxis = level2_jobs(p, a.taxi_of)
         step_seed = int(np.random.SeedSequence([self.seed, state.step]).generate_state(1)[0])
         seqs = policy.order_many(jobs, p.tt, step_seed)
-        routes = {
-            vid: tuple(int(p.passenger_ids[cols[k]]) for k in res.order)
-            for (vid, cols), res in zip(taxis, seqs, strict=True)
-        }
+        routes = level2_routes(p, taxis, seqs)
         stats = {
             "level1_s": t1 - t0,
             "level2_s": time.perf_counter() - t1,
@@ -379,3 +358,10 @@ class RLSeqPlanner:
             "fallbacks": int(a.fallback is not None),
         }
         return Plan(routes, stats)
+
+
+def rl_seq_planner(request: PlannerRequest) -> RLSeqPlanner:
+    """Factory of the `rl-seq` method: the saved policy `request.model`, else trained."""
+    if request.model:
+        return RLSeqPlanner.load(request.model)
+    return RLSeqPlanner(seed=request.seed)

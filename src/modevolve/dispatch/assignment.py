@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
@@ -32,7 +32,7 @@ from modevolve.dispatch.objectives import LinearLoadObjective
 from modevolve.dispatch.problem import AssignmentProblem
 from modevolve.errors import ModevolveError, SettingsError
 from modevolve.objective_code.canonical import CanonicalObjective, linear_load
-from modevolve.solvers import Model, SolveStatus, get_backend, quicksum
+from modevolve.solvers import Expr, Model, SolveStatus, get_backend, quicksum
 
 #: Level-1 routes, in order of preference.
 ROUTES = ("linear", "load-assignment", "milp")
@@ -40,6 +40,7 @@ ROUTES = ("linear", "load-assignment", "milp")
 METHODS = ("auto", "milp", "assignment")
 
 
+@runtime_checkable
 class ObjectiveBuilder(Protocol):
     """Anything that can state its objective for a step in canonical form (compiled LLM code)."""
 
@@ -234,8 +235,9 @@ def build_milp(canon: CanonicalObjective) -> Model:
     which is then reused (its first V*P variables are y)."""
     nv, npas = canon.n_taxis, canon.n_passengers
     n = nv * npas
-    if canon.residual is not None and getattr(canon.residual, "_model", None) is not None:
-        model = canon.residual._model
+    residual = canon.residual
+    if isinstance(residual, Expr) and residual._model is not None:
+        model = residual._model
         if model.n_vars < n or model.n_rows:
             raise ValueError("the residual's model must start with the V*P assignment binaries")
     else:
@@ -268,7 +270,7 @@ def _add_load_slots(model: Model, canon: CanonicalObjective) -> float:
     table = canon.load_table(npas)
     marg = np.diff(table, axis=1)
     scale = max(1.0, float(np.abs(table).max()))
-    convex = (np.diff(marg, axis=1) >= -1e-9 * scale).all(axis=1)
+    convex = np.asarray((np.diff(marg, axis=1) >= -1e-9 * scale).all(axis=1))
     for v in np.flatnonzero(np.any(marg != 0, axis=1)):
         z = model.add_binaries(npas, f"load{v}_")
         y = np.arange(v * npas, (v + 1) * npas)
@@ -297,7 +299,7 @@ def max_useful_load(cost: np.ndarray, weight: float) -> int:
     Moving a passenger from a taxi of load k to the least-loaded other taxi (load <= P // V) must
     not pay: weight (2k - 1) <= weight (2 L + 1) + range(cost), so k <= P // V + 1 + range / 2w.
     """
-    nv, npas = cost.shape
+    nv, npas = (int(k) for k in cost.shape)
     if weight <= 0 or npas == 0:
         return npas
     spread = float(cost.max() - cost.min())

@@ -12,6 +12,7 @@ import sys
 from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
+from typing import TYPE_CHECKING, cast
 
 from modevolve.dispatch.assignment import Objective
 from modevolve.dispatch.objectives import manual_objective
@@ -36,6 +37,9 @@ from modevolve.objective_code.vectorize import NotVectorizable, vectorize
 from modevolve.objective_code.verdict import Verdict
 from modevolve.sim.state import PlanningState
 from modevolve.solvers import Model
+
+if TYPE_CHECKING:
+    from modevolve.objective_code.algebra import Algebra
 
 #: Interpreter work allowed per (taxi, passenger) pair of a step on the scalar path (the
 #: vectorised compiler has no loop counts; its caps are on the canonical form's size).
@@ -129,7 +133,10 @@ def scalar_canonical(
     budget = WORK_PER_PAIR * len(ymap)
     if budget > program.limits.max_iterations:  # the default cap is sized for small steps
         program = replace(program, limits=replace(program.limits, max_iterations=budget))
-    built = program.build(context.with_y(ymap), SolverAlgebra())
+    # `SolverAlgebra.leaf_types` is inferred as frozenset[type[Var]], which the (mutable)
+    # protocol member frozenset[type] does not accept; it is an `Algebra`.
+    algebra = cast("Algebra", SolverAlgebra())
+    built = program.build(context.with_y(ymap), algebra)
     return from_expression(
         built.expr,
         nv,

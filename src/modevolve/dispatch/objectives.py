@@ -20,22 +20,26 @@ from modevolve.dispatch.problem import AssignmentProblem
 from modevolve.errors import ModevolveError
 
 
+def _costs(x: np.ndarray) -> np.ndarray:
+    return np.asarray(x, dtype=np.float64)
+
+
 def c1_pickup_distance(p: AssignmentProblem) -> np.ndarray:
-    return p.tt[p.start[:, None], p.origin[None, :]].astype(np.float64)
+    return _costs(p.tt[p.start[:, None], p.origin[None, :]])
 
 
 def c2_destination_distance(p: AssignmentProblem) -> np.ndarray:
-    return p.tt[p.start[:, None], p.destination[None, :]].astype(np.float64)
+    return _costs(p.tt[p.start[:, None], p.destination[None, :]])
 
 
 def c3_temporal(p: AssignmentProblem) -> np.ndarray:
-    return np.maximum(p.available[:, None] - p.request[None, :], 0).astype(np.float64)
+    return _costs(np.maximum(p.available[:, None] - p.request[None, :], 0))
 
 
 def first_job_wait(p: AssignmentProblem) -> np.ndarray:
     """The wait each passenger would have as its taxi's next job."""
     arrive = p.available[:, None] + p.tt[p.start[:, None], p.origin[None, :]]
-    return np.maximum(arrive - p.request[None, :], 0).astype(np.float64)
+    return _costs(np.maximum(arrive - p.request[None, :], 0))
 
 
 COMPONENTS: dict[str, Callable[[AssignmentProblem], np.ndarray]] = {

@@ -1,7 +1,8 @@
-"""Method names of `modevolve simulate --method` and the planners behind them."""
+"""The dispatch-level methods' factories (registered in `modevolve.registry`) and `--objective`."""
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -10,17 +11,17 @@ from modevolve.dispatch.code_objective import CodeObjective, StepwiseObjective
 from modevolve.dispatch.greedy import GreedyDispatcher
 from modevolve.dispatch.objectives import MANUAL_OBJECTIVES, manual_objective
 from modevolve.dispatch.presets import get_preset
-from modevolve.dispatch.two_level import SequencingSettings, TwoLevelDispatcher
+from modevolve.dispatch.two_level import ObjectiveSource, SequencingSettings, TwoLevelDispatcher
 from modevolve.errors import ModevolveError
+from modevolve.registry import REGISTRY, PlannerRequest
 from modevolve.sim.state import Planner
+from modevolve.solvers import require_backend
 
-DISPATCHERS: dict[str, str] = {
-    "two-level": "the paper's two-level dispatcher with a level-1 objective (--objective)",
-    "greedy": "nearest-available-taxi greedy, FIFO by request time",
-}
+#: The dispatch-level methods, name -> description (registered in `modevolve.registry`).
+DISPATCHERS: Mapping[str, str] = REGISTRY.provided_by(__name__)
 
 
-def resolve_objective(spec: str) -> Any:
+def resolve_objective(spec: str) -> ObjectiveSource:
     """A manual objective by name, a file of objective code in the paper's format, or a folder of
     per-step files (`step_000.txt`, ...) such as an evolution's best individual."""
     if spec in MANUAL_OBJECTIVES:
@@ -35,30 +36,45 @@ def resolve_objective(spec: str) -> Any:
     )
 
 
-def make_dispatcher(
-    method: str = "two-level",
+def two_level(
     *,
-    objective: str | Any = "default",
+    objective: str | ObjectiveSource = "default",
     tie_seed: int | None = None,
     backend: str = "highs",
     level1: str = "auto",
     time_limit: float | None = None,
     workers: int = 1,
     preset: str | None = None,
-) -> Planner:
-    """Build the planner for a method name. `preset` (`dispatch.presets`) sets the level-1
-    mode; by default an evolution's best steps replay with the preset their run recorded."""
-    if method == "greedy":
-        return GreedyDispatcher()
-    if method == "two-level":
-        obj = resolve_objective(objective) if isinstance(objective, str) else objective
-        chosen = get_preset(preset or getattr(obj, "preset", None) or "paper")
-        return TwoLevelDispatcher(
-            obj,
-            assignment=AssignmentSettings(
-                backend=backend, time_limit=time_limit, tie_seed=tie_seed, method=level1
-            ),
-            sequencing=SequencingSettings(workers=workers),
-            level1_mode=chosen.level1_mode,
-        )
-    raise ModevolveError(f"unknown method {method!r}; choose one of {', '.join(DISPATCHERS)}")
+) -> TwoLevelDispatcher:
+    """The two-level dispatcher. `preset` (`dispatch.presets`) sets the level-1 mode; by
+    default an evolution's best steps replay with the preset their run recorded."""
+    require_backend(backend)
+    obj = resolve_objective(objective) if isinstance(objective, str) else objective
+    recorded = obj.preset if isinstance(obj, StepwiseObjective) else None
+    chosen = get_preset(preset or recorded or "paper")
+    return TwoLevelDispatcher(
+        obj,
+        assignment=AssignmentSettings(
+            backend=backend, time_limit=time_limit, tie_seed=tie_seed, method=level1
+        ),
+        sequencing=SequencingSettings(workers=workers),
+        level1_mode=chosen.level1_mode,
+    )
+
+
+def two_level_planner(request: PlannerRequest) -> Planner:
+    """Factory of the `two-level` method: `request.options` are `two_level`'s keywords."""
+    return two_level(**request.options)
+
+
+def greedy_planner(request: PlannerRequest) -> Planner:
+    """Factory of the `greedy` method (its options may only name the highs/gurobi backend)."""
+    require_backend(str(request.options.get("backend", "highs")))
+    return GreedyDispatcher()
+
+
+def make_dispatcher(method: str = "two-level", **options: Any) -> Planner:
+    """The planner of a dispatch-level method (`DISPATCHERS`) with its options."""
+    if method not in DISPATCHERS:
+        raise ModevolveError(f"unknown method {method!r}; choose one of {', '.join(DISPATCHERS)}")
+    return REGISTRY[method].planner(PlannerRequest(options=options))

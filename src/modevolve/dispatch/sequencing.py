@@ -216,7 +216,7 @@ def _reach(inst: _Inst) -> np.ndarray:
         fin = np.minimum(fin, fin[:, k : k + 1] + fin[k : k + 1, :])
     via = np.concatenate([fin, trans[n : n + 1] + serve[None, :]], axis=0)
     via = np.minimum(via, np.min(via[:, :, None] + fin[None, :, :], axis=1))  # start -> ... -> q
-    reach = np.minimum(trans, np.min(via[:, :, None] + trans[None, :n, :], axis=1))
+    reach: np.ndarray = np.minimum(trans, np.min(via[:, :, None] + trans[None, :n, :], axis=1))
     return reach
 
 
@@ -241,7 +241,8 @@ def _lower_bound(
     pos = np.cumsum(free, axis=1)  # 1-based position among the unserved, in leg order
     serial = (free * (m[:, None] - pos) * legs[None, :]).sum(axis=1)
     lb2 = m * (t + first) + serial - (free * r[None, :]).sum(axis=1)
-    return np.maximum(lb1, lb2)
+    bound: np.ndarray = np.maximum(lb1, lb2)
+    return bound
 
 
 def _group_excl_cummin(vals: np.ndarray, gid: np.ndarray) -> np.ndarray:
@@ -402,7 +403,8 @@ def sequence_brute_force(
     inst = _Inst(start, t0, origins, dests, requests, tt)
     if inst.n > _BRUTE_FORCE_LIMIT:
         raise ValueError(f"brute force is limited to n <= {_BRUTE_FORCE_LIMIT}, got {inst.n}")
-    best_w, best = None, ()
+    best_w: int | None = None
+    best: tuple[int, ...] = ()
     for perm in itertools.permutations(range(inst.n)):  # lexicographic: keep the first optimum
         w = _wait(inst, perm)
         if best_w is None or w < best_w:
@@ -475,7 +477,7 @@ def _improve(inst: _Inst, order: list[int], max_rounds: int) -> list[int]:
         if waits[best] >= cur_w:
             break
         cur, cur_w = cands[best], int(waits[best])
-    return cur.tolist()
+    return [int(j) for j in cur]
 
 
 def _local_search(
@@ -577,6 +579,7 @@ def _init_worker(tt: np.ndarray) -> None:
 
 
 def _run_batch(jobs: list[SequenceJob], exact_limit: int) -> list[SequenceResult]:
+    assert _WORKER_TT is not None, "the pool's initializer sets the travel times"
     return [
         sequence(j.start, j.t0, j.origins, j.dests, j.requests, _WORKER_TT, exact_limit=exact_limit)
         for j in jobs
@@ -613,7 +616,7 @@ def sequence_many(
     out: list[SequenceResult | None] = [None] * len(jobs)
     with ProcessPoolExecutor(workers, initializer=_init_worker, initargs=(tt,)) as pool:
         futures = [pool.submit(_run_batch, [jobs[k] for k in b], exact_limit) for b in bins if b]
-        for b, fut in zip([b for b in bins if b], futures, strict=True):
-            for k, res in zip(b, fut.result(), strict=True):
+        for group, fut in zip([b for b in bins if b], futures, strict=True):
+            for k, res in zip(group, fut.result(), strict=True):
                 out[k] = res
     return [res for res in out if res is not None]

@@ -99,7 +99,9 @@ def solve_sequencing_milp(
     h.addVars(nv, np.array(lb, dtype=float), np.array(ub, dtype=float))
     h.changeColsCost(nv, np.arange(nv, dtype=np.int32), np.array(cost, dtype=float))
     h.changeColsIntegrality(nv, np.arange(nv, dtype=np.int32), np.array(integer, dtype=np.uint8))
-    starts, index, value = [], [], []
+    starts: list[int] = []
+    index: list[int] = []
+    value: list[float] = []
     for _, _, idx, val in rows:
         starts.append(len(index))
         index.extend(idx)

@@ -8,7 +8,7 @@ with the exact sequencer (local search above its size limit), taxis in parallel 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -18,14 +18,20 @@ from modevolve.dispatch.assignment import (
     AssignmentResult,
     AssignmentSettings,
     Objective,
+    ObjectiveBuilder,
     RouteError,
     canonical_objective,
     solve_assignment,
 )
-from modevolve.dispatch.objectives import manual_objective
+from modevolve.dispatch.objectives import LinearLoadObjective, manual_objective
 from modevolve.dispatch.problem import AssignmentProblem
 from modevolve.dispatch.rounds import LEVEL1_MODES, assign_in_rounds
-from modevolve.dispatch.sequencing import DEFAULT_EXACT_LIMIT, SequenceJob, sequence_many
+from modevolve.dispatch.sequencing import (
+    DEFAULT_EXACT_LIMIT,
+    SequenceJob,
+    SequenceResult,
+    sequence_many,
+)
 from modevolve.errors import ModevolveError
 from modevolve.objective_code.canonical import CanonicalObjective
 from modevolve.sim.state import Plan, PlanningState
@@ -39,6 +45,39 @@ class SequencingSettings:
 
     exact_limit: int = DEFAULT_EXACT_LIMIT
     workers: int = 1
+
+
+TaxiColumns = list[tuple[int, np.ndarray]]
+
+
+def level2_jobs(
+    problem: AssignmentProblem, taxi_of: np.ndarray
+) -> tuple[list[SequenceJob], TaxiColumns]:
+    """One sequencing job per taxi that level 1 gave passengers, and its (taxi id, columns)."""
+    jobs, taxis = [], []
+    for v in np.unique(taxi_of):
+        cols = np.flatnonzero(taxi_of == v)
+        jobs.append(
+            SequenceJob(
+                int(problem.start[v]),
+                int(problem.available[v]),
+                tuple(int(x) for x in problem.origin[cols]),
+                tuple(int(x) for x in problem.destination[cols]),
+                tuple(int(x) for x in problem.request[cols]),
+            )
+        )
+        taxis.append((int(problem.taxi_ids[v]), cols))
+    return jobs, taxis
+
+
+def level2_routes(
+    problem: AssignmentProblem, taxis: TaxiColumns, seqs: Sequence[SequenceResult]
+) -> dict[int, tuple[int, ...]]:
+    """Per taxi id its passenger ids in the order level 2 chose."""
+    return {
+        vid: tuple(int(problem.passenger_ids[cols[k]]) for k in s.order)
+        for (vid, cols), s in zip(taxis, seqs, strict=True)
+    }
 
 
 class _Compiled:
@@ -83,9 +122,9 @@ class TwoLevelDispatcher:
 
     def _objective_for(self, state: PlanningState, problem: AssignmentProblem) -> Objective:
         obj = self.objective
-        if callable(obj) and not hasattr(obj, "cost_matrix") and not hasattr(obj, "canonical"):
-            return obj(state, problem)
-        return obj  # type: ignore[return-value]
+        if isinstance(obj, LinearLoadObjective | ObjectiveBuilder):
+            return obj
+        return obj(state, problem)
 
     def assign(self, state: PlanningState, problem: AssignmentProblem) -> AssignmentResult:
         """Level 1 with the step's objective (asked once per step), in the dispatcher's mode."""
@@ -140,29 +179,14 @@ class TwoLevelDispatcher:
         t0 = time.perf_counter()
         a = self.assign(state, problem)
         t1 = time.perf_counter()
-        jobs, taxis = [], []
-        for v in np.unique(a.taxi_of):
-            cols = np.flatnonzero(a.taxi_of == v)
-            jobs.append(
-                SequenceJob(
-                    int(problem.start[v]),
-                    int(problem.available[v]),
-                    tuple(int(x) for x in problem.origin[cols]),
-                    tuple(int(x) for x in problem.destination[cols]),
-                    tuple(int(x) for x in problem.request[cols]),
-                )
-            )
-            taxis.append((int(problem.taxi_ids[v]), cols))
+        jobs, taxis = level2_jobs(problem, a.taxi_of)
         seqs = sequence_many(
             jobs,
             problem.tt,
             workers=self.sequencing.workers,
             exact_limit=self.sequencing.exact_limit,
         )
-        routes = {
-            vid: tuple(int(problem.passenger_ids[cols[k]]) for k in s.order)
-            for (vid, cols), s in zip(taxis, seqs, strict=True)
-        }
+        routes = level2_routes(problem, taxis, seqs)
         t2 = time.perf_counter()
         stats: dict[str, Any] = {
             "level1_s": t1 - t0,

@@ -1,11 +1,23 @@
-"""One evaluation: a simulation run of one individual (Alg. "LLM-Optimizer Interaction Protocol").
+"""One evaluation: a simulation run of one individual, planned by its `StepPlanner` (Alg.
+"LLM-Optimizer Interaction Protocol").
 
-At each decision step the individual's operator for that step builds the prompt (scenario blocks,
-live state, parent objective and fitness for W2/W3, the previous step's verdict as feedback), the
-proposer answers, the answer is checked and compiled into level 1; a refused or failed answer
-falls back to the default objective and the verdict is recorded. Open loop queries once (the first
-decision) and reuses that objective; in `online` semantics the objective is refreshed every
-`query_interval` seconds. The fitness is the run's total passenger wait in seconds.
+At each decision step `StepPlanner.plan` runs, in this order:
+
+1. ask: when a query is due, the step's operator (W1/W2/W3 of the individual's harmony plan)
+   builds the prompt (scenario blocks, live state, parent objective and fitness, the previous
+   verdict as feedback) and the proposer answers (`Proposer[ProposalRequest]`);
+2. check: the answer is extracted and checked into an objective program, or refused with a
+   verdict (then the step uses the default objective);
+3. compile: level 1 compiles the program on the step's problem (once per round in `rounds`
+   mode); the outcome is kept as a value (`CompiledStep.error`);
+4. solve: the two-level dispatcher solves level 1 (falling back to the default objective on a
+   refused compile) and sequences level 2.
+
+The step's `StepRecord` and the feedback for the next query are then derived from the decision
+and the compile outcome (`settle`). Open loop queries once (the first decision) and reuses that
+objective; in `online` semantics the objective is refreshed every `query_interval` seconds. The
+fitness is the run's total passenger wait in seconds (the one fitness unit of every search;
+minutes only in reports and on the console).
 """
 
 from __future__ import annotations
@@ -16,6 +28,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from modevolve.dispatch.assignment import Objective
 from modevolve.dispatch.code_objective import CodeObjective
 from modevolve.dispatch.objectives import manual_objective
 from modevolve.dispatch.presets import ROUNDS_MODEL_NOTE, get_preset
@@ -27,11 +40,12 @@ from modevolve.evolve.individual import Individual, StepRecord
 from modevolve.evolve.settings import EvolveSettings
 from modevolve.llm import LLMBudgetExceeded, LLMCacheMiss, LLMEndpointDown
 from modevolve.objective_code import (
-    BuiltObjective,
     ObjectiveCodeError,
+    ObjectiveProgram,
     extract_answer,
     parse_answer,
 )
+from modevolve.objective_code.canonical import CanonicalObjective
 from modevolve.prompts import (
     DEFAULT_OBJECTIVE_CODE,
     Feedback,
@@ -40,9 +54,15 @@ from modevolve.prompts import (
     Prompt,
     build_prompt,
 )
-from modevolve.proposers import ProposalRequest, Proposer, ReplayError
+from modevolve.proposers import (
+    LibraryProposer,
+    ObjectiveProposer,
+    Proposal,
+    ProposalRequest,
+    ReplayError,
+)
 from modevolve.scenarios import Scenario
-from modevolve.sim import PlanningState, simulate
+from modevolve.sim import Plan, PlanningState, simulate
 
 
 def query_seed(seed: int, individual: int, step: int) -> int:
@@ -60,24 +80,105 @@ class Task:
     parents: Mapping[int, Individual]  # slim parents by id (TokenSelect)
 
 
-class _StepObjectives:
-    """The per-step objective source handed to the dispatcher; records every step."""
+@dataclass(frozen=True)
+class Decision:
+    """A step's checked answer: the `program` to compile (None: the default objective), the
+    step's record so far and the feedback for the next query."""
+
+    program: ObjectiveProgram | None
+    record: StepRecord
+    feedback: Feedback | None
+
+
+class CompiledStep:
+    """The level-1 objective of a step's program. The dispatcher compiles it once per round;
+    each compile's outcome is kept in `outcomes` (None: it compiled; else the refusal)."""
+
+    name = "llm"
+
+    def __init__(self, program: ObjectiveProgram) -> None:
+        self.code = CodeObjective(program, self.name)
+        self.outcomes: list[ObjectiveCodeError | None] = []
+
+    def canonical(self, problem: AssignmentProblem) -> CanonicalObjective:
+        try:
+            canon = self.code.canonical(problem)
+        except ObjectiveCodeError as e:
+            self.outcomes.append(e)
+            raise
+        self.outcomes.append(None)
+        return canon
+
+
+def settle(decision: Decision, compiled: CompiledStep | None) -> tuple[StepRecord, Feedback | None]:
+    """The step's final record and the next query's feedback: the decision's, updated by each
+    compile outcome in turn (the last one decides whether the step fell back)."""
+    rec, feedback = decision.record, decision.feedback
+    for error in compiled.outcomes if compiled is not None else ():
+        if error is None:
+            rec, feedback = replace(rec, ok=True, fallback=False), None
+            continue
+        v = error.verdict
+        rec = replace(rec, ok=False, error_kind=v.error_kind, message=v.message_llm, fallback=True)
+        feedback = Feedback(v.message_llm, v.line, rec.objective_code)
+    return rec, feedback
+
+
+class StepPlanner:
+    """The planner of one individual: ask -> check -> compile -> solve at every step (see the
+    module docstring); `records` holds every step's record."""
 
     def __init__(
         self,
         task: Task,
-        proposer: Proposer,
+        proposer: ObjectiveProposer,
         settings: EvolveSettings,
         n_passengers: int | None = None,
+        *,
+        name: str | None = None,
+        level1_mode: str = "batch",
     ) -> None:
         self.task = task
         self.proposer = proposer
         self.settings = settings
         self.n_passengers = n_passengers
+        self.name = name or f"evolved#{task.individual}"
+        self.level1_mode = level1_mode
         self.records: dict[int, StepRecord] = {}
-        self.current: tuple[CodeObjective | None, StepRecord] | None = None
+        self.current: Decision | None = None
         self.last_query_time: int | None = None
         self.feedback: Feedback | None = None
+
+    def plan(self, state: PlanningState) -> Plan:
+        objective, compiled = self.objective(state)  # ask, check
+        dispatcher = TwoLevelDispatcher(objective, name=self.name, level1_mode=self.level1_mode)
+        plan = dispatcher.plan(state)  # compile, solve
+        assert self.current is not None
+        self.records[state.step], self.feedback = settle(self.current, compiled)
+        return plan
+
+    def objective(self, state: PlanningState) -> tuple[Objective, CompiledStep | None]:
+        """The step's level-1 objective (asking the proposer when a query is due) and, for a
+        program, the object that compiles it."""
+        if self._due(state):
+            decision = self.check(self.ask(state))
+            if decision.program is not None:  # the compile outcome decides the next feedback
+                decision = replace(decision, feedback=self.feedback)
+            self.last_query_time = state.time
+        else:
+            assert self.current is not None
+            prev = self.current.record
+            record = replace(
+                prev, step=state.step, time=state.time, queried=False, messages=(), answer=""
+            )
+            decision = replace(self.current, record=record, feedback=self.feedback)
+        self.current = decision
+        self.feedback = decision.feedback
+        self.records[state.step] = decision.record
+        if decision.program is None:
+            return manual_objective("default"), None
+        compiled = CompiledStep(decision.program)
+        return compiled, compiled
 
     def _due(self, state: PlanningState) -> bool:
         if self.current is None:
@@ -88,41 +189,9 @@ class _StepObjectives:
             return state.time - self.last_query_time >= self.settings.query_interval
         return True
 
-    def __call__(self, state: PlanningState, problem: AssignmentProblem):
+    def ask(self, state: PlanningState) -> tuple[ProposalRequest, Proposal, int | None]:
+        """The step's request, the proposer's answer and the parent asked about (if any)."""
         plan = self.task.plan[min(state.step, len(self.task.plan) - 1)]
-        if self._due(state):
-            self.current = self._query(state, plan)
-            self.last_query_time = state.time
-            objective, record = self.current
-        else:
-            assert self.current is not None
-            objective, prev = self.current
-            record = replace(
-                prev, step=state.step, time=state.time, queried=False, messages=(), answer=""
-            )
-        self.records[state.step] = record
-        if objective is None:
-            return manual_objective("default")
-        return CodeObjective(objective.program, "llm", self._on_build(state.step))
-
-    def _on_build(self, step: int):
-        def hook(built: BuiltObjective | None, error: ObjectiveCodeError | None) -> None:
-            rec = self.records[step]
-            if error is not None:
-                v = error.verdict
-                self.records[step] = replace(
-                    rec, ok=False, error_kind=v.error_kind, message=v.message_llm, fallback=True
-                )
-                self.feedback = Feedback(v.message_llm, v.line, rec.objective_code)
-            else:
-                self.records[step] = replace(rec, ok=True, fallback=False)
-                self.feedback = None
-
-        return hook
-
-    def _query(
-        self, state: PlanningState, plan: StepPlan
-    ) -> tuple[CodeObjective | None, StepRecord]:
         parent_info = None
         if plan.operator != "W1" and plan.parent is not None:
             parent = self.task.parents[plan.parent]
@@ -156,15 +225,20 @@ class _StepObjectives:
             sample=self.task.individual,  # each individual's query is its own draw
             rng_seed=query_seed(self.settings.seed, self.task.individual, state.step),
         )
-        proposal = self.proposer.propose(req)
+        return req, self.proposer.propose(req), plan.parent if parent_info is not None else None
+
+    @staticmethod
+    def check(asked: tuple[ProposalRequest, Proposal, int | None]) -> Decision:
+        """The answer extracted and checked: a program, or the verdict that refused it."""
+        req, proposal, parent = asked
         base = StepRecord(
-            step=state.step,
-            time=state.time,
-            operator=operator,
-            parent=plan.parent if parent_info is not None else None,
+            step=req.step,
+            time=req.state.time,
+            operator=req.operator,
+            parent=parent,
             queried=True,
-            prompt_blocks=prompt.blocks,
-            messages=tuple(prompt.messages),
+            prompt_blocks=req.prompt.blocks,
+            messages=tuple(req.prompt.messages),
             answer=proposal.text,
             proposer=proposal.proposer,
             prompt_tokens=proposal.prompt_tokens,
@@ -174,16 +248,17 @@ class _StepObjectives:
         )
         if proposal.error:
             msg = f"no answer: {proposal.error}"
-            self.feedback = None
-            return None, replace(base, error_kind="llm", message=msg)
+            return Decision(None, replace(base, error_kind="llm", message=msg), None)
         try:
             program = parse_answer(proposal.text)
         except ObjectiveCodeError as e:
             v = e.verdict
-            self.feedback = Feedback(v.message_llm, v.line, _extracted_code(proposal.text))
-            return None, replace(base, error_kind=v.error_kind, message=v.message_llm)
+            feedback = Feedback(v.message_llm, v.line, _extracted_code(proposal.text))
+            return Decision(
+                None, replace(base, error_kind=v.error_kind, message=v.message_llm), feedback
+            )
         rec = replace(base, objective_code=program.code, description=program.description)
-        return CodeObjective(program, "llm"), rec
+        return Decision(program, rec, None)
 
 
 def _with_rounds_note(prompt: Prompt) -> Prompt:
@@ -215,20 +290,31 @@ def _extracted_code(text: str) -> str | None:
         return None
 
 
+class _StepObjectives(StepPlanner):
+    """The planner's ask and check as a dispatcher's objective source (`benchmarks/`); the
+    compile outcomes are not settled into the records."""
+
+    def __call__(self, state: PlanningState, problem: AssignmentProblem) -> Objective:
+        return self.objective(state)[0]
+
+
 def evaluate(
-    scenario: Scenario, task: Task, proposer: Proposer, settings: EvolveSettings
+    scenario: Scenario, task: Task, proposer: ObjectiveProposer, settings: EvolveSettings
 ) -> Individual:
     """Simulate one individual; a run that breaks has no fitness (it ranks last, never first)."""
     t0 = time.perf_counter()
     preset = get_preset(settings.preset)
-    if preset.name != "paper" and hasattr(proposer, "with_library"):
-        proposer = proposer.with_library(preset.library)  # the offline proposer's library
-    steps = _StepObjectives(task, proposer, settings, n_passengers=len(scenario.requests))
-    dispatcher = TwoLevelDispatcher(
-        steps, name=f"evolved#{task.individual}", level1_mode=preset.level1_mode
+    if preset.name != "paper" and isinstance(proposer, LibraryProposer):
+        proposer = proposer.with_library(preset.library)  # type: ignore[assignment]
+    planner = StepPlanner(
+        task,
+        proposer,
+        settings,
+        n_passengers=len(scenario.requests),
+        level1_mode=preset.level1_mode,
     )
     try:
-        result = simulate(scenario, dispatcher, settings.semantics, settings.interval)
+        result = simulate(scenario, planner, settings.semantics, settings.interval)
     except (LLMBudgetExceeded, LLMCacheMiss, LLMEndpointDown, ReplayError):
         raise  # the run stops cleanly; resume continues from the last finished individual
     except ModevolveError as e:
@@ -237,7 +323,7 @@ def evaluate(
             task.generation,
             None,
             None,
-            tuple(steps.records[k] for k in sorted(steps.records)),
+            tuple(planner.records[k] for k in sorted(planner.records)),
             error=f"{type(e).__name__}: {e}",
             wall_s=time.perf_counter() - t0,
         )
@@ -247,7 +333,7 @@ def evaluate(
         generation=task.generation,
         fitness=float(result.total_wait_s),
         mean_wait_min=result.mean_wait_min,
-        steps=tuple(steps.records[k] for k in sorted(steps.records)),
+        steps=tuple(planner.records[k] for k in sorted(planner.records)),
         wall_s=time.perf_counter() - t0,
         waits=waits,
     )

@@ -3,11 +3,10 @@ objective used, plus the run's fitness (total passenger wait in seconds; lower i
 
 from __future__ import annotations
 
-import json
-import os
 from dataclasses import asdict, dataclass, field, replace
-from pathlib import Path
 from typing import Any
+
+from modevolve.evolve.atomic import write_json_atomic  # noqa: F401 (re-exported)
 
 
 @dataclass(frozen=True)
@@ -110,14 +109,3 @@ class Individual:
         d["steps"] = tuple(StepRecord.from_dict(s) for s in d.get("steps", ()))
         d["waits"] = tuple(d.get("waits", ()))
         return cls(**d)
-
-
-def write_json_atomic(path: Path, data: Any) -> None:
-    """Write JSON so that a killed process leaves either the old file or the new one."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with tmp.open("w", encoding="utf-8") as fh:
-        json.dump(data, fh, indent=1, default=str)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)

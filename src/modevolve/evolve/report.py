@@ -2,15 +2,15 @@
 
 from __future__ import annotations
 
-import csv
-import json
+from collections.abc import Sequence
 from pathlib import Path
 
 from modevolve.errors import ModevolveError
+from modevolve.evolve.rundir import ConvergenceRow, RunDir
 
 
 def plot_convergence(
-    rows: list[dict[str, str]], out: Path, title: str, n_passengers: int | None = None
+    rows: Sequence[ConvergenceRow], out: Path, title: str, n_passengers: int | None = None
 ) -> Path:
     """Best and population-mean fitness per generation, as mean wait per passenger (minutes)
     when `n_passengers` is known (as everywhere else), else as total wait (seconds)."""
@@ -22,10 +22,10 @@ def plot_convergence(
 
     scale = 1.0 / (60.0 * n_passengers) if n_passengers else 1.0
 
-    def value(text: str) -> float:
-        return float(text) * scale if text else float("nan")
+    def value(v: float | None) -> float:
+        return v * scale if v is not None else float("nan")
 
-    gens = [int(r["generation"]) for r in rows]
+    gens = [int(r["generation"] or 0) for r in rows]
     best = [value(r["best_fitness"]) for r in rows]
     mean = [value(r["mean_fitness"]) for r in rows]
     fig, ax = plt.subplots(figsize=(6, 3.6), dpi=120)
@@ -43,30 +43,16 @@ def plot_convergence(
     return out
 
 
-def _passengers(run_dir: Path) -> int | None:
-    """The scenario's number of passengers, from the run's config.json."""
-    try:
-        cfg = json.loads((run_dir / "config.json").read_text(encoding="utf-8"))
-        n = int(cfg["scenario"]["passengers"])
-    except (OSError, ValueError, KeyError, TypeError):
-        return None
-    return n if n > 0 else None
-
-
 def report_evolution(run_dir: str | Path) -> Path:
     """Write `report.md` and `convergence.png` into an evolution's run directory."""
-    run_dir = Path(run_dir)
-    summary_file = run_dir / "summary.json"
-    if not summary_file.is_file():
-        raise ModevolveError(f"{run_dir}: no summary.json (is the run finished? resume it first)")
-    s = json.loads(summary_file.read_text(encoding="utf-8"))
-    with (run_dir / "convergence.csv").open(encoding="utf-8") as fh:
-        rows = list(csv.DictReader(fh))
-    png = plot_convergence(
-        rows, run_dir / "convergence.png", f"{s['city']} {s['scenario']}", _passengers(run_dir)
-    )
-    best = json.loads((run_dir / "best" / "individual.json").read_text(encoding="utf-8"))
-    ops = " ".join(st["operator"] for st in best["steps"])
+    rd = RunDir(Path(run_dir))
+    if not rd.summary_file.is_file():
+        raise ModevolveError(f"{rd.root}: no summary.json (is the run finished? resume it first)")
+    s = rd.read_summary()
+    rows = rd.read_convergence()
+    title = f"{s['city']} {s['scenario']}"
+    png = plot_convergence(rows, rd.convergence_png, title, rd.passengers())
+    ops = " ".join(st.operator for st in rd.read_best().steps)
     lines = [
         f"# Evolution on {s['city']} {s['scenario']}",
         "",
@@ -86,10 +72,10 @@ def report_evolution(run_dir: str | Path) -> Path:
         "|---|---|---|---|---|",
     ]
     for r in rows:
-        mean = float(r["mean_fitness"]) if r["mean_fitness"] else float("nan")
+        mean = r["mean_fitness"] if r["mean_fitness"] is not None else float("nan")
         lines.append(
-            f"| {r['generation']} | {r['best_fitness']} | {mean:.1f} | {r['queries']} | "
-            f"{r['errors']} |"
+            f"| {_int(r['generation'])} | {_text(r['best_fitness'])} | {mean:.1f} | "
+            f"{_int(r['queries'])} | {_int(r['errors'])} |"
         )
     if s.get("errors_by_kind"):
         lines += [
@@ -97,6 +83,15 @@ def report_evolution(run_dir: str | Path) -> Path:
             "Errors by kind: " + ", ".join(f"{k} {v}" for k, v in s["errors_by_kind"].items()),
         ]
     lines += ["", f"![convergence]({png.name})", ""]
-    out = run_dir / "report.md"
-    out.write_text("\n".join(lines), encoding="utf-8")
-    return out
+    rd.report_md.write_text("\n".join(lines), encoding="utf-8")
+    return rd.report_md
+
+
+def _int(v: float | None) -> str:
+    """A count as the CSV holds it."""
+    return "" if v is None else str(int(v))
+
+
+def _text(v: float | None) -> str:
+    """A fitness (always a float) as the CSV holds it."""
+    return "" if v is None else str(v)

@@ -9,7 +9,6 @@ same seeded decisions (LLM answers come back from the cache, never paid twice).
 
 from __future__ import annotations
 
-import csv
 import hashlib
 import json
 import logging
@@ -19,7 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from modevolve.dispatch.code_objective import FALLBACK_MARKER, StepwiseObjective
+from modevolve.dispatch.code_objective import FALLBACK_MARKER
 from modevolve.dispatch.objectives import manual_objective
 from modevolve.dispatch.presets import get_preset
 from modevolve.dispatch.two_level import TwoLevelDispatcher
@@ -27,10 +26,10 @@ from modevolve.errors import ModevolveError
 from modevolve.evolve.evaluate import Task, evaluate
 from modevolve.evolve.executor import Executor, LocalExecutor
 from modevolve.evolve.harmony import plan_individual, ranked, rng_for, survivors
-from modevolve.evolve.individual import Individual, write_json_atomic
+from modevolve.evolve.individual import Individual
+from modevolve.evolve.rundir import RunConfig, RunDir, RunSummary
 from modevolve.evolve.settings import EvolveSettings
 from modevolve.llm import LLMEndpointDown
-from modevolve.prompts import DEFAULT_OBJECTIVE_CODE
 from modevolve.proposers import OFFLINE_LABEL, Proposer
 from modevolve.scenarios import Scenario, save_instance
 from modevolve.sim import SimSettings, decision_times, simulate
@@ -46,23 +45,11 @@ class EvolveResult:
     best: Individual
     population: tuple[Individual, ...]
     history: tuple[dict[str, Any], ...]
-    summary: dict[str, Any]
+    summary: RunSummary
 
 
 def _evaluate_task(scenario: Scenario, task: Task, proposer: Proposer, settings: EvolveSettings):
     return evaluate(scenario, task, proposer, settings)
-
-
-def _ind_path(run_dir: Path, ind_id: int) -> Path:
-    return run_dir / "individuals" / f"ind_{ind_id:05d}.json"
-
-
-def _load_individual(path: Path) -> Individual | None:
-    try:
-        return Individual.from_dict(json.loads(path.read_text(encoding="utf-8")))
-    except (OSError, ValueError, TypeError, KeyError):
-        log.warning("ignoring unreadable individual file %s (it will be re-evaluated)", path)
-        return None
 
 
 def scenario_fingerprint(scenario: Scenario) -> str:
@@ -83,7 +70,7 @@ def scenario_fingerprint(scenario: Scenario) -> str:
 _FREE_SETTINGS = ("workers",)
 
 
-def _differences(old: dict[str, Any], new: dict[str, Any]) -> list[str]:
+def _differences(old: dict[str, Any], new: RunConfig) -> list[str]:
     """What differs between a run directory's config and the run asked for, in words."""
     diffs = []
     old_city, new_city = old.get("scenario", {}).get("city"), new["scenario"]["city"]
@@ -107,35 +94,28 @@ def _differences(old: dict[str, Any], new: dict[str, Any]) -> list[str]:
     return diffs
 
 
-def _check_config(run_dir: Path, config: dict[str, Any], resume: bool) -> float:
-    """Check that `run_dir` may hold this run; returns the wall time already spent in it."""
-    cfg = run_dir / "config.json"
+def _check_config(rd: RunDir, config: RunConfig, resume: bool) -> float:
+    """Check that `rd` may hold this run; returns the wall time already spent in it."""
+    run_dir, cfg = rd.root, rd.config_file
     spent = 0.0
     if cfg.exists():
         if not resume:
             raise ModevolveError(f"{run_dir} already holds a run; pass --resume or another dir")
         try:
-            old = json.loads(cfg.read_text(encoding="utf-8"))
+            old = rd.read_config()
         except (OSError, ValueError) as e:
             raise ModevolveError(f"{cfg}: unreadable ({e}); cannot resume this run") from None
-        diffs = _differences(old, config)
+        diffs = _differences(dict(old), config)
         if diffs:
             raise ModevolveError(
                 f"{run_dir} holds a different run, cannot resume it: {'; '.join(diffs)}; "
                 "pass the same options as that run, or another --run-dir"
             )
-        spent = _spent(run_dir)
+        spent = rd.read_spent()
     elif resume:
         raise ModevolveError(f"{run_dir}: nothing to resume (no config.json)")
-    write_json_atomic(cfg, config)
+    rd.write_config(config)
     return spent
-
-
-def _spent(run_dir: Path) -> float:
-    try:
-        return float(json.loads((run_dir / "progress.json").read_text("utf-8"))["wall_s"])
-    except (OSError, ValueError, KeyError, TypeError):
-        return 0.0
 
 
 def evolve(
@@ -158,25 +138,25 @@ def evolve(
     `generation_done` (its convergence row).
     """
     settings = settings or EvolveSettings()
-    run_dir = Path(run_dir)
+    rd = RunDir(Path(run_dir))
     t_start = time.perf_counter()
-    config = {
+    config: RunConfig = {
         "settings": settings.model_dump(),
         "scenario": scenario.summary(),
         "scenario_hash": scenario_fingerprint(scenario),
         "proposer": getattr(proposer, "label", type(proposer).__name__),
         "meta": meta or {},
     }
-    spent = _check_config(run_dir, config, resume)
+    spent = _check_config(rd, config, resume)
     t_start -= spent  # a resumed run's wall time counts every session
-    if not (run_dir / "scenario" / "passengers.csv").exists():
-        save_instance(scenario, run_dir / "scenario")
+    if not rd.has_scenario():
+        save_instance(scenario, rd.scenario_dir)
     sim = SimSettings(settings.semantics, settings.interval)
     n_steps = len(decision_times(scenario, sim))
     n = settings.population
     own_executor = executor is None
     if executor is None:
-        kind = "thread" if "no LLM" not in config["proposer"] else "process"
+        kind = getattr(proposer, "concurrency", "thread")  # Proposer.concurrency
         executor = LocalExecutor(kind, settings.workers)
     emit = on_event or (lambda event: None)
     population: list[Individual] = []
@@ -206,8 +186,7 @@ def evolve(
             new: list[Individual | None] = [None] * n
             todo = []
             for slot, task in enumerate(tasks):
-                path = _ind_path(run_dir, task.individual)
-                done = _load_individual(path) if path.exists() else None
+                done = rd.read_individual(task.individual)
                 if done is not None:
                     new[slot] = done
                 else:
@@ -218,10 +197,8 @@ def evolve(
                     emit({"kind": "loaded", "generation": gen, "individual": ind})
             items = [(scenario, tasks[s], proposer, settings) for s in todo]
             for k, ind in executor.map_unordered(_evaluate_task, items):
-                write_json_atomic(_ind_path(run_dir, ind.id), ind.to_dict())
-                write_json_atomic(
-                    run_dir / "progress.json", {"wall_s": time.perf_counter() - t_start}
-                )
+                rd.write_individual(ind)
+                rd.write_progress(time.perf_counter() - t_start)
                 new[todo[k]] = ind
                 evaluated.append(ind)
                 emit({"kind": "individual", "generation": gen, "individual": ind})
@@ -229,13 +206,10 @@ def evolve(
             population = survivors(population, finished, n)
             row = _generation_row(gen, population, finished)
             history.append(row)
-            write_json_atomic(
-                run_dir / "generations" / f"gen_{gen:03d}.json",
-                {**row, "population": [_brief(p) for p in population]},
-            )
+            rd.write_generation(gen, {**row, "population": [_brief(p) for p in population]})
             emit({"kind": "generation_done", **row})
     except LLMEndpointDown:
-        _drop_unanswered(run_dir, evaluated)
+        _drop_unanswered(rd, evaluated)
         raise
     finally:
         if own_executor:
@@ -244,11 +218,11 @@ def evolve(
         ind
         for gen in range(settings.iterations + 1)
         for slot in range(n)
-        if (ind := _load_individual(_ind_path(run_dir, gen * n + slot))) is not None
+        if (ind := rd.read_individual(gen * n + slot)) is not None
     ]
     best = ranked(population)[0]
-    summary = _finish(run_dir, scenario, settings, best, all_inds, history, t_start, config)
-    return EvolveResult(run_dir, best, tuple(population), tuple(history), summary)
+    summary = _finish(rd, scenario, settings, best, all_inds, history, t_start, config)
+    return EvolveResult(rd.root, best, tuple(population), tuple(history), summary)
 
 
 def _unanswered(ind: Individual) -> bool:
@@ -260,13 +234,13 @@ def _unanswered(ind: Individual) -> bool:
     )
 
 
-def _drop_unanswered(run_dir: Path, evaluated: list[Individual]) -> None:
+def _drop_unanswered(rd: RunDir, evaluated: list[Individual]) -> None:
     """When the endpoint is lost, forget this session's last individuals that got no answer at
     all, so that a resume asks for them again instead of keeping default-objective stand-ins."""
     for ind in reversed(evaluated):
         if not _unanswered(ind):
             break
-        _ind_path(run_dir, ind.id).unlink(missing_ok=True)
+        rd.forget_individual(ind.id)
         log.info("forgetting individual %d (the endpoint never answered it)", ind.id)
 
 
@@ -300,40 +274,21 @@ def _generation_row(gen: int, population: list[Individual], new: list[Individual
 def write_best(run_dir: Path, best: Individual) -> Path:
     """The best individual's objectives: `best/objective.txt` (its first valid objective) and one
     file per step (`best/steps/step_000.txt`, ...) that `simulate --objective` replays exactly."""
-    out = run_dir / "best"
-    steps_dir = out / "steps"
-    steps_dir.mkdir(parents=True, exist_ok=True)
-    for old in steps_dir.glob("step_*.txt"):
-        old.unlink()
-    first = None
-    for s in best.steps:
-        if s.ok and s.objective_code:
-            text = s.objective_code
-            first = first or text
-        else:
-            text = f"{FALLBACK_MARKER}\n{DEFAULT_OBJECTIVE_CODE}"
-        (steps_dir / f"step_{s.step:03d}.txt").write_text(text + "\n", encoding="utf-8")
-    obj = out / "objective.txt"
-    obj.write_text((first or DEFAULT_OBJECTIVE_CODE) + "\n", encoding="utf-8")
-    write_json_atomic(out / "individual.json", best.to_dict())
-    return obj
+    return RunDir(run_dir).write_best(best)
 
 
 def _finish(
-    run_dir: Path,
+    rd: RunDir,
     scenario: Scenario,
     settings: EvolveSettings,
     best: Individual,
     inds: list[Individual],
     history: list[dict[str, Any]],
     t_start: float,
-    config: dict[str, Any],
-) -> dict[str, Any]:
-    best_file = write_best(run_dir, best)
-    with (run_dir / "convergence.csv").open("w", newline="", encoding="utf-8") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(history[0]))
-        w.writeheader()
-        w.writerows(history)
+    config: RunConfig,
+) -> RunSummary:
+    best_file = rd.write_best(best)
+    rd.write_convergence(history)
     refs = {}
     for name in ("default", "first-job-wait"):
         res = simulate(
@@ -350,7 +305,7 @@ def _finish(
         for s in i.steps:
             if s.queried and not s.ok:
                 kinds[s.error_kind or "unknown"] = kinds.get(s.error_kind or "unknown", 0) + 1
-    summary = {
+    summary: RunSummary = {
         "scenario": scenario.label,
         "city": scenario.city.name,
         "proposer": config["proposer"],
@@ -378,14 +333,13 @@ def _finish(
         "scenario_hash": config["scenario_hash"],
         "settings": settings.model_dump(),
     }
-    write_json_atomic(run_dir / "summary.json", summary)
-    write_json_atomic(run_dir / "progress.json", {"wall_s": summary["wall_s"]})
+    rd.write_summary(summary)
     return summary
 
 
 def replay_best(run_dir: str | Path, scenario: Scenario, settings: EvolveSettings) -> float:
     """Re-simulate the best individual from its step files; returns its total wait (seconds)."""
-    steps = StepwiseObjective(Path(run_dir) / "best" / "steps")
+    steps = RunDir(Path(run_dir)).best_objective()
     planner = TwoLevelDispatcher(steps, level1_mode=get_preset(settings.preset).level1_mode)
     res = simulate(scenario, planner, settings.semantics, settings.interval)
     return float(res.total_wait_s)

@@ -45,17 +45,21 @@ def mean_std(values: Sequence[float]) -> tuple[float, float, int]:
     return float(a.mean()), float(a.std(ddof=1)) if a.size > 1 else 0.0, int(a.size)
 
 
+def _too_few(a: np.ndarray, method: str) -> Interval | None:
+    """The interval of fewer than two differences (NaN bounds), else None."""
+    if a.size >= 2:
+        return None
+    return Interval(float(a.mean()) if a.size else math.nan, math.nan, math.nan, a.size, method)
+
+
 def t_interval(diffs: Sequence[float], level: float = 0.95) -> Interval:
     """Mean of paired differences with a Student-t interval (NaN bounds for fewer than 2)."""
     from scipy import stats
 
     a = np.asarray(diffs, dtype=float)
-    n = int(a.size)
-    if n == 0:
-        return Interval(math.nan, math.nan, math.nan, 0, "t")
-    m = float(a.mean())
-    if n < 2:
-        return Interval(m, math.nan, math.nan, n, "t")
+    if (few := _too_few(a, "t")) is not None:
+        return few
+    m, n = float(a.mean()), int(a.size)
     half = float(stats.t.ppf(0.5 + level / 2, n - 1)) * float(a.std(ddof=1)) / math.sqrt(n)
     return Interval(m, m - half, m + half, n, "t")
 
@@ -68,12 +72,9 @@ def bootstrap_interval(
 ) -> Interval:
     """Mean of paired differences with a percentile bootstrap interval (seeded: reproducible)."""
     a = np.asarray(diffs, dtype=float)
-    n = int(a.size)
-    if n == 0:
-        return Interval(math.nan, math.nan, math.nan, 0, "bootstrap")
-    m = float(a.mean())
-    if n < 2:
-        return Interval(m, math.nan, math.nan, n, "bootstrap")
+    if (few := _too_few(a, "bootstrap")) is not None:
+        return few
+    m, n = float(a.mean()), int(a.size)
     rng = np.random.default_rng(seed)
     means = a[rng.integers(0, n, size=(resamples, n))].mean(axis=1)
     lo, hi = np.percentile(means, [50 * (1 - level), 50 * (1 + level)])
@@ -81,6 +82,8 @@ def bootstrap_interval(
 
 
 Records = dict[str, np.ndarray]
+#: An event of a run's log: (time, kind, vehicle, passenger, zone).
+Event = tuple[int, str, int, int, int]
 
 
 def read_records(path: str | Path) -> Records:
@@ -98,7 +101,7 @@ def read_records(path: str | Path) -> Records:
     return out
 
 
-def read_events(path: str | Path) -> list[tuple[int, str, int, int, int]]:
+def read_events(path: str | Path) -> list[Event]:
     with Path(path).open(newline="", encoding="utf-8") as fh:
         return [
             (int(r["time"]), r["kind"], int(r["vehicle"]), int(r["passenger"]), int(r["zone"]))
@@ -161,9 +164,7 @@ def slots_to_finish(rec: Records, slot_s: int) -> int:
     return int(rec["pickup"][rec["served"]].max()) // slot_s + 1
 
 
-def task_intervals(
-    rec: Records, events: Sequence[tuple[int, str, int, int, int]]
-) -> list[tuple[int, int, int, int]]:
+def task_intervals(rec: Records, events: Sequence[Event]) -> list[tuple[int, int, int, int]]:
     """(vehicle, departure, pickup arrival, pickup, drop-off) of every served task.
 
     A task departs when it becomes its taxi's head: at its final assignment or at the previous
@@ -196,7 +197,7 @@ def task_intervals(
 
 def fleet_state(
     rec: Records,
-    events: Sequence[tuple[int, str, int, int, int]],
+    events: Sequence[Event],
     n_vehicles: int,
     step_s: int = 30,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -214,9 +215,7 @@ def fleet_state(
     return times, occupied, empty, n_vehicles - occupied - empty
 
 
-def fleet_seconds(
-    rec: Records, events: Sequence[tuple[int, str, int, int, int]]
-) -> tuple[int, int]:
+def fleet_seconds(rec: Records, events: Sequence[Event]) -> tuple[int, int]:
     """Total occupied and empty-driving seconds of the fleet (equal to the run's metrics)."""
     tasks = task_intervals(rec, events)
     return sum(d - p for _, _, _, p, d in tasks), sum(a - dep for _, dep, a, _, _ in tasks)

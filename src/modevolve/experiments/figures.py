@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import math
+import textwrap
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -31,55 +33,69 @@ def _grid(n: int, max_cols: int = 4) -> tuple[int, int]:
     return math.ceil(n / cols), cols
 
 
+@dataclass(frozen=True)
+class HeatmapRow:
+    """The heat maps of one city and scenario: a (label, zone x slot matrix) panel per method."""
+
+    title: str
+    zone_ids: tuple[int, ...]
+    slot_s: int
+    panels: tuple[tuple[str, np.ndarray], ...]
+
+
 def plot_heatmaps(
-    panels: Sequence[tuple[str, np.ndarray]],
-    zone_ids: Sequence[int],
-    slot_s: int,
+    rows: Sequence[HeatmapRow],
     path: Path,
     title: str,
     max_slots: int | None = None,
+    max_cols: int = 5,
 ) -> Path:
-    """One panel per method: mean wait (min) per origin zone (rows) and pickup slot (columns),
-    on one shared colour scale (the paper's spatiotemporal figures, as matrices)."""
+    """Mean wait (min) per origin zone (rows) and pickup slot (columns), one panel per method,
+    the methods of a city side by side (wrapped after `max_cols`), every city on one shared
+    colour scale (the paper's spatiotemporal figures, as matrices)."""
     plt = _plt()
-    n_slots = max(m.shape[1] for _, m in panels)
-    finite = np.concatenate([m[np.isfinite(m)] for _, m in panels])
-    # A shared scale, clipped at the 95th percentile so one bad method does not wash out the rest.
+    n_slots = max(m.shape[1] for r in rows for _, m in r.panels)
+    finite = np.concatenate([m[np.isfinite(m)] for r in rows for _, m in r.panels])
+    # One scale, clipped at the 95th percentile so one bad method does not wash out the rest.
     vmax = float(np.percentile(finite, 95)) if finite.size else 1.0
     vmax = vmax if vmax > 0 else 1.0
-    rows, cols = _grid(len(panels), 3)
+    cols = min(max_cols, max(len(r.panels) for r in rows))
+    layout = [(r, r.panels[k : k + cols]) for r in rows for k in range(0, len(r.panels), cols)]
     fig, axes = plt.subplots(
-        rows,
+        len(layout),
         cols,
-        figsize=(1.6 + cols * (1.0 + 0.3 * n_slots), 0.6 + rows * 3.4),
+        figsize=(1.2 + cols * (0.9 + 0.22 * n_slots), 0.9 + len(layout) * 3.6),
         dpi=110,
         squeeze=False,
         layout="constrained",
     )
     cmap = plt.get_cmap("YlOrRd").with_extremes(bad="#eeeeee")
     image = None
-    for k, ax in enumerate(axes.flat):
-        if k >= len(panels):
-            ax.axis("off")
-            continue
-        label, m = panels[k]
-        full = np.full((len(zone_ids), n_slots), np.nan)
-        full[:, : m.shape[1]] = m
-        image = ax.imshow(np.ma.masked_invalid(full), aspect="auto", cmap=cmap, vmin=0, vmax=vmax)
-        ax.set_title(label, fontsize=9)
-        ax.set_xticks(range(n_slots))
-        ticks = [str(s) for s in range(n_slots)]
-        if max_slots is not None and n_slots == max_slots:
-            ticks[-1] += "+"
-        ax.set_xticklabels(ticks, fontsize=7)
-        ax.set_yticks(range(len(zone_ids)))
-        ax.set_yticklabels([str(z) for z in zone_ids], fontsize=6)
-        ax.set_xlabel(f"pickup slot ({slot_s} s)", fontsize=8)
-        if k % cols == 0:
-            ax.set_ylabel("origin zone", fontsize=8)
+    for i, (row, panels) in enumerate(layout):
+        for j, ax in enumerate(axes[i]):
+            if j >= len(panels):
+                ax.axis("off")
+                continue
+            label, m = panels[j]
+            full = np.full((len(row.zone_ids), n_slots), np.nan)
+            full[:, : m.shape[1]] = m
+            image = ax.imshow(
+                np.ma.masked_invalid(full), aspect="auto", cmap=cmap, vmin=0, vmax=vmax
+            )
+            ax.set_title(f"{row.title}\n{textwrap.fill(label, 28)}", fontsize=8)
+            ax.set_xticks(range(n_slots))
+            ticks = [str(s) for s in range(n_slots)]
+            if max_slots is not None and n_slots == max_slots:
+                ticks[-1] += "+"
+            ax.set_xticklabels(ticks, fontsize=6)
+            ax.set_yticks(range(len(row.zone_ids)))
+            ax.set_yticklabels([str(z) for z in row.zone_ids], fontsize=6)
+            ax.set_xlabel(f"pickup slot ({row.slot_s} s)", fontsize=7)
+            if j == 0:
+                ax.set_ylabel("origin zone", fontsize=8)
     if image is not None:
-        fig.colorbar(image, ax=axes, shrink=0.8, label="mean wait (min)", extend="max")
-    fig.suptitle(title, fontsize=10)
+        fig.colorbar(image, ax=axes, shrink=0.6, label="mean wait (min)", extend="max")
+    fig.suptitle(textwrap.fill(title, 110), fontsize=10)
     return _save(fig, path)
 
 
@@ -90,15 +106,16 @@ _WAIT_TICKS = (0, 1, 2, 5, 10, 20, 30, 60, 120, 240, 480)
 def plot_wait_distributions(
     panels: Sequence[tuple[str, Sequence[tuple[str, np.ndarray]]]], path: Path, title: str
 ) -> Path:
-    """Box plots of the passengers' waits (min) per method, one panel per scenario."""
+    """Box plots of the passengers' waits (min) per method, one panel per scenario: median line,
+    mean diamond, on a symlog axis from 0 (waits are never negative)."""
     plt = _plt()
     from matplotlib.ticker import FixedLocator, NullLocator, ScalarFormatter
 
     n_methods = max((len(g) for _, g in panels), default=1)
     panel_w = min(6.5, max(3.0, 1.0 + 0.32 * n_methods))
-    rows, cols = _grid(len(panels), max(1, int(15 // panel_w)))
+    rows, cols = _grid(len(panels), max(1, int(19.5 // panel_w)))
     fig, axes = plt.subplots(
-        rows, cols, figsize=(cols * panel_w, rows * 4.2), dpi=110, squeeze=False
+        rows, cols, figsize=(cols * panel_w, rows * 3.6), dpi=110, squeeze=False
     )
     for k, ax in enumerate(axes.flat):
         if k >= len(panels):
@@ -106,7 +123,13 @@ def plot_wait_distributions(
             continue
         name, groups = panels[k]
         data = [w if w.size else np.array([np.nan]) for _, w in groups]
-        ax.boxplot(data, showfliers=True, flierprops={"markersize": 2})
+        ax.boxplot(
+            data,
+            showfliers=True,
+            flierprops={"markersize": 2},
+            showmeans=True,
+            meanprops={"marker": "D", "markersize": 3, "markerfacecolor": "#1f77b4"},
+        )
         ax.set_xticks(range(1, len(groups) + 1))
         ax.set_xticklabels([g for g, _ in groups], rotation=60, ha="right", fontsize=7)
         ax.set_title(name, fontsize=9)
@@ -159,30 +182,36 @@ def plot_fleet(
 
 
 def plot_curves(
-    panels: Sequence[tuple[str, Sequence[tuple[str, Sequence[float], Sequence[float]]]]],
+    panels: Sequence[
+        tuple[str, Sequence[tuple[str, Sequence[float], Sequence[float], *tuple[Any, ...]]]]
+    ],
     path: Path,
     title: str,
     xlabel: str = "generation",
     ylabel: str = "best mean wait (min)",
 ) -> Path:
-    """Line plots (e.g. convergence: best mean wait per generation), one panel per group."""
+    """Line plots (e.g. convergence: best mean wait per generation), one panel per group; a line
+    given as (label, x, y, low, high) is drawn with its band (e.g. the runs' min-max)."""
     plt = _plt()
+    from matplotlib.ticker import MaxNLocator
+
     rows, cols = _grid(len(panels), 3)
-    fig, axes = plt.subplots(rows, cols, figsize=(cols * 4.0, rows * 3.0), dpi=110, squeeze=False)
+    fig, axes = plt.subplots(rows, cols, figsize=(cols * 4.4, rows * 3.2), dpi=110, squeeze=False)
     for k, ax in enumerate(axes.flat):
         if k >= len(panels):
             ax.axis("off")
             continue
         name, lines = panels[k]
-        for label, x, y in lines:
-            ax.plot(list(x), list(y), marker=".", label=label)
-        if lines and all(float(v).is_integer() for _, x, _ in lines for v in x):
-            from matplotlib.ticker import MaxNLocator
-
+        for label, x, y, *band in lines:
+            (line,) = ax.plot(list(x), list(y), marker="." if len(x) <= 12 else None, label=label)
+            if len(band) == 2:
+                ax.fill_between(list(x), band[0], band[1], color=line.get_color(), alpha=0.15)
+        if lines and all(float(v).is_integer() for _, x, *_ in lines for v in x):
             ax.xaxis.set_major_locator(MaxNLocator(integer=True))  # generations, not 0.5
         ax.set_title(name, fontsize=9)
         ax.set_xlabel(xlabel, fontsize=8)
         ax.set_ylabel(ylabel, fontsize=8)
+        ax.tick_params(labelsize=7)
         ax.grid(alpha=0.3)
         if lines:
             ax.legend(fontsize=6)
@@ -197,10 +226,11 @@ def plot_grid(
     cols_values: Sequence[float],
     path: Path,
     title: str,
-    row_label: str = "HMCR",
-    col_label: str = "PAR",
+    labels: tuple[str, str] = ("HMCR", "PAR"),
 ) -> Path:
-    """Annotated heat maps of a 2-parameter grid (e.g. HMCR x PAR: best and mean cost)."""
+    """Annotated heat maps of a 2-parameter grid (e.g. HMCR x PAR: best and mean cost);
+    `labels` names the rows' and the columns' parameter."""
+    row_label, col_label = labels
     plt = _plt()
     fig, axes = plt.subplots(1, len(matrices), figsize=(4.2 * len(matrices), 3.6), dpi=110)
     axes = np.atleast_1d(axes)

@@ -1,13 +1,8 @@
 """Run a suite: what is missing is run, what is done is skipped (resumable run by run).
 
-Layout of a bench directory::
-
-    suites/<suite>[-quick].json    the suite's manifest (its runs, with their tags)
-    sessions/<suite>[-quick].json  one entry per `run_suite` call: its wall time and workers
-    runs/<run_id>.json             one result per run, written atomically (the "done" marker)
-    runs/<run_id>.records.csv      per-passenger records of the run
-    runs/<run_id>.events.csv       its event log (fleet state over time)
-    evolve/<run_id>/               an evolution's run directory (resumed there after a kill)
+The bench directory's layout is `modevolve.experiments.benchdir.BenchDir`; a run's result is
+written there atomically (its JSON last: the "done" marker) and an evolution's run directory is
+resumed in place after a kill.
 
 A run's result has `status` ``ok``, ``missing`` (the method is not available, or the run it
 depends on has no result: retried on every resume, cheap), or ``error`` (kept; rerun with
@@ -19,7 +14,6 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import logging
 import os
 import time
@@ -31,7 +25,8 @@ from typing import Any
 
 from modevolve.errors import ModevolveError
 from modevolve.evolve.executor import Executor, LocalExecutor
-from modevolve.evolve.individual import write_json_atomic
+from modevolve.evolve.rundir import SEARCH_KEYS, RunDir
+from modevolve.experiments.benchdir import STATUSES, BenchDir
 from modevolve.experiments.methods import (
     MethodInfo,
     MethodUnavailable,
@@ -46,7 +41,8 @@ log = logging.getLogger(__name__)
 
 #: Metrics that measure the machine, not the run (kept apart so results compare exactly).
 TIMING_KEYS = ("wall_s", "planner_s", "level1_s", "level2_s")
-STATUSES = ("ok", "missing", "error")
+#: The search budget's fields that are evolution settings of the same name.
+_BUDGET_SETTINGS = ("population", "iterations", "hmcr", "par", "temperature", "composition", "loop")
 
 
 class DependencyMissing(ModevolveError):
@@ -89,21 +85,9 @@ class SuiteOutcome:
         return out
 
 
-def result_path(out_dir: Path, run_id: str) -> Path:
-    return out_dir / "runs" / f"{run_id}.json"
-
-
 def load_result(out_dir: Path, run_id: str) -> dict[str, Any] | None:
     """A run's result, or None when absent or unreadable (then it is run again)."""
-    path = result_path(out_dir, run_id)
-    if not path.is_file():
-        return None
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        log.warning("ignoring unreadable result %s (the run is repeated)", path)
-        return None
-    return data if isinstance(data, dict) and data.get("status") in STATUSES else None
+    return BenchDir(Path(out_dir)).read_result(run_id)
 
 
 def _needs_run(result: dict[str, Any] | None, retry_failed: bool) -> bool:
@@ -179,7 +163,6 @@ def _execute(spec: RunSpec, info: MethodInfo, out_dir: Path, opts: RunOptions) -
 def _run_evolve(
     spec: RunSpec, scenario: Scenario, out_dir: Path, opts: RunOptions
 ) -> tuple[SimResult, dict[str, Any]]:
-    from modevolve.dispatch.code_objective import StepwiseObjective
     from modevolve.dispatch.presets import get_preset
     from modevolve.dispatch.two_level import TwoLevelDispatcher
     from modevolve.evolve import EvolveSettings, evolve
@@ -189,70 +172,43 @@ def _run_evolve(
     if b is None:
         raise ModevolveError(f"run {spec.run_id}: method ours needs a search budget")
     settings = EvolveSettings(
-        population=b.population,
-        iterations=b.iterations,
-        hmcr=b.hmcr,
-        par=b.par,
-        temperature=b.temperature,
-        composition=b.composition,
-        loop=b.loop,  # type: ignore[arg-type]
+        **{k: getattr(b, k) for k in _BUDGET_SETTINGS},
         seed=spec.run,
         semantics=spec.semantics,  # type: ignore[arg-type]
         preset=METHOD_PRESETS.get(spec.method, "paper"),  # type: ignore[arg-type]
     )
-    run_dir = out_dir / "evolve" / spec.run_id
+    rd = BenchDir(Path(out_dir)).evolve_dir(spec.run_id)
     proposer = make_proposer(
         spec.proposer or "offline",
         seed=spec.run,
         llm_config=opts.llm_config,
         llm_overrides={"temperature": b.temperature},
-        cache_dir=run_dir / "llm_cache",
+        cache_dir=rd.llm_cache_dir,
     )
-    is_llm = "no LLM" not in getattr(proposer, "label", "")
+    is_llm = getattr(proposer, "concurrency", "thread") == "thread"  # Proposer.concurrency
     if opts.inner_workers > 1:
         inner = LocalExecutor("thread" if is_llm else "process", opts.inner_workers)
     else:
         inner = LocalExecutor("serial", 1)
-    resume = (run_dir / "config.json").is_file()
     try:
         evo = evolve(
             scenario,
             proposer,
             settings,
-            run_dir,
-            resume=resume,
+            rd.root,
+            resume=rd.has_config(),
             executor=inner,
             meta={"bench_run_id": spec.run_id},
         )
     finally:
         inner.close()
     s = evo.summary
-    steps = StepwiseObjective(Path(s["best_steps_dir"]))
     mode = get_preset(settings.preset).level1_mode
-    res = simulate(
-        scenario, TwoLevelDispatcher(steps, name=spec.method, level1_mode=mode), spec.semantics
-    )
-    conv = _read_convergence(run_dir / "convergence.csv")
+    planner = TwoLevelDispatcher(rd.best_objective(), name=spec.method, level1_mode=mode)
+    res = simulate(scenario, planner, spec.semantics)
+    conv = rd.read_convergence()
     last = conv[-1] if conv else {}
-    search = {
-        k: s.get(k)
-        for k in (
-            "proposer",
-            "best_individual",
-            "best_fitness",
-            "best_mean_wait_min",
-            "default_mean_wait_min",
-            "first_job_wait_mean_wait_min",
-            "evaluations",
-            "llm_calls",
-            "queries",
-            "cached_queries",
-            "tokens",
-            "error_rate",
-            "errors_by_kind",
-            "failed_runs",
-        )
-    }
+    search: dict[str, Any] = {k: s.get(k) for k in SEARCH_KEYS}
     queries = float(last.get("queries") or 0)
     search["last_error_rate"] = float(last.get("errors") or 0) / queries if queries else 0.0
     search["replay_matches"] = float(res.total_wait_s) == s["best_fitness"]
@@ -266,7 +222,7 @@ def _run_evolve(
     extra = {
         "search": search,
         "convergence": conv,
-        "evolve_dir": str(run_dir.relative_to(out_dir)),
+        "evolve_dir": str(rd.root.relative_to(out_dir)),
         "timing": {"search_wall_s": float(s.get("wall_s", 0.0))},
     }
     return res, extra
@@ -275,15 +231,13 @@ def _run_evolve(
 def _run_transfer(
     spec: RunSpec, scenario: Scenario, out_dir: Path
 ) -> tuple[SimResult, dict[str, Any]]:
-    from modevolve.dispatch.code_objective import StepwiseObjective
     from modevolve.dispatch.two_level import TwoLevelDispatcher
 
     assert spec.source is not None
     src = load_result(out_dir, spec.source.run_id)
     if src is None or src["status"] != "ok" or "evolve_dir" not in src:
         raise DependencyMissing(f"transfer: source run {spec.source.run_id} has no result yet")
-    steps_dir = out_dir / src["evolve_dir"] / "best" / "steps"
-    steps = StepwiseObjective(steps_dir)
+    steps = RunDir(out_dir / src["evolve_dir"]).best_objective()
     res = simulate(scenario, TwoLevelDispatcher(steps, name="transfer"), spec.semantics)
     n_files = len(steps.by_step)
     return res, {
@@ -295,17 +249,6 @@ def _run_transfer(
             "steps_reusing_last_file": max(0, int(res.metrics["n_decisions"]) - n_files),
         }
     }
-
-
-def _read_convergence(path: Path) -> list[dict[str, Any]]:
-    if not path.is_file():
-        return []
-    with path.open(newline="", encoding="utf-8") as fh:
-        rows = list(csv.DictReader(fh))
-    out = []
-    for r in rows:
-        out.append({k: (float(v) if v not in ("", None) else None) for k, v in r.items()})
-    return out
 
 
 def _records_csv(res: SimResult) -> str:
@@ -331,36 +274,16 @@ def _events_csv(res: SimResult) -> str:
 # The suite
 
 
-def _write_text_atomic(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
-
-
 def store_result(out_dir: Path, result: dict[str, Any]) -> Path:
     """Write a run's CSVs, then its JSON (last: its presence means the run is done)."""
-    run_id = result["run_id"]
-    runs = out_dir / "runs"
-    files = {}
-    for key, suffix in (("records_csv", "records"), ("events_csv", "events")):
-        text = result.pop(key, None)
-        if text is not None:
-            path = runs / f"{run_id}.{suffix}.csv"
-            _write_text_atomic(path, text)
-            files[suffix] = str(path.relative_to(out_dir))
-    result["files"] = files
-    path = result_path(out_dir, run_id)
-    write_json_atomic(path, result)
-    return path
+    return BenchDir(Path(out_dir)).write_result(result)
 
 
 def write_manifest(
     out_dir: Path, suite: Suite, specs: Sequence[RunSpec], quick: bool, proposer: str
 ) -> Path:
-    path = out_dir / "suites" / f"{suite.manifest_name(quick)}.json"
-    write_json_atomic(
-        path,
+    return BenchDir(Path(out_dir)).write_manifest(
+        suite.manifest_name(quick),
         {
             "suite": suite.name,
             "version": suite.version,
@@ -373,7 +296,6 @@ def write_manifest(
             "runs": [s.to_dict() for s in specs],
         },
     )
-    return path
 
 
 def _waves(todo: list[RunSpec]) -> Iterator[list[RunSpec]]:
@@ -461,10 +383,6 @@ def run_suite(
     return outcome
 
 
-def sessions_path(out_dir: Path, manifest_name: str) -> Path:
-    return out_dir / "sessions" / f"{manifest_name}.json"
-
-
 def record_session(
     out_dir: Path, manifest_name: str, outcome: SuiteOutcome, executor: Executor, stopped: bool
 ) -> None:
@@ -472,9 +390,8 @@ def record_session(
     sessions reports the sum); a session that executed nothing is not recorded."""
     if not outcome.executed and not stopped:
         return
-    path = sessions_path(out_dir, manifest_name)
-    sessions = load_sessions(out_dir, manifest_name)
-    sessions.append(
+    BenchDir(Path(out_dir)).append_session(
+        manifest_name,
         {
             "finished_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
             "wall_s": round(outcome.wall_s, 1),
@@ -483,18 +400,13 @@ def record_session(
             "workers": int(getattr(executor, "workers", 1)),
             "cpu_count": os.cpu_count(),
             "interrupted": stopped,
-        }
+        },
     )
-    write_json_atomic(path, sessions)
 
 
 def load_sessions(out_dir: Path, manifest_name: str) -> list[dict[str, Any]]:
-    path = sessions_path(out_dir, manifest_name)
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return []
-    return data if isinstance(data, list) else []
+    """The suite's session log (one entry per `run_suite` call that did something)."""
+    return BenchDir(Path(out_dir)).read_sessions(manifest_name)
 
 
 class _Progress:

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 from modevolve.errors import ModevolveError
-from modevolve.experiments.methods import method_info
+from modevolve.experiments.methods import METHOD_CATALOG, method_info
 from modevolve.prompts import COMPOSITIONS, DEFAULT_COMPOSITION
 from modevolve.scenarios import SUITE
 
@@ -257,9 +257,10 @@ PAPER_TABLE_METHODS = (
 #: `ours-best` is the `best` preset (`modevolve.dispatch.presets`), beside the paper's `ours`.
 EXTRA_TABLE_METHODS = ("ours-best", "greedy", "insertion", "first-job-wait", "clairvoyant")
 TABLE_METHODS = PAPER_TABLE_METHODS + EXTRA_TABLE_METHODS
-LLM_METHODS = ("funsearch", "eoh", "ours", "ours-best")
-#: The evolve preset of each evolving method.
-METHOD_PRESETS = {"ours": "paper", "ours-best": "best", "transfer": "paper"}
+#: The evolve preset of each evolving method (`modevolve.registry`).
+METHOD_PRESETS = {
+    name: str(m.options["preset"]) for name, m in METHOD_CATALOG.items() if m.kind != "planner"
+}
 PAPER_RUNS = 3
 QUICK_TABLE_SCENARIOS = ("S1", "S5", "S9")
 #: The ablation scenarios of Table 3 / the error-rate table. P100_C80_T900 and P130_C80_T1200
@@ -286,7 +287,7 @@ def _table(city: str) -> Callable[[bool, str], list[RunSpec]]:
         scenarios = QUICK_TABLE_SCENARIOS if quick else tuple(SUITE)
         out = []
         for method in TABLE_METHODS:
-            runs = (1 if quick else PAPER_RUNS) if method in LLM_METHODS else 1
+            runs = (1 if quick else PAPER_RUNS) if method_info(method).searches else 1
             for sc in scenarios:
                 for r in range(runs):
                     s = _search_for(method, quick)

@@ -1,4 +1,5 @@
-"""Access to OpenAI-compatible chat-completion endpoints: settings, a retrying client, a cache."""
+"""Access to OpenAI-compatible chat-completion endpoints: settings (`settings`), a retrying client
+(`client`), its errors (`errors`) and a cache (`cache`)."""
 
 from __future__ import annotations
 
@@ -11,23 +12,19 @@ from modevolve.llm.cache import (
     canonical_json,
     request_key,
 )
-from modevolve.llm.client import (
+from modevolve.llm.client import LLMClient, LLMReply, LLMUsage, check_endpoint, split_reasoning
+from modevolve.llm.errors import (
     LLMAuthError,
     LLMBadRequest,
     LLMBudgetExceeded,
-    LLMClient,
     LLMConnectionError,
     LLMEndpointDown,
     LLMHTTPError,
     LLMModelNotFound,
     LLMRateLimited,
-    LLMReply,
     LLMResponseError,
     LLMServerError,
     LLMTimeoutError,
-    LLMUsage,
-    check_endpoint,
-    split_reasoning,
 )
 from modevolve.llm.settings import (
     LLMConfigError,

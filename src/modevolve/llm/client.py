@@ -9,22 +9,31 @@ message says what went wrong and how to fix it, and whose `kind` is a short tag 
 
 from __future__ import annotations
 
-import email.utils
 import json
 import logging
 import random
 import re
-import socket
-import ssl
 import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from datetime import UTC, datetime
 from typing import TYPE_CHECKING, Any, TypeVar
-from urllib.parse import urlsplit
 
 from modevolve.llm.cache import CacheEntry, LLMCache, LLMCacheError, LLMCacheMiss, request_key
+from modevolve.llm.errors import (
+    LLMBudgetExceeded,
+    LLMConnectionError,
+    LLMEndpointDown,
+    LLMModelNotFound,
+    LLMResponseError,
+    _classify,
+    _detail,
+    _Failure,
+    _sdk,
+    _snippet,
+    _with_suffix,
+)
 from modevolve.llm.settings import ENV_PREFIX, LLMConfigError, LLMError, LLMSettings, redact_url
 
 if TYPE_CHECKING:
@@ -33,87 +42,11 @@ if TYPE_CHECKING:
 logger = logging.getLogger(__name__)
 
 T = TypeVar("T")
-_RETRY_STATUS = frozenset({408, 409, 425, 429, 500, 502, 503, 504})
 _ROLES = frozenset({"system", "user", "assistant", "tool", "developer"})
 _THINK = re.compile(r"<(think|thinking)>(.*?)</\1>", re.DOTALL | re.IGNORECASE)
 _OPEN = re.compile(r"<(think|thinking)>", re.IGNORECASE)
 _CLOSE = re.compile(r"</(think|thinking)>", re.IGNORECASE)
 _NO_KEY = "EMPTY"  # sent when no key is set: local servers ignore it, the SDK requires one
-
-
-class LLMConnectionError(LLMError, ConnectionError):
-    """The endpoint could not be reached (refused, DNS, reset, TLS) after the allowed retries."""
-
-    kind = "connection"
-
-
-class LLMTimeoutError(LLMConnectionError, TimeoutError):
-    """The endpoint did not answer within `timeout_s` after the allowed retries."""
-
-    kind = "timeout"
-
-
-class LLMEndpointDown(LLMConnectionError):
-    """`max_consecutive_failures` calls in a row could not reach the endpoint: the run stops
-    (resumably) instead of recording every further answer as a failure."""
-
-    kind = "endpoint_down"
-
-
-class LLMHTTPError(LLMError):
-    """The endpoint answered with an HTTP error status."""
-
-    kind = "http"
-
-    def __init__(self, message: str, *, status: int) -> None:
-        super().__init__(message)
-        self.status = status
-
-
-class LLMAuthError(LLMHTTPError):
-    """401/403: the API key is missing, wrong, or not allowed this model."""
-
-    kind = "auth"
-
-
-class LLMModelNotFound(LLMHTTPError):
-    """404: the model (or the API path under base_url) does not exist on the server."""
-
-    kind = "model_not_found"
-
-
-class LLMBadRequest(LLMHTTPError, ValueError):
-    """400/422 or another non-retryable 4xx: the server refused the request as sent."""
-
-    kind = "bad_request"
-
-
-class LLMRateLimited(LLMHTTPError):
-    """429 after the allowed retries."""
-
-    kind = "rate_limited"
-
-
-class LLMServerError(LLMHTTPError):
-    """5xx (or 408/409) after the allowed retries."""
-
-    kind = "server_error"
-
-
-class LLMResponseError(LLMError):
-    """The reply is unusable: not JSON, no choices, or an empty answer."""
-
-    kind = "bad_response"
-
-    def __init__(self, message: str, *, finish_reason: str | None = None) -> None:
-        super().__init__(message)
-        self.finish_reason = finish_reason
-
-
-class LLMBudgetExceeded(LLMError):
-    """The run's budget of paid calls or tokens is used up; nothing was sent."""
-
-    kind = "budget"
 
 
 @dataclass(frozen=True)
@@ -176,21 +109,8 @@ def split_reasoning(content: str) -> tuple[str, str]:
     return rest.strip(), "\n\n".join(t for t in thoughts if t)
 
 
-@dataclass(frozen=True)
-class _Parsed:
-    raw_text: str
-    reasoning_content: str | None
-    model: str
-    finish_reason: str | None
-    prompt_tokens: int
-    completion_tokens: int
-
-
-@dataclass(frozen=True)
-class _Failure:
-    error: LLMError
-    retryable: bool
-    retry_after: float | None = None
+#: A parsed reply is a cache entry not yet keyed (`key`, `request` and `latency_s` unset).
+_Parsed = CacheEntry
 
 
 class LLMClient:
@@ -371,15 +291,10 @@ class LLMClient:
     def _store(self, key: str, request: dict[str, Any], parsed: _Parsed, latency: float) -> None:
         if self.cache is None:
             return
-        entry = CacheEntry(
+        entry = replace(
+            parsed,
             key=key,
             request=request,
-            raw_text=parsed.raw_text,
-            reasoning_content=parsed.reasoning_content,
-            model=parsed.model,
-            finish_reason=parsed.finish_reason,
-            prompt_tokens=parsed.prompt_tokens,
-            completion_tokens=parsed.completion_tokens,
             latency_s=latency,
             created_at=datetime.now(UTC).isoformat(),
         )
@@ -496,9 +411,7 @@ class LLMClient:
             self._sleep(delay)
 
 
-def _reply(
-    src: _Parsed | CacheEntry, key: str, *, latency_s: float, cached: bool, attempts: int
-) -> LLMReply:
+def _reply(src: CacheEntry, key: str, *, latency_s: float, cached: bool, attempts: int) -> LLMReply:
     text, think = split_reasoning(src.raw_text)
     return LLMReply(
         text=text,
@@ -513,16 +426,6 @@ def _reply(
         request_key=key,
         finish_reason=src.finish_reason,
     )
-
-
-def _with_suffix(err: LLMError, suffix: str) -> LLMError:
-    """A copy of `err` (same class and fields) with `suffix` appended to its message."""
-    msg = str(err) + suffix
-    if isinstance(err, LLMHTTPError):
-        return type(err)(msg, status=err.status)
-    if isinstance(err, LLMResponseError):
-        return type(err)(msg, finish_reason=err.finish_reason)
-    return type(err)(msg)
 
 
 def _backoff(s: LLMSettings, key: str, attempt: int, retry_after: float | None) -> float:
@@ -544,11 +447,6 @@ def _check_messages(messages: Sequence[Mapping[str, Any]]) -> None:
             raise ValueError(f"messages[{i}]['role'] must be one of {sorted(_ROLES)}")
         if not isinstance(m.get("content"), str):
             raise ValueError(f"messages[{i}]['content'] must be a str")
-
-
-def _snippet(text: str, n: int = 120) -> str:
-    flat = " ".join(text.split())
-    return flat if len(flat) <= n else flat[:n] + "…"
 
 
 def _parse_json_body(text: str) -> dict[str, Any]:
@@ -586,13 +484,16 @@ def _parse_completion(text: str, requested_model: str) -> _Parsed:
     usage = data.get("usage") if isinstance(data.get("usage"), dict) else {}
     model = data.get("model")
     finish = choice.get("finish_reason")
-    return _Parsed(
+    return CacheEntry(
+        key="",
+        request={},
         raw_text=content or "",
         reasoning_content=reasoning.strip() if isinstance(reasoning, str) else None,
         model=model if isinstance(model, str) and model else requested_model,
         finish_reason=finish if isinstance(finish, str) else None,
         prompt_tokens=_count(usage.get("prompt_tokens")),
         completion_tokens=_count(usage.get("completion_tokens")),
+        latency_s=0.0,
     )
 
 
@@ -615,134 +516,6 @@ def _empty_message(parsed: _Parsed, max_tokens: int | None) -> str:
             f" probably while reasoning; raise max_tokens"
         )
     return f"empty answer (finish_reason={parsed.finish_reason})"
-
-
-def _detail(body: object) -> str:
-    """The server's own error message out of an error body."""
-    if isinstance(body, dict):
-        inner = body.get("error", body)
-        if isinstance(inner, dict):
-            for k in ("message", "detail", "msg"):
-                if isinstance(inner.get(k), str):
-                    return _snippet(inner[k], 200)
-        elif isinstance(inner, str):
-            return _snippet(inner, 200)
-        return _snippet(json.dumps(body), 200)
-    if isinstance(body, str) and body.strip():
-        return _snippet(body, 200)
-    return "no details"
-
-
-def _retry_after(headers: Mapping[str, str]) -> float | None:
-    """Seconds from `retry-after-ms` or `retry-after` (seconds or an HTTP date)."""
-    ms = headers.get("retry-after-ms")
-    if ms:
-        try:
-            return float(ms) / 1000.0
-        except ValueError:
-            pass
-    value = headers.get("retry-after")
-    if not value:
-        return None
-    try:
-        return float(value)
-    except ValueError:
-        pass
-    try:
-        when = email.utils.parsedate_to_datetime(value)
-    except (TypeError, ValueError):
-        return None
-    if when.tzinfo is None:
-        when = when.replace(tzinfo=UTC)
-    return max(0.0, (when - datetime.now(UTC)).total_seconds())
-
-
-def describe_connection_error(exc: BaseException, url: str) -> str:
-    """A plain sentence for why `url` could not be reached, from the exception chain."""
-    parts = urlsplit(url)
-    host = parts.hostname or url
-    port = parts.port or (443 if parts.scheme == "https" else 80)
-    seen: list[BaseException] = []
-    cur: BaseException | None = exc
-    while cur is not None and cur not in seen:
-        seen.append(cur)
-        cur = cur.__cause__ or cur.__context__
-    for e in seen:
-        if isinstance(e, socket.gaierror):
-            return f"cannot resolve host {host!r} (DNS lookup failed); check base_url"
-        if isinstance(e, ConnectionRefusedError):
-            return (
-                f"connection refused by {host}:{port}; is the server running and listening "
-                f"on that port?"
-            )
-        if isinstance(e, ssl.SSLError):
-            return f"TLS handshake with {host}:{port} failed ({e}); http vs https?"
-    names = {type(e).__name__ for e in seen}
-    if names & {"RemoteProtocolError", "ConnectionResetError", "ReadError", "BrokenPipeError"}:
-        return f"{host}:{port} closed the connection without a complete answer"
-    inner = seen[-1]
-    return f"cannot connect to {redact_url(url)}: {inner}"
-
-
-def _sdk() -> Any:
-    """The `openai` package, imported on first use (it costs a third of a second)."""
-    import openai
-
-    return openai
-
-
-def _classify(e: openai.APIError, s: LLMSettings, model: str | None) -> _Failure:
-    """Map an `openai` exception to an `LLMError` and whether to retry it."""
-    openai = _sdk()
-    url = redact_url(s.effective_base_url)
-    if isinstance(e, openai.APITimeoutError):
-        err: LLMError = LLMTimeoutError(
-            f"no answer from {url} within timeout_s={s.timeout_s:g} s; the server may be busy "
-            f"or still loading the model (raise timeout_s: --timeout / {ENV_PREFIX}TIMEOUT_S)"
-        )
-        err.__cause__ = e
-        return _Failure(err, retryable=True)
-    if isinstance(e, openai.APIConnectionError):
-        err = LLMConnectionError(describe_connection_error(e, s.effective_base_url))
-        err.__cause__ = e
-        return _Failure(err, retryable=True)
-    if not isinstance(e, openai.APIStatusError):
-        err = LLMResponseError(f"unusable reply from {url}: {e}")
-        err.__cause__ = e
-        return _Failure(err, retryable=True)
-    status = e.status_code
-    detail = _detail(e.body if e.body is not None else e.message)
-    retry_after = None
-    if status in (401, 403):
-        what = "authentication failed" if status == 401 else "permission denied"
-        keyed = "the key was rejected" if s.api_key else "no API key was set"
-        err = LLMAuthError(
-            f"{what} (HTTP {status}) at {url}: {keyed}; set {ENV_PREFIX}API_KEY or --api-key. "
-            f"Server said: {detail}",
-            status=status,
-        )
-    elif status == 404:
-        err = LLMModelNotFound(
-            f"not found (HTTP {status}) at {url}: model {model!r} is unknown to the server or "
-            f"base_url is not the API root (often ending in /v1); `modevolve llm ping` lists "
-            f"the served models. Server said: {detail}",
-            status=status,
-        )
-    elif status == 429:
-        err = LLMRateLimited(f"rate limited (HTTP 429) by {url}: {detail}", status=status)
-        retry_after = _retry_after(e.response.headers)
-    elif status >= 500 or status in _RETRY_STATUS:
-        err = LLMServerError(f"server error (HTTP {status}) at {url}: {detail}", status=status)
-        retry_after = _retry_after(e.response.headers) if status == 503 else None
-    else:
-        err = LLMBadRequest(
-            f"bad request (HTTP {status}) at {url}: {detail}",
-            status=status,
-        )
-    err.__cause__ = e
-    return _Failure(
-        err, retryable=status in _RETRY_STATUS or status >= 500, retry_after=retry_after
-    )
 
 
 PREFLIGHT_MESSAGES = [{"role": "user", "content": "Reply with the single word: pong"}]

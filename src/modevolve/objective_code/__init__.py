@@ -9,14 +9,8 @@ interpreter over an `Algebra` (numbers, or the solver expression IR). Nothing is
 """
 
 from modevolve.objective_code.algebra import Algebra, NumericAlgebra, SolverAlgebra
-from modevolve.objective_code.check import (
-    DEFAULT_LIMITS,
-    OBJECTIVE_ENTRY,
-    EntryPoint,
-    Limits,
-    allowed_names,
-    check_code,
-)
+from modevolve.objective_code.allowlist import DEFAULT_LIMITS, Limits, allowed_names
+from modevolve.objective_code.check import OBJECTIVE_ENTRY, EntryPoint, check_code
 from modevolve.objective_code.context import (
     DEFAULT_M,
     ObjectiveContext,

@@ -1,11 +1,12 @@
 """What objective code may write, declared once (appendix "Gurobi format restriction").
 
-The checker (`check.py`) accepts exactly the names, attributes, calls and constructs declared
-here; the interpreter's tables (`interpret.py`) are built from or verified against them; and the
-prompt's "what you may write" section (`prompts/blocks.py`) is generated from the same entries,
-each with the words the LLM reads. Every entry carries an example: tests check that every
-example of an allowed entry passes the whole pipeline and every example of a forbidden one is
-refused, so the checker, the interpreter and the prompt cannot drift apart.
+The checker (`check.py`, `check_body.py`) accepts exactly the names, attributes, calls and
+constructs declared here; the interpreter's tables (`interpret_tables.py`) and the vectoriser are
+built from or verified against them; and the prompt's "what you may write" section
+(`prompts/blocks.py`) is generated from the same entries, each with the words the LLM reads.
+Every entry carries an example: tests check that every example of an allowed entry passes the
+whole pipeline and every example of a forbidden one is refused, so the checker, the interpreter
+and the prompt cannot drift apart.
 
 Examples are statements of the function body that leave the objective in `obj`; the tests wrap
 them in `def dynamic_obj_func(self):` ... `self.model.setObjective(obj, gb.GRB.MINIMIZE)`.
@@ -14,11 +15,19 @@ them in `def dynamic_obj_func(self):` ... `self.model.setObjective(obj, gb.GRB.M
 from __future__ import annotations
 
 import ast
+import math
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from typing import Any, TypeVar
 
 from modevolve.objective_code.context import DEFAULT_M
 
 _VP = "for v in self.taxi for p in self.passenger"
+_T = TypeVar("_T")
+_MISSING = object()
+
+#: The function an answer defines (the paper's blueprint).
+FUNCTION_NAME = "dynamic_obj_func"
 
 
 @dataclass(frozen=True, slots=True)
@@ -31,6 +40,13 @@ class Allowed:
     meaning: str
     example: str
     shown: bool = True
+
+
+@dataclass(frozen=True, slots=True)
+class Constant(Allowed):
+    """An allowed constant and its `value` in the interpreter and the vectoriser."""
+
+    value: float = 0.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -51,6 +67,11 @@ class Forbidden:
         return self.kind in ("forbidden", "unknown_name")
 
 
+def names(entries: tuple[Allowed, ...]) -> tuple[str, ...]:
+    """The names of `entries`, in order, without repeats."""
+    return tuple(dict.fromkeys(a.name for a in entries))
+
+
 # ------------------------------------------------------------------------------------------------
 # free names
 
@@ -63,6 +84,18 @@ MODULE_NAMES: dict[str, str] = {
     "GRB": "GRB",
     "math": "math",
 }
+#: The kinds of free names that denote a namespace (written `name.attribute`).
+NAMESPACE_KINDS: tuple[str, ...] = ("self", "gurobi", "GRB", "math")
+
+
+def resolve_kind(kind: str, namespaces: Mapping[str, _T], member: Callable[[str, str], _T]) -> _T:
+    """What a free name of `kind` denotes: `namespaces[kind]` for a namespace kind there, else
+    `member(space, name)` for a member kind such as "builtin.sum" or "math.sqrt"."""
+    if kind in namespaces:
+        return namespaces[kind]
+    space, _, name = kind.partition(".")
+    return member(space, name)
+
 
 MODULES: tuple[Allowed, ...] = (
     Allowed(
@@ -116,7 +149,7 @@ SELF_MEMBERS: tuple[Allowed, ...] = (
         "obj = 0",
     ),
 )
-SELF_ATTRS: tuple[str, ...] = tuple(a.name.removeprefix("self.") for a in SELF_MEMBERS)
+SELF_ATTRS: tuple[str, ...] = tuple(n.removeprefix("self.") for n in names(SELF_MEMBERS))
 
 _TAXI = "obj = gb.quicksum(self.y[v, p] * self.taxi[v].{} " + _VP + ")"
 _PASS = "obj = gb.quicksum(self.y[v, p] * self.passenger[p].{} " + _VP + ")"
@@ -154,8 +187,8 @@ PASSENGER_MEMBERS: tuple[Allowed, ...] = (
         _PASS.format("index"),
     ),
 )
-TAXI_FIELDS: tuple[str, ...] = tuple(a.name for a in TAXI_MEMBERS)
-PASSENGER_FIELDS: tuple[str, ...] = tuple(a.name for a in PASSENGER_MEMBERS)
+TAXI_FIELDS: tuple[str, ...] = names(TAXI_MEMBERS)
+PASSENGER_FIELDS: tuple[str, ...] = names(PASSENGER_MEMBERS)
 
 MODEL_MEMBERS: tuple[Allowed, ...] = (
     Allowed(
@@ -165,7 +198,7 @@ MODEL_MEMBERS: tuple[Allowed, ...] = (
     ),
     Allowed("update", "a no-op", "obj = 0\nself.model.update()", shown=False),
 )
-MODEL_METHODS: tuple[str, ...] = tuple(a.name for a in MODEL_MEMBERS)
+MODEL_METHODS: tuple[str, ...] = names(MODEL_MEMBERS)
 
 # ------------------------------------------------------------------------------------------------
 # gurobipy, math and the builtins
@@ -208,28 +241,50 @@ GUROBI_MEMBERS: tuple[Allowed, ...] = (
     ),
     Allowed("GRB", "gb.GRB (or GRB) with its constants", "obj = 0 if gb.GRB.MINIMIZE else 1"),
 )
-GUROBI_ATTRS: tuple[str, ...] = tuple(a.name for a in GUROBI_MEMBERS)
+GUROBI_ATTRS: tuple[str, ...] = names(GUROBI_MEMBERS)
 
-#: GRB constant -> its value in the interpreter.
-GRB_VALUES: dict[str, float] = {"MINIMIZE": 1, "MAXIMIZE": -1, "INFINITY": 1e100}
-GRB_MEMBERS: tuple[Allowed, ...] = (
-    Allowed("MINIMIZE", "GRB.MINIMIZE (the sense to use)", "obj = 0"),
-    Allowed(
+#: The senses of setObjective (the values of GRB.MINIMIZE and GRB.MAXIMIZE).
+GRB_MINIMIZE = 1
+GRB_MAXIMIZE = -1
+
+
+def objective_sense(
+    args: list[Any], kwargs: Mapping[str, Any], line: int, notes: list[str]
+) -> int | None:
+    """The sense of `setObjective(expr, sense)` (minimising, with a note, when none is given);
+    None when it is neither GRB.MINIMIZE nor GRB.MAXIMIZE."""
+    sense = args[1] if len(args) == 2 else kwargs.get("sense", _MISSING)
+    if sense is _MISSING:
+        notes.append(f"line {line}: no sense given to setObjective; minimising (Gurobi's default)")
+        return GRB_MINIMIZE
+    if type(sense) is not int or sense not in (GRB_MINIMIZE, GRB_MAXIMIZE):
+        return None
+    return sense
+
+
+GRB_MEMBERS: tuple[Constant, ...] = (
+    Constant("MINIMIZE", "GRB.MINIMIZE (the sense to use)", "obj = 0", value=GRB_MINIMIZE),
+    Constant(
         "MAXIMIZE",
         "GRB.MAXIMIZE (accepted, but the objective is a cost: minimize it)",
         "obj = 0 if gb.GRB.MAXIMIZE else 1",
+        value=GRB_MAXIMIZE,
     ),
-    Allowed("INFINITY", "a large number", "obj = 0 if GRB.INFINITY else 1", shown=False),
+    Constant(
+        "INFINITY", "a large number", "obj = 0 if GRB.INFINITY else 1", shown=False, value=1e100
+    ),
 )
-GRB_ATTRS: tuple[str, ...] = tuple(a.name for a in GRB_MEMBERS)
-if set(GRB_ATTRS) != set(GRB_VALUES):  # pragma: no cover - a declaration error
-    raise RuntimeError("GRB_MEMBERS and GRB_VALUES disagree")
+GRB_ATTRS: tuple[str, ...] = names(GRB_MEMBERS)
+#: GRB constant -> its value (interpreter and vectoriser).
+GRB_VALUES: dict[str, float] = {c.name: c.value for c in GRB_MEMBERS}
 
 MATH_FUNCS = (
     "sqrt", "exp", "log", "log2", "log10", "log1p", "ceil", "floor", "trunc", "pow", "fabs",
     "sin", "cos", "tan", "atan", "atan2", "tanh", "hypot", "isclose", "isfinite", "copysign",
 )  # fmt: skip
 MATH_CONSTS = ("pi", "e", "inf", "tau")
+#: math constant -> its value (interpreter and vectoriser).
+MATH_CONST_VALUES: dict[str, float] = {n: float(vars(math)[n]) for n in MATH_CONSTS}
 MATH_MEMBERS: tuple[Allowed, ...] = (
     Allowed(
         "math functions",
@@ -273,7 +328,7 @@ BUILTIN_MEMBERS: tuple[Allowed, ...] = (
     Allowed("bool", "bool", "obj = int(bool(1))"),
     Allowed("print", "ignored", "print('cost')\nobj = 0", shown=False),
 )
-BUILTINS: tuple[str, ...] = tuple(a.name for a in BUILTIN_MEMBERS)
+BUILTINS: tuple[str, ...] = names(BUILTIN_MEMBERS)
 
 METHOD_MEMBERS: tuple[Allowed, ...] = (
     Allowed(
@@ -290,7 +345,7 @@ METHOD_MEMBERS: tuple[Allowed, ...] = (
         "obj = gb.quicksum(self.y.sum(v, '*') ** 2 for v in self.taxi)",
     ),
 )
-METHODS: tuple[str, ...] = tuple(dict.fromkeys(a.name for a in METHOD_MEMBERS))
+METHODS: tuple[str, ...] = names(METHOD_MEMBERS)
 
 #: Keyword arguments accepted per callee (any other keyword is refused).
 KEYWORDS: dict[str, frozenset[str]] = {

@@ -15,13 +15,13 @@ import re
 import textwrap
 from dataclasses import dataclass
 
+from modevolve.objective_code.allowlist import FUNCTION_NAME
 from modevolve.objective_code.verdict import ObjectiveCodeError
 
 #: Answers longer than this are refused before any scanning (think blocks included).
 MAX_ANSWER_CHARS = 400_000
 #: Descriptions are cut to this many characters.
 MAX_DESCRIPTION_CHARS = 4_000
-FUNCTION_NAME = "dynamic_obj_func"
 
 _HINT = (
     'Answer with one JSON object {"obj_description": "<one paragraph>", "obj_code": '

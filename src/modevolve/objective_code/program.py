@@ -8,10 +8,11 @@ from typing import Any
 
 from modevolve.errors import ModevolveError
 from modevolve.objective_code.algebra import Algebra, NumericAlgebra, SolverAlgebra
-from modevolve.objective_code.check import DEFAULT_LIMITS, Limits, check_code
+from modevolve.objective_code.allowlist import DEFAULT_LIMITS, GRB_MAXIMIZE, Limits
+from modevolve.objective_code.check import check_code
 from modevolve.objective_code.context import ObjectiveContext, probe_context
 from modevolve.objective_code.extract import extract_answer
-from modevolve.objective_code.interpret import GRB_MAXIMIZE, CompiledProgram, components
+from modevolve.objective_code.interpret import CompiledProgram, components
 from modevolve.objective_code.verdict import ObjectiveCodeError, Verdict
 
 

@@ -20,14 +20,16 @@ from typing import Any
 
 import numpy as np
 
+from modevolve.objective_code.allowlist import GRB_MAXIMIZE
 from modevolve.objective_code.canonical import CanonicalObjective, CanonicalTooLarge
 from modevolve.objective_code.context import ObjectiveContext
 from modevolve.objective_code.vectorize_calls import Calls
+from modevolve.objective_code.vectorize_canonical import to_canonical
+from modevolve.objective_code.vectorize_conds import Conds
 from modevolve.objective_code.vectorize_exprs import Exprs
 from modevolve.objective_code.vectorize_objects import (
     ARITH,
     FORMS,
-    GRB_MAXIMIZE,
     MAX_UNROLL,
     NUMS,
     YTAB,
@@ -46,14 +48,13 @@ from modevolve.objective_code.vectorize_objects import (
     dims_in,
     refuse,
 )
-from modevolve.objective_code.vectorize_step import Index, StepArrays
+from modevolve.objective_code.vectorize_step import Index, StepArrays, StepProblem
 from modevolve.objective_code.vectorize_values import (
     Arr,
     NotVectorizable,
     Space,
     add_forms,
     mask_form,
-    to_canonical,
 )
 
 __all__ = ["NotVectorizable", "StepArrays", "vectorize"]
@@ -68,7 +69,7 @@ def vectorize(program: Any, context: Any) -> CanonicalObjective:
         arrays = context
     elif isinstance(context, ObjectiveContext):
         arrays = StepArrays.from_context(context)
-    elif hasattr(context, "tt") and hasattr(context, "taxi_ids"):
+    elif isinstance(context, StepProblem):
         arrays = StepArrays.from_problem(context)
     else:
         raise TypeError(f"vectorize needs a step, not {type(context).__name__}")
@@ -91,9 +92,9 @@ def vectorize(program: Any, context: Any) -> CanonicalObjective:
 # the evaluator
 
 
-class _Vectorizer(Exprs, Calls):
+class _Vectorizer(Exprs, Conds, Calls):
     """One evaluation of a checked program over one step: statements and loops here,
-    expressions in `Exprs`, dicts and calls in `Calls`."""
+    expressions in `Exprs`, conditions in `Conds`, dicts and calls in `Calls`."""
 
     def __init__(self, checked: Any, arrays: StepArrays) -> None:
         self.checked = checked

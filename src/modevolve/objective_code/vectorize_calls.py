@@ -9,10 +9,9 @@ from typing import Any
 
 import numpy as np
 
+from modevolve.objective_code.allowlist import objective_sense
 from modevolve.objective_code.vectorize_objects import (
     FORMS,
-    GRB_MAXIMIZE,
-    GRB_MINIMIZE,
     MAX_UNROLL,
     MISSING,
     MODEL,
@@ -137,24 +136,6 @@ class Calls:
             found_all = self.either(found_all, found)
         return value, found_all
 
-    def both(self, a: Any, b: Any) -> Any:
-        if a is False or b is False:
-            return False
-        if a is True:
-            return b
-        if b is True:
-            return a
-        return self.and_mask(a, b)
-
-    def either(self, a: Any, b: Any) -> Any:
-        if a is True or b is True:
-            return True
-        if a is False:
-            return b
-        if b is False:
-            return a
-        return self.or_masks([a, b])
-
     def dict_get(self, obj: LocalDict, key: Any, node: ast.AST, default: Any) -> Any:
         if not obj.blocks:
             if type(key) is Arr or (type(key) is tuple and any(type(k) is Arr for k in key)):
@@ -265,13 +246,8 @@ class Calls:
             args = [kwargs["expr"], *args]
         if not args or len(args) > 2:
             raise refuse("setObjective arguments", node)
-        sense = args[1] if len(args) == 2 else kwargs.get("sense", MISSING)
-        if sense is MISSING:
-            self.notes.append(
-                f"line {node.lineno}: no sense given to setObjective; minimising (Gurobi's default)"
-            )
-            sense = GRB_MINIMIZE
-        if type(sense) is not int or sense not in (GRB_MINIMIZE, GRB_MAXIMIZE):
+        sense = objective_sense(args, kwargs, node.lineno, self.notes)
+        if sense is None:
             raise refuse("setObjective sense", node)
         self.calls.append((args[0], sense, node.lineno))  # type: ignore[attr-defined]
 

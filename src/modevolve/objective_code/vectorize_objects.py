@@ -4,13 +4,13 @@ and loop accumulators are while a program is evaluated over arrays (see `vectori
 from __future__ import annotations
 
 import ast
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from modevolve.objective_code.allowlist import GUROBI_ATTRS
 from modevolve.objective_code.vectorize_step import Index
 from modevolve.objective_code.vectorize_values import (
     Arr,
@@ -22,7 +22,6 @@ from modevolve.objective_code.vectorize_values import (
     union,
 )
 
-GRB_MINIMIZE, GRB_MAXIMIZE = 1, -1
 #: Concrete iterables up to this length are unrolled; tables and longer ranges are dimensions.
 MAX_UNROLL = 64
 FORMS = (Lin, Quad)
@@ -136,9 +135,7 @@ class LocalDict:
 
 SELF, DIST, YTAB, MODEL = Ns("self"), Ns("distMatrix"), Ns("y"), Ns("model")
 GB, GRB, MATH = Ns("gurobi"), Ns("GRB"), Ns("math")
-GB_FUNCS = ("quicksum", "max_", "min_", "abs_", "LinExpr", "QuadExpr")
-GRB_CONSTS = {"MINIMIZE": GRB_MINIMIZE, "MAXIMIZE": GRB_MAXIMIZE, "INFINITY": 1e100}
-MATH_CONSTS = {"pi": math.pi, "e": math.e, "inf": math.inf, "tau": math.tau}
+GB_FUNCS = tuple(a for a in GUROBI_ATTRS if a != "GRB")
 NP_MATH: dict[str, Callable[..., Any]] = {
     "sqrt": np.sqrt, "exp": np.exp, "log2": np.log2, "log10": np.log10, "log1p": np.log1p,
     "ceil": np.ceil, "floor": np.floor, "trunc": np.trunc, "fabs": np.abs, "sin": np.sin,
@@ -264,7 +261,7 @@ def is_range(a: np.ndarray, n: int) -> bool:
 
 def py_number(x: Any) -> Any:
     """A numpy scalar as the Python number the context would hold (integral floats as int)."""
-    v = x.item() if hasattr(x, "item") else x
+    v = x.item() if isinstance(x, np.generic) else x
     if type(v) is float and v.is_integer():
         return int(v)
     return v

@@ -4,11 +4,27 @@ from __future__ import annotations
 
 from collections import OrderedDict
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
 from modevolve.objective_code.context import DEFAULT_M, ObjectiveContext, ZoneMatrix
+
+
+@runtime_checkable
+class StepProblem(Protocol):
+    """What `StepArrays.from_problem` reads: a `dispatch.problem.AssignmentProblem` (zones as
+    indices into `zone_ids` and `tt`)."""
+
+    taxi_ids: np.ndarray
+    start: np.ndarray
+    available: np.ndarray
+    passenger_ids: np.ndarray
+    origin: np.ndarray
+    destination: np.ndarray
+    request: np.ndarray
+    tt: np.ndarray
+    zone_ids: tuple[int, ...]
 
 
 class Index:
@@ -101,7 +117,7 @@ class StepArrays:
         return idx
 
     @classmethod
-    def from_problem(cls, problem: Any, M: float = DEFAULT_M) -> StepArrays:
+    def from_problem(cls, problem: StepProblem, M: float = DEFAULT_M) -> StepArrays:
         """From a `dispatch.problem.AssignmentProblem` (zone indices become zone ids)."""
         z = np.asarray(problem.zone_ids, dtype=np.int64)
         return cls(

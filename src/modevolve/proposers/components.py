@@ -11,7 +11,9 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 _Y = "self.y[v, p]"
 _VP = "for v in self.taxi for p in self.passenger"
@@ -23,21 +25,26 @@ _RIDE = "self.distMatrix[self.passenger[p].origin][self.passenger[p].destination
 
 @dataclass(frozen=True, slots=True)
 class Component:
-    """One cost term: `template` with `{name}` integer placeholders drawn from `params`.
+    """One cost term of a template library: `template` with `{name}` integer placeholders drawn
+    from `params`. Both offline proposers use it: the hybrid's objective components (this
+    module's `COMPONENTS`) and the priority components of FunSearch/EoH
+    (`baselines.llm_search.offline.PARTS`).
 
     `log10_weight` is the (low, high) range of log10 of its weight; `group` is `time`, `load`
     or `pair`; `prior` is its relative chance of being drawn; `library` is the smallest library
-    that draws it (`paper`: both; `best`: only the `best` preset's library, see `LIBRARIES`).
+    that draws it (`paper`: both; `best`: only the `best` preset's library, see `LIBRARIES`);
+    `core` marks the priority components a program must keep one of.
     """
 
     name: str
     template: str
     description: str
     log10_weight: tuple[float, float]
-    group: str
+    group: str = ""
     prior: float = 1.0
     params: tuple[tuple[str, tuple[int, ...]], ...] = ()
     library: str = "paper"
+    core: bool = False
     pattern: re.Pattern[str] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -231,7 +238,11 @@ DEFAULT_TERMS: tuple[tuple[str, float], ...] = (
 
 @dataclass(frozen=True, slots=True)
 class Term:
-    """A component with its parameters and weight, as one line of an objective."""
+    """A component with its parameters and weight, as one line of an objective (or, with
+    `lookup` the priority components, of a priority function)."""
+
+    #: The components its `name` is looked up in.
+    lookup: ClassVar[Mapping[str, Component]] = BY_NAME
 
     name: str
     weight: float
@@ -239,7 +250,7 @@ class Term:
 
     @property
     def component(self) -> Component:
-        return BY_NAME[self.name]
+        return self.lookup[self.name]
 
     def expression(self) -> str:
         return self.component.render(dict(self.params))

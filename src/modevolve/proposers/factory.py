@@ -6,7 +6,7 @@ from pathlib import Path
 from typing import Any
 
 from modevolve.errors import ModevolveError
-from modevolve.proposers.base import Proposer
+from modevolve.proposers.base import ObjectiveProposer
 from modevolve.proposers.llm import LLMProposer
 from modevolve.proposers.offline import OfflineProposer
 from modevolve.proposers.replay import RecordedProposer
@@ -22,7 +22,7 @@ def make_proposer(
     llm_config: str | Path | None = None,
     llm_overrides: dict[str, Any] | None = None,
     cache_dir: str | Path | None = None,
-) -> Proposer:
+) -> ObjectiveProposer:
     """`auto` is `llm` when an endpoint is configured (flags, env or config), else `offline`."""
     if kind not in PROPOSERS:
         raise ModevolveError(f"unknown proposer {kind!r}; choose one of {', '.join(PROPOSERS)}")

@@ -1,52 +1,59 @@
-"""The LLM proposer: sends a request's messages to an `LLMClient` and returns its answer."""
+"""The LLM adapter of both stacks: a request's chat goes to an `LLMClient`, its reply comes back
+as a `Proposal` (text, tokens, latency, whether the cache answered). `LLMClient` does the
+caching and the token budget; this module only maps replies and failures."""
 
 from __future__ import annotations
 
 import logging
-from typing import Any, Protocol
+from typing import Any, Generic, Protocol, TypeVar
 
 from modevolve.llm import LLMBudgetExceeded, LLMCacheMiss, LLMEndpointDown, LLMError
-from modevolve.proposers.base import Proposal, ProposalRequest
+from modevolve.proposers.base import Concurrency, Proposal, ProposalRequest, Request
 
 logger = logging.getLogger(__name__)
 
+R = TypeVar("R", bound=Request)
+
 
 class _Completes(Protocol):
+    """Something that completes a chat (an `LLMClient`, or a test's fake)."""
+
     def complete(self, messages: list[dict[str, Any]], *, sample: int = 0) -> Any: ...
 
 
-class LLMProposer:
-    """Asks `client` (an `LLMClient`, or anything with its `complete`) for each prompt.
+def model_label(client: object) -> str:
+    """`LLM <model>` from the client's settings, else `LLM`."""
+    model = getattr(getattr(client, "settings", None), "model", None)
+    return f"LLM {model}" if model else "LLM"
+
+
+class LLMAdapter(Generic[R]):
+    """Asks `client` (an `LLMClient`, or anything with its `complete`) for each request.
 
     An ordinary `LLMError` (connection, HTTP, empty answer, ...) becomes a `Proposal` with empty
-    text and `error` set, so that the run falls back to the default objective and records why.
-    `LLMBudgetExceeded`, `LLMCacheMiss` and `LLMEndpointDown` are re-raised: the caller stops
-    cleanly.
+    text and `error` set, so that the caller falls back and records why; the errors in `fatal`
+    are re-raised so that the caller stops cleanly.
     """
 
     name = "llm"
+    concurrency: Concurrency = "thread"
+    fatal: tuple[type[LLMError], ...] = (LLMBudgetExceeded, LLMCacheMiss, LLMEndpointDown)
 
     def __init__(self, client: _Completes, *, label: str | None = None) -> None:
         self.client = client
-        if label is None:
-            settings = getattr(client, "settings", None)
-            model = getattr(settings, "model", None)
-            label = f"LLM {model}" if model else "LLM"
-        self.label = label
+        self.label = model_label(client) if label is None else label
 
     def __repr__(self) -> str:
-        return f"LLMProposer({self.client!r})"
+        return f"{type(self).__name__}({self.client!r})"
 
-    def propose(self, req: ProposalRequest) -> Proposal:
+    def propose(self, req: R) -> Proposal:
         try:
-            reply = self.client.complete(req.prompt.messages, sample=req.sample)
-        except (LLMBudgetExceeded, LLMCacheMiss, LLMEndpointDown):
+            reply = self.client.complete(req.messages, sample=req.sample)
+        except self.fatal:
             raise
         except LLMError as e:
             kind = getattr(e, "kind", "llm")
-            logger.warning(
-                "LLM call failed (individual %d, step %d): %s", req.individual, req.step, e
-            )
+            logger.warning("LLM call failed (%s): %s", req.where, e)
             return Proposal(text="", proposer=self.label, error=f"{kind}: {e}")
         text = reply.text or getattr(reply, "raw_text", "") or ""
         return Proposal(
@@ -59,3 +66,8 @@ class LLMProposer:
             error=None if text.strip() else "empty: the model returned no text",
             reasoning=getattr(reply, "reasoning", "") or "",
         )
+
+
+class LLMProposer(LLMAdapter[ProposalRequest]):
+    """The hybrid's LLM proposer: objective code for one decision step of one individual.
+    `LLMBudgetExceeded`, `LLMCacheMiss` and `LLMEndpointDown` stop the run."""

@@ -16,7 +16,7 @@ import zlib
 
 import numpy as np
 
-from modevolve.proposers.base import Proposal, ProposalRequest
+from modevolve.proposers.base import OFFLINE_LABEL, Concurrency, Proposal, ProposalRequest
 from modevolve.proposers.components import (
     BY_NAME,
     LIBRARIES,
@@ -27,7 +27,6 @@ from modevolve.proposers.components import (
     round_weight,
 )
 
-OFFLINE_LABEL = "offline proposer (no LLM)"
 MAX_TERMS = 5
 #: Sigma of the log-normal weight perturbation of W2 (and, halved, of W3's kept terms).
 WEIGHT_SIGMA = 0.5
@@ -47,6 +46,7 @@ class OfflineProposer:
 
     name = "offline"
     label = OFFLINE_LABEL
+    concurrency: Concurrency = "process"
 
     def __init__(self, seed: int = 0, library: str = "paper") -> None:
         if not isinstance(seed, int) or seed < 0:
@@ -191,8 +191,8 @@ def improve(
             t = terms[i]
             terms[i] = Term(t.name, round_weight(t.weight * 10 ** rng.uniform(-0.5, 0.5)), t.params)
         elif len(terms) < MAX_TERMS:
-            loads = [c for c in LIBRARIES[library] if c.group == "load"]
-            terms.append(new_term(_pick(rng, loads), rng))
+            pool = [c for c in LIBRARIES[library] if c.group == "load"]
+            terms.append(new_term(_pick(rng, pool), rng))
     return tuple(terms)
 
 

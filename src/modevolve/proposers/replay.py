@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from modevolve.errors import ModevolveError
-from modevolve.proposers.base import Proposal, ProposalRequest
+from modevolve.proposers.base import Concurrency, Proposal, ProposalRequest
 
 SUFFIXES = (".txt", ".md", ".json", ".jsonl")
 _KEY_IN_NAME = re.compile(
@@ -103,6 +103,7 @@ class RecordedProposer:
     else in order; raises `ReplayError` when exhausted (unless `cycle`) or a key is missing."""
 
     name = "replay"
+    concurrency: Concurrency = "thread"  # reading files: no CPU to spread
 
     def __init__(
         self,

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections import defaultdict
 
-from modevolve.sim.metrics import SimResult
+from modevolve.sim.metrics import PassengerRecord, SimResult
 
 
 def check_invariants(result: SimResult) -> list[str]:
@@ -37,7 +37,7 @@ def check_invariants(result: SimResult) -> list[str]:
             problems.append(f"passenger {q.id}: served by {sorted(who[q.id])}, not its last taxi")
     by_id = {q.id: q for q in sc.requests}
     start = {v.id: (v.start, v.available) for v in sc.vehicles}
-    legs: dict[int, list] = defaultdict(list)
+    legs: dict[int, list[PassengerRecord]] = defaultdict(list)
     for rec in result.records:
         q = by_id[rec.id]
         if not rec.served:

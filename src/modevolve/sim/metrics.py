@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import csv
 import json
-from dataclasses import asdict, dataclass
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, is_dataclass
 from pathlib import Path
 from typing import Any
 
@@ -99,7 +100,7 @@ def _jsonable(x: Any) -> Any:
         return int(x)
     if isinstance(x, np.floating):
         return float(x)
-    if hasattr(x, "__dataclass_fields__"):
+    if is_dataclass(x) and not isinstance(x, type):
         return asdict(x)
     return str(x)
 
@@ -125,7 +126,10 @@ def summarise(
     occupied = sum(r.dropoff - r.pickup for r in served)
     empty = sum(driven_empty.values())
     fleet_s = completion * len(scenario.vehicles)
-    stat = (lambda f: float(f(waits))) if len(waits) else (lambda f: 0.0)
+
+    def stat(f: Callable[[np.ndarray], Any]) -> float:
+        return float(f(waits)) if len(waits) else 0.0
+
     metrics: dict[str, Any] = {
         "scenario": scenario.label,
         "city": scenario.city.name,

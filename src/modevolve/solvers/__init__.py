@@ -12,20 +12,9 @@ Typical use::
 from __future__ import annotations
 
 from modevolve.errors import SolverError
-from modevolve.solvers.expr import (
-    Expr,
-    ExprSummary,
-    LinExpr,
-    NonlinearExpr,
-    NonlinearExpressionError,
-    Var,
-    abs_,
-    describe,
-    evaluate,
-    max_,
-    min_,
-    quicksum,
-)
+from modevolve.solvers.expr import Expr, LinExpr, NonlinearExpr, NonlinearExpressionError, Var
+from modevolve.solvers.expr_eval import ExprSummary, describe, evaluate
+from modevolve.solvers.expr_functions import abs_, max_, min_, quicksum
 from modevolve.solvers.model import CompiledModel, Model
 from modevolve.solvers.result import Backend, SolveResult, SolveStatus
 

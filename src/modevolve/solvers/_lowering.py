@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from modevolve.solvers._rows import CsrRows, Grow, RowStore, csr_from_coo
 from modevolve.solvers.expr import (
     AbsExpr,
     Expr,
@@ -39,130 +40,6 @@ INF = math.inf
 Form = tuple[dict[int, float], float]  # sum_j d[j] * col_j + const; treat dicts as read-only
 PolyKey = tuple[tuple[int, ...], Any]  # (sorted binary var indices, atom or None)
 Poly = dict[PolyKey, float]
-
-
-class Grow:
-    """Append-only numpy array with amortised O(1) appends."""
-
-    __slots__ = ("_buf", "n")
-
-    def __init__(self, dtype: Any, capacity: int = 64) -> None:
-        self._buf = np.empty(capacity, dtype=dtype)
-        self.n = 0
-
-    def _reserve(self, extra: int) -> None:
-        need = self.n + extra
-        if need > len(self._buf):
-            buf = np.empty(max(need, 2 * len(self._buf)), dtype=self._buf.dtype)
-            buf[: self.n] = self._buf[: self.n]
-            self._buf = buf
-
-    def append(self, value: Any) -> None:
-        if self.n == len(self._buf):
-            self._reserve(1)
-        self._buf[self.n] = value
-        self.n += 1
-
-    def extend(self, values: Any, count: int) -> None:
-        self._reserve(count)
-        self._buf[self.n : self.n + count] = values
-        self.n += count
-
-    def view(self) -> np.ndarray:
-        return self._buf[: self.n]
-
-    def item(self, i: int) -> Any:
-        return self._buf[i].item()
-
-
-@dataclass(frozen=True)
-class CsrRows:
-    """Rows lower <= A x <= upper with A in CSR form (absolute column indices)."""
-
-    indptr: np.ndarray
-    indices: np.ndarray
-    data: np.ndarray
-    lower: np.ndarray
-    upper: np.ndarray
-
-    @property
-    def n(self) -> int:
-        return len(self.lower)
-
-    @staticmethod
-    def concat(blocks: list[CsrRows]) -> CsrRows:
-        blocks = [b for b in blocks if b.n]
-        if not blocks:
-            z = np.zeros(0)
-            return CsrRows(np.zeros(1, np.int64), np.zeros(0, np.int64), z, z, z)
-        if len(blocks) == 1:
-            return blocks[0]
-        ptrs, off = [np.zeros(1, np.int64)], 0
-        for b in blocks:
-            ptrs.append(b.indptr[1:] + off)
-            off += int(b.indptr[-1])
-        return CsrRows(
-            np.concatenate(ptrs),
-            np.concatenate([b.indices for b in blocks]),
-            np.concatenate([b.data for b in blocks]),
-            np.concatenate([b.lower for b in blocks]),
-            np.concatenate([b.upper for b in blocks]),
-        )
-
-
-class RowStore:
-    """Rows added one at a time (Python lists) or in numpy blocks, kept in insertion order."""
-
-    __slots__ = ("_blocks", "_hi", "_idx", "_lo", "_ptr", "_val", "n")
-
-    def __init__(self) -> None:
-        self._blocks: list[CsrRows] = []
-        self._ptr: list[int] = [0]
-        self._idx: list[int] = []
-        self._val: list[float] = []
-        self._lo: list[float] = []
-        self._hi: list[float] = []
-        self.n = 0
-
-    def add(self, row: dict[int, float], lo: float, hi: float) -> None:
-        self._idx.extend(row.keys())
-        self._val.extend(row.values())
-        self._ptr.append(len(self._idx))
-        self._lo.append(lo)
-        self._hi.append(hi)
-        self.n += 1
-
-    def add_block(self, block: CsrRows) -> None:
-        self._flush()
-        self._blocks.append(block)
-        self.n += block.n
-
-    def _flush(self) -> None:
-        if self._lo:
-            self._blocks.append(
-                CsrRows(
-                    np.asarray(self._ptr, dtype=np.int64),
-                    np.asarray(self._idx, dtype=np.int64),
-                    np.asarray(self._val, dtype=np.float64),
-                    np.asarray(self._lo, dtype=np.float64),
-                    np.asarray(self._hi, dtype=np.float64),
-                )
-            )
-            self._ptr, self._idx, self._val, self._lo, self._hi = [0], [], [], [], []
-
-    def csr(self) -> CsrRows:
-        self._flush()
-        merged = CsrRows.concat(self._blocks)
-        self._blocks = [merged] if merged.n else []
-        return merged
-
-
-def csr_from_coo(rows: np.ndarray, cols: np.ndarray, vals: np.ndarray, n_rows: int) -> tuple:
-    """(indptr, indices, data) of the entries grouped by row (order within a row kept)."""
-    order = np.argsort(rows, kind="stable")
-    indptr = np.zeros(n_rows + 1, dtype=np.int64)
-    np.cumsum(np.bincount(rows, minlength=n_rows), out=indptr[1:])
-    return indptr, cols[order].astype(np.int64), vals[order].astype(np.float64)
 
 
 @dataclass(frozen=True)
@@ -204,7 +81,8 @@ class SquarePrep:
 
     def onehot_ok(self) -> np.ndarray:
         """One-hot levels are used only when they need fewer columns than pairwise products."""
-        return self.ok & (self.lens * (self.lens - 1) // 2 > self.K + 1)
+        ok: np.ndarray = self.ok & (self.lens * (self.lens - 1) // 2 > self.K + 1)
+        return ok
 
 
 class Lowering:
@@ -286,11 +164,10 @@ class Lowering:
             c = c0 * sign
             if c == 0.0:
                 continue
-            t = type(node)
-            if t is SquareExpr and isinstance(node.base, LinExpr):
+            if type(node) is SquareExpr and isinstance(node.base, LinExpr):
                 idx, cf = node.base._arrays()
                 sq_rows.append((idx, cf, node.base._const, c))
-            elif t is ProductExpr or t is SquareExpr:
+            elif type(node) is ProductExpr or type(node) is SquareExpr:
                 self._objective_product(node, c)
             else:
                 self.add_cost(self.lower_node(node, _sgn(c)), c)
@@ -340,6 +217,7 @@ class Lowering:
                 self.pairs.append((i, j, c) if i < j else (j, i, c))
                 return
         else:
+            assert isinstance(node, SquareExpr)
             a = b = node.base
         if a._is_linear and b._is_linear and a._nb == 0 and b._nb == 0:
             ai, ac, ak = _lin_arrays(a)
@@ -348,7 +226,16 @@ class Lowering:
             return
         self._poly_objective(self.expand(node), c)
 
-    def pair_product(self, ai, ac, ak: float, bi, bc, bk: float, c: float) -> None:
+    def pair_product(
+        self,
+        ai: np.ndarray,
+        ac: np.ndarray,
+        ak: float,
+        bi: np.ndarray,
+        bc: np.ndarray,
+        bk: float,
+        c: float,
+    ) -> None:
         """Objective += c * (ak + ac.x[ai]) * (bk + bc.x[bi]) for binary x."""
         n = len(ai) * len(bi)
         if n > self.max_terms:
@@ -464,11 +351,11 @@ class Lowering:
 
     def and_var(self, B: tuple[int, ...], s: int) -> int:
         """Column equal (s=0), >= (s=+1) or <= (s=-1) the product of binaries B."""
-        exact = self.memo.get(("and", B, 0))
+        exact: int | None = self.memo.get(("and", B, 0))
         if exact is not None:
             return exact
         key = ("and", B, s)
-        w = self.memo.get(key)
+        w: int | None = self.memo.get(key)
         if w is not None:
             return w
         w = self.new_col(0.0, 1.0, False)
@@ -489,7 +376,7 @@ class Lowering:
         if not B:
             return self._atom_form(atom, s)
         key = ("mc", B, atom, s)
-        hit = self.memo.get(key)
+        hit: Form | None = self.memo.get(key)
         if hit is not None:
             return hit
         b = B[0] if len(B) == 1 else self.and_var(B, 0)
@@ -536,19 +423,18 @@ class Lowering:
 
     def lower_node(self, node: _Node, s: int) -> Form:
         key = (id(node), s)
-        hit = self.memo.get(key)
+        hit: Form | None = self.memo.get(key)
         if hit is not None:
             return hit
-        t = type(node)
-        if t is MaxExpr:
+        if type(node) is MaxExpr:
             form = self._lower_max([(a, 1.0) for a in node.args], node.constant, s, False)
-        elif t is MinExpr:
+        elif type(node) is MinExpr:
             const = None if node.constant is None else -node.constant
             d, c = self._lower_max([(a, -1.0) for a in node.args], const, -s, False)
             form = ({j: -v for j, v in d.items()}, -c)
-        elif t is AbsExpr:
+        elif type(node) is AbsExpr:
             form = self._lower_max([(node.arg, 1.0), (node.arg, -1.0)], None, s, True)
-        elif t is SquareExpr and isinstance(node.base, LinExpr):
+        elif type(node) is SquareExpr and isinstance(node.base, LinExpr):
             form = self._square_form(node, s)
         else:
             form = self.poly_form(self.expand(node), s)
@@ -556,8 +442,10 @@ class Lowering:
         return form
 
     def _square_form(self, node: SquareExpr, s: int) -> Form:
-        idx, cf = node.base._arrays()
-        k0 = np.array([node.base._const])
+        base = node.base
+        assert isinstance(base, LinExpr)
+        idx, cf = base._arrays()
+        k0 = np.array([base._const])
         prep = SquarePrep.build(np.zeros(len(idx), np.int64), idx, cf, 1)
         convex = prep.ok & (s > 0)
         onehot = prep.onehot_ok() & (s <= 0)

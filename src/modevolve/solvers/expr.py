@@ -1,27 +1,36 @@
 """Expression IR for objectives: Python arithmetic on variables builds terms a MILP can represent.
 
 Objective code (hand-written, or LLM-written and run by our interpreter) uses gurobipy-like calls
-(`quicksum`, `max_`, `min_`, `abs_`, `*`, `**2`) on these objects.  Expressions are immutable
-values: `a + b` and `c * a` are O(1) lazy nodes, flattened (iteratively, DAG-aware) the first time
-the result is inspected.  A chain `((a + b) + c) + ...` appends to one list shared by the chain's
-nodes, each node seeing only its own prefix, so builtin `sum`, `+=` loops and `quicksum` are all
-O(n) and no operation changes the value of an expression another one refers to.
+(`quicksum`, `max_`, `min_`, `abs_` in `expr_functions`, `*`, `**2`) on these objects.
+Expressions are immutable values: `a + b` and `c * a` are O(1) lazy nodes, flattened
+(iteratively, DAG-aware) the first time the result is inspected.  A chain `((a + b) + c) + ...`
+appends to one list shared by the chain's nodes, each node seeing only its own prefix, so builtin
+`sum`, `+=` loops and `quicksum` are all O(n) and no operation changes the value of an expression
+another one refers to. Values and summaries of expressions are in `expr_eval`.
 
 Operations that have no exact MILP form raise `NonlinearExpressionError` at the line that wrote
-them, with a message that tells the author (often an LLM) what to write instead.
+them, with a message (`expr_messages`) that tells the author (often an LLM) what to write instead.
 """
 
 from __future__ import annotations
 
 import numbers
-from collections.abc import Callable, Iterable
-from dataclasses import asdict, dataclass
+from collections.abc import Callable
 from itertools import islice
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
-from modevolve.errors import ModevolveError
+from modevolve.solvers.expr_messages import (
+    MSG_BOOL,
+    MSG_CMP,
+    MSG_DIV,
+    MSG_FLOAT,
+    MSG_POW,
+    MSG_PRODUCT,
+    MSG_SQUARE,
+    NonlinearExpressionError,
+)
 
 if TYPE_CHECKING:
     from modevolve.solvers.model import Model
@@ -29,7 +38,6 @@ if TYPE_CHECKING:
 __all__ = [
     "AbsExpr",
     "Expr",
-    "ExprSummary",
     "LinExpr",
     "MaxExpr",
     "MinExpr",
@@ -38,58 +46,7 @@ __all__ = [
     "ProductExpr",
     "SquareExpr",
     "Var",
-    "abs_",
-    "describe",
-    "evaluate",
-    "max_",
-    "min_",
-    "quicksum",
 ]
-
-
-class NonlinearExpressionError(ModevolveError, ValueError):
-    """An expression that cannot be turned into an exact MILP; the message says what to write."""
-
-
-_MSG_BOOL = (
-    "An expression with decision variables has no True/False value until the solver runs, so it "
-    "cannot be used in `if`, `while`, `and`, `or`, `not` or `bool()`. Branch only on data "
-    "(distances, times, capacities), or write the logic arithmetically: gb.max_(expr, 0) for a "
-    "positive part, gb.min_(a, b) for the smaller term, gb.abs_(expr) for a magnitude, or multiply "
-    "a term by a binary variable such as y[v, p] to switch it on only when that assignment is made."
-)
-_MSG_FLOAT = (
-    "An expression with decision variables has no numeric value before the solver runs, so "
-    "float(), int(), round() and math.* functions cannot be applied to it. Apply them to data "
-    "only, and use gb.max_, gb.min_, gb.abs_ or ** 2 on expressions."
-)
-_MSG_CMP = (
-    "Comparisons (<, <=, >, >=, ==, !=) between expressions with decision variables cannot be "
-    "evaluated while building the objective, and builtins max(), min() and sorted() compare "
-    "their arguments. Use gb.max_(a, b) / gb.min_(a, b) for the larger / smaller of expressions, "
-    "gb.max_(a - b, 0) for the amount by which a exceeds b, and compare only numbers (data)."
-)
-_MSG_DIV = (
-    "Dividing by an expression with decision variables (or //, %) is not linear. Divide only by "
-    "numbers (data), e.g. expr / n_passengers, or multiply by a precomputed weight such as "
-    "(1.0 / dist) * y[v, p]."
-)
-_MSG_POW = (
-    "Only the powers 0, 1 and 2 of an expression are supported: write expr ** 2 (or expr * expr) "
-    "for a square. For other growth use a piecewise term such as gb.max_(expr - threshold, 0), "
-    "or a constant weight times the expression."
-)
-_MSG_PRODUCT = (
-    "This product multiplies two factors that are not built only from binary variables "
-    "(a continuous variable, or a max_/min_/abs_ term, on both sides), which has no exact MILP "
-    "form. Multiply such a term only by numbers or by expressions of binary variables such as "
-    "y[v, p] (e.g. y[v, p] * gb.max_(t - limit, 0) is fine)."
-)
-_MSG_SQUARE = (
-    "Squares are supported only for sums of binary variables such as "
-    "(gb.quicksum(y[v, p] for p in P)) ** 2. A continuous variable or a max_/min_/abs_ term cannot "
-    "be squared exactly in a MILP; use it linearly, e.g. weight * gb.max_(expr, 0)."
-)
 
 
 def _num(x: Any) -> float | None:
@@ -163,19 +120,18 @@ class Expr:
     def __truediv__(self, other: Any) -> Expr:
         c = _num(other)
         if c is None:
-            if isinstance(other, Expr) and other._constant_value() is not None:
-                c = other._constant_value()
-            else:
-                raise NonlinearExpressionError(_MSG_DIV)
+            c = other._constant_value() if isinstance(other, Expr) else None
+            if c is None:
+                raise NonlinearExpressionError(MSG_DIV)
         if c == 0.0:
             raise ZeroDivisionError("division of an expression by zero")
         return _scale(self, 1.0 / c)
 
     def __rtruediv__(self, other: Any) -> Any:
-        raise NonlinearExpressionError(_MSG_DIV)
+        raise NonlinearExpressionError(MSG_DIV)
 
     def __floordiv__(self, other: Any) -> Any:
-        raise NonlinearExpressionError(_MSG_DIV)
+        raise NonlinearExpressionError(MSG_DIV)
 
     __rfloordiv__ = __floordiv__
     __mod__ = __floordiv__
@@ -185,25 +141,27 @@ class Expr:
 
     def __pow__(self, exponent: Any, modulo: Any = None) -> Any:
         if modulo is not None:
-            raise NonlinearExpressionError(_MSG_POW)
+            raise NonlinearExpressionError(MSG_POW)
         return _pow(self, exponent)
 
     def __rpow__(self, base: Any) -> Any:
-        raise NonlinearExpressionError(_MSG_POW)
+        raise NonlinearExpressionError(MSG_POW)
 
     def __abs__(self) -> Any:
+        from modevolve.solvers.expr_functions import abs_
+
         return abs_(self)
 
     def __bool__(self) -> bool:
         c = self._constant_value()
         if c is None:
-            raise NonlinearExpressionError(_MSG_BOOL)
+            raise NonlinearExpressionError(MSG_BOOL)
         return c != 0.0
 
     def __float__(self) -> float:
         c = self._constant_value()
         if c is None:
-            raise NonlinearExpressionError(_MSG_FLOAT)
+            raise NonlinearExpressionError(MSG_FLOAT)
         return c
 
     def __int__(self) -> int:
@@ -220,7 +178,7 @@ class Expr:
             o = other._constant_value()
         c = self._constant_value()
         if c is None or o is None:
-            raise NonlinearExpressionError(_MSG_CMP)
+            raise NonlinearExpressionError(MSG_CMP)
         return op(c, o)
 
     def __lt__(self, other: Any) -> Any:
@@ -235,12 +193,12 @@ class Expr:
     def __ge__(self, other: Any) -> Any:
         return self._compare(other, lambda a, b: a >= b)
 
-    def __eq__(self, other: Any) -> Any:  # type: ignore[override]
+    def __eq__(self, other: Any) -> Any:
         if other is self:
             return True
         return self._compare(other, lambda a, b: a == b)
 
-    def __ne__(self, other: Any) -> Any:  # type: ignore[override]
+    def __ne__(self, other: Any) -> Any:
         if other is self:
             return False
         return self._compare(other, lambda a, b: a != b)
@@ -305,7 +263,10 @@ class _Sum(Expr):
 
     __slots__ = ("_arr", "_coefs", "_const", "_model", "_n", "_nb", "_parts")
 
+    _arr: tuple[np.ndarray, np.ndarray] | None
     _coefs: dict[int, float] | None
+    _const: float
+    _n: int
     _parts: list[tuple[float, Expr]] | None
 
     @classmethod
@@ -315,7 +276,7 @@ class _Sum(Expr):
         e = _new(cls)
         e._parts, e._n, e._coefs, e._const, e._model, e._nb = parts, n, None, const, model, nb
         e._arr = None
-        if cls is NonlinearExpr:
+        if isinstance(e, NonlinearExpr):
             e._nodes = None
         return e
 
@@ -365,6 +326,8 @@ class LinExpr(_Sum):
             items = [arg1]
         else:
             items = [c * v for c, v in arg1]
+        from modevolve.solvers.expr_functions import quicksum
+
         s = quicksum(items)
         if isinstance(s, Expr) and not s._is_linear:
             raise TypeError("LinExpr() accepts only linear terms")
@@ -447,18 +410,31 @@ class ProductExpr(_Node):
         return f"<ProductExpr {self.factors[0]!r} * {self.factors[1]!r}>"
 
 
-class SquareExpr(_Node):
-    """base ** 2 for an expression of binary variables."""
+class _Unary(_Node):
+    """A node of one operand, `arg`; `_NB` is its `_nb`, `_SHOW` how its repr shows `arg`."""
 
-    __slots__ = ("base",)
+    __slots__ = ("arg",)
+    _NB: ClassVar[int]
+    _SHOW: ClassVar[str]
 
-    def __init__(self, base: Expr) -> None:
-        self.base = base
-        self._model = base._model
-        self._nb = 0
+    def __init__(self, arg: Expr) -> None:
+        self.arg = arg
+        self._model = arg._model
+        self._nb = self._NB
 
     def __repr__(self) -> str:
-        return f"<SquareExpr ({self.base!r}) ** 2>"
+        return f"<{type(self).__name__} {self._SHOW.format(self.arg)}>"
+
+
+class SquareExpr(_Unary):
+    """base ** 2 for an expression of binary variables."""
+
+    __slots__ = ()
+    _NB, _SHOW = 0, "({!r}) ** 2"
+
+    @property
+    def base(self) -> Expr:
+        return self.arg
 
 
 class _Extremum(_Node):
@@ -487,18 +463,11 @@ class MinExpr(_Extremum):
     __slots__ = ()
 
 
-class AbsExpr(_Node):
+class AbsExpr(_Unary):
     """|arg|."""
 
-    __slots__ = ("arg",)
-
-    def __init__(self, arg: Expr) -> None:
-        self.arg = arg
-        self._model = arg._model
-        self._nb = 1
-
-    def __repr__(self) -> str:
-        return f"<AbsExpr |{self.arg!r}|>"
+    __slots__ = ()
+    _NB, _SHOW = 1, "|{!r}|"
 
 
 # ----------------------------------------------------------------------------- operations
@@ -508,7 +477,8 @@ def _scale(a: Expr, c: float) -> Expr:
     if c == 1.0:
         return a
     cls = LinExpr if a._is_linear else NonlinearExpr
-    return cls._lazy([(c, a)], 1, 0.0, a._model, a._nb)
+    scaled: Expr = cls._lazy([(c, a)], 1, 0.0, a._model, a._nb)
+    return scaled
 
 
 def _add(a: Expr, b: Any, sb: float) -> Any:
@@ -519,14 +489,13 @@ def _add(a: Expr, b: Any, sb: float) -> Any:
         cls = LinExpr if (a._is_linear and b._is_linear) else NonlinearExpr
         nb = a._nb if a._nb >= b._nb else b._nb
         e = _new(cls)
-        parts = a._parts if isinstance(a, _Sum) else None
-        if parts is not None and len(parts) == a._n:
-            parts.append((sb, b))  # invisible to a and to older nodes: they read a prefix
-            e._parts, e._n, e._const = parts, a._n + 1, a._const
+        if isinstance(a, _Sum) and a._parts is not None and len(a._parts) == a._n:
+            a._parts.append((sb, b))  # invisible to a and to older nodes: they read a prefix
+            e._parts, e._n, e._const = a._parts, a._n + 1, a._const
         else:
             e._parts, e._n, e._const = [(1.0, a), (sb, b)], 2, 0.0
         e._coefs, e._model, e._nb, e._arr = None, model, nb, None
-        if cls is NonlinearExpr:
+        if isinstance(e, NonlinearExpr):
             e._nodes = None
         return e
     c = _num(b)
@@ -556,7 +525,7 @@ def _mul(a: Expr, b: Any) -> Any:
     if a is b or (type(a) is Var and type(b) is Var and a.index == b.index):
         return _square(a)
     if a._nb + b._nb > 1:
-        raise NonlinearExpressionError(_MSG_PRODUCT)
+        raise NonlinearExpressionError(MSG_PRODUCT)
     return ProductExpr(a, b, model)
 
 
@@ -567,14 +536,14 @@ def _square(a: Expr) -> Any:
     if type(a) is Var and a._nb == 0:
         return a  # x * x == x for binary x
     if a._nb > 0:
-        raise NonlinearExpressionError(_MSG_SQUARE)
+        raise NonlinearExpressionError(MSG_SQUARE)
     return SquareExpr(a)
 
 
 def _pow(a: Expr, exponent: Any) -> Any:
     n = _num(exponent)
     if n is None:
-        raise NonlinearExpressionError(_MSG_POW)
+        raise NonlinearExpressionError(MSG_POW)
     if n == 0.0:
         return 1.0
     if n == 1.0:
@@ -586,7 +555,7 @@ def _pow(a: Expr, exponent: Any) -> Any:
     c = a._constant_value()
     if c is not None:
         return c**n
-    raise NonlinearExpressionError(_MSG_POW)
+    raise NonlinearExpressionError(MSG_POW)
 
 
 def _materialize(root: _Sum) -> None:
@@ -626,10 +595,12 @@ def _materialize(root: _Sum) -> None:
                     k = id(ch)
                     mult[k] = mult.get(k, 0.0) + f
                     continue
+                assert ch._coefs is not None
                 for i, c in ch._coefs.items():  # a flat sum: merge it here
                     coefs[i] = coefs.get(i, 0.0) + f * c
                 const += f * ch._const
                 if type(ch) is NonlinearExpr:
+                    assert ch._nodes is not None
                     for c, nd in ch._nodes:
                         k = id(nd)
                         if k in nodes:
@@ -666,227 +637,3 @@ def _parts_of(e: Any) -> tuple[dict[int, float], float, tuple[tuple[float, _Node
     if isinstance(e, _Node):
         return {}, 0.0, ((1.0, e),)
     raise TypeError(f"not an expression: {type(e).__name__}")
-
-
-# ----------------------------------------------------------------------------- public functions
-
-
-def quicksum(terms: Iterable[Any]) -> Any:
-    """Sum of expressions and/or numbers in one linear-time pass (a number if no variables)."""
-    coefs: dict[int, float] = {}
-    const: Any = 0
-    model: Model | None = None
-    nb = 0
-    saw_expr = False
-    extra: list[tuple[float, Expr]] = []
-    for t in terms:
-        tt = type(t)
-        if tt is Var:
-            if t._model is not model:
-                model = _join_models(model, t._model)
-            i = t.index
-            coefs[i] = coefs.get(i, 0.0) + 1.0
-            if t._nb:
-                nb = 1
-            saw_expr = True
-        elif tt is LinExpr:
-            if t._model is not model and t._model is not None:
-                model = _join_models(model, t._model)
-            if t._parts is not None:
-                _materialize(t)
-            for i, c in t._coefs.items():
-                coefs[i] = coefs.get(i, 0.0) + c
-            const += t._const
-            if t._nb:
-                nb = 1
-            saw_expr = True
-        elif tt is float or tt is int:
-            const += t
-        else:
-            c = _num(t)
-            if c is not None:
-                const += c
-            elif isinstance(t, Expr):
-                if t._model is not None and t._model is not model:
-                    model = _join_models(model, t._model)
-                extra.append((1.0, t))
-                nb = max(nb, t._nb)
-            else:
-                raise TypeError(f"quicksum() cannot add a {type(t).__name__}")
-    if not saw_expr and not extra:
-        return const
-    lin = LinExpr._from_dict(coefs, float(const), model, nb)
-    if not extra:
-        return lin
-    return NonlinearExpr._lazy([(1.0, lin), *extra], 1 + len(extra), 0.0, model, nb)
-
-
-def _collect(args: tuple[Any, ...], constant: Any) -> list[Any]:
-    items: list[Any]
-    if len(args) == 1 and not isinstance(args[0], Expr) and _num(args[0]) is None:
-        items = list(args[0])
-    else:
-        items = list(args)
-    if constant is not None:
-        items.append(constant)
-    return items
-
-
-def _extremum(cls: type[_Extremum], items: list[Any], pick: Callable[..., Any]) -> Any:
-    if not items:
-        raise TypeError(f"{'max_' if cls is MaxExpr else 'min_'}() needs at least one argument")
-    exprs: list[Expr] = []
-    nums: list[float] = []
-    model: Model | None = None
-    for it in items:
-        c = _num(it)
-        if c is None and isinstance(it, Expr):
-            c = it._constant_value()
-        if c is not None:
-            nums.append(c)
-            continue
-        if not isinstance(it, Expr):
-            raise TypeError(f"cannot take max_/min_ of a {type(it).__name__}")
-        model = _join_models(model, it._model)
-        if type(it) is cls:
-            exprs.extend(it.args)
-            if it.constant is not None:
-                nums.append(it.constant)
-        else:
-            exprs.append(it)
-    if not exprs:
-        return pick(nums)
-    const = pick(nums) if nums else None
-    if len(exprs) == 1 and const is None:
-        return exprs[0]
-    return cls(tuple(exprs), const, model)
-
-
-def max_(*args: Any, constant: Any = None) -> Any:
-    """Maximum of expressions/numbers: `max_(a, b)`, `max_([a, b])`, `max_(a, constant=0)`."""
-    return _extremum(MaxExpr, _collect(args, constant), max)
-
-
-def min_(*args: Any, constant: Any = None) -> Any:
-    """Minimum of expressions/numbers, same call forms as `max_`."""
-    return _extremum(MinExpr, _collect(args, constant), min)
-
-
-def abs_(x: Any) -> Any:
-    """|x| for an expression or a number."""
-    c = _num(x)
-    if c is not None:
-        return abs(x)
-    if not isinstance(x, Expr):
-        raise TypeError(f"cannot take abs_ of a {type(x).__name__}")
-    c = x._constant_value()
-    if c is not None:
-        return abs(c)
-    if type(x) is AbsExpr:
-        return x
-    return AbsExpr(x)
-
-
-def evaluate(expr: Any, values: Any) -> float:
-    """Value of `expr` at the full assignment `values` (array indexed by variable index)."""
-    c = _num(expr)
-    if c is not None:
-        return c
-    if not isinstance(expr, Expr):
-        raise TypeError(f"not an expression: {type(expr).__name__}")
-    vals = np.asarray(values, dtype=np.float64)
-    return float(_value_of(expr, vals, {}))
-
-
-def _value_of(e: Any, vals: np.ndarray, memo: dict[int, float]) -> float:
-    c = _num(e)
-    if c is not None:
-        return c
-    t = type(e)
-    if t is Var:
-        return float(vals[e.index])
-    if isinstance(e, _Sum):
-        idx, cf = e._arrays()
-        v = float(cf @ vals[idx]) + e._const if len(idx) else e._const
-        if t is NonlinearExpr:
-            for k, nd in e._nodes:
-                if k != 0.0:
-                    v += k * _value_of(nd, vals, memo)
-        return v
-    key = id(e)
-    if key in memo:
-        return memo[key]
-    if t is ProductExpr:
-        v = _value_of(e.factors[0], vals, memo) * _value_of(e.factors[1], vals, memo)
-    elif t is SquareExpr:
-        b = _value_of(e.base, vals, memo)
-        v = b * b
-    elif t is AbsExpr:
-        v = abs(_value_of(e.arg, vals, memo))
-    elif t is MaxExpr or t is MinExpr:
-        xs = [_value_of(a, vals, memo) for a in e.args]
-        if e.constant is not None:
-            xs.append(e.constant)
-        v = max(xs) if t is MaxExpr else min(xs)
-    else:
-        raise TypeError(f"not an expression: {t.__name__}")
-    memo[key] = v
-    return v
-
-
-@dataclass(frozen=True)
-class ExprSummary:
-    """Counts of terms by kind in an expression (nested nodes included), for reports."""
-
-    linear_terms: int
-    binary_products: int  # products whose factors use only binary variables
-    mixed_products: int  # binary expression times a continuous / max / min / abs term
-    squares: int
-    max_terms: int
-    min_terms: int
-    abs_terms: int
-    constant: float
-
-    def as_dict(self) -> dict[str, float]:
-        return asdict(self)
-
-
-def describe(expr: Any) -> ExprSummary:
-    """Summarise an expression: top-level linear terms, each distinct nonlinear node, constant."""
-    lin, const, nodes = _parts_of(expr)
-    counts = dict.fromkeys(("bp", "mp", "sq", "max", "min", "abs"), 0)
-    seen: set[int] = set()
-    stack: list[Any] = [nd for _, nd in nodes]
-    while stack:
-        nd = stack.pop()
-        if id(nd) in seen:
-            continue
-        seen.add(id(nd))
-        t = type(nd)
-        if t is ProductExpr:
-            counts["bp" if nd._nb == 0 else "mp"] += 1
-            children: tuple[Any, ...] = nd.factors
-        elif t is SquareExpr:
-            counts["sq"] += 1
-            children = (nd.base,)
-        elif t is AbsExpr:
-            counts["abs"] += 1
-            children = (nd.arg,)
-        else:
-            counts["max" if t is MaxExpr else "min"] += 1
-            children = nd.args
-        for ch in children:
-            if isinstance(ch, _Node):
-                stack.append(ch)
-            elif isinstance(ch, NonlinearExpr):
-                stack.extend(n for _, n in _parts_of(ch)[2])
-    return ExprSummary(
-        linear_terms=sum(1 for c in lin.values() if c != 0.0),
-        binary_products=counts["bp"],
-        mixed_products=counts["mp"],
-        squares=counts["sq"],
-        max_terms=counts["max"],
-        min_terms=counts["min"],
-        abs_terms=counts["abs"],
-        constant=float(const),
-    )

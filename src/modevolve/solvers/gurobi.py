@@ -9,8 +9,15 @@ from typing import Any
 import numpy as np
 
 from modevolve.errors import SolverError
-from modevolve.solvers.model import CompiledModel, Model
-from modevolve.solvers.result import SolveResult, classify_stop, rounded_values
+from modevolve.solvers.model import CompiledModel
+from modevolve.solvers.result import (
+    Backend,
+    Solution,
+    SolveOptions,
+    SolveResult,
+    classify_stop,
+    rounded_values,
+)
 
 __all__ = ["GurobiBackend", "available"]
 
@@ -42,7 +49,7 @@ def available() -> bool:
         return False
 
 
-class GurobiBackend:
+class GurobiBackend(Backend):
     """Solve with Gurobi.  Each solve uses its own environment, disposed afterwards."""
 
     name = "gurobi"
@@ -51,43 +58,30 @@ class GurobiBackend:
     def available() -> bool:
         return available()
 
-    def solve(
-        self,
-        model: Model | CompiledModel,
-        *,
-        time_limit: float | None = None,
-        mip_rel_gap: float | None = None,
-        threads: int | None = None,
-        seed: int | None = None,
-        verbose: bool = False,
-        node_limit: int | None = None,
-        start: np.ndarray | None = None,
-    ) -> SolveResult:
-        """Compile (if given a Model), load, solve; Gurobi errors raise SolverError."""
-        t0 = time.perf_counter()
-        cm = model.compile() if isinstance(model, Model) else model
+    def _solve(self, cm: CompiledModel, options: SolveOptions, t0: float) -> SolveResult:
+        """Load and solve; Gurobi errors raise SolverError."""
         gp = _gurobipy()
         GRB = gp.GRB
         t_load = time.perf_counter()
         try:
             with gp.Env(empty=True) as env:
-                env.setParam("OutputFlag", 1 if verbose else 0)
+                env.setParam("OutputFlag", 1 if options.verbose else 0)
                 env.start()
                 with gp.Model(env=env) as m:
-                    if time_limit is not None:
-                        m.Params.TimeLimit = float(time_limit)
-                    if mip_rel_gap is not None:
-                        m.Params.MIPGap = float(mip_rel_gap)
-                    if threads is not None:
-                        m.Params.Threads = int(threads)
-                    if seed is not None:
-                        m.Params.Seed = int(seed)
-                    if node_limit is not None:
-                        m.Params.NodeLimit = float(node_limit)
+                    if options.time_limit is not None:
+                        m.Params.TimeLimit = float(options.time_limit)
+                    if options.mip_rel_gap is not None:
+                        m.Params.MIPGap = float(options.mip_rel_gap)
+                    if options.threads is not None:
+                        m.Params.Threads = int(options.threads)
+                    if options.seed is not None:
+                        m.Params.Seed = int(options.seed)
+                    if options.node_limit is not None:
+                        m.Params.NodeLimit = float(options.node_limit)
                     x = _load(gp, m, cm)
-                    if start is not None:
+                    if options.start is not None:
                         vals = np.full(cm.n_cols, GRB.UNDEFINED)
-                        vals[: cm.n_orig] = np.asarray(start, dtype=np.float64)[: cm.n_orig]
+                        vals[: cm.n_orig] = np.asarray(options.start, dtype=np.float64)[: cm.n_orig]
                         x.Start = vals
                     build_s = cm.compile_s + time.perf_counter() - t_load
                     t1 = time.perf_counter()
@@ -154,25 +148,12 @@ def _result(
         work_limit=GRB.NODE_LIMIT,
     )
     sign = cm.objective_sign
-    values = objective = bound = gap = None
     is_mip = bool(m.IsMIP)
+    sol = None
     if has_sol:
         values = rounded_values(cm, np.asarray(x.X, dtype=np.float64)[: cm.n_orig].copy())
         objective = sign * float(m.ObjVal)
         gap = float(m.MIPGap) if is_mip else 0.0
-        bound = sign * float(m.ObjBound) if is_mip else objective
-    return SolveResult(
-        status=status,
-        objective=objective,
-        values=values,
-        mip_gap=gap,
-        bound=bound,
-        wall_s=time.perf_counter() - t0,
-        build_s=build_s,
-        solve_s=solve_s,
-        nodes=int(m.NodeCount) if is_mip else 0,
-        n_vars=cm.n_cols,
-        n_rows=cm.n_rows,
-        backend="gurobi",
-        message=msg,
-    )
+        sol = Solution(values, objective, gap, sign * float(m.ObjBound) if is_mip else objective)
+    nodes = int(m.NodeCount) if is_mip else 0
+    return SolveResult.of(cm, "gurobi", status, msg, (t0, build_s, solve_s), sol, nodes)

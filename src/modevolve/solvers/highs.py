@@ -12,8 +12,16 @@ from typing import Any
 import numpy as np
 
 from modevolve.errors import SolverError
-from modevolve.solvers.model import CompiledModel, Model
-from modevolve.solvers.result import SolveResult, SolveStatus, classify_stop, rounded_values
+from modevolve.solvers.model import CompiledModel
+from modevolve.solvers.result import (
+    Backend,
+    Solution,
+    SolveOptions,
+    SolveResult,
+    SolveStatus,
+    classify_stop,
+    rounded_values,
+)
 
 __all__ = ["HighsBackend"]
 
@@ -60,7 +68,7 @@ def _set(h: Any, highspy: Any, name: str, value: Any) -> None:
         raise SolverError(f"HiGHS rejected option {name}={value!r}")
 
 
-class HighsBackend:
+class HighsBackend(Backend):
     """Solve with HiGHS (highspy).  Stateless between solves; safe to reuse.
 
     lp_first: for a MIP, first solve the LP relaxation with the simplex method (no presolve);
@@ -83,41 +91,27 @@ class HighsBackend:
             return False
         return True
 
-    def solve(
-        self,
-        model: Model | CompiledModel,
-        *,
-        time_limit: float | None = None,
-        mip_rel_gap: float | None = None,
-        threads: int | None = None,
-        seed: int | None = None,
-        verbose: bool = False,
-        node_limit: int | None = None,
-        start: np.ndarray | None = None,
-    ) -> SolveResult:
-        """Compile (if given a Model), load, solve; failures are a status + message.
-
-        Raises SolverError when HiGHS itself fails (bad option, model rejected, exception).
-        """
-        t0 = time.perf_counter()
-        cm = model.compile() if isinstance(model, Model) else model
+    def _solve(self, cm: CompiledModel, options: SolveOptions, t0: float) -> SolveResult:
+        """Load and solve; failures are a status + message, a HiGHS failure (bad option, model
+        rejected, exception) a SolverError."""
+        time_limit, threads = options.time_limit, options.threads
         if cm.n_cols == 0:
             return _empty_result(cm, t0, self.name)
         highspy = _highspy()
         t_load = time.perf_counter()
         try:
             h = _new_highs(highspy)
-            _set(h, highspy, "output_flag", bool(verbose))
+            _set(h, highspy, "output_flag", bool(options.verbose))
             if time_limit is not None:
                 _set(h, highspy, "time_limit", float(time_limit))
-            if mip_rel_gap is not None:
-                _set(h, highspy, "mip_rel_gap", float(mip_rel_gap))
-            if seed is not None:
-                _set(h, highspy, "random_seed", int(seed))
+            if options.mip_rel_gap is not None:
+                _set(h, highspy, "mip_rel_gap", float(options.mip_rel_gap))
+            if options.seed is not None:
+                _set(h, highspy, "random_seed", int(options.seed))
             if threads is not None:
                 _set(h, highspy, "threads", int(threads))
-            if node_limit is not None:
-                _set(h, highspy, "mip_max_nodes", int(node_limit))
+            if options.node_limit is not None:
+                _set(h, highspy, "mip_max_nodes", int(options.node_limit))
             int_idx = np.flatnonzero(cm.integer).astype(np.int32)
             is_mip = len(int_idx) > 0
             st = h.passModel(_highs_lp(cm, highspy))
@@ -146,8 +140,8 @@ class HighsBackend:
                 kint = np.full(len(int_idx), int(highspy.HighsVarType.kInteger), dtype=np.uint8)
                 if h.changeColsIntegrality(len(int_idx), int_idx, kint) != highspy.HighsStatus.kOk:
                     raise SolverError("HiGHS rejected the integrality of the model")
-                if start is not None:  # a partial start: HiGHS completes the auxiliaries
-                    vals = np.asarray(start, dtype=np.float64)[: cm.n_orig]
+                if options.start is not None:  # a partial start: HiGHS completes the auxiliaries
+                    vals = np.asarray(options.start, dtype=np.float64)[: cm.n_orig]
                     idx = np.arange(len(vals), dtype=np.int32)
                     h.setSolution(len(vals), idx, vals)
             _run(h, highspy, threads)
@@ -237,7 +231,7 @@ def _result(
         )
     if status is SolveStatus.OPTIMAL and not is_mip and cm.integer.any():
         msg = "optimal (integral LP relaxation)"
-    values = objective = bound = gap = None
+    sol = None
     if has_sol:
         x = _col_values(h)
         # the objective of exactly the point returned (HiGHS' own value can lag after presolve)
@@ -245,42 +239,20 @@ def _result(
         values = rounded_values(cm, x)
         gap = float(info.mip_gap) if is_mip else 0.0
         bound = sign * float(info.mip_dual_bound) if is_mip else objective
+        sol = Solution(values, objective, gap, bound)
         if status is SolveStatus.TIME_LIMIT_FEASIBLE and math.isfinite(gap):
             msg += f" (gap {100 * gap:.3g}%)"
     nodes = max(0, int(info.mip_node_count)) if is_mip else 0
-    return SolveResult(
-        status=status,
-        objective=objective,
-        values=values,
-        mip_gap=gap,
-        bound=bound,
-        wall_s=time.perf_counter() - t0,
-        build_s=build_s,
-        solve_s=solve_s,
-        nodes=nodes,
-        n_vars=cm.n_cols,
-        n_rows=cm.n_rows,
-        backend=backend,
-        message=msg,
-    )
+    return SolveResult.of(cm, backend, status, msg, (t0, build_s, solve_s), sol, nodes)
 
 
 def _empty_result(cm: CompiledModel, t0: float, backend: str) -> SolveResult:
     """A model without columns: feasible iff every (empty) row admits 0."""
     ok = bool(np.all(cm.rows.lower <= 0.0) and np.all(cm.rows.upper >= 0.0))
+    times = (t0, cm.compile_s, 0.0)
+    if not ok:
+        msg = "infeasible (constant rows violated)"
+        return SolveResult.of(cm, backend, SolveStatus.INFEASIBLE, msg, times)
     obj = cm.objective_sign * cm.offset
-    return SolveResult(
-        status=SolveStatus.OPTIMAL if ok else SolveStatus.INFEASIBLE,
-        objective=obj if ok else None,
-        values=np.zeros(0) if ok else None,
-        mip_gap=0.0 if ok else None,
-        bound=obj if ok else None,
-        wall_s=time.perf_counter() - t0,
-        build_s=cm.compile_s,
-        solve_s=0.0,
-        nodes=0,
-        n_vars=0,
-        n_rows=cm.n_rows,
-        backend=backend,
-        message="optimal (no variables)" if ok else "infeasible (constant rows violated)",
-    )
+    sol = Solution(np.zeros(0), obj, 0.0, obj)
+    return SolveResult.of(cm, backend, SolveStatus.OPTIMAL, "optimal (no variables)", times, sol)

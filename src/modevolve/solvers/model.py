@@ -17,8 +17,10 @@ from typing import Any
 
 import numpy as np
 
-from modevolve.solvers._lowering import CsrRows, Grow, Lowering, RowStore, csr_from_coo
-from modevolve.solvers.expr import Expr, NonlinearExpressionError, Var, _num, _parts_of, evaluate
+from modevolve.solvers._lowering import Lowering
+from modevolve.solvers._rows import CsrRows, Grow, RowStore, csr_from_coo
+from modevolve.solvers.expr import Expr, NonlinearExpressionError, Var, _num, _parts_of
+from modevolve.solvers.expr_eval import evaluate
 
 __all__ = ["CompiledModel", "Model"]
 
@@ -235,7 +237,7 @@ class Model:
         key = rows * max(self.n_vars, 1) + ix
         if len(key) > 1 and len(np.unique(key)) != len(key):  # merge duplicate entries
             uk, inv = np.unique(key, return_inverse=True)
-            dv = np.bincount(inv, weights=dv, minlength=len(uk))
+            dv = np.asarray(np.bincount(inv, weights=dv, minlength=len(uk)), np.float64)
             ip, ix, dv = csr_from_coo(uk // max(self.n_vars, 1), uk % max(self.n_vars, 1), dv, m)
         start = self._rows.n
         self._rows.add_block(CsrRows(ip, ix, dv, lo, hi))

@@ -2,17 +2,19 @@
 
 from __future__ import annotations
 
+import time
+from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
 from enum import Enum
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 if TYPE_CHECKING:
     from modevolve.solvers.model import CompiledModel, Model
 
-__all__ = ["Backend", "SolveResult", "SolveStatus"]
+__all__ = ["Backend", "Solution", "SolveOptions", "SolveResult", "SolveStatus"]
 
 
 class SolveStatus(Enum):
@@ -29,21 +31,12 @@ class SolveStatus(Enum):
 
     @property
     def has_solution(self) -> bool:
-        return self in (
-            SolveStatus.OPTIMAL,
-            SolveStatus.TIME_LIMIT_FEASIBLE,
-            SolveStatus.WORK_LIMIT_FEASIBLE,
-        )
+        return self is SolveStatus.OPTIMAL or self.value.endswith("_limit_feasible")
 
     @property
     def limited(self) -> bool:
         """Stopped by a limit (time or work) rather than by proving optimality."""
-        return self in (
-            SolveStatus.TIME_LIMIT_FEASIBLE,
-            SolveStatus.TIME_LIMIT_NO_SOLUTION,
-            SolveStatus.WORK_LIMIT_FEASIBLE,
-            SolveStatus.WORK_LIMIT_NO_SOLUTION,
-        )
+        return self.value.startswith(("time_limit_", "work_limit_"))
 
 
 @dataclass(frozen=True, eq=False)
@@ -76,8 +69,61 @@ class SolveResult:
     def has_solution(self) -> bool:
         return self.status.has_solution
 
+    @classmethod
+    def of(
+        cls,
+        cm: CompiledModel,
+        backend: str,
+        status: SolveStatus,
+        message: str,
+        times: tuple[float, float, float],
+        solution: Solution | None = None,
+        nodes: int = 0,
+    ) -> SolveResult:
+        """A result of the compiled model `cm` (its sizes); `times`: (t0 of the call, build_s,
+        solve_s), `wall_s` is measured from t0."""
+        t0, build_s, solve_s = times
+        return cls(
+            status=status,
+            objective=solution.objective if solution else None,
+            values=solution.values if solution else None,
+            mip_gap=solution.mip_gap if solution else None,
+            bound=solution.bound if solution else None,
+            wall_s=time.perf_counter() - t0,
+            build_s=build_s,
+            solve_s=solve_s,
+            nodes=nodes,
+            n_vars=cm.n_cols,
+            n_rows=cm.n_rows,
+            backend=backend,
+            message=message,
+        )
 
-class Backend(Protocol):
+
+@dataclass(frozen=True, slots=True)
+class Solution:
+    """What a backend read of its solution: original variables' values, objective, gap, bound."""
+
+    values: np.ndarray
+    objective: float
+    mip_gap: float
+    bound: float
+
+
+@dataclass(frozen=True, slots=True)
+class SolveOptions:
+    """The options of `Backend.solve`, handed to a backend's `_solve`."""
+
+    time_limit: float | None = None
+    mip_rel_gap: float | None = None
+    threads: int | None = None
+    seed: int | None = None
+    verbose: bool = False
+    node_limit: int | None = None
+    start: np.ndarray | None = None
+
+
+class Backend(ABC):
     """A MILP backend: solves a `Model` (compiled on the fly) or a `CompiledModel`."""
 
     name: str
@@ -94,9 +140,19 @@ class Backend(Protocol):
         node_limit: int | None = None,
         start: np.ndarray | None = None,
     ) -> SolveResult:
-        """`node_limit`: a deterministic work limit (branch-and-bound nodes); `start`: a
-        feasible value for each original variable, given to the solver as a MIP start."""
-        ...
+        """Compile (if given a Model), load, solve. `node_limit`: a deterministic work limit
+        (branch-and-bound nodes); `start`: a feasible value for each original variable, given to
+        the solver as a MIP start. A failure of the solver itself raises SolverError."""
+        from modevolve.solvers.model import Model
+
+        t0 = time.perf_counter()
+        cm = model.compile() if isinstance(model, Model) else model
+        options = SolveOptions(time_limit, mip_rel_gap, threads, seed, verbose, node_limit, start)
+        return self._solve(cm, options, t0)
+
+    @abstractmethod
+    def _solve(self, cm: CompiledModel, options: SolveOptions, t0: float) -> SolveResult:
+        """Solve the compiled model; `t0` is when `solve` was called (for `wall_s`)."""
 
 
 def classify_stop(

@@ -11,7 +11,9 @@ from modevolve.baselines.llm_search import (
     run_search,
 )
 from modevolve.baselines.llm_search.eoh import EoHSettings, eoh
+from modevolve.baselines.llm_search.funsearch import FunSearchSettings, funsearch
 from modevolve.baselines.llm_search.offline import OfflineSearchProposer
+from modevolve.baselines.llm_search.search import minutes
 from modevolve.errors import ModevolveError
 from modevolve.scenarios import Scenario
 from modevolve.sim import check_invariants, simulate
@@ -70,3 +72,14 @@ def test_unknown_names() -> None:
         run_search("alphaevolve", None)  # type: ignore[arg-type]
     with pytest.raises(ModevolveError):
         make_search_planner("eoh", None, proposer="replay")  # type: ignore[arg-type]
+
+
+def test_fitness_is_total_wait_in_seconds_minutes_only_in_reports(small_nyc: Scenario) -> None:
+    res = funsearch(small_nyc, OfflineSearchProposer(0), seed=2, settings=FunSearchSettings(4))
+    n = len(small_nyc.requests)
+    sim = simulate(small_nyc, res.planner())
+    assert res.best_wait_s == float(sim.total_wait_s)
+    assert res.best_fitness == minutes(res.best_wait_s, n) == sim.mean_wait_min  # to the bit
+    assert res.summary()["best_fitness_min"] == sim.mean_wait_min
+    done = [s for s in res.samples if s.fitness is not None]
+    assert done and all(s.to_dict()["fitness"] == minutes(s.fitness, n) for s in done)

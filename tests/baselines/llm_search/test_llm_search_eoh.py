@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from llm_search_programs import FIRST_JOB_WAIT, LATENESS
 
-from conftest import FIRST_JOB_WAIT, LATENESS
 from modevolve.baselines.llm_search.eoh import (
     EoHSettings,
     Individual,

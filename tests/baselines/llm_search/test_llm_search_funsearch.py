@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from llm_search_programs import FIRST_JOB_WAIT, LATENESS, fenced
 
-from conftest import FIRST_JOB_WAIT, LATENESS, fenced
 from modevolve.baselines.llm_search.funsearch import (
     Entry,
     FunSearchSettings,
@@ -105,8 +105,10 @@ def test_twenty_samples_budget_and_resets(small_nyc: Scenario) -> None:
         assert 1 <= len(r.parents) <= 2
     assert res.settings["resets"] == 1
     assert res.evaluations <= 21
-    assert res.best_fitness == min([res.history[0], *(s.fitness for s in res.samples if s.valid)])
-    assert list(res.history) == sorted(res.history, reverse=True)
+    fits = [s.fitness for s in res.samples if s.valid]  # total waits (s), as `history_s`
+    assert res.best_wait_s == min([res.history_s[0], *fits])
+    assert list(res.history_s) == sorted(res.history_s, reverse=True)
+    assert res.best_fitness == res.best_wait_s / len(small_nyc.requests) / 60  # minutes, reports
 
 
 def test_samples_setting_is_the_budget(small_nyc: Scenario) -> None:

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from llm_search_programs import FIRST_JOB_WAIT, LATENESS, fenced, three_zone_city
 
-from conftest import FIRST_JOB_WAIT, LATENESS, fenced, three_zone_city
 from modevolve.baselines.llm_search.priority import (
     PRIORITY_ENTRY,
     SEED_CODE,

@@ -15,7 +15,7 @@ from modevolve.baselines.llm_search.funsearch import (
     best_shot_prompt,
     funsearch,
 )
-from modevolve.baselines.llm_search.offline import OFFLINE_LABEL, OfflineSearchProposer
+from modevolve.baselines.llm_search.offline import OfflineSearchProposer
 from modevolve.baselines.llm_search.priority import (
     PRIORITY_ENTRY,
     SEED_CODE,
@@ -38,6 +38,7 @@ from modevolve.baselines.llm_search.search import (
     Shown,
     make_search_proposer,
 )
+from modevolve.proposers.base import OFFLINE_LABEL
 
 __all__ = [
     "OFFLINE_LABEL",

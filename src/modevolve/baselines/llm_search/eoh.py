@@ -4,7 +4,7 @@ An individual is an idea in natural language (the "thought", answered in braces)
 The population (5 in the paper) is initialised with I1 prompts; each of the 10 generations runs
 each strategy `offspring_per_strategy` times (default: the population size, as in EoH's code),
 adding the valid, new offspring to the population, then keeps the best `population` distinct
-individuals (fitness: mean wait on the search scenario, minutes; lower is better).
+individuals (fitness: total wait on the search scenario, seconds; lower is better).
 
 Strategies (EoH's prompts): E1 a totally different algorithm from `parents` selected parents;
 E2 a different one motivated by their common backbone; M1 a modified version of one parent; M2
@@ -15,30 +15,29 @@ it out by default). Parents are drawn by rank: p_i proportional to 1 / (rank_i +
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import Unpack
 
 import numpy as np
 
 from modevolve.baselines.llm_search.priority import (
     SEED_CODE,
     SEED_THOUGHT,
-    MatchSettings,
     PriorityProgram,
     parse_priority_code,
 )
 from modevolve.baselines.llm_search.search import (
-    Clock,
     Evaluator,
     SearchProposer,
     SearchRequest,
     SearchResult,
+    SearchRun,
     Shown,
+    SimOptions,
     canonical,
     data_text,
     problem_text,
-    run_query,
 )
 from modevolve.errors import ModevolveError
-from modevolve.objective_code import ErrorTally
 from modevolve.scenarios import Scenario
 
 EOH_STRATEGIES = ("E1", "E2", "M1", "M2", "M3")
@@ -89,7 +88,7 @@ class EoHSettings:
 
 @dataclass(frozen=True, eq=False)
 class Individual:
-    """A thought, its code (in `program`), its fitness (mean wait, min) and when it was born."""
+    """A thought, its code (in `program`), its fitness (total wait, s) and when it was born."""
 
     program: PriorityProgram
     fitness: float
@@ -195,18 +194,13 @@ def eoh(
     *,
     seed: int = 0,
     settings: EoHSettings | None = None,
-    semantics: str = "paper",
-    match: MatchSettings | None = None,
-    interval: int | None = None,
+    **sim: Unpack[SimOptions],
 ) -> SearchResult:
-    """Run EoH on `scenario`; the result's `best` is the lowest-mean-wait individual."""
+    """Run EoH on `scenario`; the result's `best` is the lowest-total-wait individual."""
     settings = EoHSettings() if settings is None else settings
     rng = np.random.default_rng(np.random.SeedSequence([seed, 0xE0]))
-    clock = Clock()
-    evaluate = Evaluator(scenario, semantics, match, interval)
-    tally = ErrorTally()
-    records = []
-    history = []
+    run = SearchRun("eoh", proposer, seed, Evaluator(scenario, **sim))
+    evaluate = run.evaluate
     population: list[Individual] = []
     counter = 0
 
@@ -221,14 +215,11 @@ def eoh(
             counter,
             seed,
         )
-        answer, ev, rec = run_query(
-            req, proposer, evaluate, tally, generation=generation, island=None
-        )
+        answer, ev = run.query(req, generation=generation, island=None)
         if answer.program is not None and ev is not None:
             key = canonical(answer.program.code)
             if ev.valid and all(ind.key != key for ind in population):
                 population.append(Individual(answer.program, ev.fitness, counter))
-        records.append(rec)
         counter += 1
 
     for _ in range(settings.population * settings.init_attempts):
@@ -240,32 +231,18 @@ def eoh(
         ev, _ = evaluate(seed_program)
         population.append(Individual(seed_program, ev.fitness, -1))
     population = manage(population, settings.population)
-    history.append(population[0].fitness)
+    run.history.append(population[0].fitness)
     for gen in range(1, settings.generations + 1):
         for strategy in settings.strategies:
             k = settings.parents if strategy in ("E1", "E2") else 1
             for _ in range(settings.offspring):
                 query(strategy, select_parents(population, k, rng), gen)
         population = manage(population, settings.population)
-        history.append(population[0].fitness)
+        run.history.append(population[0].fitness)
     best = population[0]
-    return SearchResult(
-        method="eoh",
-        proposer=proposer.label,
-        scenario=scenario.label,
-        seed=seed,
-        best=best.program,
-        best_fitness=best.fitness,
-        samples=tuple(records),
-        tally=tally,
-        evaluations=evaluate.evaluations,
-        wall_s=clock.elapsed(),
-        history=tuple(history),
-        settings={
-            **asdict(settings),
-            "strategies": list(settings.strategies),
-            "semantics": semantics,
-            "interval": evaluate.step_s,
-            "population_fitness": [i.fitness for i in population],
-        },
+    return run.result(
+        best.program,
+        best.fitness,
+        {**asdict(settings), "strategies": list(settings.strategies)},
+        {"population_fitness": [evaluate.minutes(i.fitness) for i in population]},
     )

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import TypedDict, Unpack
+
 from modevolve.baselines.llm_search.eoh import EoHSettings, eoh
 from modevolve.baselines.llm_search.funsearch import FunSearchSettings, funsearch
 from modevolve.baselines.llm_search.priority import MatchSettings, PriorityPlanner
@@ -63,35 +65,28 @@ def run_search(
     )
 
 
+class SearchOptions(TypedDict, total=False):
+    """The keyword options of `run_search` (and so of `make_search_planner`)."""
+
+    population: int | None
+    iterations: int | None
+    semantics: str
+    interval: int | None
+    temperature: float | None
+    match: MatchSettings | None
+
+
 def make_search_planner(
     method: str,
     scenario: Scenario,
     proposer: str | SearchProposer = "offline",
     seed: int = 0,
     samples: int | None = None,
-    *,
-    population: int | None = None,
-    iterations: int | None = None,
-    semantics: str = "paper",
-    interval: int | None = None,
-    temperature: float | None = None,
-    match: MatchSettings | None = None,
+    **options: Unpack[SearchOptions],
 ) -> PriorityPlanner:
     """Search on `scenario` first (see `run_search`), then return the best program's planner
     (named `method`; the search result is its `search` attribute)."""
-    result = run_search(
-        method,
-        scenario,
-        proposer,
-        seed,
-        samples,
-        population=population,
-        iterations=iterations,
-        semantics=semantics,
-        interval=interval,
-        temperature=temperature,
-        match=match,
-    )
-    planner = result.planner(match)
+    result = run_search(method, scenario, proposer, seed, samples, **options)
+    planner = result.planner(options.get("match"))
     planner.search = result
     return planner

@@ -1,7 +1,7 @@
 """FunSearch-style search (Romera-Paredes et al., 2024) over priority functions.
 
 A programs database of `islands`; each keeps its best `island_capacity` programs with their
-scores (mean wait on the search scenario, minutes; lower is better). All islands start from the
+scores (total wait on the search scenario, seconds; lower is better). All islands start from the
 seed program (nearest available taxi; its evaluation is not a sample). Each sample picks an island
 at random and shows its best `shots` programs in a best-shot prompt, sorted worst to best as
 `priority_v0`, `priority_v1`, ..., then asks for the next version; the answer is extracted,
@@ -14,31 +14,31 @@ samples 20 programs per scenario; the result is the best program found.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import Unpack
 
 import numpy as np
 
 from modevolve.baselines.llm_search.priority import (
     SEED_CODE,
     SEED_THOUGHT,
-    MatchSettings,
     PriorityProgram,
     parse_priority_code,
 )
 from modevolve.baselines.llm_search.search import (
-    Clock,
     Evaluator,
     SearchProposer,
     SearchRequest,
     SearchResult,
+    SearchRun,
     Shown,
+    SimOptions,
     canonical,
     data_text,
+    minutes,
     problem_text,
     rename,
-    run_query,
 )
 from modevolve.errors import ModevolveError
-from modevolve.objective_code import ErrorTally
 from modevolve.scenarios import Scenario
 
 SYSTEM = (
@@ -67,7 +67,7 @@ class FunSearchSettings:
 
 @dataclass(frozen=True, eq=False)
 class Entry:
-    """A program in the database, its score (mean wait, min) and the sample that found it."""
+    """A program in the database, its score (total wait, s) and the sample that found it."""
 
     program: PriorityProgram
     score: float
@@ -84,9 +84,12 @@ class Entry:
 class ProgramsDatabase:
     """Islands of scored programs (best first), best-shot selection and island resets."""
 
-    def __init__(self, settings: FunSearchSettings, rng: np.random.Generator) -> None:
+    def __init__(
+        self, settings: FunSearchSettings, rng: np.random.Generator, n_passengers: int = 1
+    ) -> None:
         self.settings = settings
         self.rng = rng
+        self.n_passengers = n_passengers
         self.islands: list[list[Entry]] = [[] for _ in range(settings.islands)]
         self.resets = 0
 
@@ -123,8 +126,9 @@ class ProgramsDatabase:
         n_reset = int(n * self.settings.reset_fraction)
         if n_reset == 0:
             return []
-        jitter = self.rng.normal(0.0, 1e-6, size=n)
-        scores = np.array([self.island_best(i) for i in range(n)]) + jitter
+        jitter = self.rng.normal(0.0, 1e-6, size=n)  # breaks ties on the mean wait (min) scale
+        best = [minutes(self.island_best(i), self.n_passengers) for i in range(n)]
+        scores = np.array(best) + jitter
         order = np.argsort(-scores, kind="stable")  # worst (highest wait) first
         reset = sorted(int(i) for i in order[:n_reset])
         keep = [int(i) for i in order[n_reset:]]
@@ -177,24 +181,19 @@ def funsearch(
     *,
     seed: int = 0,
     settings: FunSearchSettings | None = None,
-    semantics: str = "paper",
-    match: MatchSettings | None = None,
-    interval: int | None = None,
+    **sim: Unpack[SimOptions],
 ) -> SearchResult:
-    """Run the search on `scenario`; the result's `best` is the lowest-mean-wait program."""
+    """Run the search on `scenario`; the result's `best` is the lowest-total-wait program."""
     settings = FunSearchSettings() if settings is None else settings
     rng = np.random.default_rng(np.random.SeedSequence([seed, 0xF5]))
-    clock = Clock()
-    evaluate = Evaluator(scenario, semantics, match, interval)
-    tally = ErrorTally()
-    db = ProgramsDatabase(settings, rng)
+    run = SearchRun("funsearch", proposer, seed, Evaluator(scenario, **sim))
+    evaluate = run.evaluate
+    db = ProgramsDatabase(settings, rng, evaluate.n_passengers)
     seed_program = parse_priority_code(SEED_CODE, SEED_THOUGHT)
     seed_eval, _ = evaluate(seed_program)
     founder = Entry(seed_program, seed_eval.fitness, -1)
     for i in range(settings.islands):
         db.register(founder, i)
-    records = []
-    history = []
     for s in range(settings.samples):
         if settings.reset_period and s > 0 and s % settings.reset_period == 0:
             db.reset()
@@ -210,31 +209,12 @@ def funsearch(
             rng_seed=seed,
             target=target,
         )
-        answer, ev, rec = run_query(req, proposer, evaluate, tally, generation=s, island=island)
+        answer, ev = run.query(req, generation=s, island=island)
         if answer.program is not None and ev is not None and ev.valid:
             db.register(Entry(answer.program, ev.fitness, s), island)
-        records.append(rec)
-        history.append(db.best().score)
+        run.history.append(db.best().score)
     best = db.best()
     program = best.program
     if program.function_name != "priority":
         program = parse_priority_code(canonical(program.code), program.thought)
-    return SearchResult(
-        method="funsearch",
-        proposer=proposer.label,
-        scenario=scenario.label,
-        seed=seed,
-        best=program,
-        best_fitness=best.score,
-        samples=tuple(records),
-        tally=tally,
-        evaluations=evaluate.evaluations,
-        wall_s=clock.elapsed(),
-        history=tuple(history),
-        settings={
-            **asdict(settings),
-            "semantics": semantics,
-            "interval": evaluate.step_s,
-            "resets": db.resets,
-        },
-    )
+    return run.result(program, best.score, asdict(settings), {"resets": db.resets})

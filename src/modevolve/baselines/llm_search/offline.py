@@ -21,120 +21,93 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass
 
 import numpy as np
 
 from modevolve.baselines.llm_search.search import SearchRequest, Shown
-from modevolve.proposers.base import Proposal
+from modevolve.proposers import components
+from modevolve.proposers.base import OFFLINE_LABEL, Concurrency, Proposal
+from modevolve.proposers.components import Component
 
-OFFLINE_LABEL = "offline proposer (no LLM)"
 MAX_TERMS = 5
 WEIGHT_SIGMA = 0.5
 
 
-@dataclass(frozen=True, slots=True)
-class Part:
-    """One score component: `template` with `{name}` integer parameters from `params`."""
-
-    name: str
-    template: str
-    description: str
-    log10_weight: tuple[float, float]
-    core: bool = False
-    params: tuple[tuple[str, tuple[int, ...]], ...] = ()
-
-    def render(self, values: dict[str, int]) -> str:
-        out = self.template
-        for key, _ in self.params:
-            out = out.replace("{" + key + "}", str(values[key]))
-        return out
-
-    def match(self, expr: str) -> dict[str, int] | None:
-        regex = re.escape(self.template)
-        for key, _ in self.params:
-            regex = regex.replace(re.escape("{" + key + "}"), rf"(?P<{key}>-?\d+)")
-        m = re.fullmatch(regex, expr.strip())
-        if m is None:
-            return None
-        return {key: int(m.group(key)) for key, _ in self.params}
-
-
-PARTS: tuple[Part, ...] = (
-    Part(
+PARTS: tuple[Component, ...] = (
+    Component(
         "reach",
         "reach",
         "when the taxi reaches the pickup (nearest available taxi)",
         (-0.3, 0.3),
         core=True,
     ),
-    Part(
+    Component(
         "first_job_wait",
         "max(reach - passenger.arrTime, 0)",
         "first-job wait (the passenger's wait if this taxi serves it next)",
         (-0.2, 0.2),
         core=True,
     ),
-    Part(
+    Component(
         "lateness",
         "reach - passenger.arrTime",
         "signed lateness of the taxi at the pickup (negative when early)",
         (-0.5, 0.2),
         core=True,
     ),
-    Part(
+    Component(
         "pickup_distance",
         "pickup",
         "pickup distance (empty driving to the passenger)",
         (-1.5, 0.0),
         core=True,
     ),
-    Part(
+    Component(
         "wait_square",
         "max(reach - passenger.arrTime, 0) ** 2 / 600",
         "squared first-job wait (long waits weigh more)",
         (-1.0, 0.3),
         core=True,
     ),
-    Part(
+    Component(
         "trip_length",
         "ride",
         "trip length (long rides keep the taxi away)",
         (-2.0, -0.5),
     ),
-    Part(
+    Component(
         "availability",
         "max(taxi.arrival_time - passenger.arrTime, 0)",
         "availability delay (how long after the request the taxi becomes free)",
         (-1.0, 0.0),
     ),
-    Part(
+    Component(
         "earliness",
         "max(passenger.arrTime - reach, 0)",
         "earliness (idle time of a taxi reaching the pickup before the request)",
         (-1.5, -0.3),
     ),
-    Part(
+    Component(
         "busy_penalty",
         "(1 if taxi.arrival_time > passenger.arrTime + {slack} else 0)",
         "a penalty for taxis still busy at the request",
         (1.0, 2.5),
         params=(("slack", (0, 60, 120, 300)),),
     ),
-    Part(
+    Component(
         "long_wait",
         "max(reach - passenger.arrTime - {cap}, 0)",
         "an extra cost for waits beyond a cap",
         (-0.5, 0.5),
         params=(("cap", (120, 300, 600)),),
     ),
-    Part(
+    Component(
         "request_age",
         "passenger.arrTime",
         "request time (older requests first)",
         (-1.5, 0.0),
     ),
-    Part(
+    Component(
         "free_again",
         "max(reach, passenger.arrTime) + ride",
         "when the taxi would be free again (drop-off time)",
@@ -155,20 +128,11 @@ _RETURN = re.compile(r"^[ \t]+return (.+)$")
 _WTERM = re.compile(r"^\s*(\d+(?:\.\d*)?(?:e[+-]?\d+)?)\s*\*\s*c(\d+)\s*$")
 
 
-@dataclass(frozen=True, slots=True)
-class Term:
-    """A component with its weight and parameter values."""
+class Term(components.Term):
+    """A priority component (of `PARTS`) with its weight and parameter values."""
 
-    name: str
-    weight: float
-    params: tuple[tuple[str, int], ...] = ()
-
-    @property
-    def part(self) -> Part:
-        return BY_NAME[self.name]
-
-    def expression(self) -> str:
-        return self.part.render(dict(self.params))
+    __slots__ = ()
+    lookup = BY_NAME
 
 
 def fmt_weight(w: float) -> str:
@@ -189,7 +153,7 @@ def render(terms: tuple[Term, ...], name: str = "priority", doc: str = "") -> st
         lines.append(f'    """{doc}"""')
     lines += list(_PREAMBLE)
     lines += [
-        f"    c{i} = {t.expression()}  # {t.part.description}" for i, t in enumerate(terms, 1)
+        f"    c{i} = {t.expression()}  # {t.component.description}" for i, t in enumerate(terms, 1)
     ]
     total = " + ".join(f"{fmt_weight(t.weight)} * c{i}" for i, t in enumerate(terms, 1))
     lines.append(f"    return {total}")
@@ -229,14 +193,14 @@ def read(code: str) -> tuple[Term, ...] | None:
 
 
 def describe(terms: tuple[Term, ...]) -> str:
-    return " + ".join(f"{fmt_weight(t.weight)} x {t.part.description}" for t in terms)
+    return " + ".join(f"{fmt_weight(t.weight)} x {t.component.description}" for t in terms)
 
 
 # ------------------------------------------------------------------------------------------------
 # variation
 
 
-def new_term(part: Part, rng: np.random.Generator) -> Term:
+def new_term(part: Component, rng: np.random.Generator) -> Term:
     lo, hi = part.log10_weight
     params = tuple((k, int(rng.choice(vals))) for k, vals in part.params)
     return Term(part.name, round_weight(10.0 ** rng.uniform(lo, hi)), params)
@@ -297,8 +261,8 @@ def reweight(parent: tuple[Term, ...], rng: np.random.Generator) -> tuple[Term, 
     out = []
     for t in parent:
         t = perturb(t, rng, 0.8)
-        if t.part.params and rng.random() < 0.3:
-            t = Term(t.name, t.weight, new_term(t.part, rng).params)
+        if t.component.params and rng.random() < 0.3:
+            t = Term(t.name, t.weight, new_term(t.component, rng).params)
         out.append(t)
     return tuple(out)
 
@@ -307,7 +271,7 @@ def simplify(parent: tuple[Term, ...], rng: np.random.Generator) -> tuple[Term, 
     """M3: drop the lowest-weight non-core term (if more than one), round weights to 1 digit."""
     terms = list(parent)
     if len(terms) > 1:
-        extra = [i for i, t in enumerate(terms) if not t.part.core] or list(range(len(terms)))
+        extra = [i for i, t in enumerate(terms) if not t.component.core] or list(range(len(terms)))
         del terms[min(extra, key=lambda i: terms[i].weight)]
     return tuple(Term(t.name, float(f"{t.weight:.1g}") or t.weight, t.params) for t in terms)
 
@@ -324,8 +288,8 @@ def recombine(parents: list[tuple[Term, ...]], rng: np.random.Generator) -> tupl
         if len(ts) == len(parents) or rng.random() < 0.5:
             w = math.exp(sum(math.log(t.weight) for t in ts) / len(ts))
             out.append(perturb(Term(name, round_weight(w), ts[-1].params), rng, 0.25))
-    if not any(t.part.core for t in out):
-        core = [t for ts in names.values() for t in ts if t.part.core]
+    if not any(t.component.core for t in out):
+        core = [t for ts in names.values() for t in ts if t.component.core]
         out.insert(0, core[0] if core else new_term(BY_NAME[_choice(rng, list(CORE))], rng))
     return tuple(out[:MAX_TERMS])
 
@@ -334,8 +298,8 @@ def backbone(parents: list[tuple[Term, ...]], rng: np.random.Generator) -> tuple
     """E2: the components all parents share (else the most frequent one), with fresh weights,
     plus 1-2 components none of them has."""
     counts: dict[str, int] = {}
-    for terms in parents:
-        for t in terms:
+    for shown in parents:
+        for t in shown:
             counts[t.name] = counts.get(t.name, 0) + 1
     common = [n for n, c in counts.items() if c == len(parents)]
     if not common:
@@ -358,6 +322,7 @@ class OfflineSearchProposer:
 
     name = "offline"
     label = OFFLINE_LABEL
+    concurrency: Concurrency = "process"
 
     def __init__(self, seed: int = 0) -> None:
         if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:

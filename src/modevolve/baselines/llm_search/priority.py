@@ -386,8 +386,9 @@ class PriorityPlanner:
 
 @dataclass(frozen=True, eq=False)
 class Evaluation:
-    """One simulation of a priority function: its fitness (mean wait, minutes; lower is better),
-    whether every step used it (`valid`), the first failure and the run itself."""
+    """One simulation of a priority function: its fitness (total passenger wait in seconds, as
+    every search's; lower is better), whether every step used it (`valid`), the first failure
+    and the run itself."""
 
     fitness: float
     valid: bool
@@ -407,7 +408,7 @@ def evaluate(
     the fallback run's fitness for the record but are discarded by the searches."""
     planner = PriorityPlanner(program, settings)
     result = simulate(scenario, planner, semantics=semantics, interval=interval)
-    fitness = float(result.metrics["mean_wait_min"])
+    fitness = float(result.total_wait_s)
     if planner.failures:
         step, first = planner.failures[0]
         verdict = first.with_notes((f"failed at step {step}",))

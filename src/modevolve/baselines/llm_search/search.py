@@ -3,13 +3,12 @@ problem text of the prompts, sample records, the evaluation cache and the search
 
 from __future__ import annotations
 
-import logging
 import re
 import time
 import zlib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Protocol, runtime_checkable
+from typing import Any, TypedDict
 
 from modevolve.baselines.llm_search.priority import (
     PRIORITY_NAME,
@@ -21,12 +20,12 @@ from modevolve.baselines.llm_search.priority import (
     parse_priority,
 )
 from modevolve.errors import ModevolveError
+from modevolve.llm import LLMBudgetExceeded, LLMCacheMiss
 from modevolve.objective_code import ErrorTally, ObjectiveCodeError, Verdict
-from modevolve.proposers.base import Proposal
+from modevolve.proposers.base import Proposal, Proposer, check_counters
+from modevolve.proposers.llm import LLMAdapter
 from modevolve.scenarios import Scenario
 from modevolve.sim import SimSettings
-
-logger = logging.getLogger(__name__)
 
 METHODS = ("funsearch", "eoh")
 #: FunSearch's one strategy, EoH's initialisation and its five evolution strategies.
@@ -36,7 +35,7 @@ _DEF_LINE = re.compile(r"^([ \t]*def[ \t]+)priority(?:_v\d{1,3})?([ \t]*\()", re
 
 @dataclass(frozen=True, slots=True)
 class Shown:
-    """A program shown in a prompt: its code, its idea (EoH) and its fitness (mean wait, min)."""
+    """A program shown in a prompt: its code, its idea (EoH) and its fitness (total wait, s)."""
 
     code: str
     thought: str = ""
@@ -63,10 +62,11 @@ class SearchRequest:
             raise ValueError(f"method must be one of {METHODS}, got {self.method!r}")
         if self.strategy not in STRATEGIES:
             raise ValueError(f"strategy must be one of {STRATEGIES}, got {self.strategy!r}")
-        for name in ("sample", "rng_seed"):
-            value = getattr(self, name)
-            if not isinstance(value, int) or isinstance(value, bool) or value < 0:
-                raise ValueError(f"{name} must be an int >= 0, got {value!r}")
+        check_counters(self, "sample", "rng_seed")
+
+    @property
+    def where(self) -> str:
+        return f"{self.method} {self.strategy} #{self.sample}"
 
     @property
     def key(self) -> list[int]:
@@ -75,63 +75,19 @@ class SearchRequest:
         return [self.rng_seed, self.sample, STRATEGIES.index(self.strategy), parents]
 
 
-@runtime_checkable
-class SearchProposer(Protocol):
-    """Anything that answers search queries with text: an LLM or the offline proposer."""
-
-    name: str
-    label: str
-
-    def propose(self, req: SearchRequest) -> Proposal: ...
+#: A FunSearch/EoH proposer: the one `Proposer` protocol, asked with `SearchRequest`s.
+SearchProposer = Proposer[SearchRequest]
 
 
-class _Completes(Protocol):
-    def complete(self, messages: list[dict[str, Any]], *, sample: int = 0) -> Any: ...
-
-
-class LLMSearchProposer:
+class LLMSearchProposer(LLMAdapter[SearchRequest]):
     """Sends a query's messages to an `LLMClient` (`complete(messages, sample=...)`).
 
-    An ordinary `LLMError` becomes a `Proposal` with `error` set (the sample is lost, the search
-    goes on); `LLMBudgetExceeded` and `LLMCacheMiss` are re-raised so the caller stops cleanly.
+    An ordinary `LLMError` (an endpoint that went down included) becomes a `Proposal` with
+    `error` set (the sample is lost, the search goes on); `LLMBudgetExceeded` and `LLMCacheMiss`
+    are re-raised so the caller stops cleanly.
     """
 
-    name = "llm"
-
-    def __init__(self, client: _Completes, *, label: str | None = None) -> None:
-        self.client = client
-        if label is None:
-            model = getattr(getattr(client, "settings", None), "model", None)
-            label = f"LLM {model}" if model else "LLM"
-        self.label = label
-
-    def __repr__(self) -> str:
-        return f"LLMSearchProposer({self.client!r})"
-
-    def propose(self, req: SearchRequest) -> Proposal:
-        from modevolve.llm import LLMBudgetExceeded, LLMCacheMiss, LLMError
-
-        try:
-            reply = self.client.complete(req.messages, sample=req.sample)
-        except (LLMBudgetExceeded, LLMCacheMiss):
-            raise
-        except LLMError as e:
-            kind = getattr(e, "kind", "llm")
-            logger.warning(
-                "LLM call failed (%s %s #%d): %s", req.method, req.strategy, req.sample, e
-            )
-            return Proposal(text="", proposer=self.label, error=f"{kind}: {e}")
-        text = reply.text or getattr(reply, "raw_text", "") or ""
-        return Proposal(
-            text=text,
-            proposer=self.label,
-            prompt_tokens=int(reply.prompt_tokens),
-            completion_tokens=int(reply.completion_tokens),
-            latency_s=float(reply.latency_s),
-            cached=bool(reply.cached),
-            error=None if text.strip() else "empty: the model returned no text",
-            reasoning=getattr(reply, "reasoning", "") or "",
-        )
+    fatal = (LLMBudgetExceeded, LLMCacheMiss)
 
 
 def make_search_proposer(
@@ -169,6 +125,14 @@ def make_search_proposer(
 
 # ------------------------------------------------------------------------------------------------
 # prompt text shared by both methods
+
+
+def minutes(total_wait_s: float, n_passengers: int) -> float:
+    """A total wait (s) as the mean wait per passenger (min), for reports. Every passenger of a
+    run is served (`sim.invariants`), so the count is the scenario's for every program of a
+    search and both units rank programs alike; the division matches the simulation's
+    `mean_wait_min` to the bit (a float sum of integer waits is exact)."""
+    return total_wait_s / n_passengers / 60.0 if n_passengers else 0.0
 
 
 def problem_text(scenario: Scenario, step_s: int = 300) -> str:
@@ -234,9 +198,11 @@ def _eye(n: int) -> Any:
 class SampleRecord:
     """One query of a search and what became of its answer.
 
-    `fitness` is the mean wait (min) of the simulation (None when the answer was refused or no
-    answer came); `valid` is False when it was refused or failed at some step (then it is not
-    kept); `duplicate` marks a program already evaluated (its cached fitness is reused).
+    `fitness` is the total wait (s) of the simulation (None when the answer was refused or no
+    answer came), `parents` the shown programs' fitnesses; `valid` is False when it was refused
+    or failed at some step (then it is not kept); `duplicate` marks a program already evaluated
+    (its cached fitness is reused). `to_dict` reports fitnesses as mean waits in minutes over the
+    scenario's `n_passengers`.
     """
 
     index: int
@@ -255,16 +221,18 @@ class SampleRecord:
     duplicate: bool = False
     prompt_tokens: int = 0
     completion_tokens: int = 0
+    n_passengers: int = 1
 
     def to_dict(self) -> dict[str, Any]:
+        n = self.n_passengers
         return {
             "index": self.index,
             "method": self.method,
             "strategy": self.strategy,
             "generation": self.generation,
             "island": self.island,
-            "parents": list(self.parents),
-            "fitness": self.fitness,
+            "parents": [None if f is None else minutes(f, n) for f in self.parents],
+            "fitness": None if self.fitness is None else minutes(self.fitness, n),
             "valid": self.valid,
             "duplicate": self.duplicate,
             "error": self.error,
@@ -279,21 +247,33 @@ class SampleRecord:
 
 @dataclass(frozen=True, eq=False)
 class SearchResult:
-    """A finished search: the best program and its fitness on the search scenario, every
-    sample, the verdict tally, and costs."""
+    """A finished search: the best program and its fitness on the search scenario (total wait,
+    s: `best_wait_s`; the best after each step: `history_s`), every sample, the verdict tally,
+    and costs. `best_fitness` and `history` are the same as mean waits in minutes, for people."""
 
     method: str
     proposer: str
     scenario: str
     seed: int
     best: PriorityProgram
-    best_fitness: float
+    best_wait_s: float
     samples: tuple[SampleRecord, ...]
     tally: ErrorTally
     evaluations: int
     wall_s: float
-    history: tuple[float, ...] = ()
+    history_s: tuple[float, ...] = ()
     settings: Mapping[str, Any] = field(default_factory=dict)
+    n_passengers: int = 1
+
+    @property
+    def best_fitness(self) -> float:
+        """The best program's mean wait (min) on the search scenario."""
+        return minutes(self.best_wait_s, self.n_passengers)
+
+    @property
+    def history(self) -> tuple[float, ...]:
+        """The best mean wait (min) after each generation (EoH) or sample (FunSearch)."""
+        return tuple(minutes(f, self.n_passengers) for f in self.history_s)
 
     def planner(self, settings: MatchSettings | None = None) -> PriorityPlanner:
         return PriorityPlanner(self.best, settings, name=self.method)
@@ -318,6 +298,14 @@ class SearchResult:
         }
 
 
+class SimOptions(TypedDict, total=False):
+    """How a search simulates its programs: the semantics, the matching and the step length."""
+
+    semantics: str
+    match: MatchSettings | None
+    interval: int | None
+
+
 class Evaluator:
     """Simulates programs on the search scenario, once per distinct code (a cache by text)."""
 
@@ -333,8 +321,13 @@ class Evaluator:
         self.match = match
         self.interval = interval
         self.step_s = SimSettings(semantics, interval).step_s
+        self.n_passengers = len(scenario.requests)
         self.cache: dict[str, Evaluation] = {}
         self.evaluations = 0
+
+    def minutes(self, total_wait_s: float) -> float:
+        """A fitness as the mean wait (min) on the search scenario."""
+        return minutes(total_wait_s, self.n_passengers)
 
     def __call__(self, program: PriorityProgram) -> tuple[Evaluation, bool]:
         """(evaluation, whether it came from the cache)."""
@@ -384,6 +377,7 @@ def record(
     evaluation: Evaluation | None,
     duplicate: bool,
     tally: ErrorTally,
+    n_passengers: int = 1,
 ) -> SampleRecord:
     """The record of one sample; a program that failed at a step is counted in `tally` too."""
     program = answer.program
@@ -412,6 +406,7 @@ def record(
         duplicate=duplicate,
         prompt_tokens=answer.proposal.prompt_tokens,
         completion_tokens=answer.proposal.completion_tokens,
+        n_passengers=n_passengers,
     )
 
 
@@ -441,15 +436,62 @@ def run_query(
         evaluation=ev,
         duplicate=dup,
         tally=tally,
+        n_passengers=evaluate.n_passengers,
     )
     return answer, ev, rec
 
 
-class Clock:
-    """Wall time of a search."""
+class SearchRun:
+    """One search in progress (FunSearch or EoH): its evaluator, verdict tally, sample records,
+    best fitness after each step (`history`, total wait in s) and wall clock; `result` ends it."""
 
-    def __init__(self) -> None:
+    def __init__(
+        self, method: str, proposer: SearchProposer, seed: int, evaluate: Evaluator
+    ) -> None:
+        self.method = method
+        self.proposer = proposer
+        self.seed = seed
+        self.evaluate = evaluate
+        self.tally = ErrorTally()
+        self.records: list[SampleRecord] = []
+        self.history: list[float] = []
         self.t0 = time.perf_counter()
 
-    def elapsed(self) -> float:
-        return time.perf_counter() - self.t0
+    def query(
+        self, req: SearchRequest, *, generation: int, island: int | None
+    ) -> tuple[Answer, Evaluation | None]:
+        """Ask, read and evaluate one query (see `run_query`); its record is kept."""
+        answer, ev, rec = run_query(
+            req, self.proposer, self.evaluate, self.tally, generation=generation, island=island
+        )
+        self.records.append(rec)
+        return answer, ev
+
+    def result(
+        self,
+        best: PriorityProgram,
+        best_wait_s: float,
+        settings: Mapping[str, Any],
+        extra: Mapping[str, Any],
+    ) -> SearchResult:
+        """The finished search; its settings are `settings`, the simulation's, then `extra`."""
+        return SearchResult(
+            method=self.method,
+            proposer=self.proposer.label,
+            scenario=self.evaluate.scenario.label,
+            seed=self.seed,
+            best=best,
+            best_wait_s=best_wait_s,
+            n_passengers=self.evaluate.n_passengers,
+            samples=tuple(self.records),
+            tally=self.tally,
+            evaluations=self.evaluate.evaluations,
+            wall_s=time.perf_counter() - self.t0,
+            history_s=tuple(self.history),
+            settings={
+                **settings,
+                "semantics": self.evaluate.semantics,
+                "interval": self.evaluate.step_s,
+                **extra,
+            },
+        )

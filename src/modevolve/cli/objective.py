@@ -17,12 +17,15 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
+from modevolve.cli.common import GuardedGroup, resolve_city_scenario
+from modevolve.cli.options import CityOpt, JsonFlagOpt, ScenarioOpt
 from modevolve.errors import ModevolveError
 
 if TYPE_CHECKING:
     from modevolve.objective_code import ObjectiveContext, Verdict
 
 objective_app = typer.Typer(
+    cls=GuardedGroup,
     help="LLM objective answers: extract, check and compile them (never executed).",
     no_args_is_help=True,
 )
@@ -48,14 +51,14 @@ def _read(file: str) -> str:
         raise ModevolveError(f"cannot read {path}: {exc.strerror or exc}") from None
 
 
-def default_context(city: str = "nyc", scenario: str = "S2", before: int = 300) -> ObjectiveContext:
-    """The first decision step of a suite scenario (requests before `before` seconds)."""
+def default_context(
+    city: str | None = None, scenario: str = "S2", before: int = 300
+) -> ObjectiveContext:
+    """The first decision step of a scenario (requests before `before` seconds; default NYC S2)."""
     from modevolve.objective_code import DEFAULT_M, ObjectiveContext
-    from modevolve.scenarios import suite_scenario
 
-    return ObjectiveContext.from_scenario(
-        suite_scenario(city, scenario), before=before, M=DEFAULT_M
-    )
+    sc = resolve_city_scenario(city, scenario)
+    return ObjectiveContext.from_scenario(sc, before=before, M=DEFAULT_M)
 
 
 def check_file_text(text: str, context: ObjectiveContext) -> tuple[Verdict, dict[str, Any]]:
@@ -105,31 +108,26 @@ def _terms(expr: Any) -> dict[str, float]:
 @objective_app.command("check")
 def check(
     file: Annotated[str, typer.Argument(help="The raw answer file, or - for stdin.")],
-    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
-    city: Annotated[str, typer.Option("--city", help="City of the compile context.")] = "nyc",
-    scenario: Annotated[str, typer.Option("--scenario", help="Suite scenario (S1..S9).")] = "S2",
+    as_json: JsonFlagOpt = False,
+    city: CityOpt = None,
+    scenario: ScenarioOpt = "S2",
     before: Annotated[int, typer.Option("--before", help="Requests with time < this.")] = 300,
 ) -> None:
     """Extract, check and compile one answer; exit 0 if accepted, 1 if refused."""
-    console = Console()
-    try:
-        text = _read(file)
-        if not text.strip():
-            where = "stdin" if file == "-" else file
-            raise ModevolveError(
-                f"{where} is empty: give the saved answer of an LLM, or objective code "
-                "(def dynamic_obj_func(self): ...)"
-            )
-        context = default_context(city, scenario, before)
-    except ModevolveError as exc:
-        typer.echo(f"FAILED: {' '.join(str(exc).split())}", err=True)
-        raise typer.Exit(2) from None
+    text = _read(file)
+    if not text.strip():
+        where = "stdin" if file == "-" else file
+        raise ModevolveError(
+            f"{where} is empty: give the saved answer of an LLM, or objective code "
+            "(def dynamic_obj_func(self): ...)"
+        )
+    context = default_context(city, scenario, before)
     verdict, report = check_file_text(text, context)
     if as_json:
         payload = {**verdict.to_dict(), **report}
         typer.echo(json.dumps(payload, default=str))
         raise typer.Exit(0 if verdict.ok else 1)
-    _print(console, verdict, report)
+    _print(Console(), verdict, report)
     raise typer.Exit(0 if verdict.ok else 1)
 
 

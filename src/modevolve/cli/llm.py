@@ -7,12 +7,17 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
+from modevolve.cli.common import GuardedGroup
+from modevolve.cli.options import BaseUrlOpt, ConfigOpt, LLMModelOpt
+
 if TYPE_CHECKING:
     from modevolve.llm.client import LLMClient
     from modevolve.llm.settings import LLMSettings
 
 llm_app = typer.Typer(
-    help="The LLM endpoint: check it, inspect the reply cache.", no_args_is_help=True
+    cls=GuardedGroup,
+    help="The LLM endpoint: check it, inspect the reply cache.",
+    no_args_is_help=True,
 )
 
 PING_MAX_TOKENS = 256
@@ -39,14 +44,10 @@ def _fail(message: str) -> typer.Exit:
 
 @llm_app.command("ping")
 def ping(
-    base_url: Annotated[
-        str | None, typer.Option("--base-url", help="API root, e.g. http://localhost:8000/v1.")
-    ] = None,
+    base_url: BaseUrlOpt = None,
     api_key: Annotated[str | None, typer.Option("--api-key", help="API key, if needed.")] = None,
-    model: Annotated[str | None, typer.Option("--model", help="Model name to try.")] = None,
-    config: Annotated[
-        Path | None, typer.Option("--config", help="TOML file with an 'llm' table.")
-    ] = None,
+    model: LLMModelOpt = None,
+    config: ConfigOpt = None,
     timeout: Annotated[float, typer.Option("--timeout", help="Seconds per request.")] = 20.0,
 ) -> None:
     """List the endpoint's models and ask for a tiny completion; exit 1 saying what is wrong."""

@@ -1,7 +1,7 @@
 """`modevolve data`: build a city folder from trip records, compare two cities.
 
 Thin typer layer over `modevolve.cities.build` and `modevolve.cities.compare`; errors are raised as
-`DataError` for the main CLI to print as one line.
+`DataError` for the root app's error handler to print as one line.
 """
 
 from __future__ import annotations
@@ -15,6 +15,7 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
+from modevolve.cli.options import JsonFlagOpt
 from modevolve.errors import DataError
 
 data_app = typer.Typer(
@@ -106,7 +107,7 @@ def compare(
     city: Annotated[str, typer.Argument(help="City folder or shipped city name.")],
     reference: Annotated[str, typer.Argument(help="Reference city (folder or nyc, chicago).")],
     top: Annotated[int, typer.Option(help="Top OD pairs to list for each city.")] = 5,
-    as_json: Annotated[bool, typer.Option("--json", help="Print the result as JSON.")] = False,
+    as_json: JsonFlagOpt = False,
 ) -> None:
     """Show how CITY differs from REFERENCE: zones, travel times, OD frequency, top pairs."""
     from modevolve.cities.compare import compare_cities, comparison_tables

@@ -3,21 +3,26 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from modevolve.cli_common import (
-    EXIT_INTERRUPTED,
-    check_output_dir,
-    preflight_llm,
-    print_error,
-    rerun_command,
+from modevolve.cli.common import check_output_dir, fail, preflight_llm, rerun_command
+from modevolve.cli.options import (
+    ExecutorOpt,
+    LLMConfigOpt,
+    ProposerOpt,
+    RayAddressOpt,
+    WorkersOpt,
 )
 from modevolve.errors import ModevolveError
+
+if TYPE_CHECKING:
+    from modevolve.evolve.executor import Executor
+    from modevolve.experiments.runner import SuiteOutcome
 
 console = Console()
 EXECUTORS = ("local", "serial", "ray")
@@ -43,22 +48,14 @@ def bench_cmd(
     quick: Annotated[
         bool, typer.Option(help="Reduced budget (minutes on a laptop); see --list.")
     ] = False,
-    executor: Annotated[
-        str, typer.Option(help="local (processes), serial (in-process) or ray.")
-    ] = "local",
-    workers: Annotated[int, typer.Option(help="Parallel runs (0: one per CPU core).")] = 0,
-    ray_address: Annotated[
-        str | None, typer.Option(help="Join this Ray cluster (default: a local Ray instance).")
-    ] = None,
+    executor: ExecutorOpt = "local",
+    workers: WorkersOpt = 0,
+    ray_address: RayAddressOpt = None,
     list_suites: Annotated[
         bool, typer.Option("--list", help="List the suites and their budgets, then exit.")
     ] = False,
-    proposer: Annotated[
-        str, typer.Option(help="Proposer of ours: offline (no LLM, default), llm or auto.")
-    ] = "offline",
-    llm_config: Annotated[
-        Path | None, typer.Option(help="TOML with an [llm] table (for --proposer llm).")
-    ] = None,
+    proposer: ProposerOpt = "offline",
+    llm_config: LLMConfigOpt = None,
     inner_workers: Annotated[
         int, typer.Option(help="Parallel evaluations inside one evolution (1: serial).")
     ] = 1,
@@ -73,25 +70,15 @@ def bench_cmd(
         return
     if suite is None:
         raise ModevolveError("name a suite (modevolve bench --list shows them)")
-    from modevolve.evolve.executor import LocalExecutor
     from modevolve.experiments.report import report_dir
     from modevolve.experiments.runner import RunOptions, run_suite
     from modevolve.experiments.suites import get_suite
 
     spec = get_suite(suite)
-    if executor not in EXECUTORS:
-        raise ModevolveError(f"--executor must be one of {', '.join(EXECUTORS)}, got {executor!r}")
     check_output_dir(out, "--out")
     if proposer == "llm":
         _preflight_llm(llm_config)
-    if executor == "ray":
-        from modevolve.experiments.ray_executor import RayExecutor
-
-        ex = RayExecutor(address=ray_address, workers=workers)
-    elif executor == "serial":
-        ex = LocalExecutor("serial", 1)
-    else:
-        ex = LocalExecutor("process", workers)
+    ex = make_executor(executor, workers, ray_address)
     console.print(
         f"[bold]{escape(spec.title)}[/bold]{' (quick)' if quick else ''} -> {escape(str(out))} "
         f"({executor}, {getattr(ex, 'workers', 1)} workers)"
@@ -109,14 +96,40 @@ def bench_cmd(
             ),
         )
     except KeyboardInterrupt:
-        print_error(
+        raise KeyboardInterrupt(
             f"interrupted; finished runs are kept in {out / 'runs'}; continue with: "
-            f"{rerun_command('')} (finished runs are skipped)",
-            prefix="stopped",
-        )
-        raise typer.Exit(EXIT_INTERRUPTED) from None
+            f"{rerun_command('')} (finished runs are skipped)"
+        ) from None
     finally:
         ex.close()
+    print_outcome(outcome)
+    if report:
+        path = report_dir(out)
+        console.print(escape(f"wrote {path}"))
+    if outcome.count("error"):
+        raise fail(
+            f"{outcome.count('error')} runs failed (see above and {out / 'runs'}); "
+            "rerun with --retry-failed once fixed"
+        )
+
+
+def make_executor(executor: str, workers: int, ray_address: str | None) -> Executor:
+    """The executor of `--executor local|serial|ray` with `--workers` (0: one per core)."""
+    from modevolve.evolve.executor import LocalExecutor
+
+    if executor not in EXECUTORS:
+        raise ModevolveError(f"--executor must be one of {', '.join(EXECUTORS)}, got {executor!r}")
+    if executor == "ray":
+        from modevolve.experiments.ray_executor import RayExecutor
+
+        return RayExecutor(address=ray_address, workers=workers)
+    if executor == "serial":
+        return LocalExecutor("serial", 1)
+    return LocalExecutor("process", workers)
+
+
+def print_outcome(outcome: SuiteOutcome) -> None:
+    """What a suite's call did, and why each run without a result has none."""
     console.print(
         f"{len(outcome.executed)} runs executed, {len(outcome.skipped)} already done; "
         f"ok {outcome.count('ok')}, missing {outcome.count('missing')}, "
@@ -126,15 +139,6 @@ def bench_cmd(
         for why, n in sorted(outcome.reasons(status).items(), key=lambda kv: -kv[1]):
             runs = f"{n} run{'s' if n > 1 else ''}"
             console.print(escape(f"  {status} ({runs}): {why}"), soft_wrap=True)
-    if report:
-        path = report_dir(out)
-        console.print(escape(f"wrote {path}"))
-    if outcome.count("error"):
-        print_error(
-            f"{outcome.count('error')} runs failed (see above and {out / 'runs'}); "
-            "rerun with --retry-failed once fixed"
-        )
-        raise typer.Exit(1)
 
 
 def _preflight_llm(llm_config: Path | None) -> None:

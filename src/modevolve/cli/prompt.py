@@ -5,14 +5,21 @@ Only argument parsing and printing; the work is in `modevolve.prompts` and `mode
 
 from __future__ import annotations
 
-import functools
 import json
-from collections.abc import Callable
 from pathlib import Path
-from typing import Annotated, Any, TypeVar
+from typing import Annotated
 
 import typer
 
+from modevolve.cli.common import GuardedGroup, resolve_city_scenario
+from modevolve.cli.options import (
+    CityOpt,
+    CompositionOpt,
+    JsonFlagOpt,
+    ScenarioOpt,
+    SeedOpt,
+    SemanticsOpt,
+)
 from modevolve.errors import ModevolveError
 from modevolve.prompts import (
     COMPOSITIONS,
@@ -27,27 +34,20 @@ from modevolve.prompts import (
     state_at_step,
 )
 from modevolve.proposers import OfflineProposer, ProposalRequest
-from modevolve.scenarios import resolve_scenario
+
+
+class PromptGroup(GuardedGroup):
+    """`modevolve prompt`: a bad option value (a ValueError of `modevolve.prompts`) is a user
+    error too."""
+
+    user_errors = (ValueError,)
+
 
 prompt_app = typer.Typer(
+    cls=PromptGroup,
     help="The prompts of the LLM-optimizer protocol (P_sys, P_geo, P_model, ..., W1/W2/W3).",
     no_args_is_help=True,
 )
-F = TypeVar("F", bound=Callable[..., Any])
-
-
-def _friendly(fn: F) -> F:
-    """Print a `ModevolveError` or a bad option value as one line on stderr; exit status 2."""
-
-    @functools.wraps(fn)
-    def wrapper(*args: Any, **kwargs: Any) -> Any:
-        try:
-            return fn(*args, **kwargs)
-        except (ModevolveError, ValueError) as e:
-            typer.echo(f"error: {e}", err=True)
-            raise typer.Exit(2) from None
-
-    return wrapper  # type: ignore[return-value]
 
 
 def token_table(prompt: Prompt) -> str:
@@ -69,19 +69,14 @@ def prompt_list() -> None:
 
 
 @prompt_app.command("show")
-@_friendly
 def prompt_show(
-    city: Annotated[str, typer.Option("--city", "-c", help="nyc, chicago, or a folder.")] = "nyc",
-    scenario: Annotated[
-        str, typer.Option("--scenario", "-s", help="S1..S9, P.._C.._T.., or an instance dir.")
-    ] = "S2",
+    city: CityOpt = None,
+    scenario: ScenarioOpt = "S2",
     step: Annotated[int, typer.Option(help="Decision step (earlier steps planned greedily).")] = 0,
     operator: Annotated[str, typer.Option("--operator", "-o", help="W1, W2 or W3.")] = "W1",
-    composition: Annotated[
-        str, typer.Option(help=f"One of {', '.join(COMPOSITIONS)}.")
-    ] = DEFAULT_COMPOSITION,
-    semantics: Annotated[str, typer.Option(help="paper or online.")] = "paper",
-    seed: Annotated[int, typer.Option(help="Seed of a generated scenario.")] = 0,
+    composition: CompositionOpt = DEFAULT_COMPOSITION,
+    semantics: SemanticsOpt = "paper",
+    seed: SeedOpt = 0,
     parent: Annotated[
         Path | None,
         typer.Option(help="File with the parent's objective code (W2/W3; default objective)."),
@@ -92,14 +87,14 @@ def prompt_show(
     feedback: Annotated[
         str | None, typer.Option(help="Checker message on the previous answer.")
     ] = None,
-    as_json: Annotated[bool, typer.Option("--json", help="Print the messages as JSON.")] = False,
+    as_json: JsonFlagOpt = False,
     offline_answer: Annotated[
         bool, typer.Option(help="Also print the offline proposer's answer (seed 0).")
     ] = False,
 ) -> None:
     """Print the prompt of a decision step (for W2/W3 the parent defaults to the default
     objective, its fitness unknown), then the estimated tokens of each block."""
-    sc = resolve_scenario(city, scenario, seed=seed)
+    sc = resolve_city_scenario(city, scenario, seed=seed)
     state = state_at_step(sc, step, semantics=semantics)
     par: ParentInfo | None = None
     if operator in ("W2", "W3"):

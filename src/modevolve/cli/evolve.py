@@ -11,16 +11,28 @@ from rich.live import Live
 from rich.markup import escape
 from rich.table import Table
 
-from modevolve.cli_common import (
-    EXIT_ERROR,
-    EXIT_INTERRUPTED,
+from modevolve.cli.common import (
     check_output_dir,
     check_output_file,
+    fail,
     preflight_llm,
-    print_error,
     rerun_command,
     resolve_city_scenario,
     write_json_file,
+)
+from modevolve.cli.options import (
+    BaseUrlOpt,
+    CityOpt,
+    ConfigOpt,
+    JsonFileOpt,
+    LLMModelOpt,
+    MaybeCompositionOpt,
+    MaybeSemanticsOpt,
+    MaybeWorkersOpt,
+    ProposerOpt,
+    RunDirOpt,
+    ScenarioOpt,
+    SeedOpt,
 )
 from modevolve.errors import ModevolveError
 
@@ -54,8 +66,10 @@ def _status(state: dict[str, Any]) -> Table:
 
 def preflight_proposer(prop: Proposer) -> None:
     """Before the first generation: an LLM proposer's endpoint must answer (as `llm ping`)."""
+    from modevolve.llm import LLMSettings
+
     settings = getattr(getattr(prop, "client", None), "settings", None)
-    if settings is not None and hasattr(settings, "replay_only"):
+    if isinstance(settings, LLMSettings):
         preflight_llm(settings)
 
 
@@ -65,19 +79,10 @@ def _count_individuals(run_dir: Path) -> int:
 
 
 def evolve_cmd(
-    city: Annotated[
-        str | None,
-        typer.Option("--city", "-c", help="nyc (default), chicago, or a city folder."),
-    ] = None,
-    scenario: Annotated[
-        str, typer.Option("--scenario", "-s", help="S1..S9, P65_C80_T600-style, or a folder.")
-    ] = "S2",
-    seed: Annotated[
-        int, typer.Option(help="Seed of the search (and of a generated scenario).")
-    ] = 0,
-    proposer: Annotated[
-        str, typer.Option(help="offline (no LLM), llm, replay, or auto (llm if configured).")
-    ] = "auto",
+    city: CityOpt = None,
+    scenario: ScenarioOpt = "S2",
+    seed: SeedOpt = 0,
+    proposer: ProposerOpt = "auto",
     replay: Annotated[
         Path | None, typer.Option(help="Recorded answers for --proposer replay.")
     ] = None,
@@ -97,21 +102,19 @@ def evolve_cmd(
     ] = None,
     par: Annotated[float | None, typer.Option(help="Pitch adjustment rate (0.5).")] = None,
     loop: Annotated[str | None, typer.Option(help="closed (query every step) or open.")] = None,
-    composition: Annotated[str | None, typer.Option(help="Prompt composition.")] = None,
+    composition: MaybeCompositionOpt = None,
     temperature: Annotated[float | None, typer.Option(help="LLM temperature (0.9).")] = None,
-    semantics: Annotated[str | None, typer.Option(help="paper or online.")] = None,
-    workers: Annotated[int | None, typer.Option(help="Parallel evaluations (0: per core).")] = None,
-    config: Annotated[
-        Path | None, typer.Option(help="TOML with [evolve] and [llm] tables.")
-    ] = None,
-    base_url: Annotated[str | None, typer.Option(help="LLM endpoint (OpenAI-compatible).")] = None,
-    model: Annotated[str | None, typer.Option(help="LLM model name.")] = None,
+    semantics: MaybeSemanticsOpt = None,
+    workers: MaybeWorkersOpt = None,
+    config: ConfigOpt = None,
+    base_url: BaseUrlOpt = None,
+    model: LLMModelOpt = None,
     replay_only: Annotated[
         bool, typer.Option(help="Never call the endpoint; answers must be in the cache.")
     ] = False,
-    run_dir: Annotated[Path, typer.Option(help="Run directory.")] = Path("runs/evolve"),
+    run_dir: RunDirOpt = Path("runs/evolve"),
     resume: Annotated[bool, typer.Option(help="Continue the run in --run-dir.")] = False,
-    json_out: Annotated[Path | None, typer.Option("--json", help="Write the summary JSON.")] = None,
+    json_out: JsonFileOpt = None,
 ) -> None:
     """Evolve level-1 objectives with harmony search over prompts (the paper's method)."""
     from modevolve.evolve import load_evolve_settings
@@ -159,18 +162,15 @@ def evolve_cmd(
             sc, prop, settings, run_dir, resume, {"city": city, "scenario": scenario}
         )
     except KeyboardInterrupt:
-        print_error(
+        raise KeyboardInterrupt(
             f"interrupted after {_count_individuals(run_dir)} of {total} individuals; "
-            f"continue with: {rerun_command()}",
-            prefix="stopped",
-        )
-        raise typer.Exit(EXIT_INTERRUPTED) from None
+            f"continue with: {rerun_command()}"
+        ) from None
     except LLMEndpointDown as e:
-        print_error(
+        raise ModevolveError(
             f"{e}; the run stopped after {_count_individuals(run_dir)} of {total} individuals; "
             f"once the endpoint answers, continue with: {rerun_command()}"
-        )
-        raise typer.Exit(EXIT_ERROR) from None
+        ) from None
     s = result.summary
     table = Table(title=escape(f"{s['city']} {s['scenario']}: best evolved vs manual objectives"))
     table.add_column("objective")
@@ -190,12 +190,11 @@ def evolve_cmd(
         write_json_file(json_out, s)
     if s["queries"] and s["error_rate"] >= 1.0:
         kinds = ", ".join(f"{k} {n}" for k, n in sorted(s["errors_by_kind"].items()))
-        print_error(
+        raise fail(
             f"every one of the {s['queries']} answers failed ({kinds}), so the 'best evolved' "
             "objective is the default objective; see the messages in "
             f"{run_dir / 'individuals'}"
         )
-        raise typer.Exit(1)
 
 
 def run_with_progress(

@@ -1,4 +1,4 @@
-"""What every `modevolve` command shares: one-line errors, output-path checks, scenario lookup.
+"""What every `modevolve` command shares: the error handler, output-path checks, scenario lookup.
 
 Only the standard library, typer and rich are imported here, so that `modevolve --help` starts
 fast; the package's heavy modules are imported inside the functions that need them.
@@ -12,13 +12,16 @@ import os
 import shlex
 import sys
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, TypeVar
+from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
 
 import typer
 from rich.console import Console
 from rich.markup import escape
+from typer.core import TyperGroup
+from typer.exceptions import TyperException
 
 from modevolve.errors import ModevolveError
 
@@ -58,25 +61,63 @@ def os_error_message(e: OSError) -> str:
     return f"{' -> '.join(names)}: {reason}" if names else reason
 
 
+@contextmanager
+def handle_errors(user_errors: tuple[type[Exception], ...] = ()) -> Iterator[None]:
+    """The one place where an exception becomes a message and an exit status.
+
+    A `ModevolveError`, an OS error on a path or one of `user_errors` is one line on stderr
+    (exit 2); Ctrl-C is `stopped: ...` (exit 130; a `KeyboardInterrupt` raised with a message
+    says how to continue); anything else is a bug: its traceback and how to report it (exit 70).
+    """
+    try:
+        yield
+    except (typer.Exit, typer.Abort, TyperException):  # typer's own exits and usage errors
+        raise
+    except ModevolveError as e:
+        print_error(str(e))
+        raise typer.Exit(EXIT_ERROR) from None
+    except OSError as e:
+        print_error(os_error_message(e))
+        raise typer.Exit(EXIT_ERROR) from None
+    except user_errors as e:
+        print_error(str(e))
+        raise typer.Exit(EXIT_ERROR) from None
+    except KeyboardInterrupt as e:
+        print_error(str(e) or "interrupted", prefix="stopped")
+        raise typer.Exit(EXIT_INTERRUPTED) from None
+    except Exception:  # a bug: show it, and say how to report it
+        import traceback
+
+        traceback.print_exc()
+        print_error(BUG_REPORT, prefix="internal error")
+        raise typer.Exit(EXIT_BUG) from None
+
+
+class GuardedGroup(TyperGroup):
+    """A typer group whose commands run inside `handle_errors` (with its `user_errors`)."""
+
+    user_errors: ClassVar[tuple[type[Exception], ...]] = ()
+
+    def invoke(self, ctx: Any) -> Any:
+        with handle_errors(self.user_errors):
+            return super().invoke(ctx)
+
+
 def friendly(fn: F) -> F:
-    """Print a `ModevolveError` or an OS error on a path as one line on stderr (exit status 2);
-    Ctrl-C says so (exit 130)."""
+    """`fn` run inside `handle_errors`, for a command mounted on an app that is not guarded."""
 
     @functools.wraps(fn)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
-        try:
+        with handle_errors():
             return fn(*args, **kwargs)
-        except ModevolveError as e:
-            print_error(str(e))
-            raise typer.Exit(EXIT_ERROR) from None
-        except OSError as e:
-            print_error(os_error_message(e))
-            raise typer.Exit(EXIT_ERROR) from None
-        except KeyboardInterrupt:
-            print_error("interrupted", prefix="stopped")
-            raise typer.Exit(EXIT_INTERRUPTED) from None
 
     return wrapper  # type: ignore[return-value]
+
+
+def fail(message: str, code: int = 1) -> typer.Exit:
+    """Print `message` as one error line; the `typer.Exit(code)` to raise (a worthless result)."""
+    print_error(message)
+    return typer.Exit(code)
 
 
 def _existing_ancestor(path: Path) -> Path:
@@ -130,6 +171,7 @@ def write_text_file(path: Path, text: str) -> None:
 
 
 def write_json_file(path: Path, data: Any) -> None:
+    """Write `data` as indented JSON (see `write_text_file`)."""
     write_text_file(path, json.dumps(data, indent=2, default=str) + "\n")
 
 

@@ -1,0 +1,75 @@
+"""`modevolve results`: every suite at its full budget (resumable), then the `results/` folder."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated
+
+import typer
+from rich.console import Console
+from rich.markup import escape
+
+from modevolve.cli.bench import make_executor, print_outcome
+from modevolve.cli.common import check_output_dir, rerun_command
+from modevolve.cli.options import ExecutorOpt, RayAddressOpt, WorkersOpt
+
+if TYPE_CHECKING:
+    from modevolve.experiments.runner import SuiteOutcome
+
+console = Console()
+
+
+def results_cmd(
+    bench: Annotated[
+        Path, typer.Option(help="Bench directory of the runs (resumed; not committed).")
+    ] = Path("runs/results"),
+    out: Annotated[
+        Path, typer.Option("--out", "-o", help="Where report.md, tables/, figures/ go.")
+    ] = Path("results"),
+    executor: ExecutorOpt = "local",
+    workers: WorkersOpt = 0,
+    ray_address: RayAddressOpt = None,
+    suite: Annotated[
+        list[str] | None,
+        typer.Option(help="Only this suite (repeatable; default: every suite of results/)."),
+    ] = None,
+    quick: Annotated[
+        bool, typer.Option(help="Every suite's reduced budget (minutes), as `bench --quick`.")
+    ] = False,
+    run: Annotated[
+        bool, typer.Option(help="Run what is missing first (--no-run: publish what is done).")
+    ] = True,
+) -> None:
+    """Every suite at full budget (offline proposer, resumable), then results/.
+
+    `results/` holds report.md, tables/*.csv, figures/*.png, COMMANDS.md and meta.json; the runs
+    stay in the bench directory, which a rerun resumes."""
+    from modevolve.experiments.publish import RESULT_SUITES, publish, run_all, suite_times
+
+    suites = tuple(suite) if suite else RESULT_SUITES
+    check_output_dir(bench, "--bench")
+    check_output_dir(out, "--out")
+    if run:
+        ex = make_executor(executor, workers, ray_address)
+        console.print(
+            f"[bold]results[/bold]: {len(suites)} suites -> {escape(str(bench))} "
+            f"({executor}, {getattr(ex, 'workers', 1)} workers)"
+        )
+
+        def done(name: str, outcome: SuiteOutcome) -> None:
+            console.print(f"[bold]{escape(name)}[/bold]: ", end="")
+            print_outcome(outcome)
+
+        try:
+            run_all(bench, ex, suites, quick=quick, on_suite=done)
+        except KeyboardInterrupt:
+            raise KeyboardInterrupt(
+                f"interrupted; finished runs are kept in {bench / 'runs'}; continue with: "
+                f"{rerun_command('')} (finished runs are skipped)"
+            ) from None
+        finally:
+            ex.close()
+    path = publish(bench, out, suites, quick)
+    total = sum(t.wall_s for t in suite_times(bench, suites, quick))
+    took = f"{total:.1f} s" if total < 120 else f"{total / 60:.1f} min"
+    console.print(escape(f"wrote {path} ({took} of wall time in {bench}, all sessions)"))

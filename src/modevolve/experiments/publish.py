@@ -1,0 +1,256 @@
+"""`modevolve results`: every suite at its full budget into one bench directory, then the
+committed `results/` folder (report, CSV tables, PNG figures, commands, provenance, wall times).
+
+The bench directory holds the runs and resumes: a second call skips every finished run, so a
+budget that does not fit in one sitting is finished over several. `results/` holds no run data,
+only what a reader needs; `meta.json` says which package version and commit made it, on what
+machine, and how long each suite took (summed over its sessions).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from modevolve.errors import ModevolveError
+from modevolve.evolve.executor import Executor
+from modevolve.experiments.runner import SuiteOutcome, load_sessions, run_suite
+from modevolve.experiments.suites import SUITES, TABLE_METHODS, get_suite, unique_runs
+
+#: The suites of `results/`, in the order they run (the tables first: later suites reuse runs).
+RESULT_SUITES = (
+    "table1",
+    "table2",
+    "heatmaps",
+    "prompt-composition",
+    "query-mechanism",
+    "hmcr-par",
+    "temperature",
+    "seeds",
+    "transfer",
+)
+DEFAULT_BENCH = Path("runs/results")
+DEFAULT_OUT = Path("results")
+
+
+@dataclass(frozen=True)
+class SuiteTime:
+    """One suite's wall time in the bench directory, summed over the sessions that ran it."""
+
+    suite: str
+    runs: int
+    wall_s: float
+    sessions: int
+    workers: tuple[int, ...]
+
+
+def suite_times(
+    bench: Path, suites: Sequence[str] = RESULT_SUITES, quick: bool = False
+) -> list[SuiteTime]:
+    out = []
+    for name in suites:
+        suite = get_suite(name)
+        sessions = load_sessions(bench, suite.manifest_name(quick))
+        out.append(
+            SuiteTime(
+                suite=name,
+                runs=len(unique_runs(suite.runs(quick=quick))),
+                wall_s=sum(float(s.get("wall_s", 0.0)) for s in sessions),
+                sessions=len(sessions),
+                workers=tuple(sorted({int(s.get("workers", 1)) for s in sessions})),
+            )
+        )
+    return out
+
+
+def run_all(
+    bench: Path,
+    executor: Executor,
+    suites: Sequence[str] = RESULT_SUITES,
+    *,
+    quick: bool = False,
+    progress: bool = True,
+    on_suite: Callable[[str, SuiteOutcome], None] | None = None,
+) -> dict[str, SuiteOutcome]:
+    """Run what each suite still lacks in `bench` (full budget unless `quick`; offline
+    proposer)."""
+    unknown = [s for s in suites if s not in SUITES]
+    if unknown:
+        raise ModevolveError(f"unknown suite(s) {', '.join(unknown)}; have {', '.join(SUITES)}")
+    outcomes = {}
+    for name in suites:
+        outcome = run_suite(name, bench, executor, quick=quick, progress=progress)
+        outcomes[name] = outcome
+        if on_suite is not None:
+            on_suite(name, outcome)
+    return outcomes
+
+
+def _git_commit() -> str | None:
+    """The commit of the checkout the package runs from (None outside a git checkout)."""
+    here = Path(__file__).resolve().parent
+    try:
+        cp = subprocess.run(
+            ["git", "-C", str(here), "rev-parse", "HEAD"],
+            capture_output=True,
+            text=True,
+            timeout=10,
+            check=False,
+        )
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return cp.stdout.strip() or None if cp.returncode == 0 else None
+
+
+def _status_counts(bench: Path, name: str, quick: bool) -> dict[str, int]:
+    from modevolve.experiments.runner import load_result
+
+    counts: dict[str, int] = {}
+    for spec in unique_runs(get_suite(name).runs(quick=quick)):
+        r = load_result(bench, spec.run_id)
+        status = r["status"] if r is not None else "not run"
+        counts[status] = counts.get(status, 0) + 1
+    return counts
+
+
+COMMANDS = (
+    "make results   # installs the `rl` extra if it can, then: modevolve results",
+    "# resumable: after a stop, the same command skips every finished run",
+    "# the same, suite by suite: modevolve bench SUITE --out runs/results --no-report",
+    "# then: modevolve results --no-run   (publish what is done)",
+    "# on more machines: modevolve results --executor ray --ray-address HOST:PORT",
+)
+
+
+def publish(
+    bench: Path, out: Path, suites: Sequence[str] = RESULT_SUITES, quick: bool = False
+) -> Path:
+    """Write `out/`: report.md, tables/*.csv, figures/*.png (from `report_dir(bench)`),
+    meta.json (version, commit, machine, wall time per suite) and COMMANDS.md."""
+    from modevolve import __version__
+    from modevolve.experiments.report import report_dir
+
+    for sub in ("tables", "figures"):  # no figure of an earlier report survives
+        shutil.rmtree(bench / sub, ignore_errors=True)
+    report = report_dir(bench)
+    out.mkdir(parents=True, exist_ok=True)
+    for sub in ("tables", "figures"):
+        shutil.rmtree(out / sub, ignore_errors=True)
+        if (bench / sub).is_dir():
+            shutil.copytree(bench / sub, out / sub)
+    times = suite_times(bench, suites, quick)
+    total = sum(t.wall_s for t in times)
+    meta: dict[str, Any] = {
+        "package_version": __version__,
+        "commit": _git_commit(),
+        "written_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "python": sys.version.split()[0],
+        "platform": platform.platform(),
+        "cpu_count": os.cpu_count(),
+        "proposer": "offline",
+        "budget": "quick" if quick else "full",
+        "suites": {
+            t.suite: {
+                "runs": t.runs,
+                "status": _status_counts(bench, t.suite, quick),
+                "wall_s": round(t.wall_s, 1),
+                "sessions": t.sessions,
+                "workers": list(t.workers),
+            }
+            for t in times
+        },
+        "total_wall_s": round(total, 1),
+    }
+    (out / "meta.json").write_text(json.dumps(meta, indent=1) + "\n", encoding="utf-8")
+    rows = [f"| `{t.suite}` | {t.runs} | {t.wall_s / 60:.1f} | {t.sessions} |" for t in times]
+    commands = [
+        "# How `results/` was made",
+        "",
+        f"modevolve {__version__}, commit `{meta['commit'] or 'unknown'}`, "
+        f"{meta['cpu_count']} CPU cores ({meta['platform']}), Python {meta['python']}, "
+        "offline proposer (no LLM).",
+        "",
+        "```",
+        *COMMANDS,
+        "```",
+        "",
+        "Wall time per suite (summed over the sessions that ran it; a suite that reuses runs "
+        "of an earlier one only pays for its own):",
+        "",
+        "| suite | runs | wall (min) | sessions |",
+        "|---|---|---|---|",
+        *rows,
+        f"| all | {sum(t.runs for t in times)} | {total / 60:.1f} | |",
+        "",
+    ]
+    (out / "COMMANDS.md").write_text("\n".join(commands), encoding="utf-8")
+    text = report.read_text(encoding="utf-8").replace(f"`{bench}`", f"`{DEFAULT_BENCH}`")
+    header = (
+        "Made by `make results` (see [COMMANDS.md](COMMANDS.md) for the commands, the commit "
+        "and the wall time of each suite).\n\n"
+    )
+    (out / "report.md").write_text(text.replace("\n\n", "\n\n" + header, 1), encoding="utf-8")
+    return out / "report.md"
+
+
+#: README's Tables 1 and 2: the paper's rows, then ours beyond the paper (greedy only in
+#: results/report.md).
+README_METHODS = tuple(m for m in TABLE_METHODS if m != "greedy")
+
+
+#: Methods shown for reference, never "best": the clairvoyant planner knows the future.
+REFERENCE_METHODS = ("clairvoyant",)
+
+
+def readme_table(csv_path: Path, methods: Sequence[str] = README_METHODS) -> list[str]:
+    """The markdown table README shows for a `table*_main.csv`: per method and scenario
+    `mean ± sd` over runs (sd only for repeated runs), the paper's value in parentheses and the
+    lowest mean of each scenario (the clairvoyant reference aside) in bold."""
+    import csv
+
+    with csv_path.open(encoding="utf-8", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    scenarios = list(dict.fromkeys(r["scenario"] for r in rows))
+    by = {(r["method"], r["scenario"]): r for r in rows}
+    best = {
+        sc: min(
+            (
+                float(by[m, sc]["mean_wait_min"])
+                for m in methods
+                if m not in REFERENCE_METHODS and by.get((m, sc), {}).get("status") == "ok"
+            ),
+            default=None,
+        )
+        for sc in scenarios
+    }
+    out = [
+        "| Method | " + " | ".join(scenarios) + " |",
+        "|---|" + "---|" * len(scenarios),
+    ]
+    for m in methods:
+        cells = []
+        label = next((r["label"] for r in rows if r["method"] == m), m)
+        for sc in scenarios:
+            r = by.get((m, sc))
+            if r is None or r["status"] != "ok":
+                cells.append(r["status"] if r else "-")
+                continue
+            text = f"{float(r['mean_wait_min']):.2f}"
+            if int(r["runs"]) > 1:
+                text += f" ± {float(r['std']):.2f}"
+            if m not in REFERENCE_METHODS and float(r["mean_wait_min"]) == best[sc]:
+                text = f"**{text}**"
+            if r["paper"]:
+                text += f" ({float(r['paper']):.2f})"
+            cells.append(text)
+        out.append(f"| {label} | " + " | ".join(cells) + " |")
+    return out
