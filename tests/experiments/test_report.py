@@ -59,8 +59,8 @@ def test_every_kind_renders(kinds_bench: Path) -> None:
         "tiny-temperature_landscape.png",
         "tiny-query_convergence.png",
         "tiny-composition_convergence.png",
-        "tiny-heatmap_heatmap_nyc_P12_C6_T600.png",
-        "tiny-heatmap_heatmap_chicago_P12_C6_T600.png",
+        "tiny-temperature_curve.png",
+        "tiny-heatmap_heatmaps_P12_C6_T600.png",  # both cities in one figure
     ):
         assert name in figs
 
