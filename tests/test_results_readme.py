@@ -19,9 +19,12 @@ CELL = re.compile(
 
 
 def _section(text: str, heading: str) -> str:
-    start = text.index(heading)
-    nxt = re.search(r"^#{2,3} ", text[start + len(heading) :], flags=re.M)
-    return text[start : start + len(heading) + (nxt.start() if nxt else len(text))]
+    """From `heading` to the next heading of the same or a higher level."""
+    start = text.index(heading + "\n") if heading + "\n" in text else text.index(heading)
+    level = len(heading) - len(heading.lstrip("#"))
+    body = text[start + len(heading) :]
+    nxt = re.search(rf"^#{{1,{level}}} ", body, flags=re.M)
+    return heading + body[: nxt.start() if nxt else len(body)]
 
 
 def _table(section: str) -> list[list[str]]:

@@ -161,7 +161,7 @@ class Method:
             method._check(request)
             result: SimResult = _resolve(method.simulation)(scenario, request)
             return result
-        from modevolve.sim import simulate
+        from modevolve.sim import simulate  # keeps start-up light: --help imports this module
 
         planner = method.planner(request)
         return simulate(scenario, planner, semantics=request.semantics, interval=interval)

@@ -60,7 +60,7 @@ def test_every_kind_renders(kinds_bench: Path) -> None:
         "tiny-query_convergence.png",
         "tiny-composition_convergence.png",
         "tiny-temperature_curve.png",
-        "tiny-heatmap_heatmaps_P12_C6_T600.png",  # both cities in one figure
+        "tiny-heatmap_P12_C6_T600.png",  # both cities in one figure
     ):
         assert name in figs
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import ast
 import builtins
+import gc
 import json
 import os
 import subprocess
@@ -196,6 +197,7 @@ def test_every_hostile_answer_is_refused_safely(tmp_path: Path, tripwires: list[
     slow: list[str] = []
     kinds: dict[str, str | None] = {}
     for label, text in corpus(str(canary)):
+        gc.collect()  # time the check, not a collection of the previous answer's garbage
         cpu, wall = time.process_time(), time.perf_counter()
         verdict = check_answer(text)
         cpu, wall = time.process_time() - cpu, time.perf_counter() - wall

@@ -5,15 +5,22 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import asdict
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol, TypeVar
 
 import numpy as np
 
-from modevolve.cities import City
+from modevolve.cities import City, load_city
 from modevolve.errors import DataError
+
+
+class _Saveable(Protocol):
+    def save(self, path: Path) -> Any: ...
+
+
+M = TypeVar("M", bound=_Saveable)
 
 
 def cache_root() -> Path:
@@ -81,3 +88,27 @@ def read_meta(path: Path, what: str) -> dict[str, Any]:
         raise DataError(f"{path}: {what} not found")
     meta: dict[str, Any] = json.loads(meta_file.read_text(encoding="utf-8"))
     return meta
+
+
+def as_city(city: City | str) -> City:
+    """`city`, loaded first when it is a name or folder."""
+    return load_city(city) if isinstance(city, str) else city
+
+
+def tail_mean(values: Sequence[float]) -> float:
+    """The mean of the last fifth of a training curve (at least one value; 0.0 when empty)."""
+    tail = values[-max(1, len(values) // 5) :] if values else [0.0]
+    return float(np.mean(tail))
+
+
+def load_or_train_model(
+    path: Path | None, load: Callable[[Path], M], train: Callable[[], M], *, meta: bool = False
+) -> M:
+    """The model cached at `path` (with its .json beside it where `meta`), else `train()`'s,
+    written to `path` (None: no cache)."""
+    if path is not None and path.is_file() and (not meta or path.with_suffix(".json").is_file()):
+        return load(path)
+    model = train()
+    if path is not None:
+        model.save(path)
+    return model

@@ -28,6 +28,7 @@ from modevolve.baselines.insertion import RouteSet, insertion_routes
 from modevolve.dispatch.problem import AssignmentProblem
 from modevolve.dispatch.sequencing import DEFAULT_EXACT_LIMIT, evaluate_order, sequence
 from modevolve.errors import PlanError
+from modevolve.methods import make_planner
 from modevolve.registry import PlannerRequest
 from modevolve.scenarios import Scenario
 from modevolve.sim import Plan, PlanningState, SimResult, VehicleView, simulate
@@ -237,8 +238,6 @@ def clairvoyant_plan(
     s = settings or ClairvoyantSettings()
     t0 = time.perf_counter()
     state = full_state(scenario)
-    from modevolve.methods import make_planner
-
     p = AssignmentProblem.from_state(state)
     col = {int(pid): j for j, pid in enumerate(p.passenger_ids)}
     row = {int(vid): v for v, vid in enumerate(p.taxi_ids)}

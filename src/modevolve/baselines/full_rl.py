@@ -26,6 +26,7 @@ from __future__ import annotations
 import time
 from collections import defaultdict
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -33,12 +34,15 @@ from scipy.optimize import linear_sum_assignment
 
 from modevolve.baselines._cache import (
     artifact_path,
+    as_city,
     cache_dir_of,
     cache_path,
     cache_root,
     check_city,
     city_fingerprint,
+    load_or_train_model,
     read_meta,
+    tail_mean,
     write_meta,
 )
 from modevolve.cities import City
@@ -154,16 +158,8 @@ class ValueTable:
         path = artifact_path(path, ".npz")
         np.savez(path, values=self.values, zone_ids=np.array(self.zone_ids))
         st = self.settings
-        write_meta(
-            path,
-            "full-rl",
-            self,
-            fingerprint=self.fingerprint,
-            bins=st.n_bins,
-            bin_s=st.bin_s,
-            gamma=st.gamma,
-            episodes=st.episodes,
-        )
+        shape = {"bins": st.n_bins, "bin_s": st.bin_s, "gamma": st.gamma, "episodes": st.episodes}
+        write_meta(path, "full-rl", self, fingerprint=self.fingerprint, **shape)
         return path
 
     @classmethod
@@ -330,10 +326,7 @@ def train_full_rl(
 ) -> ValueTable:
     """Learn V by TD(0) on `settings.episodes` simulated scenarios (module docstring); `seed`
     (the one `rng` came from) is only recorded in the metadata."""
-    if isinstance(city, str):
-        from modevolve.cities import load_city
-
-        city = load_city(city)
+    city = as_city(city)
     t0 = time.perf_counter()
     table = ValueTable.zeros(city, settings)
     waits = []
@@ -345,16 +338,10 @@ def train_full_rl(
         res = simulate(sc, FullRLPlanner(table, noise=noise, cache_dir=None))
         waits.append(res.mean_wait_min)
         td_update(table, transitions_of(res, settings.wait_scale_s), settings.alpha)
-    tail = waits[-max(1, len(waits) // 5) :] if waits else [0.0]
+    meta: dict[str, object] = {"train_mean_wait_min_last20pct": tail_mean(waits)}
+    train_s = time.perf_counter() - t0
     return ValueTable(
-        table.values,
-        city.name,
-        city.zone_ids,
-        settings,
-        seed,
-        table.fingerprint,
-        time.perf_counter() - t0,
-        {"train_mean_wait_min_last20pct": float(np.mean(tail))},
+        table.values, city.name, city.zone_ids, settings, seed, table.fingerprint, train_s, meta
     )
 
 
@@ -363,12 +350,8 @@ def load_or_train(
 ) -> ValueTable:
     """The cached table for (city, settings, seed), trained (and cached) when missing."""
     path = cache_path(city, settings, seed, cache_dir, ".npz")
-    if path is not None and path.is_file():
-        return ValueTable.load(path)
-    table = train_full_rl(city, settings, np.random.default_rng(seed), seed=seed)
-    if path is not None:
-        table.save(path)
-    return table
+    train = partial(train_full_rl, city, settings, np.random.default_rng(seed), seed=seed)
+    return load_or_train_model(path, ValueTable.load, train)
 
 
 def full_rl_planner(request: PlannerRequest) -> FullRLPlanner:

@@ -17,20 +17,13 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from modevolve.baselines._cache import (
-    artifact_path,
-    cache_dir_of,
-    cache_path,
-    check_city,
-    city_fingerprint,
-    read_meta,
-    write_meta,
-)
+from modevolve.baselines import _cache
 from modevolve.cities import City
 from modevolve.dispatch.assignment import AssignmentSettings
 from modevolve.dispatch.objectives import manual_objective
@@ -56,7 +49,7 @@ BASELINES = ("greedy", "average")
 def require_torch() -> Any:
     """The `torch` module, or a clear error naming the extra to install."""
     try:
-        import torch
+        import torch  # optional extra
     except ImportError:
         raise MissingDependencyError(
             "RL-Seq needs PyTorch, which is not installed: pip install 'modevolve[rl]'"
@@ -131,18 +124,20 @@ class SeqPolicy:
     def save(self, path: str | Path) -> Path:
         """Write `path` (.pt, the weights) and `path` with suffix .json (metadata)."""
         torch = require_torch()
-        path = artifact_path(path, ".pt")
+        path = _cache.artifact_path(path, ".pt")
         torch.save(self.net.state_dict(), path)
-        write_meta(path, "rl-seq", self, zone_ids=list(self.zone_ids), fingerprint=self.fingerprint)
+        _cache.write_meta(
+            path, "rl-seq", self, zone_ids=list(self.zone_ids), fingerprint=self.fingerprint
+        )
         return path
 
     @classmethod
     def load(cls, path: str | Path) -> SeqPolicy:
         torch = require_torch()
-        from modevolve.baselines._pointer import PointerNet
+        from modevolve.baselines._pointer import PointerNet  # optional extra (torch)
 
         path = Path(path).with_suffix(".pt")
-        meta = read_meta(path, "policy weights or their .json metadata")
+        meta = _cache.read_meta(path, "policy weights or their .json metadata")
         raw = dict(meta.pop("settings"))
         raw["request_window_s"] = tuple(raw["request_window_s"])
         settings = RLSeqSettings(**raw)
@@ -228,10 +223,7 @@ def train_rl_seq(
     generator is left as it was); sampling uses a `torch.Generator` seeded from `rng`.
     """
     torch = require_torch()
-    if isinstance(city, str):
-        from modevolve.cities import load_city
-
-        city = load_city(city)
+    city = _cache.as_city(city)
     s = settings
     threads = torch.get_num_threads()
     torch.set_num_threads(s.threads)
@@ -242,7 +234,7 @@ def train_rl_seq(
 
 
 def _train(torch: Any, city: City, s: RLSeqSettings, rng: np.random.Generator, seed: int | None):
-    from modevolve.baselines._pointer import PointerNet
+    from modevolve.baselines._pointer import PointerNet  # optional extra (torch)
 
     t0 = time.perf_counter()
     with torch.random.fork_rng(devices=[]):
@@ -276,16 +268,10 @@ def _train(torch: Any, city: City, s: RLSeqSettings, rng: np.random.Generator, s
         opt.step()
         costs.append(float(cost.mean()) / n)
     net.eval()
-    tail = costs[-max(1, len(costs) // 5) :] if costs else [0.0]
+    meta: dict[str, object] = {"train_wait_min_per_passenger_last20pct": _cache.tail_mean(costs)}
+    train_s = time.perf_counter() - t0
     return SeqPolicy(
-        net,
-        city.name,
-        city.zone_ids,
-        s,
-        seed,
-        city_fingerprint(city),
-        time.perf_counter() - t0,
-        {"train_wait_min_per_passenger_last20pct": float(np.mean(tail))},
+        net, city.name, city.zone_ids, s, seed, _cache.city_fingerprint(city), train_s, meta
     )
 
 
@@ -293,13 +279,9 @@ def load_or_train(
     city: City, settings: RLSeqSettings, seed: int, cache_dir: str | Path | None
 ) -> SeqPolicy:
     """The cached policy for (city, settings, seed), trained (and cached) when missing."""
-    path = cache_path(city, settings, seed, cache_dir, ".pt")
-    if path is not None and path.is_file() and path.with_suffix(".json").is_file():
-        return SeqPolicy.load(path)
-    policy = train_rl_seq(city, settings, np.random.default_rng(seed), seed=seed)
-    if path is not None:
-        policy.save(path)
-    return policy
+    path = _cache.cache_path(city, settings, seed, cache_dir, ".pt")
+    train = partial(train_rl_seq, city, settings, np.random.default_rng(seed), seed=seed)
+    return _cache.load_or_train_model(path, SeqPolicy.load, train, meta=True)
 
 
 class RLSeqPlanner:
@@ -325,7 +307,7 @@ class RLSeqPlanner:
         self.policy = policy
         self.settings = policy.settings if policy is not None else settings or RLSeqSettings()
         self.seed = seed
-        self.cache_dir = cache_dir_of(cache_dir, "rl_seq")
+        self.cache_dir = _cache.cache_dir_of(cache_dir, "rl_seq")
         self.level1 = TwoLevelDispatcher(manual_objective("default"), assignment=assignment)
 
     @classmethod
@@ -334,7 +316,7 @@ class RLSeqPlanner:
 
     def policy_for(self, city: City) -> SeqPolicy:
         if self.policy is not None:
-            check_city("RL-Seq policy", self.policy.city, self.policy.zone_ids, city)
+            _cache.check_city("RL-Seq policy", self.policy.city, self.policy.zone_ids, city)
             return self.policy
         self.policy = load_or_train(city, self.settings, self.seed, self.cache_dir)
         return self.policy

@@ -446,7 +446,7 @@ def fill_travel_times(
 
 def _polars() -> Any:
     try:
-        import polars as pl
+        import polars as pl  # optional extra
     except ImportError:
         raise DataError(_INSTALL_HINT) from None
     return pl
@@ -532,7 +532,7 @@ def _normalised_scan(
     file: Path, mapping: Mapping[str, str], explicit: set[str], fmt: str | None
 ) -> pl.LazyFrame:
     """A lazy frame of one file with the canonical columns pickup, seconds, o, d, km."""
-    import polars as pl
+    import polars as pl  # optional extra
 
     kind = _FORMATS[file.suffix.lower()]
     try:
@@ -570,7 +570,7 @@ def _normalised_scan(
 
 
 def _datetime(file: Path, col: str, dtype: Any, formats: Sequence[str]) -> pl.Expr:
-    import polars as pl
+    import polars as pl  # optional extra
 
     expr = pl.col(col)
     if isinstance(dtype, pl.Datetime):
@@ -584,7 +584,7 @@ def _datetime(file: Path, col: str, dtype: Any, formats: Sequence[str]) -> pl.Ex
 
 
 def _number(file: Path, col: str, dtype: Any) -> pl.Expr:
-    import polars as pl
+    import polars as pl  # optional extra
 
     expr = pl.col(col)
     if dtype.is_numeric():
@@ -598,7 +598,7 @@ def _number(file: Path, col: str, dtype: Any) -> pl.Expr:
 
 
 def _zone(file: Path, col: str, dtype: Any) -> pl.Expr:
-    import polars as pl
+    import polars as pl  # optional extra
 
     if dtype.is_integer():
         return pl.col(col).cast(pl.Int64)
@@ -616,7 +616,7 @@ def _tag(
     max_kmh: float,
 ) -> pl.LazyFrame:
     """Add `reason`: 0 for a kept trip, else 1 + the index of its first failing `DROP_REASONS`."""
-    import polars as pl
+    import polars as pl  # optional extra
 
     col = pl.col
     start, end = peak

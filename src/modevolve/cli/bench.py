@@ -29,7 +29,7 @@ EXECUTORS = ("local", "serial", "ray")
 
 
 def _list_suites() -> None:
-    from modevolve.experiments.suites import SUITES, unique_runs
+    from modevolve.experiments.suites import SUITES, unique_runs  # keeps start-up light
 
     table = Table(title="modevolve bench suites")
     for col in ("suite", "runs", "quick runs", "what", "quick budget"):
@@ -70,9 +70,9 @@ def bench_cmd(
         return
     if suite is None:
         raise ModevolveError("name a suite (modevolve bench --list shows them)")
-    from modevolve.experiments.report import report_dir
-    from modevolve.experiments.runner import RunOptions, run_suite
-    from modevolve.experiments.suites import get_suite
+    from modevolve.experiments.report import report_dir  # keeps start-up light
+    from modevolve.experiments.runner import RunOptions, run_suite  # keeps start-up light
+    from modevolve.experiments.suites import get_suite  # keeps start-up light
 
     spec = get_suite(suite)
     check_output_dir(out, "--out")
@@ -143,7 +143,7 @@ def print_outcome(outcome: SuiteOutcome) -> None:
 
 def _preflight_llm(llm_config: Path | None) -> None:
     """`--proposer llm`: the endpoint must be configured and answer before any run starts."""
-    from modevolve.llm import load_settings
+    from modevolve.llm import load_settings  # keeps start-up light
 
     settings = load_settings(config_file=llm_config)
     if not settings.configured():

@@ -12,6 +12,7 @@ import os
 import shlex
 import sys
 import tempfile
+import traceback
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -86,8 +87,6 @@ def handle_errors(user_errors: tuple[type[Exception], ...] = ()) -> Iterator[Non
         print_error(str(e) or "interrupted", prefix="stopped")
         raise typer.Exit(EXIT_INTERRUPTED) from None
     except Exception:  # a bug: show it, and say how to report it
-        import traceback
-
         traceback.print_exc()
         print_error(BUG_REPORT, prefix="internal error")
         raise typer.Exit(EXIT_BUG) from None
@@ -191,8 +190,8 @@ def resolve_city_scenario(
 ) -> Scenario:
     """A CLI scenario: an instance folder runs in the city of its `scenario.json` (an explicit
     `--city` that names another city is an error), everything else in `--city` (default nyc)."""
-    from modevolve.cities import load_city
-    from modevolve.scenarios import resolve_scenario
+    from modevolve.cities import load_city  # keeps start-up light
+    from modevolve.scenarios import resolve_scenario  # keeps start-up light
 
     own = _instance_city(scenario) if Path(scenario).is_dir() else None
     if own is not None:
@@ -209,7 +208,7 @@ def preflight_llm(settings: LLMSettings) -> None:
     """Before any work: the endpoint must answer (as `llm ping` checks it), else one line."""
     if settings.replay_only:
         return
-    from modevolve.llm import LLMError, check_endpoint
+    from modevolve.llm import LLMError, check_endpoint  # keeps start-up light
 
     try:
         check_endpoint(settings)

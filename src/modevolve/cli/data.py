@@ -70,7 +70,7 @@ def build(
     force: Annotated[bool, typer.Option(help="Overwrite a city already in --out.")] = False,
 ) -> None:
     """Build a city folder (zones, peak travel times, OD frequency, build.json) from trips."""
-    from modevolve.cities.build import build_city
+    from modevolve.cities.build import build_city  # keeps start-up light
 
     report = build_city(
         source,
@@ -110,7 +110,7 @@ def compare(
     as_json: JsonFlagOpt = False,
 ) -> None:
     """Show how CITY differs from REFERENCE: zones, travel times, OD frequency, top pairs."""
-    from modevolve.cities.compare import compare_cities, comparison_tables
+    from modevolve.cities.compare import compare_cities, comparison_tables  # keeps start-up light
 
     result = compare_cities(city, reference, top=top)
     console = Console()

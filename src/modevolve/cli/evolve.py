@@ -27,7 +27,13 @@ from modevolve.cli.options import (
     JsonFileOpt,
     LLMModelOpt,
     MaybeCompositionOpt,
+    MaybeHmcrOpt,
+    MaybeIterationsOpt,
+    MaybeLoopOpt,
+    MaybeParOpt,
+    MaybePopulationOpt,
     MaybeSemanticsOpt,
+    MaybeTemperatureOpt,
     MaybeWorkersOpt,
     ProposerOpt,
     RunDirOpt,
@@ -66,7 +72,7 @@ def _status(state: dict[str, Any]) -> Table:
 
 def preflight_proposer(prop: Proposer) -> None:
     """Before the first generation: an LLM proposer's endpoint must answer (as `llm ping`)."""
-    from modevolve.llm import LLMSettings
+    from modevolve.llm import LLMSettings  # keeps start-up light
 
     settings = getattr(getattr(prop, "client", None), "settings", None)
     if isinstance(settings, LLMSettings):
@@ -93,17 +99,13 @@ def evolve_cmd(
             "components, population 10 x 40 iterations unless given)."
         ),
     ] = None,
-    population: Annotated[int | None, typer.Option(help="Population size N (paper: 5).")] = None,
-    iterations: Annotated[
-        int | None, typer.Option(help="Generations after the first (10).")
-    ] = None,
-    hmcr: Annotated[
-        float | None, typer.Option(help="Harmony memory considering rate (0.9).")
-    ] = None,
-    par: Annotated[float | None, typer.Option(help="Pitch adjustment rate (0.5).")] = None,
-    loop: Annotated[str | None, typer.Option(help="closed (query every step) or open.")] = None,
+    population: MaybePopulationOpt = None,
+    iterations: MaybeIterationsOpt = None,
+    hmcr: MaybeHmcrOpt = None,
+    par: MaybeParOpt = None,
+    loop: MaybeLoopOpt = None,
     composition: MaybeCompositionOpt = None,
-    temperature: Annotated[float | None, typer.Option(help="LLM temperature (0.9).")] = None,
+    temperature: MaybeTemperatureOpt = None,
     semantics: MaybeSemanticsOpt = None,
     workers: MaybeWorkersOpt = None,
     config: ConfigOpt = None,
@@ -117,9 +119,9 @@ def evolve_cmd(
     json_out: JsonFileOpt = None,
 ) -> None:
     """Evolve level-1 objectives with harmony search over prompts (the paper's method)."""
-    from modevolve.evolve import load_evolve_settings
-    from modevolve.llm import LLMEndpointDown
-    from modevolve.proposers.factory import make_proposer
+    from modevolve.evolve import load_evolve_settings  # keeps start-up light
+    from modevolve.llm import LLMEndpointDown  # keeps start-up light
+    from modevolve.proposers.factory import make_proposer  # keeps start-up light
 
     check_output_dir(run_dir, "--run-dir")
     check_output_file(json_out, "--json")
@@ -207,7 +209,7 @@ def run_with_progress(
 ) -> EvolveResult:
     """Run `evolve` with a live status line (generation, individuals, best, queries, tokens) on
     a terminal, and one plain line per generation otherwise (logs, CI, pipes)."""
-    from modevolve.evolve import evolve
+    from modevolve.evolve import evolve  # keeps start-up light
 
     state: dict[str, Any] = {
         "gen": 0,
@@ -247,7 +249,7 @@ def run_with_progress(
 
 def report_cmd(run_dir: Annotated[Path, typer.Argument(help="A run directory.")]) -> None:
     """Write report.md and figures for a run directory (an evolution or a bench directory)."""
-    from modevolve.experiments.report import report_any
+    from modevolve.experiments.report import report_any  # keeps start-up light
 
     if not run_dir.is_dir():
         raise ModevolveError(f"{run_dir}: no such run directory")

@@ -26,7 +26,7 @@ PING_MESSAGES = [{"role": "user", "content": "Reply with the single word: pong"}
 
 def not_configured() -> str:
     """What to do when no endpoint is configured."""
-    from modevolve.llm.settings import CONFIG_ENV, env_name
+    from modevolve.llm.settings import CONFIG_ENV, env_name  # keeps start-up light
 
     return f"""No LLM endpoint is configured, so modevolve uses its offline proposer.
 To use a model, set the endpoint and model, for example:
@@ -51,8 +51,13 @@ def ping(
     timeout: Annotated[float, typer.Option("--timeout", help="Seconds per request.")] = 20.0,
 ) -> None:
     """List the endpoint's models and ask for a tiny completion; exit 1 saying what is wrong."""
-    from modevolve.llm.client import LLMClient
-    from modevolve.llm.settings import LLMError, load_settings, redact, redact_url
+    from modevolve.llm.client import PROBE_UPDATE, LLMClient  # keeps start-up light
+    from modevolve.llm.settings import (  # keeps start-up light
+        LLMError,
+        load_settings,
+        redact,
+        redact_url,
+    )
 
     try:
         settings = load_settings(
@@ -71,15 +76,7 @@ def ping(
         typer.echo(not_configured(), err=True)
         raise typer.Exit(1)
     cap = min(settings.max_tokens or PING_MAX_TOKENS, PING_MAX_TOKENS)
-    settings = settings.model_copy(
-        update={
-            "cache_dir": None,
-            "replay_only": False,
-            "budget_calls": None,
-            "budget_tokens": None,
-            "max_tokens": cap,
-        }
-    )
+    settings = settings.model_copy(update={**PROBE_UPDATE, "max_tokens": cap})
     typer.echo(f"endpoint  {redact_url(settings.effective_base_url)}")
     typer.echo(f"model     {settings.model or '(not set)'}")
     typer.echo(f"api key   {redact(settings.api_key_value())}")
@@ -91,8 +88,8 @@ def ping(
 
 def _check_models(client: LLMClient, settings: LLMSettings) -> list[str] | None:
     """The served model list, or None where the server has no usable /models."""
-    from modevolve.llm.client import LLMModelNotFound, LLMResponseError
-    from modevolve.llm.settings import LLMError
+    from modevolve.llm.client import LLMModelNotFound, LLMResponseError  # keeps start-up light
+    from modevolve.llm.settings import LLMError  # keeps start-up light
 
     try:
         served = client.list_models()
@@ -109,8 +106,8 @@ def _check_models(client: LLMClient, settings: LLMSettings) -> list[str] | None:
 
 
 def _check_chat(client: LLMClient, settings: LLMSettings, served: list[str] | None) -> None:
-    from modevolve.llm.client import LLMModelNotFound, LLMResponseError
-    from modevolve.llm.settings import LLMError, env_name
+    from modevolve.llm.client import LLMModelNotFound, LLMResponseError  # keeps start-up light
+    from modevolve.llm.settings import LLMError, env_name  # keeps start-up light
 
     if settings.model is None and served is not None and len(served) > 1:
         raise _fail(
@@ -143,8 +140,8 @@ def cache_stats(
     directory: Annotated[Path, typer.Argument(help="The cache folder (cache_dir).")],
 ) -> None:
     """Count the replies in a cache folder: entries, corrupt files, tokens, models."""
-    from modevolve.llm.cache import LLMCache
-    from modevolve.llm.settings import LLMError
+    from modevolve.llm.cache import LLMCache  # keeps start-up light
+    from modevolve.llm.settings import LLMError  # keeps start-up light
 
     if not directory.is_dir():
         raise _fail(f"{directory} is not a folder")

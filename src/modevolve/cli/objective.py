@@ -55,7 +55,7 @@ def default_context(
     city: str | None = None, scenario: str = "S2", before: int = 300
 ) -> ObjectiveContext:
     """The first decision step of a scenario (requests before `before` seconds; default NYC S2)."""
-    from modevolve.objective_code import DEFAULT_M, ObjectiveContext
+    from modevolve.objective_code import DEFAULT_M, ObjectiveContext  # keeps start-up light
 
     sc = resolve_city_scenario(city, scenario)
     return ObjectiveContext.from_scenario(sc, before=before, M=DEFAULT_M)
@@ -63,7 +63,7 @@ def default_context(
 
 def check_file_text(text: str, context: ObjectiveContext) -> tuple[Verdict, dict[str, Any]]:
     """Verdict and a JSON-ready report for one answer compiled against `context`."""
-    from modevolve.objective_code import (
+    from modevolve.objective_code import (  # keeps start-up light
         ObjectiveCodeError,
         SolverAlgebra,
         Verdict,
@@ -97,7 +97,7 @@ def check_file_text(text: str, context: ObjectiveContext) -> tuple[Verdict, dict
 
 
 def _terms(expr: Any) -> dict[str, float]:
-    from modevolve.solvers import describe
+    from modevolve.solvers import describe  # keeps start-up light
 
     try:
         return dict(describe(expr).as_dict())

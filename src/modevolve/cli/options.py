@@ -59,6 +59,15 @@ COMPOSITION_HELP = "Prompt composition (modevolve prompt list shows them)."
 CompositionOpt = Annotated[str, typer.Option(help=COMPOSITION_HELP)]
 MaybeCompositionOpt = Annotated[str | None, typer.Option(help=COMPOSITION_HELP)]
 
+# -- the search (evolve; an [evolve] table of a config file may set them too) ----------------------
+
+MaybePopulationOpt = Annotated[int | None, typer.Option(help="Population size N (paper: 5).")]
+MaybeIterationsOpt = Annotated[int | None, typer.Option(help="Generations after the first (10).")]
+MaybeHmcrOpt = Annotated[float | None, typer.Option(help="Harmony memory considering rate (0.9).")]
+MaybeParOpt = Annotated[float | None, typer.Option(help="Pitch adjustment rate (0.5).")]
+MaybeLoopOpt = Annotated[str | None, typer.Option(help="closed (query every step) or open.")]
+MaybeTemperatureOpt = Annotated[float | None, typer.Option(help="LLM temperature (0.9).")]
+
 # -- who proposes: proposer and LLM ----------------------------------------------------------------
 
 ProposerOpt = Annotated[

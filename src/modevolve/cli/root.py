@@ -30,6 +30,7 @@ from modevolve.cli.objective import objective_app
 from modevolve.cli.options import CityOpt, HorizonOpt, RunDirOpt, ScenarioOpt, SeedOpt
 from modevolve.cli.results import results_cmd
 from modevolve.cli.simulate import simulate_cmd
+from modevolve.registry import REGISTRY
 
 #: Sub-apps imported only when they run (their modules import much of the package):
 #: name -> (module, attribute, one-line help for `modevolve --help`).
@@ -107,8 +108,6 @@ def _main(
 @app.command("methods")
 def methods_cmd() -> None:
     """Every method a suite or `simulate` can name: label, table category, kind, extra needed."""
-    from modevolve.registry import REGISTRY
-
     table = Table(title="modevolve methods")
     cols = ("name", "label", "category", "kind", "variant_of", "needs", "description")
     for col in cols:
@@ -122,7 +121,7 @@ def methods_cmd() -> None:
 @city_app.command("list")
 def city_list() -> None:
     """List the shipped cities."""
-    from modevolve.cities import BUILTIN_CITIES
+    from modevolve.cities import BUILTIN_CITIES  # keeps start-up light
 
     for key, (_, desc) in BUILTIN_CITIES.items():
         console.print(f"[bold]{key}[/bold]  {escape(desc)}")
@@ -131,7 +130,7 @@ def city_list() -> None:
 @city_app.command("show")
 def city_show(name: Annotated[str, typer.Argument(help="nyc, chicago, or a city folder.")]) -> None:
     """Print a city's zones and travel-time / OD-frequency statistics."""
-    from modevolve.cities import load_city
+    from modevolve.cities import load_city  # keeps start-up light
 
     city = load_city(name)
     table = Table(title=escape(f"{city.name}: {city.description}"))
@@ -153,7 +152,7 @@ def city_show(name: Annotated[str, typer.Argument(help="nyc, chicago, or a city 
 @scenario_app.command("list")
 def scenario_list() -> None:
     """List the paper's nine scenarios (S2 is the released instance of each city)."""
-    from modevolve.scenarios import SUITE, SUITE_SEED_BASE
+    from modevolve.scenarios import SUITE, SUITE_SEED_BASE  # keeps start-up light
 
     table = Table(title="The paper's scenarios (Tables 1 and 2)")
     for col in ("key", "P", "C", "T (s)", "source"):
@@ -180,7 +179,7 @@ def scenario_make(
     seed: SeedOpt = 0,
 ) -> None:
     """Write a scenario as an instance directory (passengers.csv, taxis.csv, scenario.json)."""
-    from modevolve.scenarios import save_instance
+    from modevolve.scenarios import save_instance  # keeps start-up light
 
     check_output_dir(out, "instance folder")
     sc = resolve_city_scenario(city, scenario, seed=seed)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import statistics
 import time
 from pathlib import Path
 from typing import Annotated, Any
@@ -31,7 +32,7 @@ from modevolve.cli.options import (
     SemanticsOpt,
 )
 from modevolve.errors import ModevolveError
-from modevolve.methods import MANUAL_OBJECTIVE_NAMES, METHODS
+from modevolve.methods import MANUAL_OBJECTIVE_NAMES, METHODS, make_planner, run_method
 from modevolve.registry import REGISTRY
 
 console = Console()
@@ -78,7 +79,7 @@ def simulate_cmd(
     if semantics not in ("paper", "online"):
         raise ModevolveError(f"--semantics must be paper or online, got {semantics!r}")
     if method == "two-level":
-        from modevolve.solvers import require_backend
+        from modevolve.solvers import require_backend  # keeps start-up light
 
         require_backend(backend)
         _precheck_objective_file(objective)
@@ -86,7 +87,7 @@ def simulate_cmd(
         used = "--backend" if backend != "highs" else "--objective"
         raise ModevolveError(f"{used} applies to --method two-level only, not {method!r}")
     if REGISTRY[method].searches and proposer != "offline":
-        from modevolve.llm import load_settings
+        from modevolve.llm import load_settings  # keeps start-up light
 
         llm = load_settings()
         if llm.configured():
@@ -123,7 +124,7 @@ def _precheck_objective_file(spec: str) -> None:
     kinds = f"a manual objective ({', '.join(MANUAL_OBJECTIVE_NAMES)}) or a file of objective code"
     if not text.strip():
         raise ModevolveError(f"--objective {spec}: the file is empty; give {kinds}")
-    from modevolve.objective_code import ObjectiveCodeError, parse_answer
+    from modevolve.objective_code import ObjectiveCodeError, parse_answer  # keeps start-up light
 
     try:
         parse_answer(text)
@@ -148,8 +149,7 @@ def _simulate_once(
     check: bool,
 ) -> tuple[Any, dict[str, Any]]:
     """One run of `method`; FunSearch/EoH search first and say so (their wall_s includes it)."""
-    from modevolve.methods import make_planner, run_method
-    from modevolve.sim import check_invariants, simulate
+    from modevolve.sim import check_invariants, simulate  # keeps start-up light
 
     extra: dict[str, Any] = {}
     if REGISTRY[method].searches:
@@ -183,8 +183,6 @@ def _simulate_once(
 
 def tie_spread(waits: list[float]) -> dict[str, Any]:
     """Mean, sample sd, min and max of mean waits over tie seeds."""
-    import statistics
-
     values = [float(w) for w in waits]
     return {
         "k": len(values),

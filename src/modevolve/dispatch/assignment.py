@@ -26,7 +26,9 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
+from scipy.optimize import linear_sum_assignment, linprog
+from scipy.sparse import coo_matrix, csr_matrix
+from scipy.sparse.csgraph import min_weight_full_bipartite_matching
 
 from modevolve.dispatch.objectives import LinearLoadObjective
 from modevolve.dispatch.problem import AssignmentProblem
@@ -388,9 +390,6 @@ def _block_transportation(
     the runs do not make it smaller, or (never seen) the vertex is not integral. Only the
     (passenger, run) pairs within `slot_bounds`' bound become variables (no optimum uses
     others)."""
-    from scipy.optimize import linprog
-    from scipy.sparse import coo_matrix
-
     nv, npas = cost.shape
     taxis, values, sizes = [], [], []
     for v in range(nv):
@@ -436,9 +435,6 @@ def _sparse_slot_assignment(cost: np.ndarray, slots: np.ndarray) -> np.ndarray:
     Columns that no optimum uses (`slot_bounds`) are dropped; the rest is a sparse min-weight
     full matching (same optimum value; among equal optima the choice may differ from the dense
     solver)."""
-    from scipy.sparse import csr_matrix
-    from scipy.sparse.csgraph import min_weight_full_bipartite_matching
-
     nv, npas = cost.shape
     k = slots.shape[1]
     bound, cap = slot_bounds(cost, slots)

@@ -6,36 +6,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from modevolve.objective_code.vectorize_step import StepProblem
 from modevolve.sim.state import PlanningState
 
 
 @dataclass(frozen=True, eq=False)
-class AssignmentProblem:
+class AssignmentProblem(StepProblem):
     """Taxis (rows) and passengers (columns) of one step, zones as indices into `tt`.
 
     `start`/`available` are each taxi's start zone index and available time (the paper's
     `self.taxi[v].start_pos` / `.arrival_time`); `origin`/`destination`/`request` the passengers'
     (`self.passenger[p].origin` / `.destination` / `.arrTime`). Ids keep the caller's labels.
+    The step's fields are `StepProblem`'s (what the vectorising compiler reads), then `time`.
     """
 
-    taxi_ids: np.ndarray
-    start: np.ndarray
-    available: np.ndarray
-    passenger_ids: np.ndarray
-    origin: np.ndarray
-    destination: np.ndarray
-    request: np.ndarray
-    tt: np.ndarray
-    zone_ids: tuple[int, ...]
     time: int = 0
-
-    @property
-    def n_taxis(self) -> int:
-        return len(self.taxi_ids)
-
-    @property
-    def n_passengers(self) -> int:
-        return len(self.passenger_ids)
 
     @classmethod
     def from_state(cls, state: PlanningState) -> AssignmentProblem:

@@ -29,6 +29,8 @@ from functools import lru_cache
 
 import numpy as np
 
+from modevolve.dispatch.sequencing_milp import solve_sequencing_milp
+
 __all__ = [
     "DEFAULT_EXACT_LIMIT",
     "IntVec",
@@ -545,8 +547,6 @@ def sequence_milp(
     time_limit: float = 60.0,
 ) -> SequenceResult:
     """Optimal order from the paper's big-M MILP (eq:2nd) solved with HiGHS (for testing)."""
-    from modevolve.dispatch.sequencing_milp import solve_sequencing_milp
-
     inst = _Inst(start, t0, origins, dests, requests, tt)
     order = solve_sequencing_milp(
         inst.t0, inst.r_l, inst.serve_l, inst.trans_l, time_limit=time_limit

@@ -31,7 +31,7 @@ def solve_sequencing_milp(
 ) -> list[int]:
     """Optimal order of eq:2nd. `serve[p]` = TR[O_p, D_p]; `trans[i][q]` = TR[D_i, O_q] and
     `trans[n][q]` = TR[S, O_q]. Raises SolverError unless HiGHS proves optimality."""
-    import highspy
+    import highspy  # keeps start-up light: only a MILP solve loads it
 
     n = len(requests)
     if n == 0:

@@ -3,7 +3,7 @@ objective used, plus the run's fitness (total passenger wait in seconds; lower i
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
 from modevolve.evolve.atomic import write_json_atomic  # noqa: F401 (re-exported)
@@ -39,6 +39,11 @@ class StepRecord:
         d["prompt_blocks"] = tuple(d.get("prompt_blocks", ()))
         d["messages"] = tuple(d.get("messages", ()))
         return cls(**d)
+
+
+#: What `Individual.slim` resets to the defaults of a step: its prompt and answer, and its costs.
+_SLIM_RESET: tuple[str, ...] = ("prompt_blocks", "messages", "answer", "proposer")
+_SLIM_RESET += ("prompt_tokens", "completion_tokens", "latency_s", "cached")
 
 
 @dataclass(frozen=True)
@@ -82,22 +87,10 @@ class Individual:
     def slim(self) -> Individual:
         """What a child needs of its parent (TokenSelect): per-step objectives, verdicts and
         fitness."""
-        steps = tuple(
-            StepRecord(
-                s.step,
-                s.time,
-                s.operator,
-                s.parent,
-                s.queried,
-                ok=s.ok,
-                error_kind=s.error_kind,
-                message=s.message,
-                objective_code=s.objective_code,
-                description=s.description,
-                fallback=s.fallback,
-            )
-            for s in self.steps
-        )
+        reset: dict[str, Any] = {
+            f.name: f.default for f in fields(StepRecord) if f.name in _SLIM_RESET
+        }
+        steps = tuple(replace(s, **reset) for s in self.steps)
         return replace(self, steps=steps, waits=())
 
     def to_dict(self) -> dict[str, Any]:

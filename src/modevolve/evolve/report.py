@@ -14,11 +14,11 @@ def plot_convergence(
 ) -> Path:
     """Best and population-mean fitness per generation, as mean wait per passenger (minutes)
     when `n_passengers` is known (as everywhere else), else as total wait (seconds)."""
-    import matplotlib
+    import matplotlib  # keeps start-up light
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from matplotlib.ticker import MaxNLocator
+    import matplotlib.pyplot as plt  # keeps start-up light
+    from matplotlib.ticker import MaxNLocator  # keeps start-up light
 
     scale = 1.0 / (60.0 * n_passengers) if n_passengers else 1.0
 

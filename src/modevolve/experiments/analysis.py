@@ -54,7 +54,7 @@ def _too_few(a: np.ndarray, method: str) -> Interval | None:
 
 def t_interval(diffs: Sequence[float], level: float = 0.95) -> Interval:
     """Mean of paired differences with a Student-t interval (NaN bounds for fewer than 2)."""
-    from scipy import stats
+    from scipy import stats  # keeps start-up light (scipy.stats: ~0.6 s)
 
     a = np.asarray(diffs, dtype=float)
     if (few := _too_few(a, "t")) is not None:

@@ -13,10 +13,10 @@ import numpy as np
 
 
 def _plt() -> Any:
-    import matplotlib
+    import matplotlib  # keeps start-up light
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # keeps start-up light
 
     return plt
 
@@ -109,7 +109,7 @@ def plot_wait_distributions(
     """Box plots of the passengers' waits (min) per method, one panel per scenario: median line,
     mean diamond, on a symlog axis from 0 (waits are never negative)."""
     plt = _plt()
-    from matplotlib.ticker import FixedLocator, NullLocator, ScalarFormatter
+    from matplotlib.ticker import FixedLocator, NullLocator, ScalarFormatter  # start-up light
 
     n_methods = max((len(g) for _, g in panels), default=1)
     panel_w = min(6.5, max(3.0, 1.0 + 0.32 * n_methods))
@@ -177,7 +177,7 @@ def plot_fleet(
             ax.set_ylabel("taxis", fontsize=8)
     axes.flat[0].legend(fontsize=7, loc="upper right")
     fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 0.97))
     return _save(fig, path)
 
 
@@ -193,7 +193,7 @@ def plot_curves(
     """Line plots (e.g. convergence: best mean wait per generation), one panel per group; a line
     given as (label, x, y, low, high) is drawn with its band (e.g. the runs' min-max)."""
     plt = _plt()
-    from matplotlib.ticker import MaxNLocator
+    from matplotlib.ticker import MaxNLocator  # keeps start-up light
 
     rows, cols = _grid(len(panels), 3)
     fig, axes = plt.subplots(rows, cols, figsize=(cols * 4.4, rows * 3.2), dpi=110, squeeze=False)

@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
+from modevolve import methods
 from modevolve.registry import REGISTRY, Method, MethodUnavailable
 from modevolve.scenarios import Scenario
 from modevolve.sim import SimResult
@@ -43,8 +44,6 @@ def run_planner_method(
     """One simulation of a planner method through `modevolve.methods.run_method` (the same code
     path as `modevolve simulate`); an unregistered method or missing package is `MethodUnavailable`.
     """
-    from modevolve import methods
-
     if info.name not in REGISTRY:
         raise MethodUnavailable(
             f"method {info.name!r} is not one of the registered methods "

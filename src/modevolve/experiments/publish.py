@@ -13,7 +13,6 @@ import json
 import os
 import platform
 import shutil
-import subprocess
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -23,7 +22,7 @@ from typing import Any
 
 from modevolve.errors import ModevolveError
 from modevolve.evolve.executor import Executor
-from modevolve.experiments.runner import SuiteOutcome, load_sessions, run_suite
+from modevolve.experiments.runner import SuiteOutcome, load_sessions, run_suite, source_commit
 from modevolve.experiments.suites import SUITES, TABLE_METHODS, get_suite, unique_runs
 
 #: The suites of `results/`, in the order they run (the tables first: later suites reuse runs).
@@ -51,6 +50,7 @@ class SuiteTime:
     wall_s: float
     sessions: int
     workers: tuple[int, ...]
+    commits: tuple[str, ...]
 
 
 def suite_times(
@@ -67,6 +67,7 @@ def suite_times(
                 wall_s=sum(float(s.get("wall_s", 0.0)) for s in sessions),
                 sessions=len(sessions),
                 workers=tuple(sorted({int(s.get("workers", 1)) for s in sessions})),
+                commits=tuple(dict.fromkeys(str(s.get("commit")) for s in sessions)),
             )
         )
     return out
@@ -93,22 +94,6 @@ def run_all(
         if on_suite is not None:
             on_suite(name, outcome)
     return outcomes
-
-
-def _git_commit() -> str | None:
-    """The commit of the checkout the package runs from (None outside a git checkout)."""
-    here = Path(__file__).resolve().parent
-    try:
-        cp = subprocess.run(
-            ["git", "-C", str(here), "rev-parse", "HEAD"],
-            capture_output=True,
-            text=True,
-            timeout=10,
-            check=False,
-        )
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return cp.stdout.strip() or None if cp.returncode == 0 else None
 
 
 def _status_counts(bench: Path, name: str, quick: bool) -> dict[str, int]:
@@ -149,9 +134,10 @@ def publish(
             shutil.copytree(bench / sub, out / sub)
     times = suite_times(bench, suites, quick)
     total = sum(t.wall_s for t in times)
+    n_unique = len(unique_runs([r for name in suites for r in get_suite(name).runs(quick=quick)]))
     meta: dict[str, Any] = {
         "package_version": __version__,
-        "commit": _git_commit(),
+        "commit": source_commit(),
         "written_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         "python": sys.version.split()[0],
         "platform": platform.platform(),
@@ -165,17 +151,24 @@ def publish(
                 "wall_s": round(t.wall_s, 1),
                 "sessions": t.sessions,
                 "workers": list(t.workers),
+                "commits": list(t.commits),
             }
             for t in times
         },
+        "unique_runs": n_unique,
         "total_wall_s": round(total, 1),
     }
     (out / "meta.json").write_text(json.dumps(meta, indent=1) + "\n", encoding="utf-8")
-    rows = [f"| `{t.suite}` | {t.runs} | {t.wall_s / 60:.1f} | {t.sessions} |" for t in times]
+    rows = [
+        f"| `{t.suite}` | {t.runs} | {t.wall_s / 60:.1f} | {t.sessions} | "
+        + (", ".join(f"`{c[:10]}`" for c in t.commits) or "-")
+        + " |"
+        for t in times
+    ]
     commands = [
         "# How `results/` was made",
         "",
-        f"modevolve {__version__}, commit `{meta['commit'] or 'unknown'}`, "
+        f"Published by modevolve {__version__} at commit `{meta['commit'] or 'unknown'}`, "
         f"{meta['cpu_count']} CPU cores ({meta['platform']}), Python {meta['python']}, "
         "offline proposer (no LLM).",
         "",
@@ -183,13 +176,16 @@ def publish(
         *COMMANDS,
         "```",
         "",
-        "Wall time per suite (summed over the sessions that ran it; a suite that reuses runs "
-        "of an earlier one only pays for its own):",
+        "Wall time per suite (summed over the sessions that ran it; suites share runs, and a "
+        "suite only pays for the runs an earlier one has not made; heatmaps reuse the tables' "
+        "S9 runs). A run's result does not depend on the commit that made it as long as "
+        "`tests/test_regression_pins.py` passes (it pins the demo, a replay and the quick "
+        "table1 runs):",
         "",
-        "| suite | runs | wall (min) | sessions |",
-        "|---|---|---|---|",
+        "| suite | runs | wall (min) | sessions | commit of the runs |",
+        "|---|---|---|---|---|",
         *rows,
-        f"| all | {sum(t.runs for t in times)} | {total / 60:.1f} | |",
+        f"| all (distinct runs) | {n_unique} | {total / 60:.1f} | | |",
         "",
     ]
     (out / "COMMANDS.md").write_text("\n".join(commands), encoding="utf-8")

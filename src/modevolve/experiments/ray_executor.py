@@ -35,7 +35,7 @@ class RayExecutor:
         init_kwargs: dict[str, Any] | None = None,
     ) -> None:
         try:
-            import ray
+            import ray  # optional extra
         except ImportError:
             raise MissingDependencyError(INSTALL_HINT) from None
         self._ray = ray

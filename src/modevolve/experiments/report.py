@@ -16,6 +16,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from modevolve.errors import ModevolveError
+from modevolve.evolve.report import report_evolution
 from modevolve.evolve.rundir import RunDir
 from modevolve.experiments import analysis as an
 from modevolve.experiments.benchdir import Bench, BenchDir, load_bench
@@ -92,8 +93,6 @@ def report_any(path: str | Path) -> Path:
     if is_bench_dir(p):
         return report_dir(p)
     if is_evolution_dir(p):
-        from modevolve.evolve.report import report_evolution
-
         return report_evolution(p)
     raise ModevolveError(
         f"{p}: neither a bench directory (suites/*.json) nor a finished evolution run directory "

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from modevolve.cities import load_city
 from modevolve.experiments import analysis as an
 from modevolve.experiments import figures as fg
 from modevolve.experiments.benchdir import Bench
@@ -24,8 +25,6 @@ def heatmap_row(
 ) -> fg.HeatmapRow | None:
     """One city's heat maps (origin zone x pickup slot), a panel per method's first successful
     run, labelled with the method and the slots its pickups took."""
-    from modevolve.cities import load_city
-
     slot = an.HEATMAP_SLOT_S.get(city, 600)
     zones = load_city(city).zone_ids
     panels = []

@@ -188,7 +188,17 @@ def _render_composition(ctx: SuiteCtx) -> list[str]:
         ["composition", "shape", "scenario", "runs", "mean_wait_min", "std", "status"],
         csv_rows,
     )
-    lines = [f"Best evolved mean wait (min). CSV: `{ctx.rel(path)}`.", "", *md_table(header, rows)]
+    note = (
+        " The offline proposer does not read the prompt, so the three compositions give the same "
+        "searches; run with `--proposer llm` for the ablation."
+        if ctx.manifest.get("proposer") == "offline"
+        else ""
+    )
+    lines = [
+        f"Best evolved mean wait (min).{note} CSV: `{ctx.rel(path)}`.",
+        "",
+        *md_table(header, rows),
+    ]
     runs = sorted(unique(s.run for s in specs))
     err_header = [
         "Scenario",
@@ -475,7 +485,7 @@ def _render_heatmap(ctx: SuiteCtx) -> list[str]:
             f"Mean wait (min) per origin zone and pickup slot ({slots}), "
             "every method and city on one colour scale"
         )
-        name = f"heatmaps_{'_'.join(scenarios)}"
+        name = "_".join(scenarios)
         fig = fg.plot_heatmaps(heat_rows, ctx.figure(name), title, HEATMAP_MAX_SLOTS, max_cols=6)
     return [
         "Slots to finish: pickup-time slots until the last pickup.",

@@ -16,6 +16,7 @@ import csv
 import io
 import logging
 import os
+import subprocess
 import time
 import traceback
 from collections.abc import Callable, Iterator, Sequence
@@ -23,7 +24,13 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+from modevolve import __version__
+from modevolve.dispatch.presets import get_preset
+from modevolve.dispatch.two_level import TwoLevelDispatcher
 from modevolve.errors import ModevolveError
+from modevolve.evolve import EvolveSettings, evolve
 from modevolve.evolve.executor import Executor, LocalExecutor
 from modevolve.evolve.rundir import SEARCH_KEYS, RunDir
 from modevolve.experiments.benchdir import STATUSES, BenchDir
@@ -34,6 +41,7 @@ from modevolve.experiments.methods import (
     run_planner_method,
 )
 from modevolve.experiments.suites import METHOD_PRESETS, RunSpec, Suite, get_suite, unique_runs
+from modevolve.proposers.factory import make_proposer
 from modevolve.scenarios import Scenario, resolve_scenario
 from modevolve.sim import PassengerRecord, SimResult, simulate
 
@@ -163,11 +171,6 @@ def _execute(spec: RunSpec, info: MethodInfo, out_dir: Path, opts: RunOptions) -
 def _run_evolve(
     spec: RunSpec, scenario: Scenario, out_dir: Path, opts: RunOptions
 ) -> tuple[SimResult, dict[str, Any]]:
-    from modevolve.dispatch.presets import get_preset
-    from modevolve.dispatch.two_level import TwoLevelDispatcher
-    from modevolve.evolve import EvolveSettings, evolve
-    from modevolve.proposers.factory import make_proposer
-
     b = spec.search
     if b is None:
         raise ModevolveError(f"run {spec.run_id}: method ours needs a search budget")
@@ -231,8 +234,6 @@ def _run_evolve(
 def _run_transfer(
     spec: RunSpec, scenario: Scenario, out_dir: Path
 ) -> tuple[SimResult, dict[str, Any]]:
-    from modevolve.dispatch.two_level import TwoLevelDispatcher
-
     assert spec.source is not None
     src = load_result(out_dir, spec.source.run_id)
     if src is None or src["status"] != "ok" or "evolve_dir" not in src:
@@ -400,8 +401,26 @@ def record_session(
             "workers": int(getattr(executor, "workers", 1)),
             "cpu_count": os.cpu_count(),
             "interrupted": stopped,
+            "package_version": __version__,
+            "commit": source_commit(),
         },
     )
+
+
+def source_commit() -> str | None:
+    """The git commit of the checkout the package runs from (None outside a git checkout)."""
+    here = Path(__file__).resolve().parent
+    try:
+        cp = subprocess.run(
+            ["git", "-C", str(here), "rev-parse", "HEAD"],
+            capture_output=True,
+            text=True,
+            timeout=10,
+            check=False,
+        )
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return (cp.stdout.strip() or None) if cp.returncode == 0 else None
 
 
 def load_sessions(out_dir: Path, manifest_name: str) -> list[dict[str, Any]]:
@@ -424,14 +443,6 @@ class _Progress:
 
     def __enter__(self) -> _Progress:
         if self.enabled:
-            from rich.progress import (
-                BarColumn,
-                Progress,
-                TextColumn,
-                TimeElapsedColumn,
-                TimeRemainingColumn,
-            )
-
             self._progress = Progress(
                 TextColumn("[bold]{task.description}"),
                 BarColumn(),

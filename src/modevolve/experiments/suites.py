@@ -15,7 +15,7 @@ from __future__ import annotations
 import hashlib
 import json
 import re
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
@@ -297,41 +297,39 @@ def _table(city: str) -> Callable[[bool, str], list[RunSpec]]:
     return build
 
 
-def _composition(quick: bool, proposer: str) -> list[RunSpec]:
-    scenarios = ABLATION_SCENARIOS[:2] if quick else ABLATION_SCENARIOS
-    runs = 1 if quick else PAPER_RUNS
-    base = QUICK_SEARCH if quick else PAPER_SEARCH
-    out = []
-    for comp in COMPOSITIONS:
-        for sc in scenarios:
-            for r in range(runs):
-                s = replace(base, composition=comp)
-                out.append(
-                    _spec(
-                        "ours",
-                        "nyc",
-                        sc,
-                        run=r,
-                        seed=_gen_seed(sc),
-                        search=s,
-                        proposer=proposer,
-                        composition=comp,
-                    )
-                )
-    return out
-
-
-def _query(quick: bool, proposer: str) -> list[RunSpec]:
-    sc = "S4" if quick else "S8"
+def _ours_nyc(
+    quick: bool, proposer: str, points: Iterable[tuple[str, dict[str, Any]]]
+) -> list[RunSpec]:
+    """`ours` on NYC at each (scenario, search changes) point, `runs` times; each change is also
+    a tag (its value as text)."""
     runs = 1 if quick else PAPER_RUNS
     base = QUICK_SEARCH if quick else PAPER_SEARCH
     return [
         _spec(
-            "ours", "nyc", sc, run=r, search=replace(base, loop=loop), proposer=proposer, loop=loop
+            "ours",
+            "nyc",
+            sc,
+            run=r,
+            seed=_gen_seed(sc),
+            search=replace(base, **changes),
+            proposer=proposer,
+            source=None,
+            **{k: str(v) for k, v in changes.items()},
         )
-        for loop in ("open", "closed")
+        for sc, changes in points
         for r in range(runs)
     ]
+
+
+def _composition(quick: bool, proposer: str) -> list[RunSpec]:
+    scenarios = ABLATION_SCENARIOS[:2] if quick else ABLATION_SCENARIOS
+    points = [(sc, {"composition": comp}) for comp in COMPOSITIONS for sc in scenarios]
+    return _ours_nyc(quick, proposer, points)
+
+
+def _query(quick: bool, proposer: str) -> list[RunSpec]:
+    sc = "S4" if quick else "S8"
+    return _ours_nyc(quick, proposer, [(sc, {"loop": loop}) for loop in ("open", "closed")])
 
 
 HMCR_VALUES = (0.1, 0.5, 0.9)
@@ -341,45 +339,14 @@ TEMPERATURES = (0.1, 0.5, 0.9, 1.3)
 
 def _grid(quick: bool, proposer: str) -> list[RunSpec]:
     sc = "P50_C30_T300" if quick else "S5"
-    runs = 1 if quick else PAPER_RUNS
-    base = QUICK_SEARCH if quick else PAPER_SEARCH
-    return [
-        _spec(
-            "ours",
-            "nyc",
-            sc,
-            run=r,
-            seed=_gen_seed(sc),
-            search=replace(base, hmcr=h, par=p),
-            proposer=proposer,
-            hmcr=str(h),
-            par=str(p),
-        )
-        for h in HMCR_VALUES
-        for p in PAR_VALUES
-        for r in range(runs)
-    ]
+    points = [(sc, {"hmcr": h, "par": p}) for h in HMCR_VALUES for p in PAR_VALUES]
+    return _ours_nyc(quick, proposer, points)
 
 
 def _temperature(quick: bool, proposer: str) -> list[RunSpec]:
     scenarios = ("P50_C30_T300",) if quick else ("P50_C30_T300", "P70_C60_T600", "S5")
-    runs = 1 if quick else PAPER_RUNS
-    base = QUICK_SEARCH if quick else PAPER_SEARCH
-    return [
-        _spec(
-            "ours",
-            "nyc",
-            sc,
-            run=r,
-            seed=_gen_seed(sc),
-            search=replace(base, temperature=t),
-            proposer=proposer,
-            temperature=str(t),
-        )
-        for sc in scenarios
-        for t in TEMPERATURES
-        for r in range(runs)
-    ]
+    points = [(sc, {"temperature": t}) for sc in scenarios for t in TEMPERATURES]
+    return _ours_nyc(quick, proposer, points)
 
 
 def _heatmaps(quick: bool, proposer: str) -> list[RunSpec]:
@@ -411,36 +378,35 @@ def _seeds(quick: bool, proposer: str) -> list[RunSpec]:
     return out
 
 
+TransferTarget = tuple[str, str, str, int | None]
+
+
+def _targets(
+    city: str,
+    other: str,
+    shape: str,
+    seeds: tuple[int, ...],
+    sizes: tuple[str, ...],
+    others: tuple[str, ...],
+) -> tuple[TransferTarget, ...]:
+    """The shape of the training scenario at held-out `seeds`, other `sizes` of `city`, and
+    scenarios of the `other` city."""
+    return (
+        *(("held-out seed", city, shape, seed) for seed in seeds),
+        *(("held-out size", city, sc, None) for sc in sizes),
+        *(("other city", other, sc, None) for sc in others),
+    )
+
+
 #: Transfer: (train city, train scenario) -> held-out targets (group, city, scenario, seed).
 TRANSFER_FULL = {
-    ("nyc", "S5"): (
-        ("held-out seed", "nyc", "P100_C80_T900", 1),
-        ("held-out seed", "nyc", "P100_C80_T900", 2),
-        ("held-out seed", "nyc", "P100_C80_T900", 3),
-        ("held-out size", "nyc", "S2", None),
-        ("held-out size", "nyc", "S8", None),
-        ("held-out size", "nyc", "S9", None),
-        ("other city", "chicago", "S5", None),
-        ("other city", "chicago", "S9", None),
-    ),
-    ("chicago", "S5"): (
-        ("held-out seed", "chicago", "P100_C80_T900", 1),
-        ("held-out seed", "chicago", "P100_C80_T900", 2),
-        ("held-out seed", "chicago", "P100_C80_T900", 3),
-        ("held-out size", "chicago", "S2", None),
-        ("held-out size", "chicago", "S8", None),
-        ("held-out size", "chicago", "S9", None),
-        ("other city", "nyc", "S5", None),
-        ("other city", "nyc", "S9", None),
-    ),
+    (city, "S5"): _targets(
+        city, other, "P100_C80_T900", (1, 2, 3), ("S2", "S8", "S9"), ("S5", "S9")
+    )
+    for city, other in (("nyc", "chicago"), ("chicago", "nyc"))
 }
 TRANSFER_QUICK = {
-    ("nyc", "S1"): (
-        ("held-out seed", "nyc", "P35_C60_T600", 1),
-        ("held-out seed", "nyc", "P35_C60_T600", 2),
-        ("held-out size", "nyc", "S4", None),
-        ("other city", "chicago", "S1", None),
-    ),
+    ("nyc", "S1"): _targets("nyc", "chicago", "P35_C60_T600", (1, 2), ("S4",), ("S1",)),
 }
 
 

@@ -519,6 +519,13 @@ def _empty_message(parsed: _Parsed, max_tokens: int | None) -> str:
 
 
 PREFLIGHT_MESSAGES = [{"role": "user", "content": "Reply with the single word: pong"}]
+#: What a probe of the endpoint changes in the settings: nothing cached, replayed or counted.
+PROBE_UPDATE: dict[str, Any] = {
+    "cache_dir": None,
+    "replay_only": False,
+    "budget_calls": None,
+    "budget_tokens": None,
+}
 
 
 def check_endpoint(settings: LLMSettings, *, timeout_s: float = 15.0) -> None:
@@ -530,10 +537,7 @@ def check_endpoint(settings: LLMSettings, *, timeout_s: float = 15.0) -> None:
     """
     probe = settings.model_copy(
         update={
-            "cache_dir": None,
-            "replay_only": False,
-            "budget_calls": None,
-            "budget_tokens": None,
+            **PROBE_UPDATE,
             "max_retries": 0,
             "max_consecutive_failures": 0,
             "timeout_s": min(settings.timeout_s, timeout_s),

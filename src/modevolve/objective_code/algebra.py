@@ -12,6 +12,9 @@ import operator
 from collections.abc import Callable, Sequence
 from typing import Any, Protocol, runtime_checkable
 
+import modevolve.solvers as solvers
+from modevolve.solvers import expr as expr_module
+
 #: Binary and augmented-assignment operators by their source symbol.
 OPS: dict[str, Callable[[Any, Any], Any]] = {
     "+": operator.add,
@@ -123,17 +126,16 @@ class SolverAlgebra:
     name = "solver"
 
     def __init__(self) -> None:
-        import modevolve.solvers as s
-        import modevolve.solvers.expr as expr_module
-
-        self._s = s
-        self._expr_type: type = s.Expr
-        self._var_type: type = s.Var
-        self._nonlinear: tuple[type[BaseException], ...] = (s.NonlinearExpressionError,)
+        self._s = solvers
+        self._expr_type: type = solvers.Expr
+        self._var_type: type = solvers.Var
+        self._nonlinear: tuple[type[BaseException], ...] = (solvers.NonlinearExpressionError,)
         self.direct_types = frozenset(
-            t for t in vars(expr_module).values() if isinstance(t, type) and issubclass(t, s.Expr)
+            t
+            for t in vars(expr_module).values()
+            if isinstance(t, type) and issubclass(t, solvers.Expr)
         )
-        self.leaf_types = frozenset({s.Var})
+        self.leaf_types = frozenset({solvers.Var})
 
     def is_expression(self, value: object) -> bool:
         return isinstance(value, self._expr_type)

@@ -26,6 +26,9 @@ from typing import Any
 
 import numpy as np
 
+from modevolve.solvers import evaluate, quicksum
+from modevolve.solvers import expr as ir
+
 #: Products of two assignment variables an objective may have: the MILP route linearises each
 #: one exactly, but beyond this the quadratic assignment problem is out of reach of exact
 #: solvers in the time of a decision step.
@@ -181,8 +184,6 @@ class CanonicalObjective:
             i, j, q = self.pairs
             v += float((q * flat[i] * flat[j]).sum())
         if self.residual is not None:
-            from modevolve.solvers import evaluate
-
             n = self.n_taxis * self.n_passengers
             values = np.zeros(max(n, _max_index(self.residual) + 1))
             values[:n] = x.ravel()
@@ -388,8 +389,6 @@ class _Acc:
                 loads.append(LoadTerm(op, weight, affine, constant))
         residual = None
         if self.residual:
-            from modevolve.solvers import quicksum
-
             residual = quicksum(w * node for w, node in self.residual)
         return CanonicalObjective(
             nv,
@@ -428,11 +427,9 @@ def _extremum_at(op: str, args: list[tuple], constant: float | None, x: float) -
 
 
 def _linear_parts(e: Any) -> tuple[np.ndarray, np.ndarray, float]:
-    from modevolve.solvers.expr import LinExpr, Var
-
-    if isinstance(e, Var):
+    if isinstance(e, ir.Var):
         return np.array([e.index], np.int64), np.array([1.0]), 0.0
-    if isinstance(e, LinExpr):
+    if isinstance(e, ir.LinExpr):
         return e.to_arrays()
     num = _number(e)
     if num is not None:
@@ -459,18 +456,6 @@ def from_expression(
     Exact: for every 0/1 assignment the canonical value equals the expression's value (tested).
     Raises `CanonicalTooLarge` when pairwise products would exceed `max_pairs`.
     """
-    from modevolve.solvers.expr import (
-        AbsExpr,
-        LinExpr,
-        MaxExpr,
-        MinExpr,
-        NonlinearExpr,
-        ProductExpr,
-        SquareExpr,
-        Var,
-        _Node,
-    )
-
     acc = _Acc(n_taxis, n_passengers, max_pairs)
     sign = -1.0 if maximize else 1.0
     terms: list[tuple[float, Any]]
@@ -478,17 +463,17 @@ def from_expression(
     if num is not None:
         acc.constant += sign * num
         terms = []
-    elif isinstance(expr, Var | LinExpr):
+    elif isinstance(expr, ir.Var | ir.LinExpr):
         idx, cf, k = _linear_parts(expr)
         acc.lin(idx, cf, sign)
         acc.constant += sign * k
         terms = []
-    elif isinstance(expr, NonlinearExpr):
+    elif isinstance(expr, ir.NonlinearExpr):
         idx, cf, k = expr.linear_part.to_arrays()
         acc.lin(idx, cf, sign)
         acc.constant += sign * k
         terms = [(sign * c, n) for c, n in expr.nonlinear_terms]
-    elif isinstance(expr, _Node):
+    elif isinstance(expr, ir._Node):
         terms = [(sign, expr)]
     else:
         raise TypeError(f"not an objective expression: {type(expr).__name__}")
@@ -496,16 +481,16 @@ def from_expression(
         if w == 0:
             continue
         try:
-            if isinstance(node, SquareExpr):
+            if isinstance(node, ir.SquareExpr):
                 base = _linear_parts(node.base)
                 acc.product(base, base, w)
-            elif isinstance(node, ProductExpr):
+            elif isinstance(node, ir.ProductExpr):
                 acc.product(_linear_parts(node.factors[0]), _linear_parts(node.factors[1]), w)
-            elif isinstance(node, MaxExpr | MinExpr):
-                op = "max" if isinstance(node, MaxExpr) else "min"
+            elif isinstance(node, ir.MaxExpr | ir.MinExpr):
+                op = "max" if isinstance(node, ir.MaxExpr) else "min"
                 args = [_linear_parts(a) for a in node.args]
                 acc.extremum(op, args, node.constant, w, node)
-            elif isinstance(node, AbsExpr):
+            elif isinstance(node, ir.AbsExpr):
                 acc.extremum("abs", [_linear_parts(node.arg)], None, w, node)
             else:
                 acc.residual.append((w, node))

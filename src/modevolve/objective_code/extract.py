@@ -35,7 +35,8 @@ _KEY = {
     for key in ("obj_code", "obj_description")
 }
 _NEXT_KEY = re.compile(r"""\s*(?:\}|,\s*["'][A-Za-z_]\w*["']\s*:|,?\s*$)""")
-_VALID_ESCAPE = re.compile(r"""\\(["\\/bfnrt]|u[0-9a-fA-F]{4})""")
+#: A valid JSON escape, else (the alternative tried second) a lone backslash.
+_ESCAPE_OR_BACKSLASH = re.compile(r"""\\(["\\/bfnrt]|u[0-9a-fA-F]{4})|\\""")
 _SIMPLE_ESCAPES = {"n": "\n", "t": "\t", "r": "", '"': '"', "'": "'", "\\": "\\", "/": "/"}
 _DEF = re.compile(r"^([ \t]*)def[ \t]+" + FUNCTION_NAME + r"[ \t]*\(", re.MULTILINE)
 _ANY_DEF = re.compile(r"^([ \t]*)def[ \t]+\w+[ \t]*\([ \t]*self\b", re.MULTILINE)
@@ -245,23 +246,7 @@ def _description(value: object) -> str:
 
 def _fix_escapes(text: str) -> str:
     """Double every backslash that does not start a valid JSON escape."""
-    out: list[str] = []
-    i = 0
-    n = len(text)
-    while i < n:
-        c = text[i]
-        if c == "\\":
-            m = _VALID_ESCAPE.match(text, i)
-            if m is not None:
-                out.append(m.group(0))
-                i = m.end()
-                continue
-            out.append("\\\\")
-            i += 1
-            continue
-        out.append(c)
-        i += 1
-    return "".join(out)
+    return _ESCAPE_OR_BACKSLASH.sub(lambda m: "\\\\" if m.group(0) == "\\" else m.group(0), text)
 
 
 def _lenient_object(text: str, start: int) -> tuple[str, str] | None:

@@ -519,9 +519,14 @@ class _ExprTranslator:
 
         return scope
 
+    def _element_scope(
+        self, node: ast.GeneratorExp | ast.ListComp | ast.SetComp
+    ) -> tuple[Callable[[_Frame], tuple[_Frame, Iterator[None]]], Expr, int]:
+        """A one-element comprehension's `_scope`, its compiled element and its line."""
+        return self._scope(node), self.expr(node.elt), node.lineno
+
     def e_GeneratorExp(self, node: ast.GeneratorExp) -> Expr:
-        scope = self._scope(node)
-        elt = self.expr(node.elt)
+        scope, elt, _ = self._element_scope(node)
 
         def genexp(f: _Frame) -> Any:
             inner, loops = scope(f)
@@ -530,9 +535,7 @@ class _ExprTranslator:
         return genexp
 
     def e_ListComp(self, node: ast.ListComp) -> Expr:
-        scope = self._scope(node)
-        elt = self.expr(node.elt)
-        line = node.lineno
+        scope, elt, line = self._element_scope(node)
 
         def listcomp(f: _Frame) -> Any:
             inner, loops = scope(f)
@@ -547,9 +550,7 @@ class _ExprTranslator:
         return listcomp
 
     def e_SetComp(self, node: ast.SetComp) -> Expr:
-        scope = self._scope(node)
-        elt = self.expr(node.elt)
-        line = node.lineno
+        scope, elt, line = self._element_scope(node)
 
         def setcomp(f: _Frame) -> Any:
             inner, loops = scope(f)

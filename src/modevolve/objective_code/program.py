@@ -14,6 +14,7 @@ from modevolve.objective_code.context import ObjectiveContext, probe_context
 from modevolve.objective_code.extract import extract_answer
 from modevolve.objective_code.interpret import CompiledProgram, components
 from modevolve.objective_code.verdict import ObjectiveCodeError, Verdict
+from modevolve.solvers import Model, NonlinearExpressionError
 
 
 @dataclass(frozen=True, slots=True)
@@ -154,8 +155,6 @@ def check_answer(
 
 def solver_variables(context: ObjectiveContext) -> tuple[Any, dict[tuple[int, int], Any]]:
     """A fresh solver `Model` with one binary per (taxi, passenger) pair, and the y mapping."""
-    from modevolve.solvers import Model
-
     model = Model("objective_check")
     pairs = context.pairs
     indices = model.add_binaries(len(pairs), name_prefix="y")
@@ -188,8 +187,6 @@ def _lower(model: Any, built: BuiltObjective) -> None:
         model.set_objective(built.expr, "max" if built.sense == "maximize" else "min")
         model.compile()
     except ModevolveError as exc:
-        from modevolve.solvers import NonlinearExpressionError
-
         kind = "nonlinear" if isinstance(exc, NonlinearExpressionError) else "solver"
         raise ObjectiveCodeError(Verdict.failure(kind, str(exc), notes=built.notes)) from None
     except (ValueError, TypeError, MemoryError) as exc:

@@ -9,31 +9,8 @@ from typing import Any
 
 import numpy as np
 
+from modevolve.objective_code import vectorize_objects as vo
 from modevolve.objective_code.allowlist import objective_sense
-from modevolve.objective_code.vectorize_objects import (
-    FORMS,
-    MAX_UNROLL,
-    MISSING,
-    MODEL,
-    NP_MATH,
-    NUMS,
-    YTAB,
-    Block,
-    Chunk,
-    Fn,
-    Gen,
-    LocalDict,
-    Method,
-    Once,
-    Poison,
-    Seq,
-    SymRange,
-    Table,
-    TableLen,
-    dims_in,
-    refuse,
-    simple,
-)
 from modevolve.objective_code.vectorize_step import Index
 from modevolve.objective_code.vectorize_values import (
     Arr,
@@ -58,35 +35,35 @@ class Calls:
     def set_item(self, obj: Any, key: Any, value: Any, node: ast.AST) -> None:
         if type(obj) is list:
             if type(key) not in (int, bool) or not -len(obj) <= key < len(obj):
-                raise refuse("list assignment", node)
+                raise vo.refuse("list assignment", node)
             if self.loops or self.mask is not True:
-                raise refuse("list assignment inside a loop", node)
+                raise vo.refuse("list assignment inside a loop", node)
             obj[key] = value
             return
-        if type(obj) is not LocalDict:
-            raise refuse(f"assignment into {type(obj).__name__}", node)
+        if type(obj) is not vo.LocalDict:
+            raise vo.refuse(f"assignment into {type(obj).__name__}", node)
         parts = key if type(key) is tuple else (key,)
         symbolic = any(type(k) is Arr for k in parts)
         if not symbolic and not obj.blocks:
             if type(key) not in (int, float, bool, str, type(None), tuple) or any(
                 type(k) not in (int, float, bool, str, type(None)) for k in parts
             ):
-                raise refuse("a dict key", node)
-            if self.mask is not True or set(dims_in(value)) - set(obj.owner):
-                raise refuse("a dict item written with a fixed key inside a loop", node)
+                raise vo.refuse("a dict key", node)
+            if self.mask is not True or set(vo.dims_in(value)) - set(obj.owner):
+                raise vo.refuse("a dict item written with a fixed key inside a loop", node)
             obj.items[key] = value
             return
         if obj.items or not all(type(k) is Arr and len(k.dims) == 1 for k in parts):
-            raise refuse("dict keys that are not loop variables", node)
-        if not simple(value):
-            raise refuse("a dict of collections written in a loop", node)
+            raise vo.refuse("dict keys that are not loop variables", node)
+        if not vo.simple(value):
+            raise vo.refuse("a dict of collections written in a loop", node)
         kdims = [k.dims[0] for k in parts]
         if len(set(kdims)) != len(kdims) or set(kdims) & set(obj.owner):
-            raise refuse("a dict key with repeated loop variables", node)
+            raise vo.refuse("a dict key with repeated loop variables", node)
         m = self.mask
         free = set(kdims) | set(obj.owner)
-        if set(dims_in(value)) - free or (m is not True and set(m.dims) - free):
-            raise refuse("a dict item overwritten across loop iterations", node)
+        if set(vo.dims_in(value)) - free or (m is not True and set(m.dims) - free):
+            raise vo.refuse("a dict item overwritten across loop iterations", node)
         index = []
         for k in parts:
             idx = self.cache.get(("index", id(k.a)))
@@ -95,18 +72,18 @@ class Calls:
                 self.cache[("index", id(k.a))] = idx
                 self.keep.append(k.a)
             if not idx.unique:
-                raise refuse("a dict written with repeated keys", node)
+                raise vo.refuse("a dict written with repeated keys", node)
             index.append(idx)
-        obj.blocks.append(Block(tuple(parts), tuple(index), value, m))
+        obj.blocks.append(vo.Block(tuple(parts), tuple(index), value, m))
 
-    def dict_lookup(self, obj: LocalDict, key: Any, node: ast.AST) -> tuple[Any, Any]:
+    def dict_lookup(self, obj: vo.LocalDict, key: Any, node: ast.AST) -> tuple[Any, Any]:
         """(value, found) of a lookup in a dict with blocks (a later write wins)."""
         parts = key if type(key) is tuple else (key,)
         value: Any = None
         found_all: Any = False
         for block in obj.blocks:
             if len(parts) != len(block.keys):
-                raise refuse("a dict key of another shape", node)
+                raise vo.refuse("a dict key of another shape", node)
             v, bm, found = block.value, block.mask, True
             for k, bk, idx in zip(parts, block.keys, block.index, strict=True):
                 if type(k) is Arr:
@@ -116,7 +93,7 @@ class Calls:
                     p, f0 = idx.find(np.array([k]))
                     pos, f = int(p[0]), bool(f0[0])
                 else:
-                    raise refuse("a dict key", node)
+                    raise vo.refuse("a dict key", node)
                 d = bk.dims[0]
                 v = self.take(v, d, pos)
                 if bm is not True:
@@ -131,50 +108,50 @@ class Calls:
                 value = v if found else value
             else:
                 value = self.where_value(found, v, value, None)
-                if type(value) is Poison:
-                    raise refuse(value.reason, node)
+                if type(value) is vo.Poison:
+                    raise vo.refuse(value.reason, node)
             found_all = self.either(found_all, found)
         return value, found_all
 
-    def dict_get(self, obj: LocalDict, key: Any, node: ast.AST, default: Any) -> Any:
+    def dict_get(self, obj: vo.LocalDict, key: Any, node: ast.AST, default: Any) -> Any:
         if not obj.blocks:
             if type(key) is Arr or (type(key) is tuple and any(type(k) is Arr for k in key)):
-                raise refuse("a fixed-key dict looked up by a loop value", node)
+                raise vo.refuse("a fixed-key dict looked up by a loop value", node)
             try:
                 if key in obj.items:
                     return obj.items[key]
             except TypeError:
-                raise refuse("an unhashable dict key", node) from None
-            if default is MISSING:
-                raise refuse("a missing dict key", node)
+                raise vo.refuse("an unhashable dict key", node) from None
+            if default is vo.MISSING:
+                raise vo.refuse("a missing dict key", node)
             return default
         value, found = self.dict_lookup(obj, key, node)
         if type(found) is bool:
             if found:
                 return value
-            if default is MISSING:
-                raise refuse("a missing dict key", node)
+            if default is vo.MISSING:
+                raise vo.refuse("a missing dict key", node)
             return default
-        if default is MISSING:
+        if default is vo.MISSING:
             missing = (
                 self.and_mask(self.mask, self.not_mask(found))
                 if self.mask is not True
                 else self.not_mask(found)
             )
             if np.any(missing.a):
-                raise refuse("a missing dict key", node)
+                raise vo.refuse("a missing dict key", node)
             return value
         v = self.where_value(found, value, default, None)
-        if type(v) is Poison:
-            raise refuse(v.reason, node)
+        if type(v) is vo.Poison:
+            raise vo.refuse(v.reason, node)
         return v
 
-    def dict_view(self, obj: LocalDict, view: str, node: ast.AST) -> Any:
+    def dict_view(self, obj: vo.LocalDict, view: str, node: ast.AST) -> Any:
         if not obj.blocks:
             items = obj.items
             return list({"keys": items.keys, "values": items.values, "items": items.items}[view]())
         if len(obj.blocks) != 1:
-            raise refuse("iterating over a dict written in several loops", node)
+            raise vo.refuse("iterating over a dict written in several loops", node)
         b = obj.blocks[0]
         key = b.keys[0] if len(b.keys) == 1 else tuple(b.keys)
         elem = {"keys": key, "values": b.value, "items": (key, b.value)}[view]
@@ -182,9 +159,9 @@ class Calls:
         if len(dims) == 1 and b.mask is True:
             d = dims[0]
             h = self.space.new(self.space.sizes[d])
-            return Seq(h, self.relabel(elem, {d: h}), self.space.sizes[d], False)
+            return vo.Seq(h, self.relabel(elem, {d: h}), self.space.sizes[d], False)
         seq = self.flatten(elem, b.mask, dims)
-        return Seq(seq.dim, seq.elem, seq.n, False)
+        return vo.Seq(seq.dim, seq.elem, seq.n, False)
 
     # calls ----------------------------------------------------------------------------------
     def e_Call(self, node: ast.Call) -> Any:
@@ -197,64 +174,64 @@ class Calls:
             return None
         fn = self.expr(func)
         if any(isinstance(a, ast.Starred) for a in node.args):
-            raise refuse("starred arguments", node)
+            raise vo.refuse("starred arguments", node)
         args = [self.expr(a) for a in node.args]
         kwargs = {kw.arg: self.expr(kw.value) for kw in node.keywords if kw.arg is not None}
-        if type(fn) is Method:
+        if type(fn) is vo.Method:
             return self.method(fn, args, kwargs, node)
-        if type(fn) is not Fn:
-            raise refuse(f"calling a {type(fn).__name__}", node)
+        if type(fn) is not vo.Fn:
+            raise vo.refuse(f"calling a {type(fn).__name__}", node)
         return self.call(fn.name, args, kwargs, node)
 
-    def method(self, fn: Method, args: list, kwargs: dict, node: ast.AST) -> Any:
+    def method(self, fn: vo.Method, args: list, kwargs: dict, node: ast.AST) -> Any:
         obj, name = fn.obj, fn.name
-        if obj is MODEL:
+        if obj is vo.MODEL:
             if name == "update":
                 return None
             return self.set_objective(args, kwargs, node)
-        if type(obj) is Table:
+        if type(obj) is vo.Table:
             if name == "get":
-                raise refuse("self.taxi.get", node)
+                raise vo.refuse("self.taxi.get", node)
             return self.table_seq(obj.kind, name)
-        if type(obj) is LocalDict:
+        if type(obj) is vo.LocalDict:
             if name == "get":
                 return self.dict_get(obj, args[0], node, args[1] if len(args) > 1 else None)
             return self.dict_view(obj, name, node)
-        if obj is YTAB and name == "sum":
+        if obj is vo.YTAB and name == "sum":
             return self.y_sum(args, node)
-        if obj is YTAB and name in ("keys", "values", "items") and not args:
+        if obj is vo.YTAB and name in ("keys", "values", "items") and not args:
             return self.y_seq(name)
         if type(obj) is list and name == "append" and len(args) == 1:
             owner = self.list_owner.get(id(obj), ())
             dims = tuple(d for d in self.loops if d not in owner)
             if dims or self.mask is not True:
-                obj.append(Chunk(args[0], dims, self.mask))
+                obj.append(vo.Chunk(args[0], dims, self.mask))
             else:
                 obj.append(args[0])
             return None
         if type(obj) is list and name == "extend" and not self.loops and self.mask is True:
             items = self.items_of(args[0], node)
             for v, m, dims in items:
-                obj.append(Chunk(v, dims, m) if dims or m is not True else v)
+                obj.append(vo.Chunk(v, dims, m) if dims or m is not True else v)
             return None
-        raise refuse(f"method .{name}", node)
+        raise vo.refuse(f"method .{name}", node)
 
     def set_objective(self, args: list, kwargs: dict, node: ast.AST) -> None:
         if self.loops or self.mask is not True:
-            raise refuse("setObjective inside a loop or a condition", node)
+            raise vo.refuse("setObjective inside a loop or a condition", node)
         if "expr" in kwargs:
             args = [kwargs["expr"], *args]
         if not args or len(args) > 2:
-            raise refuse("setObjective arguments", node)
+            raise vo.refuse("setObjective arguments", node)
         sense = objective_sense(args, kwargs, node.lineno, self.notes)
         if sense is None:
-            raise refuse("setObjective sense", node)
+            raise vo.refuse("setObjective sense", node)
         self.calls.append((args[0], sense, node.lineno))  # type: ignore[attr-defined]
 
     def y_sum(self, args: list, node: ast.AST) -> Any:
         pattern = list(args) + ["*"] * (2 - len(args))
         if len(pattern) != 2:
-            raise refuse("self.y.sum arguments", node)
+            raise vo.refuse("self.y.sum arguments", node)
         sp = self.space
         tv, pv = pattern
         if pv == "*" and tv != "*":
@@ -268,7 +245,7 @@ class Calls:
             return Lin(
                 0.0, (Atom(1.0, Arr(sp.taxi_range, (a,)), Arr(sp.passenger_range, (b,)), (a, b)),)
             )
-        return self.get_item(YTAB, (tv, pv), node)
+        return self.get_item(vo.YTAB, (tv, pv), node)
 
     def call(self, name: str, args: list, kwargs: dict, node: ast.AST) -> Any:
         space, _, f = name.partition(".")
@@ -281,49 +258,49 @@ class Calls:
     def gurobi_call(self, f: str, args: list, kwargs: dict, node: ast.AST) -> Any:
         if f == "quicksum":
             if len(args) != 1:
-                raise refuse("quicksum arguments", node)
+                raise vo.refuse("quicksum arguments", node)
             return self.sum_items(self.items_of(args[0], node), 0, node)
         if f in ("LinExpr", "QuadExpr"):
             if not args:
                 return Lin(0.0)
-            if len(args) == 1 and type(args[0]) in NUMS:
+            if len(args) == 1 and type(args[0]) in vo.NUMS:
                 return Lin(float(args[0]))
-            raise refuse("LinExpr arguments", node)
+            raise vo.refuse("LinExpr arguments", node)
         items: list[Any] = []
         for a in args:
-            if type(a) in (list, tuple) or type(a) is Gen:
+            if type(a) in (list, tuple) or type(a) is vo.Gen:
                 for v, m, dims in self.items_of(a, node):
                     if dims or m is not True:
-                        raise refuse(f"gb.{f} over a generator with loop dimensions", node)
+                        raise vo.refuse(f"gb.{f} over a generator with loop dimensions", node)
                     items.append(v)
             else:
                 items.append(a)
         if f == "abs_":
             if len(items) != 1:
-                raise refuse("gb.abs_ arguments", node)
+                raise vo.refuse("gb.abs_ arguments", node)
             x = items[0]
-            if type(x) in FORMS:
+            if type(x) in vo.FORMS:
                 return load_op(self.space, "abs", [x], None)
             return self.builtin("abs", [x], {}, node)
         constant = kwargs.get("constant")
-        if constant is not None and type(constant) not in NUMS:
-            raise refuse("a max_/min_ constant that is not a number", node)
+        if constant is not None and type(constant) not in vo.NUMS:
+            raise vo.refuse("a max_/min_ constant that is not a number", node)
         op = "max" if f == "max_" else "min"
-        if not any(type(x) in FORMS for x in items):
+        if not any(type(x) in vo.FORMS for x in items):
             vals = [*items, *(() if constant is None else (constant,))]
             if not vals:
-                raise refuse(f"gb.{f}() of nothing", node)
+                raise vo.refuse(f"gb.{f}() of nothing", node)
             return self.builtin(op, vals, {}, node) if len(vals) > 1 else vals[0]
         for x in items:
-            if type(x) not in FORMS and type(x) is not Arr and type(x) not in NUMS:
-                raise refuse(f"gb.{f} of a {type(x).__name__}", node)
+            if type(x) not in vo.FORMS and type(x) is not Arr and type(x) not in vo.NUMS:
+                raise vo.refuse(f"gb.{f} of a {type(x).__name__}", node)
         return load_op(self.space, op, items, None if constant is None else float(constant))
 
     def sum_items(self, items: list, start: Any, node: ast.AST) -> Any:
         total: Any = start
         for v, m, dims in items:
-            if type(v) not in FORMS and type(v) is not Arr and type(v) not in NUMS:
-                raise refuse(f"summing a {type(v).__name__}", node)
+            if type(v) not in vo.FORMS and type(v) is not Arr and type(v) not in vo.NUMS:
+                raise vo.refuse(f"summing a {type(v).__name__}", node)
             v = self.reduce(self.masked_by(m, v, 0.0), dims)
             total = self.add(total, v)
         return total
@@ -331,12 +308,12 @@ class Calls:
     def builtin(self, f: str, args: list, kwargs: dict, node: ast.AST) -> Any:
         if f == "sum":
             if not 1 <= len(args) <= 2:
-                raise refuse("sum arguments", node)
+                raise vo.refuse("sum arguments", node)
             start = args[1] if len(args) == 2 else kwargs.get("start", 0)
             items = self.items_of(args[0], node)
             if (
-                all(type(v) in NUMS and m is True and not d for v, m, d in items)
-                and type(start) in NUMS
+                all(type(v) in vo.NUMS and m is True and not d for v, m, d in items)
+                and type(start) in vo.NUMS
             ):
                 return self.py_sum([v for v, _, _ in items], start, node)
             return self.sum_items(items, start, node)
@@ -344,66 +321,68 @@ class Calls:
             return self.minmax(f, args, kwargs, node)
         if f == "abs":
             if len(args) != 1:
-                raise refuse("abs arguments", node)
+                raise vo.refuse("abs arguments", node)
             x = args[0]
-            if type(x) in NUMS:
+            if type(x) in vo.NUMS:
                 return abs(x)
             if type(x) is Arr:
                 return Arr(np.abs(as_float(x.a)), x.dims)
-            raise refuse(f"abs of a {type(x).__name__}", node)
+            raise vo.refuse(f"abs of a {type(x).__name__}", node)
         if f == "len":
             return self.length(args, node)
         if f == "range":
             if not 1 <= len(args) <= 3 or any(
                 type(a) not in (int, bool) and not isinstance(a, int) for a in args
             ):
-                raise refuse("range arguments", node)
+                raise vo.refuse("range arguments", node)
             r = range(*[int(a) for a in args])
-            if any(isinstance(a, TableLen) for a in args) or len(r) > MAX_UNROLL:
-                return SymRange(r)
+            if any(isinstance(a, vo.TableLen) for a in args) or len(r) > vo.MAX_UNROLL:
+                return vo.SymRange(r)
             return r
         if f in ("list", "tuple"):
             if not args:
                 return [] if f == "list" else ()
             x = args[0]
-            if type(x) is Seq:
-                return Seq(x.dim, x.elem, x.n, True)
-            if type(x) is Table:
+            if type(x) is vo.Seq:
+                return vo.Seq(x.dim, x.elem, x.n, True)
+            if type(x) is vo.Table:
                 t = self.table_seq(x.kind, "keys")
-                return Seq(t.dim, t.elem, t.n, True)
-            if type(x) is SymRange:
+                return vo.Seq(t.dim, t.elem, t.n, True)
+            if type(x) is vo.SymRange:
                 return x.seq(self)
-            if type(x) is Gen:
-                return self.collect(Once.once(x, self.env, node), node)
+            if type(x) is vo.Gen:
+                return self.collect(vo.Once.once(x, self.env, node), node)
             it = self.iterable(x, node)
-            if type(it) is Seq:
-                return Seq(it.dim, it.elem, it.n, True)
+            if type(it) is vo.Seq:
+                return vo.Seq(it.dim, it.elem, it.n, True)
             return list(it) if f == "list" else tuple(it)
         if f == "enumerate":
             start = args[1] if len(args) > 1 else kwargs.get("start", 0)
             x = args[0] if args else None
-            x = x.seq(self) if type(x) is SymRange else x
+            x = x.seq(self) if type(x) is vo.SymRange else x
             it = self.iterable(x, node)
             if type(it) is list:
-                return Once(list(enumerate(it, start)))
-            return Once(Seq(it.dim, (Arr(np.arange(it.n) + start, (it.dim,)), it.elem), it.n))
+                return vo.Once(list(enumerate(it, start)))
+            return vo.Once(vo.Seq(it.dim, (Arr(np.arange(it.n) + start, (it.dim,)), it.elem), it.n))
         if f == "zip":
-            its = [self.iterable(a.seq(self) if type(a) is SymRange else a, node) for a in args]
+            its = [self.iterable(a.seq(self) if type(a) is vo.SymRange else a, node) for a in args]
             if all(type(i) is list for i in its):
-                return Once(list(zip(*its, strict=False)))
-            if not all(type(i) is Seq for i in its) or len({i.n for i in its}) != 1:
-                raise refuse("zip of sequences of different kinds or lengths", node)
+                return vo.Once(list(zip(*its, strict=False)))
+            if not all(type(i) is vo.Seq for i in its) or len({i.n for i in its}) != 1:
+                raise vo.refuse("zip of sequences of different kinds or lengths", node)
             h = self.space.new(its[0].n)
-            return Once(Seq(h, tuple(self.relabel(i.elem, {i.dim: h}) for i in its), its[0].n))
+            return vo.Once(
+                vo.Seq(h, tuple(self.relabel(i.elem, {i.dim: h}) for i in its), its[0].n)
+            )
         if f in ("float", "int", "round", "bool"):
             return self.convert(f, args, kwargs, node)
         if f == "pow":
             if len(args) != 2:
-                raise refuse("pow arguments", node)
+                raise vo.refuse("pow arguments", node)
             return self.arith("**", args[0], args[1], node)
         if f in ("any", "all"):
             if len(args) != 1:
-                raise refuse(f"{f} arguments", node)
+                raise vo.refuse(f"{f} arguments", node)
             is_all = f == "all"
             acc: Any = is_all
             for v, m, dims in self.items_of(args[0], node):
@@ -420,22 +399,22 @@ class Calls:
                 return sorted(x, reverse=bool(kwargs.get("reverse", False)))
             it = self.iterable(
                 x.seq(self)
-                if type(x) is SymRange
-                else (self.table_seq(x.kind, "keys") if type(x) is Table else x),
+                if type(x) is vo.SymRange
+                else (self.table_seq(x.kind, "keys") if type(x) is vo.Table else x),
                 node,
             )
-            if type(it) is Seq and type(it.elem) is Arr and it.elem.dims == (it.dim,):
+            if type(it) is vo.Seq and type(it.elem) is Arr and it.elem.dims == (it.dim,):
                 a = np.sort(it.elem.a, kind="stable")
-                return Seq(it.dim, Arr(a[::-1] if kwargs.get("reverse") else a, (it.dim,)), it.n)
-            raise refuse("sorted", node)
+                return vo.Seq(it.dim, Arr(a[::-1] if kwargs.get("reverse") else a, (it.dim,)), it.n)
+            raise vo.refuse("sorted", node)
         if f == "reversed":
             x = args[0]
-            if type(x) in (list, tuple) and not any(type(v) is Chunk for v in x):
-                return Once(list(reversed(x)))
-            raise refuse("reversed", node)
+            if type(x) in (list, tuple) and not any(type(v) is vo.Chunk for v in x):
+                return vo.Once(list(reversed(x)))
+            raise vo.refuse("reversed", node)
         if f == "dict" and not args:
-            return LocalDict(owner=tuple(self.scope))
-        raise refuse(f"{f}()", node)
+            return vo.LocalDict(owner=tuple(self.scope))
+        raise vo.refuse(f"{f}()", node)
 
     def py_sum(self, items: list, start: Any, node: ast.AST) -> Any:
         total = start
@@ -446,22 +425,22 @@ class Calls:
     def length(self, args: list, node: ast.AST) -> Any:
         x = args[0] if len(args) == 1 else None
         t = type(x)
-        if t is Table:
-            return TableLen(self.space.n_taxis if x.kind == "taxi" else self.space.n_passengers)
-        if t is Seq:
+        if t is vo.Table:
+            return vo.TableLen(self.space.n_taxis if x.kind == "taxi" else self.space.n_passengers)
+        if t is vo.Seq:
             return x.n
-        if x is YTAB:
+        if x is vo.YTAB:
             return self.space.n_taxis * self.space.n_passengers
-        if t is SymRange:
+        if t is vo.SymRange:
             return len(x.r)
         if t in (list, tuple, str, range):
             n = 0
             for v in x:
-                if type(v) is Chunk:
+                if type(v) is vo.Chunk:
                     if set(v.dims) & set(self.loops) or (
                         v.mask is not True and set(v.mask.dims) - set(v.dims)
                     ):
-                        raise refuse("len of a list inside the loop that builds it", node)
+                        raise vo.refuse("len of a list inside the loop that builds it", node)
                     n += (
                         self.space.size(v.dims)
                         if v.mask is True
@@ -472,7 +451,7 @@ class Calls:
                 else:
                     n += 1
             return n
-        if t is LocalDict:
+        if t is vo.LocalDict:
             if not x.blocks:
                 return len(x.items)
             if len(x.blocks) == 1:
@@ -481,20 +460,20 @@ class Calls:
                 if b.mask is True:
                     return self.space.size(dims)
                 return int(np.broadcast_to(expand(b.mask, dims), self.space.shape(dims)).sum())
-        raise refuse("len", node)
+        raise vo.refuse("len", node)
 
     def minmax(self, f: str, args: list, kwargs: dict, node: ast.AST) -> Any:
         if not args:
-            raise refuse(f"{f}()", node)
+            raise vo.refuse(f"{f}()", node)
         items = self.items_of(args[0], node) if len(args) == 1 else [(a, True, ()) for a in args]
         for v, _, _ in items:
-            if type(v) not in NUMS and type(v) is not Arr:
-                raise refuse(f"Python {f}() of a {type(v).__name__}", node)
-        if all(type(v) in NUMS and m is True and not d for v, m, d in items):
+            if type(v) not in vo.NUMS and type(v) is not Arr:
+                raise vo.refuse(f"Python {f}() of a {type(v).__name__}", node)
+        if all(type(v) in vo.NUMS and m is True and not d for v, m, d in items):
             if not items:
                 if "default" in kwargs:
                     return kwargs["default"]
-                raise refuse(f"{f}() of an empty sequence", node)
+                raise vo.refuse(f"{f}() of an empty sequence", node)
             return (max if f == "max" else min)(v for v, _, _ in items)
         fill = -np.inf if f == "max" else np.inf
         pair = np.maximum if f == "max" else np.minimum
@@ -509,7 +488,7 @@ class Calls:
             count = binop(self.space, np.add, count, reduce_sum(self.space, cnt, dims))
             result = v if result is None else binop(self.space, pair, result, v)
         if result is None:
-            raise refuse(f"{f}() of nothing", node)
+            raise vo.refuse(f"{f}() of nothing", node)
         empty = (count == 0) if type(count) is not Arr else Arr(count.a == 0, count.dims)
         if empty is not False:
             live = (
@@ -519,13 +498,13 @@ class Calls:
             )
             hit = live is True or (type(live) is Arr and np.any(live.a))
             if hit and "default" not in kwargs:
-                raise refuse(f"{f}() of an empty sequence", node)
+                raise vo.refuse(f"{f}() of an empty sequence", node)
             default = kwargs.get("default", 0.0)
-            if type(default) not in NUMS and type(default) is not Arr:
-                raise refuse(f"a {f}() default that is not a number", node)
+            if type(default) not in vo.NUMS and type(default) is not Arr:
+                raise vo.refuse(f"a {f}() default that is not a number", node)
             result = self.where(empty, default, result) if type(empty) is Arr else default
         if type(result) is Arr and np.isnan(result.a).any():
-            raise refuse(f"{f}() of nan", node)
+            raise vo.refuse(f"{f}() of nan", node)
         return result
 
     def reduce_ext(self, v: Any, dims: tuple[int, ...], f: str, fill: float) -> Any:
@@ -560,20 +539,20 @@ class Calls:
             t = self.truth(x, node)
             return t
         if f == "round" and (len(args) > 1 or kwargs.get("ndigits") is not None):
-            if type(x) in NUMS and len(args) <= 2:
+            if type(x) in vo.NUMS and len(args) <= 2:
                 nd = args[1] if len(args) > 1 else kwargs.get("ndigits")
                 if type(nd) in (int, bool) and abs(nd) <= 30:
                     return round(x, nd)
-            raise refuse("round(x, ndigits)", node)
-        if type(x) in NUMS:
+            raise vo.refuse("round(x, ndigits)", node)
+        if type(x) in vo.NUMS:
             try:
                 return {"float": float, "int": int, "round": round}[f](x)
             except (ValueError, OverflowError):
-                raise refuse(f"{f}() of a non-finite number", node) from None
+                raise vo.refuse(f"{f}() of a non-finite number", node) from None
         if type(x) is str and f in ("float", "int"):
-            raise refuse(f"{f}() of a string", node)
+            raise vo.refuse(f"{f}() of a string", node)
         if type(x) is not Arr:
-            raise refuse(f"{f}() of a {type(x).__name__}", node)
+            raise vo.refuse(f"{f}() of a {type(x).__name__}", node)
         a = as_float(x.a)
         if f == "float":
             return Arr(a, x.dims)
@@ -581,24 +560,24 @@ class Calls:
 
     def math_call(self, f: str, args: list, node: ast.AST) -> Any:
         for a in args:
-            if type(a) not in NUMS and type(a) is not Arr:
-                raise refuse(f"math.{f} of a {type(a).__name__}", node)
-        if all(type(a) in NUMS for a in args):
+            if type(a) not in vo.NUMS and type(a) is not Arr:
+                raise vo.refuse(f"math.{f} of a {type(a).__name__}", node)
+        if all(type(a) in vo.NUMS for a in args):
             try:
                 r = getattr(math, f)(*args)
             except (ValueError, TypeError, OverflowError) as exc:
-                raise refuse(f"math.{f}: {exc}", node) from None
+                raise vo.refuse(f"math.{f}: {exc}", node) from None
             if type(r) is float and not math.isfinite(r):
-                raise refuse(f"math.{f} is not finite", node)
+                raise vo.refuse(f"math.{f} is not finite", node)
             return r
         if f == "log":
             if len(args) == 1:
                 r = unop(np.log, args[0])
             else:
                 r = binop(self.space, lambda a, b: np.log(a) / np.log(b), args[0], args[1])
-        elif f in NP_MATH and len(args) in (1, 2):
-            fn = NP_MATH[f]
+        elif f in vo.NP_MATH and len(args) in (1, 2):
+            fn = vo.NP_MATH[f]
             r = unop(fn, args[0]) if len(args) == 1 else binop(self.space, fn, args[0], args[1])
         else:
-            raise refuse(f"math.{f} over arrays", node)
+            raise vo.refuse(f"math.{f} over arrays", node)
         return self.finite(r, node)

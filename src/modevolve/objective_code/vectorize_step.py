@@ -4,17 +4,36 @@ from __future__ import annotations
 
 from collections import OrderedDict
 from dataclasses import dataclass, field
-from typing import Any, Protocol, runtime_checkable
+from typing import Any
 
 import numpy as np
 
 from modevolve.objective_code.context import DEFAULT_M, ObjectiveContext, ZoneMatrix
+from modevolve.objective_code.vectorize_values import NotVectorizable
 
 
-@runtime_checkable
-class StepProblem(Protocol):
-    """What `StepArrays.from_problem` reads: a `dispatch.problem.AssignmentProblem` (zones as
-    indices into `zone_ids` and `tt`)."""
+class StepCounts:
+    """`n_taxis` and `n_passengers` of a step that has `taxi_ids` and `passenger_ids`."""
+
+    @property
+    def n_taxis(self) -> int:
+        """Number of taxis (the rows of y)."""
+        return len(self.taxi_ids)
+
+    @property
+    def n_passengers(self) -> int:
+        """Number of passengers (the columns of y)."""
+        return len(self.passenger_ids)
+
+    # what the counts read: fields of the dataclasses below
+    taxi_ids: np.ndarray
+    passenger_ids: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class StepProblem(StepCounts):
+    """What `StepArrays.from_problem` reads: the fields of a `dispatch.problem.AssignmentProblem`,
+    which extends this class (zones as indices into `zone_ids` and `tt`)."""
 
     taxi_ids: np.ndarray
     start: np.ndarray
@@ -82,7 +101,7 @@ class Index:
 
 
 @dataclass(frozen=True, eq=False)
-class StepArrays:
+class StepArrays(StepCounts):
     """The arrays `self` stands for: taxis (ids, start zone ids, available times), passengers
     (ids, origin and destination zone ids, request times), the travel-time matrix indexed by zone
     position with its zone ids, and M."""
@@ -98,14 +117,6 @@ class StepArrays:
     tt: np.ndarray
     M: float = DEFAULT_M
     _cache: dict[str, Any] = field(default_factory=dict, repr=False)
-
-    @property
-    def n_taxis(self) -> int:
-        return len(self.taxi_ids)
-
-    @property
-    def n_passengers(self) -> int:
-        return len(self.passenger_ids)
 
     def index(self, name: str) -> Index:
         """Lookups by taxi id, passenger id and zone id (built once per step)."""
@@ -169,8 +180,6 @@ def _zone_arrays(dm: Any) -> tuple[np.ndarray, np.ndarray]:
         else:
             tt = np.array([[row[d] for d in zones] for row in rows], dtype=np.float64)
     except (KeyError, TypeError, ValueError):
-        from modevolve.objective_code.vectorize_values import NotVectorizable
-
         raise NotVectorizable("the travel-time matrix is not square over its zones") from None
     if isinstance(dm, ZoneMatrix):
         _ZONE_CACHE[id(dm)] = (dm, zone_ids, tt)

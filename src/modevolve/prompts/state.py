@@ -6,6 +6,7 @@ import contextlib
 
 from modevolve.errors import DataError
 from modevolve.scenarios import Scenario
+from modevolve.sim import simulate
 from modevolve.sim.state import Plan, Planner, PlanningState
 
 
@@ -41,10 +42,8 @@ def state_at_step(
 ) -> PlanningState:
     """The state handed to the planner at decision step `step`, earlier steps planned by
     `planner` (the greedy dispatcher by default). Raise `DataError` for a step with no decision."""
-    from modevolve.sim import simulate
-
     if planner is None:
-        from modevolve.dispatch import GreedyDispatcher
+        from modevolve.dispatch import GreedyDispatcher  # keeps start-up light
 
         planner = GreedyDispatcher()
     if step < 0:

@@ -6,6 +6,7 @@ from pathlib import Path
 from typing import Any
 
 from modevolve.errors import ModevolveError
+from modevolve.llm import LLMCache, LLMClient, load_settings
 from modevolve.proposers.base import ObjectiveProposer
 from modevolve.proposers.llm import LLMProposer
 from modevolve.proposers.offline import OfflineProposer
@@ -32,8 +33,6 @@ def make_proposer(
         return RecordedProposer(replay)
     if kind == "offline":
         return OfflineProposer(seed)
-    from modevolve.llm import LLMCache, LLMClient, load_settings
-
     overrides = {k: v for k, v in (llm_overrides or {}).items() if v is not None}
     if cache_dir is not None and "cache_dir" not in overrides:
         overrides["cache_dir"] = str(cache_dir)

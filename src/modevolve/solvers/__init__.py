@@ -12,6 +12,7 @@ Typical use::
 from __future__ import annotations
 
 from modevolve.errors import SolverError
+from modevolve.solvers import gurobi, highs
 from modevolve.solvers.expr import Expr, LinExpr, NonlinearExpr, NonlinearExpressionError, Var
 from modevolve.solvers.expr_eval import ExprSummary, describe, evaluate
 from modevolve.solvers.expr_functions import abs_, max_, min_, quicksum
@@ -49,12 +50,8 @@ def get_backend(name: str = "highs") -> Backend:
     """The backend called `name` ('highs' or 'gurobi'); SolverError if it cannot be used."""
     key = name.strip().lower()
     if key == "highs":
-        from modevolve.solvers.highs import HighsBackend
-
-        return HighsBackend()
+        return highs.HighsBackend()
     if key == "gurobi":
-        from modevolve.solvers import gurobi
-
         if not gurobi.available():
             raise SolverError(
                 "Gurobi backend unavailable: gurobipy is not installed or has no working licence"
@@ -69,12 +66,10 @@ def require_backend(name: str) -> None:
     if key == "highs":
         return
     if key == "gurobi":
-        from modevolve.solvers import gurobi
-
         if gurobi.available():
             return
         try:
-            import gurobipy  # noqa: F401
+            import gurobipy  # noqa: F401  # optional extra
         except ImportError:
             raise SolverError(
                 "--backend gurobi: gurobipy is not installed (pip install 'modevolve[gurobi]'); "
@@ -89,10 +84,7 @@ def require_backend(name: str) -> None:
 
 def available_backends() -> list[str]:
     """Names of the backends usable in this environment."""
-    from modevolve.solvers import gurobi
-    from modevolve.solvers.highs import HighsBackend
-
-    out = ["highs"] if HighsBackend.available() else []
+    out = ["highs"] if highs.HighsBackend.available() else []
     if gurobi.available():
         out.append("gurobi")
     return out

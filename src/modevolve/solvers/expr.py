@@ -148,7 +148,7 @@ class Expr:
         raise NonlinearExpressionError(MSG_POW)
 
     def __abs__(self) -> Any:
-        from modevolve.solvers.expr_functions import abs_
+        from modevolve.solvers.expr_functions import abs_  # cycle: it imports this module
 
         return abs_(self)
 
@@ -326,7 +326,7 @@ class LinExpr(_Sum):
             items = [arg1]
         else:
             items = [c * v for c, v in arg1]
-        from modevolve.solvers.expr_functions import quicksum
+        from modevolve.solvers.expr_functions import quicksum  # cycle: it imports this module
 
         s = quicksum(items)
         if isinstance(s, Expr) and not s._is_linear:

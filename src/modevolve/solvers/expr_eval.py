@@ -7,46 +7,33 @@ from typing import Any
 
 import numpy as np
 
-from modevolve.solvers.expr import (
-    AbsExpr,
-    Expr,
-    MaxExpr,
-    MinExpr,
-    NonlinearExpr,
-    ProductExpr,
-    SquareExpr,
-    Var,
-    _Node,
-    _num,
-    _parts_of,
-    _Sum,
-)
+from modevolve.solvers import expr as ir
 
 __all__ = ["ExprSummary", "describe", "evaluate"]
 
 
 def evaluate(expr: Any, values: Any) -> float:
     """Value of `expr` at the full assignment `values` (array indexed by variable index)."""
-    c = _num(expr)
+    c = ir._num(expr)
     if c is not None:
         return c
-    if not isinstance(expr, Expr):
+    if not isinstance(expr, ir.Expr):
         raise TypeError(f"not an expression: {type(expr).__name__}")
     vals = np.asarray(values, dtype=np.float64)
     return float(_value_of(expr, vals, {}))
 
 
 def _value_of(e: Any, vals: np.ndarray, memo: dict[int, float]) -> float:
-    c = _num(e)
+    c = ir._num(e)
     if c is not None:
         return c
     t = type(e)
-    if t is Var:
+    if t is ir.Var:
         return float(vals[e.index])
-    if isinstance(e, _Sum):
+    if isinstance(e, ir._Sum):
         idx, cf = e._arrays()
         v = float(cf @ vals[idx]) + e._const if len(idx) else e._const
-        if type(e) is NonlinearExpr:
+        if type(e) is ir.NonlinearExpr:
             assert e._nodes is not None
             for k, nd in e._nodes:
                 if k != 0.0:
@@ -55,18 +42,18 @@ def _value_of(e: Any, vals: np.ndarray, memo: dict[int, float]) -> float:
     key = id(e)
     if key in memo:
         return memo[key]
-    if t is ProductExpr:
+    if t is ir.ProductExpr:
         v = _value_of(e.factors[0], vals, memo) * _value_of(e.factors[1], vals, memo)
-    elif t is SquareExpr:
+    elif t is ir.SquareExpr:
         b = _value_of(e.base, vals, memo)
         v = b * b
-    elif t is AbsExpr:
+    elif t is ir.AbsExpr:
         v = abs(_value_of(e.arg, vals, memo))
-    elif t is MaxExpr or t is MinExpr:
+    elif t is ir.MaxExpr or t is ir.MinExpr:
         xs = [_value_of(a, vals, memo) for a in e.args]
         if e.constant is not None:
             xs.append(e.constant)
-        v = max(xs) if t is MaxExpr else min(xs)
+        v = max(xs) if t is ir.MaxExpr else min(xs)
     else:
         raise TypeError(f"not an expression: {t.__name__}")
     memo[key] = v
@@ -92,7 +79,7 @@ class ExprSummary:
 
 def describe(expr: Any) -> ExprSummary:
     """Summarise an expression: top-level linear terms, each distinct nonlinear node, constant."""
-    lin, const, nodes = _parts_of(expr)
+    lin, const, nodes = ir._parts_of(expr)
     counts = dict.fromkeys(("bp", "mp", "sq", "max", "min", "abs"), 0)
     seen: set[int] = set()
     stack: list[Any] = [nd for _, nd in nodes]
@@ -102,23 +89,23 @@ def describe(expr: Any) -> ExprSummary:
             continue
         seen.add(id(nd))
         t = type(nd)
-        if t is ProductExpr:
+        if t is ir.ProductExpr:
             counts["bp" if nd._nb == 0 else "mp"] += 1
             children: tuple[Any, ...] = nd.factors
-        elif t is SquareExpr:
+        elif t is ir.SquareExpr:
             counts["sq"] += 1
             children = (nd.base,)
-        elif t is AbsExpr:
+        elif t is ir.AbsExpr:
             counts["abs"] += 1
             children = (nd.arg,)
         else:
-            counts["max" if t is MaxExpr else "min"] += 1
+            counts["max" if t is ir.MaxExpr else "min"] += 1
             children = nd.args
         for ch in children:
-            if isinstance(ch, _Node):
+            if isinstance(ch, ir._Node):
                 stack.append(ch)
-            elif isinstance(ch, NonlinearExpr):
-                stack.extend(n for _, n in _parts_of(ch)[2])
+            elif isinstance(ch, ir.NonlinearExpr):
+                stack.extend(n for _, n in ir._parts_of(ch)[2])
     return ExprSummary(
         linear_terms=sum(1 for c in lin.values() if c != 0.0),
         binary_products=counts["bp"],

@@ -24,7 +24,7 @@ __all__ = ["GurobiBackend", "available"]
 
 def _gurobipy() -> Any:
     try:
-        import gurobipy
+        import gurobipy  # optional extra
     except ImportError as exc:
         raise SolverError("gurobipy is not installed (pip install modevolve[gurobi])") from exc
     return gurobipy

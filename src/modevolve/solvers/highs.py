@@ -31,7 +31,7 @@ _state: dict[str, Any] = {"banner_done": False, "threads": None}
 
 def _highspy() -> Any:
     try:
-        import highspy
+        import highspy  # keeps start-up light: only a HiGHS solve loads it
     except ImportError as exc:  # highspy is a hard dependency; say so clearly if it is missing
         raise SolverError(f"highspy is not importable: {exc}") from exc
     return highspy

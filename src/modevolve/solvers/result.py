@@ -7,12 +7,11 @@ from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
 from enum import Enum
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
-if TYPE_CHECKING:
-    from modevolve.solvers.model import CompiledModel, Model
+from modevolve.solvers.model import CompiledModel, Model
 
 __all__ = ["Backend", "Solution", "SolveOptions", "SolveResult", "SolveStatus"]
 
@@ -143,8 +142,6 @@ class Backend(ABC):
         """Compile (if given a Model), load, solve. `node_limit`: a deterministic work limit
         (branch-and-bound nodes); `start`: a feasible value for each original variable, given to
         the solver as a MIP start. A failure of the solver itself raises SolverError."""
-        from modevolve.solvers.model import Model
-
         t0 = time.perf_counter()
         cm = model.compile() if isinstance(model, Model) else model
         options = SolveOptions(time_limit, mip_rel_gap, threads, seed, verbose, node_limit, start)

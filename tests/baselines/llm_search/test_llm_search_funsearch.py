@@ -24,7 +24,7 @@ from modevolve.scenarios import Scenario
 
 def _entry(weight: float, sample: int) -> Entry:
     code = SEED_CODE.replace("return 1 * c1", f"return {weight} * c1 + 1")
-    return Entry(parse_priority_code(code), score=weight, sample=sample)
+    return Entry(parse_priority_code(code), fitness=weight, sample=sample)
 
 
 def _db(**kw: int | float) -> ProgramsDatabase:
@@ -36,10 +36,10 @@ def test_islands_keep_their_best_programs_sorted() -> None:
     for k, w in enumerate([5.0, 1.0, 4.0, 2.0, 3.0]):
         db.register(_entry(w, k), 0)
     db.register(_entry(9.0, 9), 1)
-    assert [e.score for e in db.islands[0]] == [1.0, 2.0, 3.0]
-    assert [e.score for e in db.islands[1]] == [9.0]
+    assert [e.fitness for e in db.islands[0]] == [1.0, 2.0, 3.0]
+    assert [e.fitness for e in db.islands[1]] == [9.0]
     assert db.islands[2] == []
-    assert db.best().score == 1.0
+    assert db.best().fitness == 1.0
     assert not db.register(_entry(2.0, 20), 0)  # same code: refused
     assert not db.register(_entry(7.0, 21), 0)  # worse than the island's kept programs
 
@@ -54,8 +54,8 @@ def test_reset_refounds_the_worse_half_from_survivors() -> None:
     assert reset == [0, 2]  # the two islands with the highest best wait
     for i in reset:
         assert len(db.islands[i]) == 1
-        assert db.islands[i][0].score in (1.0, 2.0)
-    assert [e.score for e in db.islands[1]] == [1.0, 11.0]  # survivors untouched
+        assert db.islands[i][0].fitness in (1.0, 2.0)
+    assert [e.fitness for e in db.islands[1]] == [1.0, 11.0]  # survivors untouched
     assert db.resets == 1
 
 
@@ -64,7 +64,7 @@ def test_best_shot_prompt_shows_top_programs_worst_to_best(small_nyc: Scenario) 
     for k, w in enumerate([3.0, 1.0, 2.0]):
         db.register(_entry(w, k), 0)
     shown = db.prompt_programs(0)
-    assert [e.score for e in shown] == [2.0, 1.0]
+    assert [e.fitness for e in shown] == [2.0, 1.0]
     messages, target = best_shot_prompt(small_nyc, shown)
     user = messages[1]["content"]
     assert target == "priority_v2"

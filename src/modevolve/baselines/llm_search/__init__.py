@@ -8,7 +8,11 @@ returns the best program's planner.
 """
 
 from modevolve.baselines.llm_search.eoh import EoHSettings, eoh, eoh_prompt
-from modevolve.baselines.llm_search.factory import make_search_planner, run_search
+from modevolve.baselines.llm_search.factory import (
+    make_search_planner,
+    make_search_proposer,
+    run_search,
+)
 from modevolve.baselines.llm_search.funsearch import (
     FunSearchSettings,
     ProgramsDatabase,
@@ -36,7 +40,6 @@ from modevolve.baselines.llm_search.search import (
     SearchRequest,
     SearchResult,
     Shown,
-    make_search_proposer,
 )
 from modevolve.proposers.base import OFFLINE_LABEL
 

@@ -22,11 +22,11 @@ import numpy as np
 from modevolve.baselines.llm_search.priority import (
     SEED_CODE,
     SEED_THOUGHT,
-    PriorityProgram,
     parse_priority_code,
 )
 from modevolve.baselines.llm_search.search import (
     Evaluator,
+    Scored,
     SearchProposer,
     SearchRequest,
     SearchResult,
@@ -86,20 +86,8 @@ class EoHSettings:
         return self.population + self.generations * len(self.strategies) * self.offspring
 
 
-@dataclass(frozen=True, eq=False)
-class Individual:
-    """A thought, its code (in `program`), its fitness (total wait, s) and when it was born."""
-
-    program: PriorityProgram
-    fitness: float
-    born: int
-
-    @property
-    def key(self) -> str:
-        return canonical(self.program.code)
-
-    def shown(self) -> Shown:
-        return Shown(self.program.code, self.program.thought, self.fitness)
+#: An individual: a thought, its code (in `program`), its fitness and the sample it was born at.
+Individual = Scored
 
 
 def _algorithm(ind: Shown, header: str) -> str:
@@ -168,7 +156,7 @@ def select_parents(
     population: list[Individual], k: int, rng: np.random.Generator
 ) -> tuple[Individual, ...]:
     """k distinct individuals, drawn with probability proportional to 1 / (rank + N)."""
-    ranked = sorted(population, key=lambda i: (i.fitness, i.born))
+    ranked = sorted(population, key=lambda i: (i.fitness, i.sample))
     n = len(ranked)
     weights = np.array([1.0 / (r + 1 + n) for r in range(n)])
     k = min(k, n)
@@ -180,7 +168,7 @@ def manage(population: list[Individual], size: int) -> list[Individual]:
     """The best `size` distinct individuals (EoH's population management)."""
     seen: set[str] = set()
     out: list[Individual] = []
-    for ind in sorted(population, key=lambda i: (i.fitness, i.born)):
+    for ind in sorted(population, key=lambda i: (i.fitness, i.sample)):
         if ind.key in seen:
             continue
         seen.add(ind.key)
@@ -198,8 +186,8 @@ def eoh(
 ) -> SearchResult:
     """Run EoH on `scenario`; the result's `best` is the lowest-total-wait individual."""
     settings = EoHSettings() if settings is None else settings
-    rng = np.random.default_rng(np.random.SeedSequence([seed, 0xE0]))
     run = SearchRun("eoh", proposer, seed, Evaluator(scenario, **sim))
+    rng = run.rng
     evaluate = run.evaluate
     population: list[Individual] = []
     counter = 0

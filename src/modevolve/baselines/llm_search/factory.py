@@ -1,20 +1,53 @@
-"""Run a search on a scenario and hand back its best priority function as a planner."""
+"""Make a search proposer, run a search on a scenario and hand back its best priority function
+as a planner."""
 
 from __future__ import annotations
 
-from typing import TypedDict, Unpack
+from collections.abc import Mapping
+from typing import Any, TypedDict, Unpack
 
 from modevolve.baselines.llm_search.eoh import EoHSettings, eoh
 from modevolve.baselines.llm_search.funsearch import FunSearchSettings, funsearch
+from modevolve.baselines.llm_search.offline import OfflineSearchProposer
 from modevolve.baselines.llm_search.priority import MatchSettings, PriorityPlanner
 from modevolve.baselines.llm_search.search import (
     METHODS,
+    LLMSearchProposer,
     SearchProposer,
     SearchResult,
-    make_search_proposer,
 )
 from modevolve.errors import ModevolveError
+from modevolve.proposers.factory import make_proposer
+from modevolve.proposers.llm import LLMProposer
 from modevolve.scenarios import Scenario
+
+
+def make_search_proposer(
+    kind: str = "offline",
+    *,
+    seed: int = 0,
+    llm_config: str | None = None,
+    llm_overrides: Mapping[str, Any] | None = None,
+    cache_dir: str | None = None,
+) -> SearchProposer:
+    """`offline` (no LLM), `llm` (needs an endpoint) or `auto` (`llm` when configured)."""
+    if kind == "offline":
+        return OfflineSearchProposer(seed)
+    if kind not in ("llm", "auto"):
+        raise ModevolveError(
+            f"unknown proposer {kind!r} for FunSearch/EoH; choose offline, llm or auto "
+            "(to replay, point the LLM cache at recorded answers)"
+        )
+    base = make_proposer(
+        kind,
+        seed=seed,
+        llm_config=llm_config,
+        llm_overrides=dict(llm_overrides or {}),
+        cache_dir=cache_dir,
+    )
+    if isinstance(base, LLMProposer):
+        return LLMSearchProposer(base.client, label=base.label)
+    return OfflineSearchProposer(seed)
 
 
 def run_search(

@@ -21,16 +21,15 @@ import numpy as np
 from modevolve.baselines.llm_search.priority import (
     SEED_CODE,
     SEED_THOUGHT,
-    PriorityProgram,
     parse_priority_code,
 )
 from modevolve.baselines.llm_search.search import (
     Evaluator,
+    Scored,
     SearchProposer,
     SearchRequest,
     SearchResult,
     SearchRun,
-    Shown,
     SimOptions,
     canonical,
     data_text,
@@ -65,20 +64,8 @@ class FunSearchSettings:
             raise ModevolveError("FunSearch: reset_period >= 0 and 0 <= reset_fraction < 1")
 
 
-@dataclass(frozen=True, eq=False)
-class Entry:
-    """A program in the database, its score (total wait, s) and the sample that found it."""
-
-    program: PriorityProgram
-    score: float
-    sample: int
-
-    @property
-    def key(self) -> str:
-        return canonical(self.program.code)
-
-    def shown(self) -> Shown:
-        return Shown(self.program.code, self.program.thought, self.score)
+#: A program in the database, its score (total wait, s) and the sample that found it.
+Entry = Scored
 
 
 class ProgramsDatabase:
@@ -99,7 +86,7 @@ class ProgramsDatabase:
         if any(e.key == entry.key for e in programs):
             return False
         programs.append(entry)
-        programs.sort(key=lambda e: (e.score, e.sample))
+        programs.sort(key=lambda e: (e.fitness, e.sample))
         del programs[self.settings.island_capacity :]
         return entry in programs
 
@@ -113,11 +100,11 @@ class ProgramsDatabase:
 
     def best(self) -> Entry:
         entries = [e for isl in self.islands for e in isl]
-        return min(entries, key=lambda e: (e.score, e.sample))
+        return min(entries, key=lambda e: (e.fitness, e.sample))
 
     def island_best(self, island: int) -> float:
         programs = self.islands[island]
-        return programs[0].score if programs else float("inf")
+        return programs[0].fitness if programs else float("inf")
 
     def reset(self) -> list[int]:
         """Empty the worse islands and refound each with the best program of a random survivor;
@@ -185,10 +172,9 @@ def funsearch(
 ) -> SearchResult:
     """Run the search on `scenario`; the result's `best` is the lowest-total-wait program."""
     settings = FunSearchSettings() if settings is None else settings
-    rng = np.random.default_rng(np.random.SeedSequence([seed, 0xF5]))
     run = SearchRun("funsearch", proposer, seed, Evaluator(scenario, **sim))
     evaluate = run.evaluate
-    db = ProgramsDatabase(settings, rng, evaluate.n_passengers)
+    db = ProgramsDatabase(settings, run.rng, evaluate.n_passengers)
     seed_program = parse_priority_code(SEED_CODE, SEED_THOUGHT)
     seed_eval, _ = evaluate(seed_program)
     founder = Entry(seed_program, seed_eval.fitness, -1)
@@ -212,9 +198,9 @@ def funsearch(
         answer, ev = run.query(req, generation=s, island=island)
         if answer.program is not None and ev is not None and ev.valid:
             db.register(Entry(answer.program, ev.fitness, s), island)
-        run.history.append(db.best().score)
+        run.history.append(db.best().fitness)
     best = db.best()
     program = best.program
     if program.function_name != "priority":
         program = parse_priority_code(canonical(program.code), program.thought)
-    return run.result(program, best.score, asdict(settings), {"resets": db.resets})
+    return run.result(program, best.fitness, asdict(settings), {"resets": db.resets})

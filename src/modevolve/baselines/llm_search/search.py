@@ -10,6 +10,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, TypedDict
 
+import numpy as np
+
 from modevolve.baselines.llm_search.priority import (
     PRIORITY_NAME,
     Evaluation,
@@ -19,7 +21,6 @@ from modevolve.baselines.llm_search.priority import (
     evaluate,
     parse_priority,
 )
-from modevolve.errors import ModevolveError
 from modevolve.llm import LLMBudgetExceeded, LLMCacheMiss
 from modevolve.objective_code import ErrorTally, ObjectiveCodeError, Verdict
 from modevolve.proposers.base import Proposal, Proposer, check_counters
@@ -28,6 +29,8 @@ from modevolve.scenarios import Scenario
 from modevolve.sim import SimSettings
 
 METHODS = ("funsearch", "eoh")
+#: Each method's salt of its generator's seed (`SearchRun.rng`).
+_RNG_SALT = {"funsearch": 0xF5, "eoh": 0xE0}
 #: FunSearch's one strategy, EoH's initialisation and its five evolution strategies.
 STRATEGIES = ("best-shot", "I1", "E1", "E2", "M1", "M2", "M3")
 _DEF_LINE = re.compile(r"^([ \t]*def[ \t]+)priority(?:_v\d{1,3})?([ \t]*\()", re.MULTILINE)
@@ -40,6 +43,24 @@ class Shown:
     code: str
     thought: str = ""
     fitness: float | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class Scored:
+    """A program a search keeps (FunSearch's database entry, EoH's individual): its fitness (total
+    wait on the search scenario, s; lower is better) and the sample that found it (-1: the seed
+    program)."""
+
+    program: PriorityProgram
+    fitness: float
+    sample: int
+
+    @property
+    def key(self) -> str:
+        return canonical(self.program.code)
+
+    def shown(self) -> Shown:
+        return Shown(self.program.code, self.program.thought, self.fitness)
 
 
 @dataclass(frozen=True, eq=False)
@@ -90,39 +111,6 @@ class LLMSearchProposer(LLMAdapter[SearchRequest]):
     fatal = (LLMBudgetExceeded, LLMCacheMiss)
 
 
-def make_search_proposer(
-    kind: str = "offline",
-    *,
-    seed: int = 0,
-    llm_config: str | None = None,
-    llm_overrides: Mapping[str, Any] | None = None,
-    cache_dir: str | None = None,
-) -> SearchProposer:
-    """`offline` (no LLM), `llm` (needs an endpoint) or `auto` (`llm` when configured)."""
-    from modevolve.baselines.llm_search.offline import OfflineSearchProposer
-
-    if kind == "offline":
-        return OfflineSearchProposer(seed)
-    if kind not in ("llm", "auto"):
-        raise ModevolveError(
-            f"unknown proposer {kind!r} for FunSearch/EoH; choose offline, llm or auto "
-            "(to replay, point the LLM cache at recorded answers)"
-        )
-    from modevolve.proposers.factory import make_proposer
-    from modevolve.proposers.llm import LLMProposer
-
-    base = make_proposer(
-        kind,
-        seed=seed,
-        llm_config=llm_config,
-        llm_overrides=dict(llm_overrides or {}),
-        cache_dir=cache_dir,
-    )
-    if isinstance(base, LLMProposer):
-        return LLMSearchProposer(base.client, label=base.label)
-    return OfflineSearchProposer(seed)
-
-
 # ------------------------------------------------------------------------------------------------
 # prompt text shared by both methods
 
@@ -139,7 +127,7 @@ def problem_text(scenario: Scenario, step_s: int = 300) -> str:
     """The task: what the priority function decides, on which data, to minimise what."""
     city = scenario.city
     tt = city.tt
-    off = tt[~_eye(len(city.zone_ids))]
+    off = tt[~np.eye(len(city.zone_ids), dtype=bool)]
     return (
         f"We dispatch {len(scenario.vehicles)} taxis to {len(scenario.requests)} passenger "
         f"requests arriving over {scenario.horizon} s in {city.name} ({len(city.zone_ids)} "
@@ -182,12 +170,6 @@ def rename(code: str, name: str) -> str:
 def canonical(code: str) -> str:
     """The code as the database and the caches key it: function named `priority`, stripped."""
     return rename(code, PRIORITY_NAME).strip() + "\n"
-
-
-def _eye(n: int) -> Any:
-    import numpy as np
-
-    return np.eye(n, dtype=bool)
 
 
 # ------------------------------------------------------------------------------------------------
@@ -280,10 +262,7 @@ class SearchResult:
 
     def summary(self) -> dict[str, Any]:
         return {
-            "method": self.method,
-            "proposer": self.proposer,
-            "scenario": self.scenario,
-            "seed": self.seed,
+            **{name: getattr(self, name) for name in ("method", "proposer", "scenario", "seed")},
             "best_fitness_min": self.best_fitness,
             "best_thought": self.best.thought,
             "best_code": self.best.code,
@@ -366,20 +345,18 @@ def read_answer(proposal: Proposal, tally: ErrorTally) -> Answer:
 
 
 def record(
-    *,
-    index: int,
-    method: str,
-    strategy: str,
-    generation: int,
-    island: int | None,
-    parents: tuple[Shown, ...],
+    req: SearchRequest,
     answer: Answer,
     evaluation: Evaluation | None,
+    *,
     duplicate: bool,
     tally: ErrorTally,
+    generation: int,
+    island: int | None,
     n_passengers: int = 1,
 ) -> SampleRecord:
-    """The record of one sample; a program that failed at a step is counted in `tally` too."""
+    """The record of one sample (index, method, strategy and parents from `req`); a program that
+    failed at a step is counted in `tally` too."""
     program = answer.program
     verdict = answer.verdict
     valid = False
@@ -390,12 +367,12 @@ def record(
         verdict = evaluation.verdict
         tally.add(verdict)
     return SampleRecord(
-        index=index,
-        method=method,
-        strategy=strategy,
+        index=req.sample,
+        method=req.method,
+        strategy=req.strategy,
         generation=generation,
         island=island,
-        parents=tuple(p.fitness for p in parents),
+        parents=tuple(p.fitness for p in req.parents),
         text=answer.proposal.text,
         code=program.code if program is not None else "",
         thought=program.thought if program is not None else "",
@@ -420,30 +397,28 @@ def run_query(
     island: int | None,
 ) -> tuple[Answer, Evaluation | None, SampleRecord]:
     """Ask `proposer`, read and evaluate its answer; the answer, its evaluation (None when it
-    was refused) and the sample's record (index, method, strategy and parents from `req`)."""
+    was refused) and the sample's record."""
     answer = read_answer(proposer.propose(req), tally)
     ev, dup = (None, False)
     if answer.program is not None:
         ev, dup = evaluate(answer.program)
     rec = record(
-        index=req.sample,
-        method=req.method,
-        strategy=req.strategy,
-        generation=generation,
-        island=island,
-        parents=req.parents,
-        answer=answer,
-        evaluation=ev,
+        req,
+        answer,
+        ev,
         duplicate=dup,
         tally=tally,
+        generation=generation,
+        island=island,
         n_passengers=evaluate.n_passengers,
     )
     return answer, ev, rec
 
 
 class SearchRun:
-    """One search in progress (FunSearch or EoH): its evaluator, verdict tally, sample records,
-    best fitness after each step (`history`, total wait in s) and wall clock; `result` ends it."""
+    """One search in progress (FunSearch or EoH): its generator (from the seed and the method),
+    evaluator, verdict tally, sample records, best fitness after each step (`history`, total wait
+    in s) and wall clock; `result` ends it."""
 
     def __init__(
         self, method: str, proposer: SearchProposer, seed: int, evaluate: Evaluator
@@ -451,6 +426,7 @@ class SearchRun:
         self.method = method
         self.proposer = proposer
         self.seed = seed
+        self.rng = np.random.default_rng(np.random.SeedSequence([seed, _RNG_SALT[method]]))
         self.evaluate = evaluate
         self.tally = ErrorTally()
         self.records: list[SampleRecord] = []
