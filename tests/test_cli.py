@@ -87,3 +87,15 @@ def test_entry_point_turns_subcommand_errors_into_one_line(monkeypatch, capsys) 
         main()
     assert exc.value.code == 2
     assert "unknown city '/nonexistent'" in capsys.readouterr().err
+
+
+def test_lazy_command_listing_matches_each_command() -> None:
+    """`modevolve --help` lists the commands before importing them: each listed help text is
+    the first paragraph of the command's own help, and each command loads under its name."""
+    from modevolve.cli.root import COMMANDS
+
+    for name, lazy in COMMANDS.items():
+        cmd = lazy.load(name)
+        assert cmd.name == name
+        own = " ".join((cmd.help or "").split("\n\n")[0].split())
+        assert own == lazy.help, name

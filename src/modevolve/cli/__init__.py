@@ -7,7 +7,7 @@ handler and the path and scenario helpers; `options` the options that several co
 
 from __future__ import annotations
 
-from modevolve.cli.common import friendly
+from modevolve.cli.errors import friendly
 from modevolve.cli.root import app, main
 
 __all__ = ["app", "friendly", "main"]

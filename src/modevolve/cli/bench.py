@@ -3,14 +3,15 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated
+from typing import Annotated
 
 import typer
 from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from modevolve.cli.common import check_output_dir, fail, preflight_llm, rerun_command
+from modevolve.cli.common import check_output_dir, preflight_llm, rerun_command
+from modevolve.cli.errors import fail
 from modevolve.cli.options import (
     ExecutorOpt,
     LLMConfigOpt,
@@ -19,17 +20,18 @@ from modevolve.cli.options import (
     WorkersOpt,
 )
 from modevolve.errors import ModevolveError
-
-if TYPE_CHECKING:
-    from modevolve.evolve.executor import Executor
-    from modevolve.experiments.runner import SuiteOutcome
+from modevolve.evolve.executor import Executor, LocalExecutor
+from modevolve.experiments.ray_executor import RayExecutor
+from modevolve.experiments.report import report_dir
+from modevolve.experiments.runner import RunOptions, SuiteOutcome, run_suite
+from modevolve.experiments.suites import SUITES, get_suite, unique_runs
+from modevolve.llm import load_settings
 
 console = Console()
 EXECUTORS = ("local", "serial", "ray")
 
 
 def _list_suites() -> None:
-    from modevolve.experiments.suites import SUITES, unique_runs  # keeps start-up light
 
     table = Table(title="modevolve bench suites")
     for col in ("suite", "runs", "quick runs", "what", "quick budget"):
@@ -70,9 +72,6 @@ def bench_cmd(
         return
     if suite is None:
         raise ModevolveError("name a suite (modevolve bench --list shows them)")
-    from modevolve.experiments.report import report_dir  # keeps start-up light
-    from modevolve.experiments.runner import RunOptions, run_suite  # keeps start-up light
-    from modevolve.experiments.suites import get_suite  # keeps start-up light
 
     spec = get_suite(suite)
     check_output_dir(out, "--out")
@@ -115,13 +114,10 @@ def bench_cmd(
 
 def make_executor(executor: str, workers: int, ray_address: str | None) -> Executor:
     """The executor of `--executor local|serial|ray` with `--workers` (0: one per core)."""
-    from modevolve.evolve.executor import LocalExecutor
 
     if executor not in EXECUTORS:
         raise ModevolveError(f"--executor must be one of {', '.join(EXECUTORS)}, got {executor!r}")
     if executor == "ray":
-        from modevolve.experiments.ray_executor import RayExecutor
-
         return RayExecutor(address=ray_address, workers=workers)
     if executor == "serial":
         return LocalExecutor("serial", 1)
@@ -143,7 +139,6 @@ def print_outcome(outcome: SuiteOutcome) -> None:
 
 def _preflight_llm(llm_config: Path | None) -> None:
     """`--proposer llm`: the endpoint must be configured and answer before any run starts."""
-    from modevolve.llm import load_settings  # keeps start-up light
 
     settings = load_settings(config_file=llm_config)
     if not settings.configured():

@@ -1,122 +1,25 @@
-"""What every `modevolve` command shares: the error handler, output-path checks, scenario lookup.
+"""What the `modevolve` commands share: output-path checks, atomic output files, the scenario a
+command runs on, the LLM preflight and the command line to continue a stopped run.
 
-Only the standard library, typer and rich are imported here, so that `modevolve --help` starts
-fast; the package's heavy modules are imported inside the functions that need them.
+Only command modules import this (the root app loads them when they run), so it imports what it
+needs at the top.
 """
 
 from __future__ import annotations
 
-import functools
 import json
 import os
 import shlex
 import sys
 import tempfile
-import traceback
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
+from typing import Any
 
-import typer
-from rich.console import Console
-from rich.markup import escape
-from typer.core import TyperGroup
-from typer.exceptions import TyperException
-
+from modevolve.atomic import write_text_atomic
+from modevolve.cities import load_city
 from modevolve.errors import ModevolveError
-
-if TYPE_CHECKING:
-    from modevolve.llm import LLMSettings
-    from modevolve.scenarios import Scenario
-
-err = Console(stderr=True, highlight=False, soft_wrap=True)
-F = TypeVar("F", bound=Callable[..., Any])
-
-#: Exit status of an error the user can fix (bad input, unusable path, unreachable endpoint).
-EXIT_ERROR = 2
-#: Exit status of Ctrl-C (128 + SIGINT), as shells report it.
-EXIT_INTERRUPTED = 130
-#: Exit status of a bug (EX_SOFTWARE): an exception that is not a user's error.
-EXIT_BUG = 70
-BUG_REPORT = (
-    "this is a bug in modevolve; please report it to its maintainers with the command line, "
-    "`modevolve --verbose ...` output and the traceback above"
-)
-
-
-def one_line(text: str) -> str:
-    """`text` with its lines joined, so that an error is always a single line."""
-    return " ".join(part.strip() for part in str(text).strip().splitlines() if part.strip())
-
-
-def print_error(message: str, prefix: str = "error") -> None:
-    """Print `message` (user text, escaped) as one line on stderr."""
-    err.print(f"[red]{prefix}:[/red] {escape(one_line(message))}")
-
-
-def os_error_message(e: OSError) -> str:
-    """`path: reason` for an OS error on a path (the message names the file)."""
-    reason = e.strerror or str(e)
-    names = [str(n) for n in (e.filename, e.filename2) if n is not None]
-    return f"{' -> '.join(names)}: {reason}" if names else reason
-
-
-@contextmanager
-def handle_errors(user_errors: tuple[type[Exception], ...] = ()) -> Iterator[None]:
-    """The one place where an exception becomes a message and an exit status.
-
-    A `ModevolveError`, an OS error on a path or one of `user_errors` is one line on stderr
-    (exit 2); Ctrl-C is `stopped: ...` (exit 130; a `KeyboardInterrupt` raised with a message
-    says how to continue); anything else is a bug: its traceback and how to report it (exit 70).
-    """
-    try:
-        yield
-    except (typer.Exit, typer.Abort, TyperException):  # typer's own exits and usage errors
-        raise
-    except ModevolveError as e:
-        print_error(str(e))
-        raise typer.Exit(EXIT_ERROR) from None
-    except OSError as e:
-        print_error(os_error_message(e))
-        raise typer.Exit(EXIT_ERROR) from None
-    except user_errors as e:
-        print_error(str(e))
-        raise typer.Exit(EXIT_ERROR) from None
-    except KeyboardInterrupt as e:
-        print_error(str(e) or "interrupted", prefix="stopped")
-        raise typer.Exit(EXIT_INTERRUPTED) from None
-    except Exception:  # a bug: show it, and say how to report it
-        traceback.print_exc()
-        print_error(BUG_REPORT, prefix="internal error")
-        raise typer.Exit(EXIT_BUG) from None
-
-
-class GuardedGroup(TyperGroup):
-    """A typer group whose commands run inside `handle_errors` (with its `user_errors`)."""
-
-    user_errors: ClassVar[tuple[type[Exception], ...]] = ()
-
-    def invoke(self, ctx: Any) -> Any:
-        with handle_errors(self.user_errors):
-            return super().invoke(ctx)
-
-
-def friendly(fn: F) -> F:
-    """`fn` run inside `handle_errors`, for a command mounted on an app that is not guarded."""
-
-    @functools.wraps(fn)
-    def wrapper(*args: Any, **kwargs: Any) -> Any:
-        with handle_errors():
-            return fn(*args, **kwargs)
-
-    return wrapper  # type: ignore[return-value]
-
-
-def fail(message: str, code: int = 1) -> typer.Exit:
-    """Print `message` as one error line; the `typer.Exit(code)` to raise (a worthless result)."""
-    print_error(message)
-    return typer.Exit(code)
+from modevolve.llm import LLMError, LLMSettings, check_endpoint
+from modevolve.scenarios import Scenario, resolve_scenario
 
 
 def _existing_ancestor(path: Path) -> Path:
@@ -158,20 +61,9 @@ def check_output_dir(path: Path, option: str) -> None:
     _probe_writable(_existing_ancestor(path), option, path)
 
 
-def write_text_file(path: Path, text: str) -> None:
-    """Write `text` to `path` (parents created) through a temporary file: never half-written."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    try:
-        tmp.write_text(text, encoding="utf-8")
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-
-
 def write_json_file(path: Path, data: Any) -> None:
-    """Write `data` as indented JSON (see `write_text_file`)."""
-    write_text_file(path, json.dumps(data, indent=2, default=str) + "\n")
+    """Write `data` as indented JSON, atomically (`modevolve.atomic`)."""
+    write_text_atomic(path, json.dumps(data, indent=2, default=str) + "\n")
 
 
 def _instance_city(spec: str) -> str | None:
@@ -190,9 +82,6 @@ def resolve_city_scenario(
 ) -> Scenario:
     """A CLI scenario: an instance folder runs in the city of its `scenario.json` (an explicit
     `--city` that names another city is an error), everything else in `--city` (default nyc)."""
-    from modevolve.cities import load_city  # keeps start-up light
-    from modevolve.scenarios import resolve_scenario  # keeps start-up light
-
     own = _instance_city(scenario) if Path(scenario).is_dir() else None
     if own is not None:
         if city is not None and load_city(city).source != load_city(own).source:
@@ -208,8 +97,6 @@ def preflight_llm(settings: LLMSettings) -> None:
     """Before any work: the endpoint must answer (as `llm ping` checks it), else one line."""
     if settings.replay_only:
         return
-    from modevolve.llm import LLMError, check_endpoint  # keeps start-up light
-
     try:
         check_endpoint(settings)
     except LLMError as e:

@@ -15,6 +15,8 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
+from modevolve.cities.build import build_city
+from modevolve.cities.compare import compare_cities, comparison_tables
 from modevolve.cli.options import JsonFlagOpt
 from modevolve.errors import DataError
 
@@ -70,7 +72,6 @@ def build(
     force: Annotated[bool, typer.Option(help="Overwrite a city already in --out.")] = False,
 ) -> None:
     """Build a city folder (zones, peak travel times, OD frequency, build.json) from trips."""
-    from modevolve.cities.build import build_city  # keeps start-up light
 
     report = build_city(
         source,
@@ -110,7 +111,6 @@ def compare(
     as_json: JsonFlagOpt = False,
 ) -> None:
     """Show how CITY differs from REFERENCE: zones, travel times, OD frequency, top pairs."""
-    from modevolve.cities.compare import compare_cities, comparison_tables  # keeps start-up light
 
     result = compare_cities(city, reference, top=top)
     console = Console()

@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Any
+from typing import Annotated, Any
 
 import typer
 from rich.console import Console
@@ -14,12 +15,12 @@ from rich.table import Table
 from modevolve.cli.common import (
     check_output_dir,
     check_output_file,
-    fail,
     preflight_llm,
     rerun_command,
     resolve_city_scenario,
     write_json_file,
 )
+from modevolve.cli.errors import fail
 from modevolve.cli.options import (
     BaseUrlOpt,
     CityOpt,
@@ -41,11 +42,12 @@ from modevolve.cli.options import (
     SeedOpt,
 )
 from modevolve.errors import ModevolveError
-
-if TYPE_CHECKING:
-    from modevolve.evolve import EvolveResult, EvolveSettings
-    from modevolve.proposers import Proposer
-    from modevolve.scenarios import Scenario
+from modevolve.evolve import EvolveResult, EvolveSettings, evolve, load_evolve_settings
+from modevolve.experiments.report import report_any
+from modevolve.llm import LLMEndpointDown, LLMSettings
+from modevolve.proposers import Proposer
+from modevolve.proposers.factory import make_proposer
+from modevolve.scenarios import Scenario
 
 console = Console()
 
@@ -72,7 +74,6 @@ def _status(state: dict[str, Any]) -> Table:
 
 def preflight_proposer(prop: Proposer) -> None:
     """Before the first generation: an LLM proposer's endpoint must answer (as `llm ping`)."""
-    from modevolve.llm import LLMSettings  # keeps start-up light
 
     settings = getattr(getattr(prop, "client", None), "settings", None)
     if isinstance(settings, LLMSettings):
@@ -119,9 +120,6 @@ def evolve_cmd(
     json_out: JsonFileOpt = None,
 ) -> None:
     """Evolve level-1 objectives with harmony search over prompts (the paper's method)."""
-    from modevolve.evolve import load_evolve_settings  # keeps start-up light
-    from modevolve.llm import LLMEndpointDown  # keeps start-up light
-    from modevolve.proposers.factory import make_proposer  # keeps start-up light
 
     check_output_dir(run_dir, "--run-dir")
     check_output_file(json_out, "--json")
@@ -209,7 +207,6 @@ def run_with_progress(
 ) -> EvolveResult:
     """Run `evolve` with a live status line (generation, individuals, best, queries, tokens) on
     a terminal, and one plain line per generation otherwise (logs, CI, pipes)."""
-    from modevolve.evolve import evolve  # keeps start-up light
 
     state: dict[str, Any] = {
         "gen": 0,
@@ -249,9 +246,35 @@ def run_with_progress(
 
 def report_cmd(run_dir: Annotated[Path, typer.Argument(help="A run directory.")]) -> None:
     """Write report.md and figures for a run directory (an evolution or a bench directory)."""
-    from modevolve.experiments.report import report_any  # keeps start-up light
 
     if not run_dir.is_dir():
         raise ModevolveError(f"{run_dir}: no such run directory")
     out = report_any(run_dir)
     console.print(escape(f"wrote {out}"))
+
+
+DEMO_NEXT = (
+    "What this was: the paper's method on NYC scenario S2 = P65_C80_T600 (65 passengers, "
+    "80 taxis, requests within 600 s, the authors' released instance). Each individual is a "
+    "level-1 objective written step by step (here by the offline proposer, no LLM); its fitness "
+    "is the passengers' total wait, so lower is better. The table compares the best evolved "
+    "objective with the paper's default and with first-job-wait, the yardstick to beat.\n"
+    "Try next:\n"
+    "  modevolve simulate --scenario S2 --objective {steps}   (replay the best exactly)\n"
+    "  modevolve evolve --scenario S9 --run-dir runs/s9   (a larger scenario, S1..S9)\n"
+    "  modevolve llm ping   (then --proposer llm with a model)\n"
+    "  modevolve bench table1 --out runs/bench --quick   (the paper's Table 1, reduced)"
+)
+
+
+def demo(
+    run_dir: RunDirOpt = Path("runs/demo"),
+) -> None:
+    """The main job on the built-in defaults: the paper's evolution (population 5, 10 iterations)
+    with the offline proposer (no LLM) on NYC S2, then its comparison table."""
+    check_output_dir(run_dir, "--run-dir")
+    if (run_dir / "config.json").exists():
+        shutil.rmtree(run_dir)
+    evolve_cmd(proposer="offline", run_dir=run_dir, json_out=run_dir / "summary_cli.json")
+    report_cmd(run_dir)
+    console.print(escape(DEMO_NEXT.format(steps=run_dir / "best" / "steps")))

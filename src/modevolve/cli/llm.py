@@ -3,16 +3,23 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated
+from typing import Annotated
 
 import typer
 
-from modevolve.cli.common import GuardedGroup
+from modevolve.cli.errors import GuardedGroup
 from modevolve.cli.options import BaseUrlOpt, ConfigOpt, LLMModelOpt
-
-if TYPE_CHECKING:
-    from modevolve.llm.client import LLMClient
-    from modevolve.llm.settings import LLMSettings
+from modevolve.llm.cache import LLMCache
+from modevolve.llm.client import PROBE_UPDATE, LLMClient, LLMModelNotFound, LLMResponseError
+from modevolve.llm.settings import (
+    CONFIG_ENV,
+    LLMError,
+    LLMSettings,
+    env_name,
+    load_settings,
+    redact,
+    redact_url,
+)
 
 llm_app = typer.Typer(
     cls=GuardedGroup,
@@ -26,7 +33,6 @@ PING_MESSAGES = [{"role": "user", "content": "Reply with the single word: pong"}
 
 def not_configured() -> str:
     """What to do when no endpoint is configured."""
-    from modevolve.llm.settings import CONFIG_ENV, env_name  # keeps start-up light
 
     return f"""No LLM endpoint is configured, so modevolve uses its offline proposer.
 To use a model, set the endpoint and model, for example:
@@ -51,13 +57,6 @@ def ping(
     timeout: Annotated[float, typer.Option("--timeout", help="Seconds per request.")] = 20.0,
 ) -> None:
     """List the endpoint's models and ask for a tiny completion; exit 1 saying what is wrong."""
-    from modevolve.llm.client import PROBE_UPDATE, LLMClient  # keeps start-up light
-    from modevolve.llm.settings import (  # keeps start-up light
-        LLMError,
-        load_settings,
-        redact,
-        redact_url,
-    )
 
     try:
         settings = load_settings(
@@ -88,8 +87,6 @@ def ping(
 
 def _check_models(client: LLMClient, settings: LLMSettings) -> list[str] | None:
     """The served model list, or None where the server has no usable /models."""
-    from modevolve.llm.client import LLMModelNotFound, LLMResponseError  # keeps start-up light
-    from modevolve.llm.settings import LLMError  # keeps start-up light
 
     try:
         served = client.list_models()
@@ -106,8 +103,6 @@ def _check_models(client: LLMClient, settings: LLMSettings) -> list[str] | None:
 
 
 def _check_chat(client: LLMClient, settings: LLMSettings, served: list[str] | None) -> None:
-    from modevolve.llm.client import LLMModelNotFound, LLMResponseError  # keeps start-up light
-    from modevolve.llm.settings import LLMError, env_name  # keeps start-up light
 
     if settings.model is None and served is not None and len(served) > 1:
         raise _fail(
@@ -140,8 +135,6 @@ def cache_stats(
     directory: Annotated[Path, typer.Argument(help="The cache folder (cache_dir).")],
 ) -> None:
     """Count the replies in a cache folder: entries, corrupt files, tokens, models."""
-    from modevolve.llm.cache import LLMCache  # keeps start-up light
-    from modevolve.llm.settings import LLMError  # keeps start-up light
 
     if not directory.is_dir():
         raise _fail(f"{directory} is not a folder")

@@ -10,19 +10,27 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Any
+from typing import Annotated, Any
 
 import typer
 from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from modevolve.cli.common import GuardedGroup, resolve_city_scenario
+from modevolve.cli.common import resolve_city_scenario
+from modevolve.cli.errors import GuardedGroup
 from modevolve.cli.options import CityOpt, JsonFlagOpt, ScenarioOpt
 from modevolve.errors import ModevolveError
-
-if TYPE_CHECKING:
-    from modevolve.objective_code import ObjectiveContext, Verdict
+from modevolve.objective_code import (
+    DEFAULT_M,
+    ObjectiveCodeError,
+    ObjectiveContext,
+    SolverAlgebra,
+    Verdict,
+    parse_answer,
+    solver_variables,
+)
+from modevolve.solvers import describe
 
 objective_app = typer.Typer(
     cls=GuardedGroup,
@@ -55,7 +63,6 @@ def default_context(
     city: str | None = None, scenario: str = "S2", before: int = 300
 ) -> ObjectiveContext:
     """The first decision step of a scenario (requests before `before` seconds; default NYC S2)."""
-    from modevolve.objective_code import DEFAULT_M, ObjectiveContext  # keeps start-up light
 
     sc = resolve_city_scenario(city, scenario)
     return ObjectiveContext.from_scenario(sc, before=before, M=DEFAULT_M)
@@ -63,13 +70,6 @@ def default_context(
 
 def check_file_text(text: str, context: ObjectiveContext) -> tuple[Verdict, dict[str, Any]]:
     """Verdict and a JSON-ready report for one answer compiled against `context`."""
-    from modevolve.objective_code import (  # keeps start-up light
-        ObjectiveCodeError,
-        SolverAlgebra,
-        Verdict,
-        parse_answer,
-        solver_variables,
-    )
 
     report: dict[str, Any] = {
         "context": {"taxis": len(context.taxis), "passengers": len(context.passengers)}
@@ -97,7 +97,6 @@ def check_file_text(text: str, context: ObjectiveContext) -> tuple[Verdict, dict
 
 
 def _terms(expr: Any) -> dict[str, float]:
-    from modevolve.solvers import describe  # keeps start-up light
 
     try:
         return dict(describe(expr).as_dict())

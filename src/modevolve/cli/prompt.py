@@ -11,7 +11,8 @@ from typing import Annotated
 
 import typer
 
-from modevolve.cli.common import GuardedGroup, resolve_city_scenario
+from modevolve.cli.common import resolve_city_scenario
+from modevolve.cli.errors import GuardedGroup
 from modevolve.cli.options import (
     CityOpt,
     CompositionOpt,

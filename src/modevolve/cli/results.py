@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated
+from typing import Annotated
 
 import typer
 from rich.console import Console
@@ -12,9 +12,8 @@ from rich.markup import escape
 from modevolve.cli.bench import make_executor, print_outcome
 from modevolve.cli.common import check_output_dir, rerun_command
 from modevolve.cli.options import ExecutorOpt, RayAddressOpt, WorkersOpt
-
-if TYPE_CHECKING:
-    from modevolve.experiments.runner import SuiteOutcome
+from modevolve.experiments.publish import RESULT_SUITES, publish, run_all, suite_times
+from modevolve.experiments.runner import SuiteOutcome
 
 console = Console()
 
@@ -44,7 +43,6 @@ def results_cmd(
 
     `results/` holds report.md, tables/*.csv, figures/*.png, COMMANDS.md and meta.json; the runs
     stay in the bench directory, which a rerun resumes."""
-    from modevolve.experiments.publish import RESULT_SUITES, publish, run_all, suite_times
 
     suites = tuple(suite) if suite else RESULT_SUITES
     check_output_dir(bench, "--bench")

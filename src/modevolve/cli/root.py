@@ -1,9 +1,10 @@
-"""The root `modevolve` app: its groups and commands, and `main`, the console entry point.
+"""The root `modevolve` app and `main`, the console entry point.
 
-Start-up is kept short: the modules imported here import typer and rich only, and every command
-imports the parts of the package it uses when it runs. Every command runs inside the one error
-handler (`common.handle_errors`): an error the user can fix is one line on stderr (exit 2), Ctrl-C
-exits 130, and only a bug shows a traceback (exit 70).
+Start-up is kept short: this module imports typer, rich and the method registry only. Every other
+command lives in its own module (`COMMANDS`), imported when that command runs or shows its own
+help, so a command module imports what it needs at its top. Every command runs inside the one
+error handler (`errors.handle_errors`): an error the user can fix is one line on stderr (exit 2),
+Ctrl-C exits 130, and only a bug shows a traceback (exit 70).
 """
 
 from __future__ import annotations
@@ -11,8 +12,7 @@ from __future__ import annotations
 import gc
 import importlib
 import logging
-import shutil
-from pathlib import Path
+from dataclasses import dataclass
 from typing import Annotated, Any
 
 import typer
@@ -21,21 +21,85 @@ from rich.markup import escape
 from rich.table import Table
 from typer.core import TyperCommand
 
-from modevolve.cli.bench import bench_cmd
-from modevolve.cli.common import GuardedGroup, check_output_dir, resolve_city_scenario
-from modevolve.cli.data import data_app
-from modevolve.cli.evolve import evolve_cmd, report_cmd
-from modevolve.cli.llm import llm_app
-from modevolve.cli.objective import objective_app
-from modevolve.cli.options import CityOpt, HorizonOpt, RunDirOpt, ScenarioOpt, SeedOpt
-from modevolve.cli.results import results_cmd
-from modevolve.cli.simulate import simulate_cmd
+from modevolve.cli.errors import GuardedGroup
 from modevolve.registry import REGISTRY
 
-#: Sub-apps imported only when they run (their modules import much of the package):
-#: name -> (module, attribute, one-line help for `modevolve --help`).
-LAZY_APPS: dict[str, tuple[str, str, str]] = {
-    "prompt": (
+
+@dataclass(frozen=True)
+class LazyCommand:
+    """A command (a function) or a group (a `typer.Typer`) of `module`, listed by `--help` with
+    `help` before its module is imported (a test checks that `help` is the command's own)."""
+
+    module: str
+    attr: str
+    help: str
+
+    def load(self, name: str) -> Any:
+        obj = getattr(importlib.import_module(self.module), self.attr)
+        if isinstance(obj, typer.Typer):
+            cmd = typer.main.get_group(obj)
+        else:
+            one = typer.Typer()
+            one.command(name)(obj)
+            cmd = typer.main.get_command(one)
+        cmd.name = name
+        return cmd
+
+
+#: The commands after `methods`, in the order `modevolve --help` lists them.
+COMMANDS: dict[str, LazyCommand] = {
+    "simulate": LazyCommand(
+        "modevolve.cli.simulate",
+        "simulate_cmd",
+        "Simulate one scenario with one method and report the passengers' waiting times.",
+    ),
+    "demo": LazyCommand(
+        "modevolve.cli.evolve",
+        "demo",
+        "The main job on the built-in defaults: the paper's evolution (population 5, 10 "
+        "iterations) with the offline proposer (no LLM) on NYC S2, then its comparison table.",
+    ),
+    "evolve": LazyCommand(
+        "modevolve.cli.evolve",
+        "evolve_cmd",
+        "Evolve level-1 objectives with harmony search over prompts (the paper's method).",
+    ),
+    "report": LazyCommand(
+        "modevolve.cli.evolve",
+        "report_cmd",
+        "Write report.md and figures for a run directory (an evolution or a bench directory).",
+    ),
+    "bench": LazyCommand(
+        "modevolve.cli.bench",
+        "bench_cmd",
+        "Run an experiment suite (the paper's tables, ablations, studies); skip what is done.",
+    ),
+    "results": LazyCommand(
+        "modevolve.cli.results",
+        "results_cmd",
+        "Every suite at full budget (offline proposer, resumable), then results/.",
+    ),
+    "city": LazyCommand("modevolve.cli.cities", "city_app", "The shipped cities and city folders."),
+    "scenario": LazyCommand(
+        "modevolve.cli.cities",
+        "scenario_app",
+        "Scenarios: the paper's suite, generated, or a folder.",
+    ),
+    "data": LazyCommand(
+        "modevolve.cli.data",
+        "data_app",
+        "Build a city from real trip records (NYC TLC, Chicago, any CSV/parquet) and compare "
+        "cities.",
+    ),
+    "llm": LazyCommand(
+        "modevolve.cli.llm", "llm_app", "The LLM endpoint: check it, inspect the reply cache."
+    ),
+    "objective": LazyCommand(
+        "modevolve.cli.objective",
+        "objective_app",
+        "LLM objective answers: extract, check and compile them (never executed).",
+    ),
+    "prompt": LazyCommand(
         "modevolve.cli.prompt",
         "prompt_app",
         "The prompts of the LLM-optimizer protocol (P_sys, P_geo, P_model, ..., W1/W2/W3).",
@@ -44,21 +108,20 @@ LAZY_APPS: dict[str, tuple[str, str, str]] = {
 
 
 class LazyGroup(GuardedGroup):
-    """The root group: guarded, and its `LAZY_APPS` are imported on first use, not to list them."""
+    """The root group: guarded; its `COMMANDS` are imported on first use, not to list them."""
 
     _listing = False
 
     def list_commands(self, ctx: Any) -> list[str]:
-        return [*super().list_commands(ctx), *(n for n in LAZY_APPS if n not in self.commands)]
+        return [*super().list_commands(ctx), *(n for n in COMMANDS if n not in self.commands)]
 
     def get_command(self, ctx: Any, cmd_name: str) -> Any:
-        if cmd_name in self.commands or cmd_name not in LAZY_APPS:
+        if cmd_name in self.commands or cmd_name not in COMMANDS:
             return super().get_command(ctx, cmd_name)
-        module, attr, help_text = LAZY_APPS[cmd_name]
+        lazy = COMMANDS[cmd_name]
         if self._listing:
-            return TyperCommand(cmd_name, help=help_text, short_help=help_text)
-        cmd = typer.main.get_group(getattr(importlib.import_module(module), attr))
-        cmd.name = cmd_name
+            return TyperCommand(cmd_name, help=lazy.help, short_help=lazy.help)
+        cmd = lazy.load(cmd_name)
         self.commands[cmd_name] = cmd
         return cmd
 
@@ -76,16 +139,6 @@ app = typer.Typer(
     no_args_is_help=True,
     pretty_exceptions_enable=False,
 )
-city_app = typer.Typer(help="The shipped cities and city folders.", no_args_is_help=True)
-scenario_app = typer.Typer(
-    help="Scenarios: the paper's suite, generated, or a folder.", no_args_is_help=True
-)
-app.add_typer(city_app, name="city")
-app.add_typer(scenario_app, name="scenario")
-app.add_typer(data_app, name="data")
-app.add_typer(llm_app, name="llm")
-app.add_typer(objective_app, name="objective")
-
 console = Console()
 
 #: Loggers whose warnings (one per failed LLM call or retry) only `--verbose` prints.
@@ -116,132 +169,6 @@ def methods_cmd() -> None:
         row = m.row()
         table.add_row(*(escape(row[c]) for c in cols))
     console.print(table)
-
-
-@city_app.command("list")
-def city_list() -> None:
-    """List the shipped cities."""
-    from modevolve.cities import BUILTIN_CITIES  # keeps start-up light
-
-    for key, (_, desc) in BUILTIN_CITIES.items():
-        console.print(f"[bold]{key}[/bold]  {escape(desc)}")
-
-
-@city_app.command("show")
-def city_show(name: Annotated[str, typer.Argument(help="nyc, chicago, or a city folder.")]) -> None:
-    """Print a city's zones and travel-time / OD-frequency statistics."""
-    from modevolve.cities import load_city  # keeps start-up light
-
-    city = load_city(name)
-    table = Table(title=escape(f"{city.name}: {city.description}"))
-    for col in ("zone_id", "name", "mean TT out (s)", "mean TT in (s)", "OD share out"):
-        table.add_column(col)
-    n = city.n_zones
-    for i, (z, label) in enumerate(zip(city.zone_ids, city.zone_names, strict=True)):
-        out = city.travel_time[i].sum() / (n - 1)
-        inn = city.travel_time[:, i].sum() / (n - 1)
-        table.add_row(
-            str(z), escape(label), f"{out:.0f}", f"{inn:.0f}", f"{city.od_frequency[i].sum():.3f}"
-        )
-    console.print(table)
-    for key, value in city.stats().items():
-        text = f"{key}: {value:.4g}" if isinstance(value, float) else f"{key}: {value}"
-        console.print(escape(text))
-
-
-@scenario_app.command("list")
-def scenario_list() -> None:
-    """List the paper's nine scenarios (S2 is the released instance of each city)."""
-    from modevolve.scenarios import SUITE, SUITE_SEED_BASE  # keeps start-up light
-
-    table = Table(title="The paper's scenarios (Tables 1 and 2)")
-    for col in ("key", "P", "C", "T (s)", "source"):
-        table.add_column(col)
-    for key, (p, c, t) in SUITE.items():
-        src = (
-            "released instance"
-            if key == "S2"
-            else f"generated, seed {SUITE_SEED_BASE + int(key[1:])}"
-        )
-        table.add_row(key, str(p), str(c), str(t), src)
-    console.print(table)
-    console.print(
-        "A name P{passengers}_C{taxis}_T{seconds} (e.g. P65_C80_T600: 65 passengers, 80 taxis, "
-        "requests within 600 s) is generated with --seed."
-    )
-
-
-@scenario_app.command("make")
-def scenario_make(
-    out: Annotated[Path, typer.Argument(help="Instance directory to write.")],
-    city: CityOpt = None,
-    scenario: ScenarioOpt = "S1",
-    seed: SeedOpt = 0,
-) -> None:
-    """Write a scenario as an instance directory (passengers.csv, taxis.csv, scenario.json)."""
-    from modevolve.scenarios import save_instance  # keeps start-up light
-
-    check_output_dir(out, "instance folder")
-    sc = resolve_city_scenario(city, scenario, seed=seed)
-    save_instance(sc, out)
-    console.print(
-        escape(
-            f"wrote {sc.label} ({len(sc.requests)} passengers, {len(sc.vehicles)} taxis) to {out}"
-        )
-    )
-
-
-@scenario_app.command("show")
-def scenario_show(
-    path: Annotated[
-        str | None, typer.Argument(help="An instance folder or a scenario name (or --scenario).")
-    ] = None,
-    city: CityOpt = None,
-    scenario: ScenarioOpt = "S2",
-    seed: SeedOpt = 0,
-    horizon: HorizonOpt = None,
-) -> None:
-    """Print a scenario's summary."""
-    sc = resolve_city_scenario(city, path or scenario, seed=seed, horizon=horizon)
-    for key, value in sc.summary().items():
-        console.print(escape(f"{key}: {value}"))
-
-
-app.command("simulate")(simulate_cmd)
-
-
-DEMO_NEXT = (
-    "What this was: the paper's method on NYC scenario S2 = P65_C80_T600 (65 passengers, "
-    "80 taxis, requests within 600 s, the authors' released instance). Each individual is a "
-    "level-1 objective written step by step (here by the offline proposer, no LLM); its fitness "
-    "is the passengers' total wait, so lower is better. The table compares the best evolved "
-    "objective with the paper's default and with first-job-wait, the yardstick to beat.\n"
-    "Try next:\n"
-    "  modevolve simulate --scenario S2 --objective {steps}   (replay the best exactly)\n"
-    "  modevolve evolve --scenario S9 --run-dir runs/s9   (a larger scenario, S1..S9)\n"
-    "  modevolve llm ping   (then --proposer llm with a model)\n"
-    "  modevolve bench table1 --out runs/bench --quick   (the paper's Table 1, reduced)"
-)
-
-
-@app.command("demo")
-def demo(
-    run_dir: RunDirOpt = Path("runs/demo"),
-) -> None:
-    """The main job on the built-in defaults: the paper's evolution (population 5, 10 iterations)
-    with the offline proposer (no LLM) on NYC S2, then its comparison table."""
-    check_output_dir(run_dir, "--run-dir")
-    if (run_dir / "config.json").exists():
-        shutil.rmtree(run_dir)
-    evolve_cmd(proposer="offline", run_dir=run_dir, json_out=run_dir / "summary_cli.json")
-    report_cmd(run_dir)
-    console.print(escape(DEMO_NEXT.format(steps=run_dir / "best" / "steps")))
-
-
-app.command("evolve")(evolve_cmd)
-app.command("report")(report_cmd)
-app.command("bench")(bench_cmd)
-app.command("results")(results_cmd)
 
 
 def main() -> None:

@@ -32,8 +32,12 @@ from modevolve.cli.options import (
     SemanticsOpt,
 )
 from modevolve.errors import ModevolveError
+from modevolve.llm import load_settings
 from modevolve.methods import MANUAL_OBJECTIVE_NAMES, METHODS, make_planner, run_method
+from modevolve.objective_code import ObjectiveCodeError, parse_answer
 from modevolve.registry import REGISTRY
+from modevolve.sim import check_invariants, simulate
+from modevolve.solvers import require_backend
 
 console = Console()
 
@@ -79,16 +83,12 @@ def simulate_cmd(
     if semantics not in ("paper", "online"):
         raise ModevolveError(f"--semantics must be paper or online, got {semantics!r}")
     if method == "two-level":
-        from modevolve.solvers import require_backend  # keeps start-up light
-
         require_backend(backend)
         _precheck_objective_file(objective)
     elif backend != "highs" or objective != "default":
         used = "--backend" if backend != "highs" else "--objective"
         raise ModevolveError(f"{used} applies to --method two-level only, not {method!r}")
     if REGISTRY[method].searches and proposer != "offline":
-        from modevolve.llm import load_settings  # keeps start-up light
-
         llm = load_settings()
         if llm.configured():
             preflight_llm(llm)
@@ -124,7 +124,6 @@ def _precheck_objective_file(spec: str) -> None:
     kinds = f"a manual objective ({', '.join(MANUAL_OBJECTIVE_NAMES)}) or a file of objective code"
     if not text.strip():
         raise ModevolveError(f"--objective {spec}: the file is empty; give {kinds}")
-    from modevolve.objective_code import ObjectiveCodeError, parse_answer  # keeps start-up light
 
     try:
         parse_answer(text)
@@ -149,7 +148,6 @@ def _simulate_once(
     check: bool,
 ) -> tuple[Any, dict[str, Any]]:
     """One run of `method`; FunSearch/EoH search first and say so (their wall_s includes it)."""
-    from modevolve.sim import check_invariants, simulate  # keeps start-up light
 
     extra: dict[str, Any] = {}
     if REGISTRY[method].searches:

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import highspy
 import numpy as np
 
 from modevolve.errors import SolverError
@@ -31,8 +32,6 @@ def solve_sequencing_milp(
 ) -> list[int]:
     """Optimal order of eq:2nd. `serve[p]` = TR[O_p, D_p]; `trans[i][q]` = TR[D_i, O_q] and
     `trans[n][q]` = TR[S, O_q]. Raises SolverError unless HiGHS proves optimality."""
-    import highspy  # keeps start-up light: only a MILP solve loads it
-
     n = len(requests)
     if n == 0:
         return []

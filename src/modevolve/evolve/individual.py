@@ -6,7 +6,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
-from modevolve.evolve.atomic import write_json_atomic  # noqa: F401 (re-exported)
+from modevolve.atomic import write_json_atomic  # noqa: F401 (re-exported)
 
 
 @dataclass(frozen=True)

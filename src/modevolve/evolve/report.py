@@ -5,6 +5,9 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
+from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
+
 from modevolve.errors import ModevolveError
 from modevolve.evolve.rundir import ConvergenceRow, RunDir
 
@@ -14,12 +17,6 @@ def plot_convergence(
 ) -> Path:
     """Best and population-mean fitness per generation, as mean wait per passenger (minutes)
     when `n_passengers` is known (as everywhere else), else as total wait (seconds)."""
-    import matplotlib  # keeps start-up light
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt  # keeps start-up light
-    from matplotlib.ticker import MaxNLocator  # keeps start-up light
-
     scale = 1.0 / (60.0 * n_passengers) if n_passengers else 1.0
 
     def value(v: float | None) -> float:
@@ -28,7 +25,8 @@ def plot_convergence(
     gens = [int(r["generation"] or 0) for r in rows]
     best = [value(r["best_fitness"]) for r in rows]
     mean = [value(r["mean_fitness"]) for r in rows]
-    fig, ax = plt.subplots(figsize=(6, 3.6), dpi=120)
+    fig = Figure(figsize=(6, 3.6), dpi=120)
+    ax = fig.subplots()
     ax.plot(gens, best, marker="o", label="best")
     ax.plot(gens, mean, marker=".", linestyle="--", label="population mean")
     ax.xaxis.set_major_locator(MaxNLocator(integer=True))
@@ -39,7 +37,6 @@ def plot_convergence(
     ax.legend()
     fig.tight_layout()
     fig.savefig(out)
-    plt.close(fig)
     return out
 
 

@@ -26,8 +26,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TypedDict, cast
 
+from modevolve.atomic import write_json_atomic
 from modevolve.dispatch.code_objective import FALLBACK_MARKER, StepwiseObjective
-from modevolve.evolve.atomic import write_json_atomic
 from modevolve.evolve.individual import Individual
 from modevolve.prompts import DEFAULT_OBJECTIVE_CODE
 

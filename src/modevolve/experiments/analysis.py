@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from scipy import stats
 
 #: Pickup-time slot of the heat maps (the paper's Figures: 600 s New York, 800 s Chicago).
 HEATMAP_SLOT_S = {"nyc": 600, "chicago": 800}
@@ -54,8 +55,6 @@ def _too_few(a: np.ndarray, method: str) -> Interval | None:
 
 def t_interval(diffs: Sequence[float], level: float = 0.95) -> Interval:
     """Mean of paired differences with a Student-t interval (NaN bounds for fewer than 2)."""
-    from scipy import stats  # keeps start-up light (scipy.stats: ~0.6 s)
-
     a = np.asarray(diffs, dtype=float)
     if (few := _too_few(a, "t")) is not None:
         return few

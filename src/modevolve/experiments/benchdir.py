@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from modevolve.evolve.atomic import write_json_atomic, write_text_atomic
+from modevolve.atomic import write_json_atomic, write_text_atomic
 from modevolve.evolve.rundir import RunDir, Subpath
 from modevolve.experiments import analysis as an
 from modevolve.experiments.suites import SUITES, RunSpec

@@ -10,21 +10,24 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from matplotlib import colormaps
+from matplotlib.figure import Figure
+from matplotlib.ticker import FixedLocator, MaxNLocator, NullLocator, ScalarFormatter
 
 
-def _plt() -> Any:
-    import matplotlib  # keeps start-up light
+def _subplots(
+    rows: int, cols: int, *, figsize: tuple[float, float], dpi: int = 110, **kw: Any
+) -> tuple[Figure, Any]:
+    """A figure and its grid of axes (`Figure.subplots` keywords), drawn by Agg: no pyplot,
+    so no global figure state and no backend to choose."""
+    layout = kw.pop("layout", None)
+    fig = Figure(figsize=figsize, dpi=dpi, layout=layout)
+    return fig, fig.subplots(rows, cols, **kw)
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt  # keeps start-up light
 
-    return plt
-
-
-def _save(fig: Any, path: Path) -> Path:
+def _save(fig: Figure, path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)
-    _plt().close(fig)
     return path
 
 
@@ -53,7 +56,6 @@ def plot_heatmaps(
     """Mean wait (min) per origin zone (rows) and pickup slot (columns), one panel per method,
     the methods of a city side by side (wrapped after `max_cols`), every city on one shared
     colour scale (the paper's spatiotemporal figures, as matrices)."""
-    plt = _plt()
     n_slots = max(m.shape[1] for r in rows for _, m in r.panels)
     finite = np.concatenate([m[np.isfinite(m)] for r in rows for _, m in r.panels])
     # One scale, clipped at the 95th percentile so one bad method does not wash out the rest.
@@ -61,7 +63,7 @@ def plot_heatmaps(
     vmax = vmax if vmax > 0 else 1.0
     cols = min(max_cols, max(len(r.panels) for r in rows))
     layout = [(r, r.panels[k : k + cols]) for r in rows for k in range(0, len(r.panels), cols)]
-    fig, axes = plt.subplots(
+    fig, axes = _subplots(
         len(layout),
         cols,
         figsize=(1.2 + cols * (0.9 + 0.22 * n_slots), 0.9 + len(layout) * 3.6),
@@ -69,7 +71,7 @@ def plot_heatmaps(
         squeeze=False,
         layout="constrained",
     )
-    cmap = plt.get_cmap("YlOrRd").with_extremes(bad="#eeeeee")
+    cmap = colormaps["YlOrRd"].with_extremes(bad="#eeeeee")
     image = None
     for i, (row, panels) in enumerate(layout):
         for j, ax in enumerate(axes[i]):
@@ -108,15 +110,11 @@ def plot_wait_distributions(
 ) -> Path:
     """Box plots of the passengers' waits (min) per method, one panel per scenario: median line,
     mean diamond, on a symlog axis from 0 (waits are never negative)."""
-    plt = _plt()
-    from matplotlib.ticker import FixedLocator, NullLocator, ScalarFormatter  # start-up light
 
     n_methods = max((len(g) for _, g in panels), default=1)
     panel_w = min(6.5, max(3.0, 1.0 + 0.32 * n_methods))
     rows, cols = _grid(len(panels), max(1, int(19.5 // panel_w)))
-    fig, axes = plt.subplots(
-        rows, cols, figsize=(cols * panel_w, rows * 3.6), dpi=110, squeeze=False
-    )
+    fig, axes = _subplots(rows, cols, figsize=(cols * panel_w, rows * 3.6), dpi=110, squeeze=False)
     for k, ax in enumerate(axes.flat):
         if k >= len(panels):
             ax.axis("off")
@@ -153,9 +151,8 @@ def plot_fleet(
     title: str,
 ) -> Path:
     """Stacked occupied / empty / idle taxi counts over time, one panel per method."""
-    plt = _plt()
     rows, cols = _grid(len(panels), 3)
-    fig, axes = plt.subplots(
+    fig, axes = _subplots(
         rows, cols, figsize=(cols * 4.2, rows * 2.8), dpi=110, squeeze=False, sharey=True
     )
     for k, ax in enumerate(axes.flat):
@@ -192,11 +189,9 @@ def plot_curves(
 ) -> Path:
     """Line plots (e.g. convergence: best mean wait per generation), one panel per group; a line
     given as (label, x, y, low, high) is drawn with its band (e.g. the runs' min-max)."""
-    plt = _plt()
-    from matplotlib.ticker import MaxNLocator  # keeps start-up light
 
     rows, cols = _grid(len(panels), 3)
-    fig, axes = plt.subplots(rows, cols, figsize=(cols * 4.4, rows * 3.2), dpi=110, squeeze=False)
+    fig, axes = _subplots(rows, cols, figsize=(cols * 4.4, rows * 3.2), dpi=110, squeeze=False)
     for k, ax in enumerate(axes.flat):
         if k >= len(panels):
             ax.axis("off")
@@ -231,8 +226,7 @@ def plot_grid(
     """Annotated heat maps of a 2-parameter grid (e.g. HMCR x PAR: best and mean cost);
     `labels` names the rows' and the columns' parameter."""
     row_label, col_label = labels
-    plt = _plt()
-    fig, axes = plt.subplots(1, len(matrices), figsize=(4.2 * len(matrices), 3.6), dpi=110)
+    fig, axes = _subplots(1, len(matrices), figsize=(4.2 * len(matrices), 3.6), dpi=110)
     axes = np.atleast_1d(axes)
     for ax, (name, m) in zip(axes, matrices, strict=True):
         im = ax.imshow(m, cmap="viridis_r", origin="lower")
@@ -259,8 +253,7 @@ def plot_landscape(
     title: str,
 ) -> Path:
     """Filled contours of the best mean wait over iterations (x) and temperatures (y)."""
-    plt = _plt()
-    fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.4), dpi=110)
+    fig, axes = _subplots(1, len(panels), figsize=(4.2 * len(panels), 3.4), dpi=110)
     axes = np.atleast_1d(axes)
     for ax, (name, x, y, z) in zip(axes, panels, strict=True):
         if z.shape[0] >= 2 and z.shape[1] >= 2 and np.isfinite(z).all():

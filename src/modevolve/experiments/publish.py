@@ -9,6 +9,7 @@ machine, and how long each suite took (summed over its sessions).
 
 from __future__ import annotations
 
+import csv
 import json
 import os
 import platform
@@ -20,9 +21,17 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from modevolve import __version__
 from modevolve.errors import ModevolveError
 from modevolve.evolve.executor import Executor
-from modevolve.experiments.runner import SuiteOutcome, load_sessions, run_suite, source_commit
+from modevolve.experiments.report import report_dir
+from modevolve.experiments.runner import (
+    SuiteOutcome,
+    load_result,
+    load_sessions,
+    run_suite,
+    source_commit,
+)
 from modevolve.experiments.suites import SUITES, TABLE_METHODS, get_suite, unique_runs
 
 #: The suites of `results/`, in the order they run (the tables first: later suites reuse runs).
@@ -43,14 +52,24 @@ DEFAULT_OUT = Path("results")
 
 @dataclass(frozen=True)
 class SuiteTime:
-    """One suite's wall time in the bench directory, summed over the sessions that ran it."""
+    """One suite's runs and the sessions that ran them (`runner.record_session`); a suite
+    resumed over several sessions took the sum of their wall times."""
 
     suite: str
     runs: int
-    wall_s: float
-    sessions: int
-    workers: tuple[int, ...]
-    commits: tuple[str, ...]
+    sessions: tuple[dict[str, Any], ...]
+
+    @property
+    def wall_s(self) -> float:
+        return sum(float(s.get("wall_s", 0.0)) for s in self.sessions)
+
+    @property
+    def workers(self) -> tuple[int, ...]:
+        return tuple(sorted({int(s.get("workers", 1)) for s in self.sessions}))
+
+    @property
+    def commits(self) -> tuple[str, ...]:
+        return tuple(dict.fromkeys(str(s.get("commit")) for s in self.sessions))
 
 
 def suite_times(
@@ -59,17 +78,8 @@ def suite_times(
     out = []
     for name in suites:
         suite = get_suite(name)
-        sessions = load_sessions(bench, suite.manifest_name(quick))
-        out.append(
-            SuiteTime(
-                suite=name,
-                runs=len(unique_runs(suite.runs(quick=quick))),
-                wall_s=sum(float(s.get("wall_s", 0.0)) for s in sessions),
-                sessions=len(sessions),
-                workers=tuple(sorted({int(s.get("workers", 1)) for s in sessions})),
-                commits=tuple(dict.fromkeys(str(s.get("commit")) for s in sessions)),
-            )
-        )
+        runs = len(unique_runs(suite.runs(quick=quick)))
+        out.append(SuiteTime(name, runs, tuple(load_sessions(bench, suite.manifest_name(quick)))))
     return out
 
 
@@ -97,8 +107,6 @@ def run_all(
 
 
 def _status_counts(bench: Path, name: str, quick: bool) -> dict[str, int]:
-    from modevolve.experiments.runner import load_result
-
     counts: dict[str, int] = {}
     for spec in unique_runs(get_suite(name).runs(quick=quick)):
         r = load_result(bench, spec.run_id)
@@ -121,9 +129,6 @@ def publish(
 ) -> Path:
     """Write `out/`: report.md, tables/*.csv, figures/*.png (from `report_dir(bench)`),
     meta.json (version, commit, machine, wall time per suite) and COMMANDS.md."""
-    from modevolve import __version__
-    from modevolve.experiments.report import report_dir
-
     for sub in ("tables", "figures"):  # no figure of an earlier report survives
         shutil.rmtree(bench / sub, ignore_errors=True)
     report = report_dir(bench)
@@ -149,7 +154,7 @@ def publish(
                 "runs": t.runs,
                 "status": _status_counts(bench, t.suite, quick),
                 "wall_s": round(t.wall_s, 1),
-                "sessions": t.sessions,
+                "sessions": len(t.sessions),
                 "workers": list(t.workers),
                 "commits": list(t.commits),
             }
@@ -160,7 +165,7 @@ def publish(
     }
     (out / "meta.json").write_text(json.dumps(meta, indent=1) + "\n", encoding="utf-8")
     rows = [
-        f"| `{t.suite}` | {t.runs} | {t.wall_s / 60:.1f} | {t.sessions} | "
+        f"| `{t.suite}` | {t.runs} | {t.wall_s / 60:.1f} | {len(t.sessions)} | "
         + (", ".join(f"`{c[:10]}`" for c in t.commits) or "-")
         + " |"
         for t in times
@@ -211,8 +216,6 @@ def readme_table(csv_path: Path, methods: Sequence[str] = README_METHODS) -> lis
     """The markdown table README shows for a `table*_main.csv`: per method and scenario
     `mean ± sd` over runs (sd only for repeated runs), the paper's value in parentheses and the
     lowest mean of each scenario (the clairvoyant reference aside) in bold."""
-    import csv
-
     with csv_path.open(encoding="utf-8", newline="") as fh:
         rows = list(csv.DictReader(fh))
     scenarios = list(dict.fromkeys(r["scenario"] for r in rows))

@@ -190,7 +190,7 @@ def describe_connection_error(exc: BaseException, url: str) -> str:
 
 def _sdk() -> Any:
     """The `openai` package, imported on first use (it costs a third of a second)."""
-    import openai  # keeps start-up light
+    import openai  # loaded by the first LLM call only: commands without an LLM never import it
 
     return openai
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 
+from modevolve.dispatch import GreedyDispatcher
 from modevolve.errors import DataError
 from modevolve.scenarios import Scenario
 from modevolve.sim import simulate
@@ -43,8 +44,6 @@ def state_at_step(
     """The state handed to the planner at decision step `step`, earlier steps planned by
     `planner` (the greedy dispatcher by default). Raise `DataError` for a step with no decision."""
     if planner is None:
-        from modevolve.dispatch import GreedyDispatcher  # keeps start-up light
-
         planner = GreedyDispatcher()
     if step < 0:
         raise DataError(f"step must be >= 0, got {step}")

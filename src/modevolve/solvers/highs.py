@@ -9,6 +9,7 @@ import threading
 import time
 from typing import Any
 
+import highspy
 import numpy as np
 
 from modevolve.errors import SolverError
@@ -27,14 +28,6 @@ __all__ = ["HighsBackend"]
 
 _LOCK = threading.Lock()
 _state: dict[str, Any] = {"banner_done": False, "threads": None}
-
-
-def _highspy() -> Any:
-    try:
-        import highspy  # keeps start-up light: only a HiGHS solve loads it
-    except ImportError as exc:  # highspy is a hard dependency; say so clearly if it is missing
-        raise SolverError(f"highspy is not importable: {exc}") from exc
-    return highspy
 
 
 def _new_highs(highspy: Any) -> Any:
@@ -85,11 +78,7 @@ class HighsBackend(Backend):
 
     @staticmethod
     def available() -> bool:
-        try:
-            _highspy()
-        except SolverError:
-            return False
-        return True
+        return True  # highspy is a dependency, imported with this module
 
     def _solve(self, cm: CompiledModel, options: SolveOptions, t0: float) -> SolveResult:
         """Load and solve; failures are a status + message, a HiGHS failure (bad option, model
@@ -97,7 +86,6 @@ class HighsBackend(Backend):
         time_limit, threads = options.time_limit, options.threads
         if cm.n_cols == 0:
             return _empty_result(cm, t0, self.name)
-        highspy = _highspy()
         t_load = time.perf_counter()
         try:
             h = _new_highs(highspy)
