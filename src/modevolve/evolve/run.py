@@ -31,6 +31,7 @@ from modevolve.evolve.rundir import RunConfig, RunDir, RunSummary
 from modevolve.evolve.settings import EvolveSettings
 from modevolve.llm import LLMEndpointDown
 from modevolve.proposers import OFFLINE_LABEL, Proposer
+from modevolve.proposers.base import concurrency_of
 from modevolve.scenarios import Scenario, save_instance
 from modevolve.sim import SimSettings, decision_times, simulate
 
@@ -156,8 +157,7 @@ def evolve(
     n = settings.population
     own_executor = executor is None
     if executor is None:
-        kind = getattr(proposer, "concurrency", "thread")  # Proposer.concurrency
-        executor = LocalExecutor(kind, settings.workers)
+        executor = LocalExecutor(concurrency_of(proposer), settings.workers)
     emit = on_event or (lambda event: None)
     population: list[Individual] = []
     history: list[dict[str, Any]] = []

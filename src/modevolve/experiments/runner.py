@@ -41,6 +41,7 @@ from modevolve.experiments.methods import (
     run_planner_method,
 )
 from modevolve.experiments.suites import METHOD_PRESETS, RunSpec, Suite, get_suite, unique_runs
+from modevolve.proposers.base import concurrency_of
 from modevolve.proposers.factory import make_proposer
 from modevolve.scenarios import Scenario, resolve_scenario
 from modevolve.sim import PassengerRecord, SimResult, simulate
@@ -188,9 +189,8 @@ def _run_evolve(
         llm_overrides={"temperature": b.temperature},
         cache_dir=rd.llm_cache_dir,
     )
-    is_llm = getattr(proposer, "concurrency", "thread") == "thread"  # Proposer.concurrency
     if opts.inner_workers > 1:
-        inner = LocalExecutor("thread" if is_llm else "process", opts.inner_workers)
+        inner = LocalExecutor(concurrency_of(proposer), opts.inner_workers)
     else:
         inner = LocalExecutor("serial", 1)
     try:
