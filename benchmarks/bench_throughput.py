@@ -29,9 +29,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-from modevolve.dispatch.two_level import TwoLevelDispatcher
 from modevolve.evolve import EvolveSettings, LocalExecutor, StepPlan
-from modevolve.evolve.evaluate import Task, _StepObjectives, evaluate
+from modevolve.evolve.evaluate import StepPlanner, Task, evaluate
 from modevolve.experiments.runner import run_suite
 from modevolve.proposers import OfflineProposer, Proposal, ProposalRequest
 from modevolve.scenarios import SUITE, suite_scenario
@@ -72,15 +71,15 @@ def one_evaluation(scenario, settings: EvolveSettings, repeat: int) -> dict[str,
     best: dict[str, float] | None = None
     for _ in range(repeat):
         prop = TimedProposer()
-        steps = _StepObjectives(_task(scenario, settings), prop, settings)
+        planner = StepPlanner(_task(scenario, settings), prop, settings, len(scenario.requests))
         t0 = time.perf_counter()
-        res = simulate(scenario, TwoLevelDispatcher(steps), settings.semantics)
+        res = simulate(scenario, planner, settings.semantics)
         wall = time.perf_counter() - t0
         m = res.metrics
         row = {
             "wall_s": wall,
             "proposer_s": prop.spent_s,
-            "level1_s": float(m.get("level1_s", 0.0)) - prop.spent_s,
+            "level1_s": float(m.get("level1_s", 0.0)),  # the proposer is asked before level 1
             "level2_s": float(m.get("level2_s", 0.0)),
             "queries": prop.queries,
         }

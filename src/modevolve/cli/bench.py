@@ -80,7 +80,7 @@ def bench_cmd(
     ex = make_executor(executor, workers, ray_address)
     console.print(
         f"[bold]{escape(spec.title)}[/bold]{' (quick)' if quick else ''} -> {escape(str(out))} "
-        f"({executor}, {getattr(ex, 'workers', 1)} workers)"
+        f"({executor}, {ex.workers} workers)"
     )
     try:
         outcome = run_suite(

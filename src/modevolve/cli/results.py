@@ -41,8 +41,8 @@ def results_cmd(
 ) -> None:
     """Every suite at full budget (offline proposer, resumable), then results/.
 
-    `results/` holds report.md, tables/*.csv, figures/*.png, COMMANDS.md and meta.json; the runs
-    stay in the bench directory, which a rerun resumes."""
+    It writes results/report.md, tables/*.csv, figures/*.png, results/COMMANDS.md and
+    meta.json; the runs stay in the bench directory, which a rerun resumes."""
 
     suites = tuple(suite) if suite else RESULT_SUITES
     check_output_dir(bench, "--bench")
@@ -51,7 +51,7 @@ def results_cmd(
         ex = make_executor(executor, workers, ray_address)
         console.print(
             f"[bold]results[/bold]: {len(suites)} suites -> {escape(str(bench))} "
-            f"({executor}, {getattr(ex, 'workers', 1)} workers)"
+            f"({executor}, {ex.workers} workers)"
         )
 
         def done(name: str, outcome: SuiteOutcome) -> None:

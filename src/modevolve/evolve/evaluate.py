@@ -290,14 +290,6 @@ def _extracted_code(text: str) -> str | None:
         return None
 
 
-class _StepObjectives(StepPlanner):
-    """The planner's ask and check as a dispatcher's objective source (`benchmarks/`); the
-    compile outcomes are not settled into the records."""
-
-    def __call__(self, state: PlanningState, problem: AssignmentProblem) -> Objective:
-        return self.objective(state)[0]
-
-
 def evaluate(
     scenario: Scenario, task: Task, proposer: ObjectiveProposer, settings: EvolveSettings
 ) -> Individual:

@@ -24,7 +24,10 @@ R = TypeVar("R")
 
 
 class Executor(Protocol):
-    """Map a function over items; yield (index, result) pairs in completion order."""
+    """Map a function over items; yield (index, result) pairs in completion order, on
+    `workers` parallel workers."""
+
+    workers: int
 
     def map_unordered(
         self, fn: Callable[..., R], items: Sequence[Any]

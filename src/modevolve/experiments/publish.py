@@ -10,7 +10,6 @@ machine, and how long each suite took (summed over its sessions).
 from __future__ import annotations
 
 import csv
-import json
 import os
 import platform
 import shutil
@@ -22,9 +21,11 @@ from pathlib import Path
 from typing import Any
 
 from modevolve import __version__
+from modevolve.atomic import write_json_atomic, write_text_atomic
 from modevolve.errors import ModevolveError
 from modevolve.evolve.executor import Executor
 from modevolve.experiments.report import report_dir
+from modevolve.experiments.report_tables import md_table
 from modevolve.experiments.runner import (
     SuiteOutcome,
     load_result,
@@ -128,7 +129,8 @@ def publish(
     bench: Path, out: Path, suites: Sequence[str] = RESULT_SUITES, quick: bool = False
 ) -> Path:
     """Write `out/`: report.md, tables/*.csv, figures/*.png (from `report_dir(bench)`),
-    meta.json (version, commit, machine, wall time per suite) and COMMANDS.md."""
+    meta.json (version, commit, machine, wall time per suite), results/COMMANDS.md (how it was
+    made) and README-tables.md (README's Tables 1 and 2)."""
     for sub in ("tables", "figures"):  # no figure of an earlier report survives
         shutil.rmtree(bench / sub, ignore_errors=True)
     report = report_dir(bench)
@@ -163,13 +165,18 @@ def publish(
         "unique_runs": n_unique,
         "total_wall_s": round(total, 1),
     }
-    (out / "meta.json").write_text(json.dumps(meta, indent=1) + "\n", encoding="utf-8")
+    write_json_atomic(out / "meta.json", meta)
     rows = [
-        f"| `{t.suite}` | {t.runs} | {t.wall_s / 60:.1f} | {len(t.sessions)} | "
-        + (", ".join(f"`{c[:10]}`" for c in t.commits) or "-")
-        + " |"
+        [
+            f"`{t.suite}`",
+            str(t.runs),
+            f"{t.wall_s / 60:.1f}",
+            str(len(t.sessions)),
+            ", ".join(f"`{c[:10]}`" for c in t.commits) or "-",
+        ]
         for t in times
     ]
+    rows.append(["all (distinct runs)", str(n_unique), f"{total / 60:.1f}", "", ""])
     commands = [
         "# How `results/` was made",
         "",
@@ -187,19 +194,26 @@ def publish(
         "`tests/test_regression_pins.py` passes (it pins the demo, a replay and the quick "
         "table1 runs):",
         "",
-        "| suite | runs | wall (min) | sessions | commit of the runs |",
-        "|---|---|---|---|---|",
-        *rows,
-        f"| all (distinct runs) | {n_unique} | {total / 60:.1f} | | |",
+        *md_table(["suite", "runs", "wall (min)", "sessions", "commit of the runs"], rows),
         "",
     ]
-    (out / "COMMANDS.md").write_text("\n".join(commands), encoding="utf-8")
+    write_text_atomic(out / "COMMANDS.md", "\n".join(commands))
     text = report.read_text(encoding="utf-8").replace(f"`{bench}`", f"`{DEFAULT_BENCH}`")
     header = (
         "Made by `make results` (see [COMMANDS.md](COMMANDS.md) for the commands, the commit "
         "and the wall time of each suite).\n\n"
     )
-    (out / "report.md").write_text(text.replace("\n\n", "\n\n" + header, 1), encoding="utf-8")
+    write_text_atomic(out / "report.md", text.replace("\n\n", "\n\n" + header, 1))
+    tables = [
+        f"### {name}\n\n" + "\n".join(readme_table(path)) + "\n"
+        for name, path in (
+            ("Table 1: New York", out / "tables" / "table1_main.csv"),
+            ("Table 2: Chicago", out / "tables" / "table2_main.csv"),
+        )
+        if path.is_file()
+    ]
+    if tables:  # what README's Results section shows (tests/test_results_readme.py checks it)
+        write_text_atomic(out / "README-tables.md", "\n".join(tables))
     return out / "report.md"
 
 
@@ -231,10 +245,7 @@ def readme_table(csv_path: Path, methods: Sequence[str] = README_METHODS) -> lis
         )
         for sc in scenarios
     }
-    out = [
-        "| Method | " + " | ".join(scenarios) + " |",
-        "|---|" + "---|" * len(scenarios),
-    ]
+    body = []
     for m in methods:
         cells = []
         label = next((r["label"] for r in rows if r["method"] == m), m)
@@ -251,5 +262,5 @@ def readme_table(csv_path: Path, methods: Sequence[str] = README_METHODS) -> lis
             if r["paper"]:
                 text += f" ({float(r['paper']):.2f})"
             cells.append(text)
-        out.append(f"| {label} | " + " | ".join(cells) + " |")
-    return out
+        body.append([label, *cells])
+    return md_table(["Method", *scenarios], body)

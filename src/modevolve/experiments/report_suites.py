@@ -452,7 +452,7 @@ def _render_temperature(ctx: SuiteCtx) -> list[str]:
 
 def _render_heatmap(ctx: SuiteCtx) -> list[str]:
     b, specs = ctx.bench, ctx.specs
-    rows, heat_rows = [], []
+    rows, heat_rows, slots = [], [], []
     scenarios = unique(s.scenario for s in specs)
     for city in unique(s.city for s in specs):
         for sc in unique(s.scenario for s in specs if s.city == city):
@@ -477,12 +477,12 @@ def _render_heatmap(ctx: SuiteCtx) -> list[str]:
             row = heatmap_row(ctx, by_method, city, sc)
             if row is not None:
                 heat_rows.append(row)
+                slots.append(f"{city} {slot} s")
     table = md_table(["City", "Scenario", "Method", "mean wait (min)", "slots to finish"], rows)
     fig = None
     if heat_rows:
-        slots = ", ".join(f"{r.title.split()[0]} {r.slot_s} s" for r in heat_rows)
         title = (
-            f"Mean wait (min) per origin zone and pickup slot ({slots}), "
+            f"Mean wait (min) per origin zone and pickup slot ({', '.join(slots)}), "
             "every method and city on one colour scale"
         )
         name = "_".join(scenarios)

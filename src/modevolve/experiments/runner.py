@@ -398,7 +398,7 @@ def record_session(
             "wall_s": round(outcome.wall_s, 1),
             "executed": len(outcome.executed),
             "skipped": len(outcome.skipped),
-            "workers": int(getattr(executor, "workers", 1)),
+            "workers": executor.workers,
             "cpu_count": os.cpu_count(),
             "interrupted": stopped,
             "package_version": __version__,

@@ -504,7 +504,7 @@ FORBIDDEN: tuple[Forbidden, ...] = (
     Forbidden(
         "eval, exec, open, getattr, __import__, names starting with _",
         "introspection and input/output",
-        ("obj = eval('1')", "obj = getattr(self, 'M')", "obj = self.y.__class__"),
+        ("obj = __import__('os')", "obj = getattr(self, 'M')", "obj = self.y.__class__"),
     ),
     Forbidden(
         "if/else, comparisons, max(), min(), abs() on variables",
