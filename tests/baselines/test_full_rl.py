@@ -27,6 +27,7 @@ from .helpers import two_zone_city
 
 TOY = FullRLSettings(bin_s=100, n_bins=3, gamma=0.5, alpha=0.5, episodes=0)
 TINY = FullRLSettings(episodes=4, shapes=((12, 5, 600),))
+GRID = 2**-21  # half the value grid
 
 
 def test_td_updates_by_hand() -> None:
@@ -40,13 +41,15 @@ def test_td_updates_by_hand() -> None:
     td_update(table, [Transition(0, 0, 1, 100, -1.0)], TOY.alpha)
     assert v[0, 0] == pytest.approx(-1.0)  # -0.5 + 0.5 * (-1 + 0.5 * -1 + 0.5)
     td_update(table, [Transition(1, 0, 0, 50, 0.0)], TOY.alpha)  # s' = (0, bin 0)
-    assert v[1, 0] == pytest.approx(0.5 * math.sqrt(0.5) * -1.0)  # half a bin: gamma^0.5
+    # half a bin: gamma^0.5, on the value grid (a multiple of 2^-20)
+    assert v[1, 0] == pytest.approx(0.5 * math.sqrt(0.5) * -1.0, abs=GRID)
+    assert v[1, 0] * 2**20 == round(v[1, 0] * 2**20)
     td_update(table, [Transition(0, 200, 0, None, -3.0), Transition(1, 250, 1, 400, -1.0)], 0.5)
     assert v[0, 2] == pytest.approx(-1.5)  # terminal next state: target = R
     assert v[1, 2] == pytest.approx(-0.5)  # s' at t=400 is past the last bin: V(s') = 0
     td_update(table, [Transition(0, 300, 1, 400, -5.0)], 0.5)  # s itself terminal: no update
     np.testing.assert_allclose(
-        v, [[-1.0, 0.0, -1.5], [0.5 * math.sqrt(0.5) * -1.0, -1.0, -0.5]], atol=1e-12
+        v, [[-1.0, 0.0, -1.5], [0.5 * math.sqrt(0.5) * -1.0, -1.0, -0.5]], atol=GRID
     )
 
 
@@ -68,7 +71,7 @@ def test_advantage_formula() -> None:
     adv, drop = advantages(table, p.start, p.available, p, np.arange(1))
     # arrive 100, wait 60 s = 1 unit, drop 200 (bin 2, zone 0): 0.5^2 * -3 - (-1) - 1
     assert drop[0, 0] == 200
-    assert adv[0, 0] == pytest.approx(0.25 * -3.0 + 1.0 - 1.0)
+    assert adv[0, 0] == (0.25 * -3.0 + 1.0 - 1.0) * 2**20  # in units of the value grid
 
 
 def test_transitions_follow_the_driven_trajectory() -> None:

@@ -36,18 +36,18 @@ def test_clear_error_without_torch(monkeypatch) -> None:
 @pytest.fixture(scope="module")
 def policy(nyc) -> SeqPolicy:
     pytest.importorskip("torch")
-    return rl_seq.train_rl_seq(nyc, TINY, np.random.default_rng(0), seed=0)
+    return rl_seq.train_rl_seq(nyc, TINY, np.random.default_rng(1), seed=1)
 
 
 def test_trained_policy_beats_random_orders(policy, nyc) -> None:
-    """60 REINFORCE steps (~0.4 s) take the greedy decode from ~1.0x to ~0.8x random's wait."""
+    """60 REINFORCE steps (~1 s) take the greedy decode from ~1.0x to ~0.8x random's wait."""
     rng = np.random.default_rng(12345)  # held-out instances
     start, o, d, r = random_instances(nyc, 5, 200, rng, TINY.request_window_s)
     jobs = [SequenceJob(int(start[i]), 0, o[i], d[i], r[i]) for i in range(200)]
     no_search = dataclasses.replace(TINY, samples=0)
     greedy_only = dataclasses.replace(policy, settings=no_search)
     untrained = rl_seq.train_rl_seq(
-        nyc, dataclasses.replace(no_search, iterations=0), np.random.default_rng(0)
+        nyc, dataclasses.replace(no_search, iterations=0), np.random.default_rng(1)
     )
     learned = np.mean([s.total_wait for s in greedy_only.order_many(jobs, nyc.tt, 0)])
     searched = np.mean([s.total_wait for s in policy.order_many(jobs, nyc.tt, 0)])
@@ -67,12 +67,13 @@ def test_trained_policy_beats_random_orders(policy, nyc) -> None:
 
 def test_training_is_deterministic_and_roundtrips(policy, nyc, tmp_path) -> None:
     torch = pytest.importorskip("torch")
-    again = rl_seq.train_rl_seq(nyc, TINY, np.random.default_rng(0), seed=0)
+    again = rl_seq.train_rl_seq(nyc, TINY, np.random.default_rng(1), seed=1)
     for a, b in zip(policy.net.state_dict().values(), again.net.state_dict().values(), strict=True):
         assert torch.equal(a, b)
     policy.save(tmp_path / "p")
     loaded = SeqPolicy.load(tmp_path / "p.pt")
-    assert loaded.settings == TINY and loaded.seed == 0 and loaded.city == "nyc"
+    assert loaded.settings == TINY and loaded.seed == 1 and loaded.city == "nyc"
+    assert loaded.versions == policy.versions and policy.versions["training_version"] >= 2
     start, o, d, r = random_instances(nyc, 4, 20, np.random.default_rng(1), (-300, 300))
     jobs = [SequenceJob(int(start[i]), 50, o[i], d[i], r[i] + 50) for i in range(20)]
     assert policy.order_many(jobs, nyc.tt, 7) == loaded.order_many(jobs, nyc.tt, 7)

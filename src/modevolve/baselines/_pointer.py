@@ -5,15 +5,29 @@ Vehicle Routing Problem"), without glimpse: passengers are embedded from static 
 cell carries the decoder state from the embedding of the last chosen element (the taxi's at step
 0), and the pointer scores u_j = v^T tanh(W_s e_j + W_d x_j(t) + W_h h_t) with dynamic features
 x_j(t) of the current taxi time and place; served passengers are masked.
+
+For the same policy on any CPU (docs/reproducibility.md) the net computes in float64, its weights
+are drawn from NumPy (`init_weights`) and kept on a 2^-16 grid (`snap_weights`, after each
+optimiser step), the scores u_j are snapped to that grid before the softmax (equal scores are
+true ties: the greedy decode takes the first), and a sampled decode draws its uniforms from NumPy
+and inverts the cumulative distribution, so torch's own random streams are never used.
 """
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 from torch import nn
 
 TIME_SCALE_S = 600.0
 N_DYNAMIC = 3
+#: Weights and scores are multiples of 2^-GRID_BITS.
+GRID_BITS = 16
+
+
+def snap(x: torch.Tensor) -> torch.Tensor:
+    """`x` rounded to the nearest multiple of 2^-GRID_BITS."""
+    return torch.round(x * 2**GRID_BITS) / 2**GRID_BITS
 
 
 def static_features(tt: torch.Tensor, o, d, r_rel) -> torch.Tensor:
@@ -40,6 +54,28 @@ class PointerNet(nn.Module):
         self.w_d = nn.Linear(N_DYNAMIC, hidden, bias=False)
         self.w_h = nn.Linear(hidden, hidden)
         self.v = nn.Linear(hidden, 1, bias=False)
+        self.double()
+
+    def init_weights(self, rng: np.random.Generator) -> None:
+        """Every weight uniform in +-1/sqrt(fan in) (torch's default bounds), drawn from `rng`
+        in a fixed order and snapped to the grid."""
+        with torch.no_grad():
+            for module in self.modules():
+                if isinstance(module, nn.Linear):
+                    bound = module.in_features**-0.5
+                elif isinstance(module, nn.GRUCell):
+                    bound = module.hidden_size**-0.5
+                else:
+                    continue
+                for p in module.parameters(recurse=False):
+                    p.copy_(torch.from_numpy(rng.uniform(-bound, bound, tuple(p.shape))))
+        self.snap_weights()
+
+    def snap_weights(self) -> None:
+        """Round every weight to the grid (differences below it between CPUs vanish)."""
+        with torch.no_grad():
+            for p in self.parameters():
+                p.copy_(snap(p))
 
     def rollout(
         self,
@@ -50,24 +86,28 @@ class PointerNet(nn.Module):
         r_rel: torch.Tensor,
         *,
         greedy: bool,
-        generator: torch.Generator | None = None,
+        uniforms: torch.Tensor | None = None,
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """Decode B instances of n passengers (taxi free at time 0, requests at r_rel seconds).
+        """Decode B instances of n passengers (taxi free at time 0, requests at r_rel seconds);
+        float64 inputs. A sampled decode (not `greedy`) picks at step k the passenger where the
+        cumulative probability first exceeds `uniforms[:, k]` ((B, n) in [0, 1)).
 
         Returns (orders (B, n) long, sum of log-probabilities (B,), total wait in s (B,)).
         """
+        if not greedy and uniforms is None:
+            raise ValueError("a sampled rollout needs uniforms")
         b, n = o.shape
         ar = torch.arange(b)
         e = self.embed_p(static_features(tt, o, d, r_rel))  # (B, n, H)
         es = self.w_s(e)
-        h = torch.zeros(b, self.hidden)
+        h = torch.zeros(b, self.hidden, dtype=tt.dtype)
         x = self.embed_t(taxi_features(tt, start))
-        t = torch.zeros(b)
+        t = torch.zeros(b, dtype=tt.dtype)
         zone = start.clone()
         serve = tt[o, d]
         mask = torch.zeros(b, n, dtype=torch.bool)
-        logp = torch.zeros(b)
-        wait = torch.zeros(b)
+        logp = torch.zeros(b, dtype=tt.dtype)
+        wait = torch.zeros(b, dtype=tt.dtype)
         orders = torch.empty(b, n, dtype=torch.long)
         for k in range(n):
             h = self.cell(x, h)
@@ -75,12 +115,15 @@ class PointerNet(nn.Module):
             late = torch.relu(t.unsqueeze(1) + travel - r_rel)
             dyn = torch.stack([(r_rel - t.unsqueeze(1)), travel, late], dim=-1) / TIME_SCALE_S
             u = self.v(torch.tanh(es + self.w_d(dyn) + self.w_h(h).unsqueeze(1))).squeeze(-1)
-            u = u.masked_fill(mask, float("-inf"))
+            u = (u + (snap(u) - u).detach()).masked_fill(mask, float("-inf"))
             lp = torch.log_softmax(u, dim=-1)
             if greedy:
-                j = lp.argmax(dim=-1)
+                j = u.argmax(dim=-1)
             else:
-                j = torch.multinomial(lp.exp(), 1, generator=generator).squeeze(-1)
+                assert uniforms is not None
+                cdf = torch.cumsum(lp.detach().exp(), dim=-1)
+                below = (cdf <= (uniforms[:, k] * cdf[:, -1]).unsqueeze(1)).sum(dim=-1)
+                j = torch.where(below < n, below, u.argmax(dim=-1))
             logp = logp + lp[ar, j]
             orders[:, k] = j
             mask = mask.clone()

@@ -19,10 +19,18 @@ seeds 2026..2034), simulated in `paper` semantics with the current table (plus G
 the advantages for exploration); each run's driven trajectories give one transition per served
 order (s -> s', reward -R, duration dt), per idle gap (reward 0) and per taxi's end of work (to the
 terminal state). Updates sweep each episode backward in time, as Xu et al.'s policy evaluation.
+
+Every number that decides a match is the same on any IEEE-754 CPU (docs/reproducibility.md): the
+discounts gamma^(dt / bin) come from one table per (gamma, bin, bins) computed in decimal software
+arithmetic and snapped to a 2^-30 grid, values are snapped to a 2^-20 grid after each update,
+and the advantages are snapped to that grid (integers in grid units) before the matching; the
+rest is +, -, * and /, which IEEE-754 rounds identically everywhere.
 """
 
 from __future__ import annotations
 
+import decimal
+import functools
 import time
 from collections import defaultdict
 from dataclasses import dataclass, field
@@ -43,6 +51,7 @@ from modevolve.baselines._cache import (
     load_or_train_model,
     read_meta,
     tail_mean,
+    training_versions,
     write_meta,
 )
 from modevolve.cities import City
@@ -53,6 +62,7 @@ from modevolve.scenarios import SUITE, make_scenario
 from modevolve.sim import Plan, PlanningState, SimResult, simulate
 
 __all__ = [
+    "TRAINING_VERSION",
     "TRAIN_SEED_MAX",
     "TRAIN_SEED_MIN",
     "FullRLPlanner",
@@ -61,6 +71,8 @@ __all__ = [
     "ValueTable",
     "advantages",
     "cache_root",
+    "discounts",
+    "snap",
     "td_update",
     "train_full_rl",
     "transitions_of",
@@ -69,6 +81,39 @@ __all__ = [
 TRAIN_SEED_MIN = 10_000
 TRAIN_SEED_MAX = 2**31 - 1
 TERMINAL = -1  # time bin of the terminal state
+#: Bumped whenever training changes what it learns (tests/baselines/test_training_version.py
+#: holds a hash of this module's code): cached tables of another version are retrained.
+TRAINING_VERSION = 2
+#: Values and advantages are multiples of VALUE_GRID; discounts multiples of DISCOUNT_GRID.
+VALUE_GRID_BITS = 20
+DISCOUNT_GRID_BITS = 30
+#: Full RL's training depends on these libraries besides Python (scipy: the matching).
+LIBRARIES = ("numpy", "scipy")
+
+
+def snap(x: float) -> float:
+    """`x` rounded to the nearest multiple of 2^-VALUE_GRID_BITS (exact: scaling by a power of
+    two and rounding to an integer lose nothing else)."""
+    return round(x * 2**VALUE_GRID_BITS) / 2**VALUE_GRID_BITS
+
+
+@functools.cache
+def discounts(gamma: float, bin_s: int, n_bins: int) -> np.ndarray:
+    """gamma^(dt / bin_s) for dt = 0 .. n_bins * bin_s seconds, computed in decimal arithmetic
+    (software, so the same everywhere) and rounded to a 2^-DISCOUNT_GRID_BITS grid. A longer
+    dt only ever ends in the terminal state, whose value is 0."""
+    ctx = decimal.Context(prec=40)
+    log_g = ctx.ln(decimal.Decimal(gamma))
+    scale = decimal.Decimal(2**DISCOUNT_GRID_BITS)
+    out = np.array(
+        [
+            int(ctx.multiply(ctx.exp(ctx.divide(log_g * dt, bin_s)), scale).to_integral_value())
+            / 2**DISCOUNT_GRID_BITS
+            for dt in range(n_bins * bin_s + 1)
+        ]
+    )
+    out.flags.writeable = False
+    return out
 
 
 @dataclass(frozen=True)
@@ -130,6 +175,7 @@ class ValueTable:
     fingerprint: str = ""
     train_s: float = 0.0
     meta: dict[str, object] = field(default_factory=dict)
+    versions: dict[str, object] = field(default_factory=dict)
 
     @classmethod
     def zeros(cls, city: City, settings: FullRLSettings, seed: int | None = None) -> ValueTable:
@@ -140,7 +186,13 @@ class ValueTable:
             settings,
             seed,
             city_fingerprint(city),
+            versions=training_versions(TRAINING_VERSION, LIBRARIES),
         )
+
+    @property
+    def discounts(self) -> np.ndarray:
+        s = self.settings
+        return discounts(s.gamma, s.bin_s, s.n_bins)
 
     def bin(self, t: int | np.ndarray) -> np.ndarray:
         """Time bin of time(s) t, TERMINAL at or after the last bin."""
@@ -174,7 +226,8 @@ class ValueTable:
         if values.shape != (len(zone_ids), settings.n_bins):
             raise DataError(f"{path}: table shape {values.shape} does not match its metadata")
         known = {"method", "city", "fingerprint", "bins", "bin_s", "gamma", "episodes", "seed"}
-        extra = {k: v for k, v in meta.items() if k not in known | {"settings", "train_s"}}
+        own = known | {"settings", "train_s", "versions"}
+        extra = {k: v for k, v in meta.items() if k not in own}
         return cls(
             values,
             meta["city"],
@@ -184,22 +237,25 @@ class ValueTable:
             meta.get("fingerprint", ""),
             float(meta.get("train_s", 0.0)),
             extra,
+            dict(meta.get("versions") or {}),
         )
 
 
 def td_update(table: ValueTable, transitions: list[Transition], alpha: float) -> None:
-    """TD(0), in the given order: V(s) += alpha (R + gamma^(dt / bin) V(s') - V(s))."""
-    s, v = table.settings, table.values
+    """TD(0), in the given order: V(s) += alpha (R + gamma^(dt / bin) V(s') - V(s)), the new
+    V(s) snapped to the value grid (`snap`)."""
+    v, disc = table.values, table.discounts
     for tr in transitions:
         b = int(table.bin(tr.time))
         if b == TERMINAL:
             continue
-        if tr.next_time is None:
+        if tr.next_time is None or int(table.bin(tr.next_time)) == TERMINAL:
             target = tr.reward
         else:
-            disc = s.gamma ** ((tr.next_time - tr.time) / s.bin_s)
-            target = tr.reward + disc * float(table.value(tr.next_zone, tr.next_time))
-        v[tr.zone, b] += alpha * (target - v[tr.zone, b])
+            d = float(disc[tr.next_time - tr.time])
+            target = tr.reward + d * float(table.value(tr.next_zone, tr.next_time))
+        old = float(v[tr.zone, b])
+        v[tr.zone, b] = snap(old + alpha * (target - old))
 
 
 def transitions_of(result: SimResult, wait_scale_s: float) -> list[Transition]:
@@ -233,39 +289,45 @@ def advantages(
     p: AssignmentProblem,
     cols: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Advantage matrix (taxis x passengers `cols`) and the drop-off times it assumes."""
+    """Advantage matrix (taxis x passengers `cols`) in units of the value grid (integers, so that
+    the matching's sums are exact and its ties true ties) and the drop-off times it assumes."""
     s = table.settings
     o, d, r = p.origin[cols], p.destination[cols], p.request[cols]
     arrive = free[:, None] + p.tt[zone[:, None], o[None, :]]
     pick = np.maximum(arrive, r[None, :])
     drop = pick + p.tt[o, d][None, :]
     reward = -(pick - r[None, :]) / s.wait_scale_s
-    disc = s.gamma ** ((drop - free[:, None]) / s.bin_s)
+    dt = np.asarray(drop - free[:, None], dtype=np.int64)
+    disc = table.discounts[np.clip(dt, 0, s.n_bins * s.bin_s)]  # longer: terminal, V(s') = 0
     nxt = table.value(np.broadcast_to(d[None, :], drop.shape), drop)
     cur = table.value(zone, free)[:, None]
-    return disc * nxt - cur + reward, drop
+    return np.rint((disc * nxt - cur + reward) * 2**VALUE_GRID_BITS), drop
 
 
 def dispatch(
     table: ValueTable, p: AssignmentProblem, noise: tuple[float, np.random.Generator] | None
 ) -> tuple[list[list[int]], float]:
-    """Rounds of max-advantage matchings until every passenger is routed; routes per taxi row."""
+    """Rounds of max-advantage matchings until every passenger is routed; routes per taxi row.
+
+    Advantages (with the exploration `noise`, snapped too) are integers in grid units; equal ones
+    are true ties, which the matching breaks by position: taxis and passengers in id order."""
     zone, free = p.start.copy(), p.available.copy()
     left = np.arange(p.n_passengers)
     routes: list[list[int]] = [[] for _ in range(p.n_taxis)]
-    total_adv = 0.0
+    total_adv = 0
     while left.size:
         adv, drop = advantages(table, zone, free, p, left)
         if noise is not None:
-            adv = adv + noise[1].normal(0.0, noise[0], adv.shape)
+            sd, rng = noise
+            adv = adv + np.rint(rng.normal(0.0, sd, adv.shape) * 2**VALUE_GRID_BITS)
         rows, cols = linear_sum_assignment(adv, maximize=True)
-        total_adv += float(adv[rows, cols].sum())
+        total_adv += int(adv[rows, cols].sum())
         for v, c in zip(rows.tolist(), cols.tolist(), strict=True):
             j = int(left[c])
             routes[v].append(j)
             zone[v], free[v] = p.destination[j], drop[v, c]
         left = np.delete(left, cols)
-    return routes, total_adv
+    return routes, total_adv / 2**VALUE_GRID_BITS
 
 
 class FullRLPlanner:
@@ -273,7 +335,7 @@ class FullRLPlanner:
 
     With `table=None` the table is trained on first use for the city of the first state
     (`FullRLSettings`, `seed`), read from / written to `cache_dir` (default `cache_root()`,
-    `None`: no cache) keyed by city, settings and seed.
+    `None`: no cache) keyed by city, settings, seed and versions (`_cache`).
     """
 
     name = "full-rl"
@@ -341,7 +403,15 @@ def train_full_rl(
     meta: dict[str, object] = {"train_mean_wait_min_last20pct": tail_mean(waits)}
     train_s = time.perf_counter() - t0
     return ValueTable(
-        table.values, city.name, city.zone_ids, settings, seed, table.fingerprint, train_s, meta
+        table.values,
+        city.name,
+        city.zone_ids,
+        settings,
+        seed,
+        table.fingerprint,
+        train_s,
+        meta,
+        table.versions,
     )
 
 
@@ -349,9 +419,10 @@ def load_or_train(
     city: City, settings: FullRLSettings, seed: int, cache_dir: str | Path | None
 ) -> ValueTable:
     """The cached table for (city, settings, seed), trained (and cached) when missing."""
-    path = cache_path(city, settings, seed, cache_dir, ".npz")
+    versions = training_versions(TRAINING_VERSION, LIBRARIES)
+    path = cache_path(city, settings, seed, cache_dir, ".npz", versions)
     train = partial(train_full_rl, city, settings, np.random.default_rng(seed), seed=seed)
-    return load_or_train_model(path, ValueTable.load, train)
+    return load_or_train_model(path, ValueTable.load, train, versions)
 
 
 def full_rl_planner(request: PlannerRequest) -> FullRLPlanner:

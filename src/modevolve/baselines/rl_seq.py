@@ -10,7 +10,9 @@ the free time), the total wait (eq:2nd_0) as cost, with a greedy-rollout (self-c
 moving-average baseline. At inference a search picks the order: the greedy decode and `samples`
 sampled orders, each evaluated exactly (`evaluate_order`), the best kept (ties: smallest order).
 
-PyTorch is an optional extra: `pip install 'modevolve[rl]'`. Training runs on the CPU.
+PyTorch is an optional extra: `pip install 'modevolve[rl]'`. Training runs on the CPU, in
+float64 with weights and scores on a grid and every random draw from NumPy (`_pointer`), so the
+policy and its orders are the same on any CPU (docs/reproducibility.md).
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ from modevolve.registry import PlannerRequest
 from modevolve.sim import Plan, PlanningState
 
 __all__ = [
+    "TRAINING_VERSION",
     "RLSeqPlanner",
     "RLSeqSettings",
     "SeqPolicy",
@@ -44,6 +47,12 @@ __all__ = [
 ]
 
 BASELINES = ("greedy", "average")
+#: Bumped whenever training changes what it learns (tests/baselines/test_training_version.py
+#: holds a hash of this module's and `_pointer`'s code): cached policies of another version are
+#: retrained.
+TRAINING_VERSION = 2
+#: RL-Seq's training depends on these libraries besides Python.
+LIBRARIES = ("numpy", "torch")
 
 
 def require_torch() -> Any:
@@ -120,6 +129,7 @@ class SeqPolicy:
     fingerprint: str = ""
     train_s: float = 0.0
     meta: dict[str, object] = field(default_factory=dict)
+    versions: dict[str, object] = field(default_factory=dict)
 
     def save(self, path: str | Path) -> Path:
         """Write `path` (.pt, the weights) and `path` with suffix .json (metadata)."""
@@ -145,7 +155,7 @@ class SeqPolicy:
         net = PointerNet(len(zone_ids), settings.hidden)
         net.load_state_dict(torch.load(path, weights_only=True))
         net.eval()
-        known = ("city", "fingerprint", "seed", "train_s", "method")
+        known = ("city", "fingerprint", "seed", "train_s", "method", "versions")
         vals = {k: meta.pop(k, None) for k in known}
         return cls(
             net,
@@ -156,6 +166,7 @@ class SeqPolicy:
             str(vals["fingerprint"] or ""),
             float(vals["train_s"] or 0.0),
             meta,
+            dict(vals["versions"] or {}),  # type: ignore[call-overload]
         )
 
     def order_many(
@@ -175,8 +186,8 @@ class SeqPolicy:
     ) -> list[SequenceResult]:
         out: list[SequenceResult | None] = [None] * len(jobs)
         k = self.settings.samples + 1
-        gen = torch.Generator().manual_seed(seed)
-        ttt = torch.from_numpy(np.asarray(tt, dtype=np.float32).copy())
+        rng = np.random.default_rng(seed)
+        ttt = torch.from_numpy(np.asarray(tt, dtype=np.float64).copy())
         by_n: dict[int, list[int]] = {}
         for i, job in enumerate(jobs):
             by_n.setdefault(len(job.origins), []).append(i)
@@ -189,12 +200,13 @@ class SeqPolicy:
             o = torch.tensor([jobs[i].origins for i in ids]).repeat_interleave(k, dim=0)
             d = torch.tensor([jobs[i].dests for i in ids]).repeat_interleave(k, dim=0)
             r = torch.tensor([[q - jobs[i].t0 for q in jobs[i].requests] for i in ids])
-            r = r.repeat_interleave(k, dim=0).float()
+            r = r.repeat_interleave(k, dim=0).double()
             with torch.no_grad():
                 g, _, _ = self.net.rollout(ttt, start[::k], o[::k], d[::k], r[::k], greedy=True)
                 orders = g.repeat_interleave(k, dim=0)
                 if k > 1:
-                    s, _, _ = self.net.rollout(ttt, start, o, d, r, greedy=False, generator=gen)
+                    u = torch.from_numpy(rng.random((len(ids) * k, n)))
+                    s, _, _ = self.net.rollout(ttt, start, o, d, r, greedy=False, uniforms=u)
                     keep = torch.arange(len(ids) * k) % k != 0
                     orders[keep] = s[keep]
             arr = orders.numpy().reshape(len(ids), k, n)
@@ -219,8 +231,8 @@ def train_rl_seq(
 ) -> SeqPolicy:
     """REINFORCE on random instances (module docstring); `seed` is recorded in the metadata.
 
-    Weights are initialised from `rng` (inside `torch.random.fork_rng`, so torch's global
-    generator is left as it was); sampling uses a `torch.Generator` seeded from `rng`.
+    Weights are initialised from `rng` and sampling draws its uniforms from `rng`: torch's
+    generators are never used; weights are snapped to the grid after every step (`_pointer`).
     """
     torch = require_torch()
     city = _cache.as_city(city)
@@ -237,12 +249,10 @@ def _train(torch: Any, city: City, s: RLSeqSettings, rng: np.random.Generator, s
     from modevolve.baselines._pointer import PointerNet  # optional extra (torch)
 
     t0 = time.perf_counter()
-    with torch.random.fork_rng(devices=[]):
-        torch.manual_seed(int(rng.integers(2**62)))
-        net = PointerNet(city.n_zones, s.hidden)
-    gen = torch.Generator().manual_seed(int(rng.integers(2**62)))
-    opt = torch.optim.Adam(net.parameters(), lr=s.lr)
-    tt = torch.from_numpy(city.tt.astype(np.float32))
+    net = PointerNet(city.n_zones, s.hidden)
+    net.init_weights(rng)
+    opt = torch.optim.Adam(net.parameters(), lr=s.lr, foreach=False)
+    tt = torch.from_numpy(city.tt.astype(np.float64))
     avg: float | None = None
     costs = []
     for _ in range(s.iterations):
@@ -250,9 +260,10 @@ def _train(torch: Any, city: City, s: RLSeqSettings, rng: np.random.Generator, s
         start, o, d, r = (
             torch.as_tensor(a) for a in random_instances(city, n, s.batch, rng, s.request_window_s)
         )
-        r = r.float()
+        r = r.double()
         net.train()
-        _, logp, wait = net.rollout(tt, start, o, d, r, greedy=False, generator=gen)
+        u = torch.from_numpy(rng.random((s.batch, n)))
+        _, logp, wait = net.rollout(tt, start, o, d, r, greedy=False, uniforms=u)
         cost = wait / 60.0
         if s.baseline == "greedy":
             with torch.no_grad():
@@ -266,22 +277,24 @@ def _train(torch: Any, city: City, s: RLSeqSettings, rng: np.random.Generator, s
         loss.backward()
         torch.nn.utils.clip_grad_norm_(net.parameters(), 1.0)
         opt.step()
+        net.snap_weights()
         costs.append(float(cost.mean()) / n)
     net.eval()
     meta: dict[str, object] = {"train_wait_min_per_passenger_last20pct": _cache.tail_mean(costs)}
     train_s = time.perf_counter() - t0
-    return SeqPolicy(
-        net, city.name, city.zone_ids, s, seed, _cache.city_fingerprint(city), train_s, meta
-    )
+    versions = _cache.training_versions(TRAINING_VERSION, LIBRARIES)
+    fingerprint = _cache.city_fingerprint(city)
+    return SeqPolicy(net, city.name, city.zone_ids, s, seed, fingerprint, train_s, meta, versions)
 
 
 def load_or_train(
     city: City, settings: RLSeqSettings, seed: int, cache_dir: str | Path | None
 ) -> SeqPolicy:
     """The cached policy for (city, settings, seed), trained (and cached) when missing."""
-    path = _cache.cache_path(city, settings, seed, cache_dir, ".pt")
+    versions = _cache.training_versions(TRAINING_VERSION, LIBRARIES)
+    path = _cache.cache_path(city, settings, seed, cache_dir, ".pt", versions)
     train = partial(train_rl_seq, city, settings, np.random.default_rng(seed), seed=seed)
-    return _cache.load_or_train_model(path, SeqPolicy.load, train, meta=True)
+    return _cache.load_or_train_model(path, SeqPolicy.load, train, versions)
 
 
 class RLSeqPlanner:

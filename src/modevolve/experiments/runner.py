@@ -16,7 +16,6 @@ import csv
 import io
 import logging
 import os
-import subprocess
 import time
 import traceback
 from collections.abc import Callable, Iterator, Sequence
@@ -26,7 +25,6 @@ from typing import Any
 
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
-from modevolve import __version__
 from modevolve.dispatch.presets import get_preset
 from modevolve.dispatch.two_level import TwoLevelDispatcher
 from modevolve.errors import ModevolveError
@@ -42,6 +40,7 @@ from modevolve.experiments.methods import (
 )
 from modevolve.experiments.suites import METHOD_PRESETS, RunSpec, Suite, get_suite, unique_runs
 from modevolve.proposers.base import concurrency_of
+from modevolve.provenance import provenance, source_commit
 from modevolve.proposers.factory import make_proposer
 from modevolve.scenarios import Scenario, resolve_scenario
 from modevolve.sim import PassengerRecord, SimResult, simulate
@@ -124,6 +123,7 @@ def execute_run(spec_data: dict[str, Any], out_dir: str, options: dict[str, Any]
         "category": info.category,
         "status": "ok",
         "error": None,
+        "provenance": provenance(),
     }
     try:
         result.update(_execute(spec, info, Path(out_dir), opts))
@@ -401,26 +401,9 @@ def record_session(
             "workers": executor.workers,
             "cpu_count": os.cpu_count(),
             "interrupted": stopped,
-            "package_version": __version__,
-            "commit": source_commit(),
+            **provenance(),
         },
     )
-
-
-def source_commit() -> str | None:
-    """The git commit of the checkout the package runs from (None outside a git checkout)."""
-    here = Path(__file__).resolve().parent
-    try:
-        cp = subprocess.run(
-            ["git", "-C", str(here), "rev-parse", "HEAD"],
-            capture_output=True,
-            text=True,
-            timeout=10,
-            check=False,
-        )
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return (cp.stdout.strip() or None) if cp.returncode == 0 else None
 
 
 def load_sessions(out_dir: Path, manifest_name: str) -> list[dict[str, Any]]:
