@@ -38,7 +38,11 @@ def test_table1_has_every_method_scenario_and_three_llm_runs() -> None:
         assert sorted({r.run for r in runs if r.method == m}) == [0, 1, 2]
         assert all(r.search is not None for r in runs if r.method == m)
     assert all(r.search is None and r.run == 0 for r in runs if r.method == "default")
-    assert len(runs) == 9 * (10 + 4 * 3)
+    # Full RL: training seeds 0, 1, 2 (run r is `simulate --method full-rl --seed r`), no search
+    full_rl = [r for r in runs if r.method == "full-rl"]
+    assert sorted({r.run for r in full_rl}) == [0, 1, 2] and len(full_rl) == 27
+    assert all(r.search is None for r in full_rl)
+    assert len(runs) == 9 * (9 + 5 * 3)
     ours = next(r for r in runs if r.method == "ours")
     assert ours.search == PAPER_SEARCH and ours.proposer == "offline"
 

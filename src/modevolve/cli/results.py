@@ -13,6 +13,7 @@ from modevolve.cli.bench import make_executor, print_outcome
 from modevolve.cli.common import check_output_dir, rerun_command
 from modevolve.cli.options import ExecutorOpt, RayAddressOpt, WorkersOpt
 from modevolve.experiments.publish import RESULT_SUITES, publish, run_all, suite_times
+from modevolve.experiments.republish import check_rows, republish_rows, selected
 from modevolve.experiments.runner import SuiteOutcome
 
 console = Console()
@@ -38,15 +39,27 @@ def results_cmd(
     run: Annotated[
         bool, typer.Option(help="Run what is missing first (--no-run: publish what is done).")
     ] = True,
+    method: Annotated[
+        list[str] | None,
+        typer.Option(
+            help="Only this method's runs (repeatable; with the default objective's, for the "
+            "paired differences), then replace just its rows of results/; the rest stays."
+        ),
+    ] = None,
 ) -> None:
     """Every suite at full budget (offline proposer, resumable), then results/.
 
     It writes results/report.md, tables/*.csv, figures/*.png, results/COMMANDS.md and
-    meta.json; the runs stay in the bench directory, which a rerun resumes."""
+    meta.json; the runs stay in the bench directory, which a rerun resumes. With --method, only
+    that method's runs are made and only its rows of results/ rewritten (meta.json and
+    COMMANDS.md record which, at which commit)."""
 
     suites = tuple(suite) if suite else RESULT_SUITES
+    methods = tuple(dict.fromkeys(method or ()))
     check_output_dir(bench, "--bench")
     check_output_dir(out, "--out")
+    if methods:
+        check_rows(suites, methods, quick)
     if run:
         ex = make_executor(executor, workers, ray_address)
         console.print(
@@ -59,7 +72,14 @@ def results_cmd(
             print_outcome(outcome)
 
         try:
-            run_all(bench, ex, suites, quick=quick, on_suite=done)
+            run_all(
+                bench,
+                ex,
+                suites,
+                quick=quick,
+                on_suite=done,
+                methods=selected(methods) if methods else (),
+            )
         except KeyboardInterrupt:
             raise KeyboardInterrupt(
                 f"interrupted; finished runs are kept in {bench / 'runs'}; continue with: "
@@ -67,6 +87,11 @@ def results_cmd(
             ) from None
         finally:
             ex.close()
+    if methods:
+        command = rerun_command("")
+        files = republish_rows(bench, out, suites, methods, quick=quick, command=command)
+        console.print(escape(f"rewrote the rows of {', '.join(methods)} in {len(files)} files"))
+        return
     path = publish(bench, out, suites, quick)
     total = sum(t.wall_s for t in suite_times(bench, suites, quick))
     took = f"{total:.1f} s" if total < 120 else f"{total / 60:.1f} min"

@@ -91,6 +91,11 @@ COMMANDS: dict[str, LazyCommand] = {
         "Build a city from real trip records (NYC TLC, Chicago, any CSV/parquet) and compare "
         "cities.",
     ),
+    "cache": LazyCommand(
+        "modevolve.cli.cache",
+        "cache_app",
+        "The trained-baseline cache ($MODEVOLVE_CACHE): show it, clear it.",
+    ),
     "llm": LazyCommand(
         "modevolve.cli.llm", "llm_app", "The LLM endpoint: check it, inspect the reply cache."
     ),

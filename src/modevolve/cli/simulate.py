@@ -35,6 +35,7 @@ from modevolve.errors import ModevolveError
 from modevolve.llm import load_settings
 from modevolve.methods import MANUAL_OBJECTIVE_NAMES, METHODS, make_planner, run_method
 from modevolve.objective_code import ObjectiveCodeError, parse_answer
+from modevolve.provenance import provenance
 from modevolve.registry import REGISTRY
 from modevolve.sim import check_invariants, simulate
 from modevolve.solvers import require_backend
@@ -108,7 +109,7 @@ def simulate_cmd(
             f"min {spread['min']:.2f}, max {spread['max']:.2f}"
         )
     if json_out:
-        write_json_file(json_out, summary)
+        write_json_file(json_out, {**summary, "provenance": provenance()})
         console.print(escape(f"summary written to {json_out}"))
     if records:
         result.write_records_csv(records)

@@ -32,6 +32,7 @@ from modevolve.evolve.settings import EvolveSettings
 from modevolve.llm import LLMEndpointDown
 from modevolve.proposers import OFFLINE_LABEL, Proposer
 from modevolve.proposers.base import concurrency_of
+from modevolve.provenance import provenance
 from modevolve.scenarios import Scenario, save_instance
 from modevolve.sim import SimSettings, decision_times, simulate
 
@@ -147,6 +148,7 @@ def evolve(
         "scenario_hash": scenario_fingerprint(scenario),
         "proposer": getattr(proposer, "label", type(proposer).__name__),
         "meta": meta or {},
+        "provenance": provenance(),
     }
     spent = _check_config(rd, config, resume)
     t_start -= spent  # a resumed run's wall time counts every session
@@ -332,6 +334,7 @@ def _finish(
         "wall_s": time.perf_counter() - t_start,
         "scenario_hash": config["scenario_hash"],
         "settings": settings.model_dump(),
+        "provenance": provenance(),
     }
     rd.write_summary(summary)
     return summary

@@ -42,6 +42,7 @@ class RunConfig(TypedDict):
     scenario_hash: str
     proposer: str
     meta: dict[str, Any]
+    provenance: dict[str, Any]
 
 
 class RunSummary(TypedDict):
@@ -68,6 +69,7 @@ class RunSummary(TypedDict):
     wall_s: float
     scenario_hash: str
     settings: dict[str, Any]
+    provenance: dict[str, Any]
 
 
 #: The summary keys that describe the search (a bench result's `search` holds them, in order).

@@ -13,9 +13,8 @@ import csv
 import os
 import platform
 import shutil
-import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Collection, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -26,14 +25,9 @@ from modevolve.errors import ModevolveError
 from modevolve.evolve.executor import Executor
 from modevolve.experiments.report import report_dir
 from modevolve.experiments.report_tables import md_table
-from modevolve.experiments.runner import (
-    SuiteOutcome,
-    load_result,
-    load_sessions,
-    run_suite,
-    source_commit,
-)
+from modevolve.experiments.runner import SuiteOutcome, load_result, load_sessions, run_suite
 from modevolve.experiments.suites import SUITES, TABLE_METHODS, get_suite, unique_runs
+from modevolve.provenance import provenance, source_commit
 
 #: The suites of `results/`, in the order they run (the tables first: later suites reuse runs).
 RESULT_SUITES = (
@@ -92,15 +86,17 @@ def run_all(
     quick: bool = False,
     progress: bool = True,
     on_suite: Callable[[str, SuiteOutcome], None] | None = None,
+    methods: Collection[str] = (),
 ) -> dict[str, SuiteOutcome]:
     """Run what each suite still lacks in `bench` (full budget unless `quick`; offline
-    proposer)."""
+    proposer); only the runs of `methods` when given."""
     unknown = [s for s in suites if s not in SUITES]
     if unknown:
         raise ModevolveError(f"unknown suite(s) {', '.join(unknown)}; have {', '.join(SUITES)}")
     outcomes = {}
     for name in suites:
-        outcome = run_suite(name, bench, executor, quick=quick, progress=progress)
+        only = (lambda s: s.method in methods) if methods else None
+        outcome = run_suite(name, bench, executor, quick=quick, progress=progress, only=only)
         outcomes[name] = outcome
         if on_suite is not None:
             on_suite(name, outcome)
@@ -122,6 +118,10 @@ COMMANDS = (
     "# the same, suite by suite: modevolve bench SUITE --out runs/results --no-report",
     "# then: modevolve results --no-run   (publish what is done)",
     "# on more machines: modevolve results --executor ray --ray-address HOST:PORT",
+    "# only some rows, e.g. the learned baselines (run r of a method is its --seed r), into a",
+    "# fresh bench dir; the other rows of results/ stay (see 'Rows recomputed since' below):",
+    "# modevolve results --suite table1 --suite table2 --suite heatmaps \\",
+    "#     --method full-rl --method rl-seq --bench runs/rerun",
 )
 
 
@@ -146,9 +146,10 @@ def publish(
         "package_version": __version__,
         "commit": source_commit(),
         "written_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-        "python": sys.version.split()[0],
+        "python": platform.python_version(),
         "platform": platform.platform(),
         "cpu_count": os.cpu_count(),
+        "provenance": provenance(),
         "proposer": "offline",
         "budget": "quick" if quick else "full",
         "suites": {
@@ -166,44 +167,20 @@ def publish(
         "total_wall_s": round(total, 1),
     }
     write_json_atomic(out / "meta.json", meta)
-    rows = [
-        [
-            f"`{t.suite}`",
-            str(t.runs),
-            f"{t.wall_s / 60:.1f}",
-            str(len(t.sessions)),
-            ", ".join(f"`{c[:10]}`" for c in t.commits) or "-",
-        ]
-        for t in times
-    ]
-    rows.append(["all (distinct runs)", str(n_unique), f"{total / 60:.1f}", "", ""])
-    commands = [
-        "# How `results/` was made",
-        "",
-        f"Published by modevolve {__version__} at commit `{meta['commit'] or 'unknown'}`, "
-        f"{meta['cpu_count']} CPU cores ({meta['platform']}), Python {meta['python']}, "
-        "offline proposer (no LLM).",
-        "",
-        "```",
-        *COMMANDS,
-        "```",
-        "",
-        "Wall time per suite (summed over the sessions that ran it; suites share runs, and a "
-        "suite only pays for the runs an earlier one has not made; heatmaps reuse the tables' "
-        "S9 runs). A run's result does not depend on the commit that made it as long as "
-        "`tests/test_regression_pins.py` passes (it pins the demo, a replay and the quick "
-        "table1 runs):",
-        "",
-        *md_table(["suite", "runs", "wall (min)", "sessions", "commit of the runs"], rows),
-        "",
-    ]
-    write_text_atomic(out / "COMMANDS.md", "\n".join(commands))
+    write_text_atomic(out / "COMMANDS.md", commands_md(meta))
     text = report.read_text(encoding="utf-8").replace(f"`{bench}`", f"`{DEFAULT_BENCH}`")
     header = (
         "Made by `make results` (see [COMMANDS.md](COMMANDS.md) for the commands, the commit "
         "and the wall time of each suite).\n\n"
     )
     write_text_atomic(out / "report.md", text.replace("\n\n", "\n\n" + header, 1))
+    write_readme_tables(out)
+    return out / "report.md"
+
+
+def write_readme_tables(out: Path) -> None:
+    """`out/README-tables.md`: what README's Results section shows (tests/test_results_readme.py
+    checks it), from `out/tables/table{1,2}_main.csv`."""
     tables = [
         f"### {name}\n\n" + "\n".join(readme_table(path)) + "\n"
         for name, path in (
@@ -212,9 +189,90 @@ def publish(
         )
         if path.is_file()
     ]
-    if tables:  # what README's Results section shows (tests/test_results_readme.py checks it)
+    if tables:
         write_text_atomic(out / "README-tables.md", "\n".join(tables))
-    return out / "report.md"
+
+
+#: What `tests/test_regression_pins.py` does and does not guarantee (results/COMMANDS.md).
+PINS_NOTE = """\
+What the regression pins guarantee. `tests/test_regression_pins.py` (part of `make test`) runs,
+on the machine that runs the tests and from an empty trained-baseline cache, the demo (NYC S2,
+offline proposer, population 5 x 10 iterations), the replay of its best objective, and every run
+of `modevolve bench table1 --quick` (NYC S1, S5 and S9: every table method, run 0; the LLM
+methods at population 3 x 2, Full RL and RL-Seq trained at their default settings with seed 0),
+and requires each run's status, mean, total and maximum wait, served passengers and decisions to
+equal the pinned values exactly. So the code those runs pass through (simulator, scenarios,
+level-1 solver, level-2 sequencing, objectives, offline proposer, harmony search, Full RL and
+RL-Seq training and dispatch) gives the same numbers as when the pins were written.
+
+What they do not guarantee: the full-budget runs behind these tables (other scenarios, Chicago,
+runs 1 and 2, population 5 x 10 searches, the other suites) are not re-run by `make test`; a
+change that only moves them passes. The pins hold on the machine that runs them: that another
+machine gives the same numbers rests on the argument of docs/reproducibility.md (learned
+baselines on grids, decisions on integers) and on CI running the pins there. And a table is only
+as recent as the commit that made its runs (listed below; `meta.json` has the library versions
+and SIMD level of the machine): rows made before a change are not remade by it.
+"""
+
+
+def commands_md(meta: dict[str, Any]) -> str:
+    """`results/COMMANDS.md` from `meta` (what `meta.json` holds): how `results/` was made, on
+    what, what the pins guarantee, the wall time per suite and every partial rerun since."""
+    rows = [
+        [
+            f"`{name}`",
+            str(t["runs"]),
+            f"{float(t['wall_s']) / 60:.1f}",
+            str(t["sessions"]),
+            ", ".join(f"`{c[:10]}`" for c in t["commits"]) or "-",
+        ]
+        for name, t in meta["suites"].items()
+    ]
+    total = float(meta["total_wall_s"])
+    rows.append(["all (distinct runs)", str(meta["unique_runs"]), f"{total / 60:.1f}", "", ""])
+    prov = meta.get("provenance") or {}
+    libs = ", ".join(f"{k} {prov.get(k)}" for k in ("numpy", "scipy", "highspy", "torch"))
+    machine = f"{meta['cpu_count']} CPU cores ({meta['platform']}), Python {meta['python']}"
+    lines = [
+        "# How `results/` was made",
+        "",
+        f"Published by modevolve {meta['package_version']} at commit "
+        f"`{meta['commit'] or 'unknown'}`, {machine}"
+        + (f", {libs}, SIMD {_simd_text(prov)}" if prov else "")
+        + ", offline proposer (no LLM).",
+        "",
+        "```",
+        *COMMANDS,
+        "```",
+        "",
+        PINS_NOTE,
+        "Wall time per suite (summed over the sessions that ran it; suites share runs, and a "
+        "suite only pays for the runs an earlier one has not made; heatmaps reuse the tables' "
+        "S9 runs):",
+        "",
+        *md_table(["suite", "runs", "wall (min)", "sessions", "commit of the runs"], rows),
+        "",
+    ]
+    reruns = meta.get("reruns") or []
+    if reruns:
+        lines += ["## Rows recomputed since", ""]
+        for r in reruns:
+            p = r["provenance"]
+            lines += [
+                f"- `{r['command']}` at commit `{p['commit'] or 'unknown'}` ({r['written_at']}; "
+                f"{r['runs']} runs, {float(r['wall_s']) / 60:.1f} min; Python {p['python']}, "
+                + ", ".join(f"{k} {p.get(k)}" for k in ("numpy", "scipy", "highspy", "torch"))
+                + f", SIMD {_simd_text(p)}): the rows of {', '.join(r['methods'])} in "
+                + ", ".join(f"`{f}`" for f in r["files"])
+                + ". The other rows, and the figures, are from the publish above.",
+            ]
+        lines.append("")
+    return "\n".join(lines)
+
+
+def _simd_text(prov: dict[str, Any]) -> str:
+    simd = prov.get("simd") or {}
+    return "+".join([*simd.get("numpy_baseline", []), *simd.get("numpy_dispatch", [])]) or "?"
 
 
 #: README's Tables 1 and 2: the paper's rows, then ours beyond the paper (greedy only in

@@ -40,8 +40,8 @@ from modevolve.experiments.methods import (
 )
 from modevolve.experiments.suites import METHOD_PRESETS, RunSpec, Suite, get_suite, unique_runs
 from modevolve.proposers.base import concurrency_of
-from modevolve.provenance import provenance, source_commit
 from modevolve.proposers.factory import make_proposer
+from modevolve.provenance import provenance
 from modevolve.scenarios import Scenario, resolve_scenario
 from modevolve.sim import PassengerRecord, SimResult, simulate
 

@@ -7,7 +7,8 @@ result in a bench directory. `quick=True` gives each suite a reduced budget (doc
 in `Suite.quick_note`) that finishes in minutes on a laptop.
 
 The LLM methods (FunSearch, EoH, ours) are repeated 3 times as in the paper (repetition `run` is
-the search seed); deterministic methods run once.
+the search seed), and so is Full RL (`run` r is its training seed, `simulate --method full-rl
+--seed r`); the other methods run once.
 """
 
 from __future__ import annotations
@@ -262,6 +263,8 @@ METHOD_PRESETS = {
     name: str(m.options["preset"]) for name, m in METHOD_CATALOG.items() if m.kind != "planner"
 }
 PAPER_RUNS = 3
+#: Learned baselines a table trains PAPER_RUNS times (training seeds 0, 1, 2), as the searches.
+SEEDED_METHODS = ("full-rl",)
 QUICK_TABLE_SCENARIOS = ("S1", "S5", "S9")
 #: The ablation scenarios of Table 3 / the error-rate table. P100_C80_T900 and P130_C80_T1200
 #: are the shapes of S5 and S8 (the paper's numbers for them equal Table 1's "Ours" on S5 / S8),
@@ -287,7 +290,8 @@ def _table(city: str) -> Callable[[bool, str], list[RunSpec]]:
         scenarios = QUICK_TABLE_SCENARIOS if quick else tuple(SUITE)
         out = []
         for method in TABLE_METHODS:
-            runs = (1 if quick else PAPER_RUNS) if method_info(method).searches else 1
+            repeated = method_info(method).searches or method in SEEDED_METHODS
+            runs = (1 if quick else PAPER_RUNS) if repeated else 1
             for sc in scenarios:
                 for r in range(runs):
                     s = _search_for(method, quick)
@@ -446,8 +450,8 @@ SUITES: dict[str, Suite] = {
             "table",
             "Table 1: mean passenger wait (min), New York",
             "All methods of the paper's Table 1 plus Ours (best), greedy, insertion, "
-            "first-job-wait and the clairvoyant reference on S1..S9 of NYC; LLM methods 3 runs "
-            "each.",
+            "first-job-wait and the clairvoyant reference on S1..S9 of NYC; LLM methods and "
+            "Full RL (training seeds 0, 1, 2) 3 runs each.",
             "S1, S5, S9; LLM methods 1 run with population 3 x 2 iterations.",
             _table("nyc"),
         ),
