@@ -25,7 +25,10 @@ def test_provenance_names_libraries_commit_and_simd() -> None:
 
 
 def test_provenance_does_not_import_torch() -> None:
-    code = "import sys; from modevolve.provenance import provenance as p; p(); print('torch' in sys.modules)"
+    code = (
+        "import sys; from modevolve.provenance import provenance as p; p(); "
+        "print('torch' in sys.modules)"
+    )
     cp = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert cp.stdout.strip() == "False"
 
