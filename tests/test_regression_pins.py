@@ -2,7 +2,11 @@
 quick `table1` records and a replayed best objective must stay identical for the same seeds.
 
 The pins live in `tests/data/regression/`; `python tests/test_regression_pins.py` rewrites them
-(only when a change is meant to move a number, and say so in the commit).
+(only when a change is meant to move a number, and say so in the commit), from an empty
+trained-baseline cache as the tests run. Issue 21 rewrote them once: Full RL and RL-Seq were made
+independent of the CPU (value grid, float64 policy on a grid), which moved the `full-rl_*` and
+`rl-seq_*` entries of table1_quick.json and nothing else. What the pins do and do not guarantee
+is said in results/COMMANDS.md.
 """
 
 from __future__ import annotations
@@ -106,6 +110,7 @@ if __name__ == "__main__":
     import tempfile
 
     with tempfile.TemporaryDirectory() as d:
+        os.environ["MODEVOLVE_CACHE"] = str(Path(d) / "cache")  # cold, as in the test run
         PINS.mkdir(parents=True, exist_ok=True)
         (PINS / "demo.json").write_text(json.dumps(demo_pins(Path(d)), indent=1) + "\n")
         (PINS / "table1_quick.json").write_text(

@@ -9,6 +9,7 @@ just to name its version, and the SIMD level is what NumPy (already imported) di
 from __future__ import annotations
 
 import functools
+import importlib
 import importlib.metadata
 import os
 import platform
@@ -39,8 +40,7 @@ def library_versions(dists: tuple[str, ...] = LIBRARIES) -> dict[str, str | None
 def simd_level() -> dict[str, Any]:
     """NumPy's SIMD: the compiled-in baseline and the dispatch targets enabled on this CPU (after
     `NPY_DISABLE_CPU_FEATURES`), and the environment variables that restrict them."""
-    from numpy._core import _multiarray_umath as umath
-
+    umath = importlib.import_module("numpy._core._multiarray_umath")
     features: dict[str, bool] = umath.__cpu_features__
     out: dict[str, Any] = {
         "machine": platform.machine(),

@@ -122,3 +122,14 @@ def test_method_without_published_results_is_a_clear_error(tmp_path: Path) -> No
     cp = _cli(*args, "--bench", "b", cwd=tmp_path)
     assert cp.returncode == 2, cp.stderr
     assert "no published results to update" in cp.stderr and "Traceback" not in cp.stderr
+
+
+def test_bench_method_runs_only_that_methods_runs(tmp_path: Path) -> None:
+    args = ("bench", "table1", "--quick", "--method", "default", "--out", "b", "--no-report")
+    cp = _cli(*args, cwd=tmp_path)
+    assert cp.returncode == 0, cp.stderr
+    assert "3 runs executed" in cp.stdout
+    runs = sorted(p.name.split("_")[0] for p in (tmp_path / "b" / "runs").glob("*.json"))
+    assert runs == ["default"] * 3
+    bad = _cli("bench", "table1", "--method", "nope", "--out", "b", cwd=tmp_path)
+    assert bad.returncode == 2 and "has no runs of nope" in bad.stderr

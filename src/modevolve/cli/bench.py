@@ -65,6 +65,13 @@ def bench_cmd(
         bool, typer.Option(help="Run again the runs whose result is an error.")
     ] = False,
     report: Annotated[bool, typer.Option(help="Write DIR/report.md when done.")] = True,
+    method: Annotated[
+        list[str] | None,
+        typer.Option(
+            help="Only this method's runs (repeatable; run r of a learned baseline or search "
+            "is its --seed r)."
+        ),
+    ] = None,
 ) -> None:
     """Run an experiment suite (the paper's tables, ablations, studies); skip what is done."""
     if list_suites:
@@ -74,6 +81,10 @@ def bench_cmd(
         raise ModevolveError("name a suite (modevolve bench --list shows them)")
 
     spec = get_suite(suite)
+    methods = set(method or ())
+    unknown = methods - {s.method for s in spec.runs(quick=quick, proposer=proposer)}
+    if unknown:
+        raise ModevolveError(f"--method: suite {suite} has no runs of {', '.join(sorted(unknown))}")
     check_output_dir(out, "--out")
     if proposer == "llm":
         _preflight_llm(llm_config)
@@ -90,6 +101,7 @@ def bench_cmd(
             quick=quick,
             proposer=proposer,
             retry_failed=retry_failed,
+            only=(lambda s: s.method in methods) if methods else None,
             options=RunOptions(
                 inner_workers=inner_workers, llm_config=str(llm_config) if llm_config else None
             ),
