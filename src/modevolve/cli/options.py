@@ -28,9 +28,18 @@ ScenarioOpt = Annotated[
     str,
     typer.Option("--scenario", "-s", help="S1..S9, a name like P65_C80_T600, or an instance dir."),
 ]
-SeedOpt = Annotated[
-    int, typer.Option(help="Seed of the run (search, training) and of a generated scenario.")
+MaybeScenarioOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--scenario",
+        "-s",
+        help="S1..S9, a name like P65_C80_T600, or an instance dir (default S2; a steps "
+        "folder's own scenario).",
+    ),
 ]
+SEED_HELP = "Seed of the run (search, training) and of a generated scenario."
+SeedOpt = Annotated[int, typer.Option(help=SEED_HELP)]
+MaybeSeedOpt = Annotated[int | None, typer.Option(help=f"{SEED_HELP} (default 0)")]
 HorizonOpt = Annotated[
     int | None, typer.Option(help="Horizon T in seconds (instance dirs without scenario.json).")
 ]
@@ -41,6 +50,10 @@ SEMANTICS_HELP = "paper or online."
 SemanticsOpt = Annotated[str, typer.Option(help=SEMANTICS_HELP)]
 MaybeSemanticsOpt = Annotated[str | None, typer.Option(help=SEMANTICS_HELP)]
 MethodOpt = Annotated[str, typer.Option(help=f"One of: {', '.join(METHODS)}.")]
+MaybePresetOpt = Annotated[
+    str | None,
+    typer.Option(help="paper (batch level 1, default) or best (level 1 in rounds)."),
+]
 ObjectiveOpt = Annotated[
     str,
     typer.Option(

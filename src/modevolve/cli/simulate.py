@@ -24,13 +24,16 @@ from modevolve.cli.options import (
     HorizonOpt,
     JsonFileOpt,
     Level1Opt,
+    MaybePresetOpt,
+    MaybeScenarioOpt,
+    MaybeSeedOpt,
+    MaybeSemanticsOpt,
     MethodOpt,
     ObjectiveOpt,
     ProposerOpt,
-    ScenarioOpt,
-    SeedOpt,
-    SemanticsOpt,
 )
+from modevolve.dispatch.presets import PRESETS
+from modevolve.dispatch.replay_manifest import ReplayManifest, agree, read_manifest
 from modevolve.errors import ModevolveError
 from modevolve.llm import load_settings
 from modevolve.methods import MANUAL_OBJECTIVE_NAMES, METHODS, make_planner, run_method
@@ -44,12 +47,13 @@ console = Console()
 
 def simulate_cmd(
     city: CityOpt = None,
-    scenario: ScenarioOpt = "S2",
-    seed: SeedOpt = 0,
+    scenario: MaybeScenarioOpt = None,
+    seed: MaybeSeedOpt = None,
     horizon: HorizonOpt = None,
     method: MethodOpt = "two-level",
     objective: ObjectiveOpt = "default",
-    semantics: SemanticsOpt = "paper",
+    semantics: MaybeSemanticsOpt = None,
+    preset: MaybePresetOpt = None,
     interval: Annotated[
         int | None, typer.Option(help="Decision interval in s (default 300 paper, 30 online).")
     ] = None,
@@ -71,7 +75,12 @@ def simulate_cmd(
     ] = None,
     check: Annotated[bool, typer.Option(help="Verify the run's invariants.")] = True,
 ) -> None:
-    """Simulate one scenario with one method and report the passengers' waiting times."""
+    """Simulate one scenario with one method and report the passengers' waiting times.
+
+    A steps folder (`--objective RUN_DIR/best/steps`) replays with its run's semantics, preset,
+    interval and scenario (its `replay.json`); an option that contradicts them is an error. An
+    objective file or folder is never replaced by the default objective: a step where it is
+    refused is an error (exit 2) with the checker's verdict."""
     check_output_file(json_out, "--json")
     check_output_file(records, "--records")
     if method not in METHODS:
@@ -80,25 +89,54 @@ def simulate_cmd(
         raise ModevolveError(f"--ties must be >= 0, got {ties}")
     if ties and method != "two-level":
         raise ModevolveError("--ties applies to --method two-level only")
-    if semantics not in ("paper", "online"):
+    if semantics is not None and semantics not in ("paper", "online"):
         raise ModevolveError(f"--semantics must be paper or online, got {semantics!r}")
+    if preset is not None and preset not in PRESETS:
+        raise ModevolveError(f"--preset must be {' or '.join(PRESETS)}, got {preset!r}")
     if method == "two-level":
         require_backend(backend)
         _precheck_objective_file(objective)
-    elif backend != "highs" or objective != "default":
+    elif backend != "highs" or objective != "default" or preset is not None:
         used = "--backend" if backend != "highs" else "--objective"
+        used = "--preset" if preset is not None else used
         raise ModevolveError(f"{used} applies to --method two-level only, not {method!r}")
     if REGISTRY[method].searches and proposer != "offline":
         llm = load_settings()
         if llm.configured():
             preflight_llm(llm)
-    sc = resolve_city_scenario(city, scenario, seed=seed, horizon=horizon)
-    two_level = {"objective": objective, "backend": backend, "level1": level1}
+    manifest = _manifest_of(objective) if method == "two-level" else None
+    if manifest is None:
+        semantics = semantics or "paper"
+        sc = resolve_city_scenario(city, scenario or "S2", seed=seed or 0, horizon=horizon)
+    else:
+        agree(manifest, "--semantics", semantics, manifest.semantics)
+        agree(manifest, "--preset", preset, manifest.preset)
+        agree(manifest, "--interval", interval, manifest.interval)
+        semantics, preset, interval = manifest.semantics, manifest.preset, manifest.interval
+        sc = replay_scenario(manifest, city=city, scenario=scenario, seed=seed, horizon=horizon)
+        console.print(
+            escape(
+                f"replaying {objective} as its run did ({manifest.origin}): {sc.city.name} "
+                f"{sc.label}, {semantics} semantics, preset {preset}, decisions every "
+                f"{interval} s"
+            ),
+            soft_wrap=True,
+        )
+    seed = seed or 0
+    two_level = {
+        "objective": objective,
+        "backend": backend,
+        "level1": level1,
+        "preset": preset,
+        "fallbacks": fallback_policy(objective),
+    }
     run = (sc, method, semantics, interval, seed, model, proposer)
     result, extra = _simulate_once(*run, tie_seed, two_level, check)
     summary = dict(result.metrics)
     summary.update(extra)
     print_result(summary)
+    if manifest is not None and tie_seed is None:
+        _compare_with_run(manifest, float(result.total_wait_s))
     if ties > 0:
         waits = [_simulate_once(*run, k, two_level, check)[0].mean_wait_min for k in range(ties)]
         spread = tie_spread(waits)
@@ -133,6 +171,84 @@ def _precheck_objective_file(spec: str) -> None:
                 f"--objective {spec}: no objective code in the file; it must hold "
                 "`def dynamic_obj_func(self): ...` or the paper's JSON answer with an obj_code key"
             ) from None
+
+
+def fallback_policy(objective: str) -> str:
+    """What level 1 does when the user's objective fails at a step (`two_level.FALLBACK_POLICIES`):
+    a manual objective never fails; a file's refusal is an error; a steps folder's too, at a step
+    whose every solve failed (its run may have fallen back in some rounds of a step, as the
+    replay then does)."""
+    if objective in MANUAL_OBJECTIVE_NAMES:
+        return "default"
+    return "error_whole_step" if Path(objective).is_dir() else "error"
+
+
+def _manifest_of(objective: str) -> ReplayManifest | None:
+    """The replay manifest of a steps folder given as `--objective` (None: not one, or none)."""
+    if objective in MANUAL_OBJECTIVE_NAMES or not Path(objective).is_dir():
+        return None
+    return read_manifest(objective)
+
+
+def replay_scenario(
+    manifest: ReplayManifest,
+    *,
+    city: str | None,
+    scenario: str | None,
+    seed: int | None,
+    horizon: int | None,
+) -> Any:
+    """The scenario a steps folder was evolved on: rebuilt from its manifest, or from the options
+    given, which must then give that very scenario (the same fingerprint)."""
+    from modevolve.evolve.run import scenario_fingerprint
+
+    given = [
+        f"{flag} {value}"
+        for flag, value in (
+            ("--city", city),
+            ("--scenario", scenario),
+            ("--seed", seed),
+            ("--horizon", horizon),
+        )
+        if value is not None
+    ]
+    spec = scenario if scenario is not None else manifest.scenario_spec
+    if spec is None or (scenario is None and _is_missing_folder(spec)):
+        where = f" (its instance folder {spec} is not there)" if spec else ""
+        raise ModevolveError(
+            f"{manifest.origin}: the steps were evolved on {manifest.describe_scenario()}, which "
+            f"cannot be rebuilt here{where}; pass --scenario with that instance folder"
+        )
+    seed_used = seed if seed is not None else (manifest.seed or 0)
+    sc = resolve_city_scenario(
+        city if city is not None else manifest.city, spec, seed=seed_used, horizon=horizon
+    )
+    found = scenario_fingerprint(sc)
+    if found != manifest.scenario_hash:
+        options = " ".join(given) or f"--scenario {spec}"
+        raise ModevolveError(
+            f"{options} contradicts the steps folder: it gives {sc.city.name} {sc.label} "
+            f"(fingerprint {found}), but the steps were evolved on "
+            f"{manifest.describe_scenario()} ({manifest.origin}); drop those options to replay "
+            "it exactly, or pass a single step file to apply that objective elsewhere"
+        )
+    return sc
+
+
+def _is_missing_folder(spec: str) -> bool:
+    return ("/" in spec or "\\" in spec) and not Path(spec).is_dir()
+
+
+def _compare_with_run(manifest: ReplayManifest, total_wait_s: float) -> None:
+    """Say so when a replay's total wait is not its run's recorded best fitness."""
+    if manifest.best_fitness is not None and total_wait_s != manifest.best_fitness:
+        console.print(
+            escape(
+                f"note: this replay's total wait {total_wait_s:.0f} s differs from the best "
+                f"fitness its run recorded, {manifest.best_fitness:.0f} s ({manifest.origin})"
+            ),
+            soft_wrap=True,
+        )
 
 
 def _simulate_once(

@@ -3,7 +3,7 @@
 The text is parsed and checked by `modevolve.objective_code` and compiled for each step into the
 canonical form that level 1 routes on; nothing is executed by Python. A refused program raises
 `ObjectiveCodeError`, which the dispatcher turns into a fallback to the default objective (as in
-the paper).
+the paper), or into an error for an objective a user gave (`TwoLevelDispatcher(fallbacks=...)`).
 """
 
 from __future__ import annotations
@@ -16,8 +16,8 @@ from typing import TYPE_CHECKING, cast
 
 from modevolve.dispatch.assignment import Objective
 from modevolve.dispatch.objectives import manual_objective
-from modevolve.dispatch.presets import run_dir_preset
 from modevolve.dispatch.problem import AssignmentProblem
+from modevolve.dispatch.replay_manifest import read_manifest
 from modevolve.errors import ModevolveError
 from modevolve.objective_code import (
     ObjectiveCodeError,
@@ -53,7 +53,7 @@ class CodeObjective:
     passengers, straight to the canonical form); what it does not cover is interpreted exactly
     by the scalar interpreter over solver expressions, whose result is brought to the same
     canonical form. `on_build(canonical | None, error | None)` reports each step's outcome, and
-    `last_compile` says which compiler ran and why."""
+    `last_compile` says which compiler ran and why. `origin` names the file it was read from."""
 
     def __init__(
         self,
@@ -66,6 +66,7 @@ class CodeObjective:
         self.name = name
         self.on_build = on_build
         self.last_compile: tuple[str, str] = ("", "")
+        self.origin = ""
 
     @classmethod
     def from_text(cls, text: str, name: str = "code") -> CodeObjective:
@@ -76,16 +77,16 @@ class CodeObjective:
     def from_file(cls, path: str | Path) -> CodeObjective:
         """Read a file (or `-` for stdin) of objective code in the paper's format."""
         if str(path) == "-":
-            return cls.from_text(sys.stdin.read(), "stdin")
-        p = Path(path)
+            text, p, name = sys.stdin.read(), Path("stdin"), "stdin"
+        else:
+            p = Path(path)
+            text, name = read_objective_text(p), p.stem
         try:
-            text = p.read_text(encoding="utf-8")
-        except OSError as e:
-            raise ModevolveError(f"{p}: cannot read objective file ({e})") from None
-        try:
-            return cls.from_text(text, p.stem)
+            obj = cls.from_text(text, name)
         except ObjectiveCodeError as e:
             raise ModevolveError(f"{p}: {e.verdict.message}") from None
+        obj.origin = str(p)
+        return obj
 
     def canonical(self, problem: AssignmentProblem) -> CanonicalObjective:
         """The step's objective in canonical form; ObjectiveCodeError when refused."""
@@ -115,6 +116,18 @@ class CodeObjective:
             return scalar_canonical(self.program, problem)
         self.last_compile = ("vectorized", "")
         return canon
+
+
+def read_objective_text(path: Path) -> str:
+    """The text of an objective file; one line naming it when it cannot be read as UTF-8."""
+    try:
+        return path.read_text(encoding="utf-8")
+    except OSError as e:
+        raise ModevolveError(f"{path}: cannot read objective file ({e.strerror or e})") from None
+    except UnicodeDecodeError as e:
+        raise ModevolveError(
+            f"{path}: not a text file of objective code (not UTF-8 at byte {e.start})"
+        ) from None
 
 
 def scalar_canonical(
@@ -154,8 +167,9 @@ class StepwiseObjective:
     """One objective file per decision step (`step_000.txt`, ...), as an evolution's best
         individual writes them; a step without its own file uses the latest earlier one. A file that
     starts with `FALLBACK_MARKER` stands for the manual default objective (what the step used).
-    `preset` is the preset recorded in the run's `config.json` (None outside a run directory);
-    `make_dispatcher` replays with it."""
+    `manifest` is how the folder's run was simulated (`dispatch.replay_manifest`: its
+    `replay.json`, else its run's `config.json`; None for a hand-made folder) and `preset` its
+    preset, which `make_dispatcher` replays with."""
 
     def __init__(self, folder: str | Path) -> None:
         self.folder = Path(folder)
@@ -164,8 +178,9 @@ class StepwiseObjective:
             raise ModevolveError(f"{self.folder}: no step_*.txt objective files")
         self.by_step = {int(f.stem.split("_")[1]): _step_objective(f) for f in files}
         self.name = f"stepwise:{self.folder.name}"
+        self.manifest = read_manifest(self.folder)
         #: The preset of the evolution that wrote the folder (`dispatch.presets`), if recorded.
-        self.preset = run_dir_preset(self.folder)
+        self.preset = self.manifest.preset if self.manifest is not None else None
 
     def __call__(self, state: PlanningState, problem: AssignmentProblem) -> Objective:
         earlier = [k for k in self.by_step if k <= state.step]
@@ -173,7 +188,7 @@ class StepwiseObjective:
 
 
 def _step_objective(path: Path) -> Objective:
-    text = path.read_text(encoding="utf-8")
+    text = read_objective_text(path)
     if text.startswith(FALLBACK_MARKER):
         return manual_objective("default")
     return CodeObjective.from_file(path)

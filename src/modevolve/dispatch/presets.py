@@ -12,15 +12,14 @@ proposer, every constraint enforced by an exact solver, level 2 exact):
 - a larger search budget (population and iterations), affordable because level 1 is solved
   by the algebraic routes in milliseconds.
 
-An evolution records its preset in `RUN_DIR/config.json`; `simulate --objective
-RUN_DIR/best/steps` reads it back (`run_dir_preset`) so that the best objective replays exactly.
+An evolution records its preset in `RUN_DIR/config.json` and in the manifest of its best steps
+(`RUN_DIR/best/steps/replay.json`, `dispatch.replay_manifest`); `simulate --objective
+RUN_DIR/best/steps` reads it back so that the best objective replays exactly.
 """
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
-from pathlib import Path
 
 
 @dataclass(frozen=True)
@@ -70,21 +69,3 @@ def get_preset(name: str) -> Preset:
         return PRESETS[name]
     except KeyError:
         raise ValueError(f"preset must be one of {', '.join(PRESETS)}, got {name!r}") from None
-
-
-def run_dir_preset(folder: str | Path) -> str | None:
-    """The preset recorded by the evolution whose `best/steps` (or `best`) folder is `folder`."""
-    p = Path(folder).resolve()
-    for cand in (p, *p.parents[:3]):
-        cfg = cand / "config.json"
-        if cfg.is_file():
-            try:
-                doc = json.loads(cfg.read_text(encoding="utf-8"))
-            except (OSError, ValueError):
-                return None
-            settings = doc.get("settings") if isinstance(doc, dict) else None
-            if not isinstance(settings, dict):
-                return None  # not an evolution's config
-            preset = settings.get("preset", "paper")
-            return preset if preset in PRESETS else None
-    return None

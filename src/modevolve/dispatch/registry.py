@@ -45,9 +45,11 @@ def two_level(
     time_limit: float | None = None,
     workers: int = 1,
     preset: str | None = None,
+    fallbacks: str = "default",
 ) -> TwoLevelDispatcher:
     """The two-level dispatcher. `preset` (`dispatch.presets`) sets the level-1 mode; by
-    default an evolution's best steps replay with the preset their run recorded."""
+    default an evolution's best steps replay with the preset their run recorded. `fallbacks`:
+    what a failing objective does (`two_level.FALLBACK_POLICIES`)."""
     require_backend(backend)
     obj = resolve_objective(objective) if isinstance(objective, str) else objective
     recorded = obj.preset if isinstance(obj, StepwiseObjective) else None
@@ -59,6 +61,7 @@ def two_level(
         ),
         sequencing=SequencingSettings(workers=workers),
         level1_mode=chosen.level1_mode,
+        fallbacks=fallbacks,
     )
 
 

@@ -3,6 +3,11 @@
 At each decision step: solve level 1; if it fails (no incumbent, infeasible, error) re-solve with
 the fallback objective (the paper's default) and record it; then order each taxi's passengers
 with the exact sequencer (local search above its size limit), taxis in parallel when it pays.
+
+The fallback is what an evolution does with a bad answer (as in the paper: counted in the error
+rate). An objective a user gave is never silently replaced: `fallbacks="error"` stops at the
+first fallback, `fallbacks="error_whole_step"` at a step where every solve fell back (a steps
+folder, whose run may have fallen back in some rounds of a step: its replay does the same).
 """
 
 from __future__ import annotations
@@ -37,6 +42,12 @@ from modevolve.objective_code.canonical import CanonicalObjective
 from modevolve.sim.state import Plan, PlanningState
 
 ObjectiveSource = Objective | Callable[[PlanningState, AssignmentProblem], Objective]
+#: What level 1 does when a step's objective fails (see the module docstring).
+FALLBACK_POLICIES = ("default", "error", "error_whole_step")
+
+
+class ObjectiveRefused(ModevolveError):
+    """A level-1 objective that may not fall back failed at a step (`fallbacks`)."""
 
 
 @dataclass(frozen=True)
@@ -98,7 +109,8 @@ class TwoLevelDispatcher:
     loop: one proposal per step in closed loop). `level1_mode`: "batch" (the paper's level 1,
     one solve per step) or "rounds" (`modevolve.dispatch.rounds`: the step's objective re-solved
     on updated taxi states until every passenger is committed). Step diagnostics land in
-    `Plan.stats`.
+    `Plan.stats`. `fallbacks` (`FALLBACK_POLICIES`) says whether a failing objective falls back
+    to the default (the paper) or is an `ObjectiveRefused` error.
     """
 
     def __init__(
@@ -110,9 +122,14 @@ class TwoLevelDispatcher:
         fallback: Objective | None = None,
         name: str | None = None,
         level1_mode: str = "batch",
+        fallbacks: str = "default",
     ) -> None:
         if level1_mode not in LEVEL1_MODES:
             raise ValueError(f"level1_mode must be one of {LEVEL1_MODES}, got {level1_mode!r}")
+        if fallbacks not in FALLBACK_POLICIES:
+            raise ValueError(f"fallbacks must be one of {FALLBACK_POLICIES}, got {fallbacks!r}")
+        self.fallbacks = fallbacks
+        self._solves: list[bool] = []  # this step's solves: did each fall back?
         self.level1_mode = level1_mode
         self.objective = objective if objective is not None else manual_objective("default")
         self.assignment = assignment or AssignmentSettings()
@@ -129,10 +146,22 @@ class TwoLevelDispatcher:
     def assign(self, state: PlanningState, problem: AssignmentProblem) -> AssignmentResult:
         """Level 1 with the step's objective (asked once per step), in the dispatcher's mode."""
         objective = self._objective_for(state, problem)
-        if self.level1_mode == "rounds":
-            solve = lambda sub: self._solve_round(sub, objective)  # noqa: E731
-            return assign_in_rounds(problem, solve)
-        return self._solve(problem, objective)
+        self._solves = []
+        try:
+            if self.level1_mode == "rounds":
+                solve = lambda sub: self._solve_round(sub, objective)  # noqa: E731
+                res = assign_in_rounds(problem, solve)
+            else:
+                res = self._solve(problem, objective)
+            if self.fallbacks == "error_whole_step" and self._solves and all(self._solves):
+                raise ObjectiveRefused(res.fallback or "level 1 fell back")
+        except ObjectiveRefused as e:
+            where = getattr(objective, "origin", "") or getattr(objective, "name", "objective")
+            raise ObjectiveRefused(
+                f"{where}: refused at decision step {state.step} (t={state.time} s): {e}; "
+                "no result (level 1 would have used the default objective instead)"
+            ) from None
+        return res
 
     def _solve_round(
         self, problem: AssignmentProblem, objective: Objective
@@ -154,11 +183,15 @@ class TwoLevelDispatcher:
             res = solve_assignment(problem, objective, self.assignment)
             failed = bool(res.taxi_of.size and res.taxi_of[0] < 0)
             reason = f"{getattr(objective, 'name', 'objective')}: {res.status}"
+            message = f"level 1 found no solution ({res.status})"
         except RouteError:
             raise  # an explicitly requested route that cannot run is the user's error
         except ModevolveError as e:  # refused objective code, a term the solver cannot take
             res, failed = None, True
-            reason = f"{getattr(objective, 'name', 'objective')}: {e}"
+            reason, message = f"{getattr(objective, 'name', 'objective')}: {e}", str(e)
+        self._solves.append(failed)
+        if failed and self.fallbacks == "error":
+            raise ObjectiveRefused(message)
         if failed:
             fb = solve_assignment(problem, self.fallback, self.assignment)
             spent = (res.build_s, res.solve_s) if res is not None else (0.0, 0.0)

@@ -21,6 +21,7 @@ from typing import Any
 from modevolve.dispatch.code_objective import FALLBACK_MARKER
 from modevolve.dispatch.objectives import manual_objective
 from modevolve.dispatch.presets import get_preset
+from modevolve.dispatch.replay_manifest import ReplayManifest, scenario_spec
 from modevolve.dispatch.two_level import TwoLevelDispatcher
 from modevolve.errors import ModevolveError
 from modevolve.evolve.evaluate import Task, evaluate
@@ -287,7 +288,7 @@ def _finish(
     t_start: float,
     config: RunConfig,
 ) -> RunSummary:
-    best_file = rd.write_best(best)
+    best_file = rd.write_best(best, replay_manifest(rd, scenario, settings, best, config))
     rd.write_convergence(history)
     refs = {}
     for name in ("default", "first-job-wait"):
@@ -335,6 +336,27 @@ def _finish(
     }
     rd.write_summary(summary)
     return summary
+
+
+def replay_manifest(
+    rd: RunDir, scenario: Scenario, settings: EvolveSettings, best: Individual, config: RunConfig
+) -> ReplayManifest:
+    """What `best/steps/` needs to be replayed exactly anywhere (`dispatch.replay_manifest`)."""
+    return ReplayManifest(
+        semantics=settings.semantics,
+        preset=settings.preset,
+        interval=SimSettings(settings.semantics, settings.interval).step_s,
+        query_interval=settings.query_interval,
+        loop=settings.loop,
+        city=scenario.city.source.removeprefix("builtin:"),
+        scenario=scenario.label,
+        scenario_spec=scenario_spec(scenario.label, scenario.source, rd.scenario_dir),
+        seed=scenario.seed,
+        horizon=scenario.horizon,
+        scenario_hash=config["scenario_hash"],
+        best_fitness=best.fitness,
+        best_mean_wait_min=best.mean_wait_min,
+    )
 
 
 def replay_best(run_dir: str | Path, scenario: Scenario, settings: EvolveSettings) -> float:

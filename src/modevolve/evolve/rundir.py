@@ -10,6 +10,7 @@ Layout::
     convergence.csv              one row per generation (written when the run finishes)
     best/objective.txt           the best individual's first valid objective
     best/steps/step_000.txt      its objective per decision step (`simulate --objective`)
+    best/steps/replay.json       how to replay them exactly (`dispatch.replay_manifest`)
     best/individual.json         the best individual
     summary.json                 the finished run's summary: `RunSummary`
     llm_cache/                   the LLM answers of a bench run (`--proposer llm`)
@@ -28,6 +29,7 @@ from typing import Any, TypedDict, cast
 
 from modevolve.atomic import write_json_atomic
 from modevolve.dispatch.code_objective import FALLBACK_MARKER, StepwiseObjective
+from modevolve.dispatch.replay_manifest import ReplayManifest, write_manifest
 from modevolve.evolve.individual import Individual
 from modevolve.prompts import DEFAULT_OBJECTIVE_CODE
 
@@ -219,10 +221,11 @@ class RunDir:
     def step_file(self, step: int) -> Path:
         return self.best_steps_dir / f"step_{step:03d}.txt"
 
-    def write_best(self, best: Individual) -> Path:
+    def write_best(self, best: Individual, manifest: ReplayManifest | None = None) -> Path:
         """`best/objective.txt` (the first valid objective), one file per step that `simulate
-        --objective` replays exactly (a step that fell back gets the marked default) and
-        `best/individual.json`; returns the objective file."""
+        --objective` replays exactly (a step that fell back gets the marked default), the steps'
+        `manifest` (`replay.json`, when given) and `best/individual.json`; returns the objective
+        file."""
         steps_dir = self.best_steps_dir
         steps_dir.mkdir(parents=True, exist_ok=True)
         for old in steps_dir.glob("step_*.txt"):
@@ -235,6 +238,8 @@ class RunDir:
             else:
                 text = f"{FALLBACK_MARKER}\n{DEFAULT_OBJECTIVE_CODE}"
             self.step_file(s.step).write_text(text + "\n", encoding="utf-8")
+        if manifest is not None:
+            write_manifest(steps_dir, manifest)
         obj = self.best_objective_file
         obj.write_text((first or DEFAULT_OBJECTIVE_CODE) + "\n", encoding="utf-8")
         write_json_atomic(self.best_individual_file, best.to_dict())
