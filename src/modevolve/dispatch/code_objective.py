@@ -12,7 +12,9 @@ import sys
 from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
-from typing import TYPE_CHECKING, cast
+from typing import TYPE_CHECKING, Any, cast
+
+import numpy as np
 
 from modevolve.dispatch.assignment import Objective
 from modevolve.dispatch.objectives import manual_objective
@@ -94,6 +96,10 @@ class CodeObjective:
             canon = self._compile(problem)
             if canon.n_pairs > MAX_PAIRS:
                 raise CanonicalTooLarge(too_many_pairs(canon.n_pairs))
+            if not is_finite(canon):
+                raise ObjectiveCodeError(
+                    Verdict.failure("solver", NON_FINITE, notes=self.program.notes)
+                )
         except CanonicalTooLarge as e:
             verdict = Verdict.failure("too_large", str(e), notes=self.program.notes)
             error = ObjectiveCodeError(verdict)
@@ -116,6 +122,25 @@ class CodeObjective:
             return scalar_canonical(self.program, problem)
         self.last_compile = ("vectorized", "")
         return canon
+
+
+#: The verdict on an objective with an inf or nan coefficient (the MILP lowering's words).
+NON_FINITE = (
+    "The objective has a non-finite coefficient (nan or inf). Check the data it multiplies with "
+    "variables (e.g. distances to unreachable zones) and replace inf/nan by a large finite penalty."
+)
+
+
+def is_finite(canon: CanonicalObjective) -> bool:
+    """Every number of the canonical form is finite (the algebraic routes would solve an inf or
+    nan cost into an arbitrary assignment; the MILP route refuses it: `NON_FINITE`)."""
+    parts: list[Any] = [canon.constant, canon.linear]
+    if canon.pairs is not None:
+        parts.append(canon.pairs[2])
+    for term in canon.loads:
+        parts += [term.weight, *(x for pair in term.affine for x in pair)]
+        parts.append(0.0 if term.constant is None else term.constant)
+    return all(bool(np.isfinite(np.asarray(x, dtype=np.float64)).all()) for x in parts)
 
 
 def read_objective_text(path: Path) -> str:

@@ -129,7 +129,7 @@ class TwoLevelDispatcher:
         if fallbacks not in FALLBACK_POLICIES:
             raise ValueError(f"fallbacks must be one of {FALLBACK_POLICIES}, got {fallbacks!r}")
         self.fallbacks = fallbacks
-        self._solves: list[bool] = []  # this step's solves: did each fall back?
+        self._failures: list[str | None] = []  # this step's solves: why each fell back (or None)
         self.level1_mode = level1_mode
         self.objective = objective if objective is not None else manual_objective("default")
         self.assignment = assignment or AssignmentSettings()
@@ -146,20 +146,21 @@ class TwoLevelDispatcher:
     def assign(self, state: PlanningState, problem: AssignmentProblem) -> AssignmentResult:
         """Level 1 with the step's objective (asked once per step), in the dispatcher's mode."""
         objective = self._objective_for(state, problem)
-        self._solves = []
+        self._failures = []
         try:
             if self.level1_mode == "rounds":
                 solve = lambda sub: self._solve_round(sub, objective)  # noqa: E731
                 res = assign_in_rounds(problem, solve)
             else:
                 res = self._solve(problem, objective)
-            if self.fallbacks == "error_whole_step" and self._solves and all(self._solves):
-                raise ObjectiveRefused(res.fallback or "level 1 fell back")
+            if self.fallbacks == "error_whole_step" and self._failures and all(self._failures):
+                raise ObjectiveRefused(str(self._failures[-1]))
         except ObjectiveRefused as e:
             where = getattr(objective, "origin", "") or getattr(objective, "name", "objective")
             raise ObjectiveRefused(
-                f"{where}: refused at decision step {state.step} (t={state.time} s): {e}; "
-                "no result (level 1 would have used the default objective instead)"
+                f"{where}: not usable at decision step {state.step} (t={state.time} s): "
+                f"{str(e).rstrip('.')}; no result (level 1 would have fallen back to the default "
+                "objective)"
             ) from None
         return res
 
@@ -189,7 +190,7 @@ class TwoLevelDispatcher:
         except ModevolveError as e:  # refused objective code, a term the solver cannot take
             res, failed = None, True
             reason, message = f"{getattr(objective, 'name', 'objective')}: {e}", str(e)
-        self._solves.append(failed)
+        self._failures.append(message if failed else None)
         if failed and self.fallbacks == "error":
             raise ObjectiveRefused(message)
         if failed:
