@@ -90,3 +90,58 @@ def test_errors(tmp_path: Path) -> None:
     dup.write_text('{"individual": 0, "step": 0, "text": "a"}\n' * 2, encoding="utf-8")
     with pytest.raises(ReplayError, match="also in"):
         RecordedProposer(dup)
+
+
+def _individual(ind: int, answers: dict[int, str]) -> dict:
+    """An evolution's individual file: steps 0..3, queried where `answers` has the step."""
+    steps = [{"step": k, "queried": k in answers, "answer": answers.get(k, "")} for k in range(4)]
+    return {"id": ind, "generation": 0, "fitness": 1.0, "steps": steps}
+
+
+def test_run_dir_plays_back_exactly_its_individuals_answers(
+    tmp_path: Path, make_request: MakeRequest
+) -> None:
+    run = tmp_path / "run"
+    (run / "individuals").mkdir(parents=True)
+    (run / "config.json").write_text('{"settings": {}, "scenario": {}}', encoding="utf-8")
+    (run / "summary.json").write_text('{"best_fitness": 1.0}', encoding="utf-8")
+    (run / "best").mkdir()
+    (run / "best" / "objective.txt").write_text("not an answer of this run", encoding="utf-8")
+    for ind, answers in ((0, {0: "a0", 2: "a2"}), (1, {0: "b0"})):
+        doc = json.dumps(_individual(ind, answers))
+        (run / "individuals" / f"ind_{ind:05d}.json").write_text(doc, encoding="utf-8")
+    prop = RecordedProposer(run)
+    assert prop.keyed and sorted(r.text for r in prop.records) == ["a0", "a2", "b0"]
+    # an evolution's request carries sample = individual: a key without a sample serves it
+    assert prop.propose(make_request(individual=1, step=0, sample=1)).text == "b0"
+    assert prop.propose(make_request(individual=0, step=2, sample=0)).text == "a2"
+    with pytest.raises(ReplayError, match=r"individual 1, step 2.*0/0/\*"):
+        prop.propose(make_request(individual=1, step=2, sample=1))
+    # one individual file, or the individuals folder, is the same source
+    assert len(RecordedProposer(run / "individuals" / "ind_00000.json")) == 2
+    assert len(RecordedProposer(run / "individuals")) == 3
+
+
+def test_what_holds_no_answers_is_refused(tmp_path: Path) -> None:
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "config.json").write_text('{"settings": {}}', encoding="utf-8")
+    with pytest.raises(ReplayError, match="run directory with no recorded answers"):
+        RecordedProposer(run)
+    (run / "llm_cache").mkdir()
+    with pytest.raises(ReplayError, match="--proposer llm --replay-only"):
+        RecordedProposer(run)
+    with pytest.raises(ReplayError, match=r"config\.json: not a recorded answer"):
+        RecordedProposer(run / "config.json")
+    folder = tmp_path / "answers"
+    folder.mkdir()
+    (folder / "a.txt").write_text("an answer", encoding="utf-8")
+    (folder / "summary.json").write_text('{"best_fitness": 3}', encoding="utf-8")
+    with pytest.raises(ReplayError, match=r"summary\.json: not a recorded answer"):
+        RecordedProposer(folder)
+    (folder / "summary.json").unlink()
+    (folder / "raw.json").write_text("```json\n{broken", encoding="utf-8")  # a raw LLM answer
+    assert [r.text[:3] for r in RecordedProposer(folder).records] == ["an ", "```"]
+    (folder / "b.md").write_bytes(b"\xff\xfe")
+    with pytest.raises(ReplayError, match="not UTF-8"):
+        RecordedProposer(folder)

@@ -32,6 +32,7 @@ from modevolve.cli.options import (
     ObjectiveOpt,
     ProposerOpt,
 )
+from modevolve.dispatch.code_objective import read_objective_text
 from modevolve.dispatch.presets import PRESETS
 from modevolve.dispatch.replay_manifest import ReplayManifest, agree, read_manifest
 from modevolve.errors import ModevolveError
@@ -158,7 +159,7 @@ def _precheck_objective_file(spec: str) -> None:
     path = Path(spec)
     if spec in MANUAL_OBJECTIVE_NAMES or spec == "-" or not path.is_file():
         return
-    text = path.read_text(encoding="utf-8", errors="replace")
+    text = read_objective_text(path)
     kinds = f"a manual objective ({', '.join(MANUAL_OBJECTIVE_NAMES)}) or a file of objective code"
     if not text.strip():
         raise ModevolveError(f"--objective {spec}: the file is empty; give {kinds}")
