@@ -225,8 +225,14 @@ def replay_scenario(
         city if city is not None else manifest.city, spec, seed=seed_used, horizon=horizon
     )
     found = scenario_fingerprint(sc)
+    if found != manifest.scenario_hash and not given:
+        raise ModevolveError(
+            f"{manifest.origin}: the steps were evolved on {manifest.describe_scenario()}, which "
+            f"cannot be rebuilt here ({spec} gives fingerprint {found}); pass --scenario with "
+            "that instance folder"
+        )
     if found != manifest.scenario_hash:
-        options = " ".join(given) or f"--scenario {spec}"
+        options = " ".join(given)
         raise ModevolveError(
             f"{options} contradicts the steps folder: it gives {sc.city.name} {sc.label} "
             f"(fingerprint {found}), but the steps were evolved on "
