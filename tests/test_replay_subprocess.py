@@ -267,3 +267,29 @@ def test_replay_refuses_what_holds_no_answers(runs: dict[str, Path], tmp_path: P
             cwd=tmp_path,
         )
         one_line_error(proc, 2, str(source), needle)
+
+
+def test_step_whose_last_round_was_refused_replays_exactly(tmp_path: Path) -> None:
+    """In rounds, an objective that divides by (passengers - 1) prices every round but the last
+    (one passenger left: a `type` refusal, that round falls back). The step is an error of the
+    run, yet its program was used: the steps folder keeps it, and the replay equals the run."""
+    code = (
+        "def dynamic_obj_func(self):\n    n = len(self.passenger)\n"
+        "    obj = gb.quicksum(self.y[v, p] * (self.taxi[v].arrival_time + self.distMatrix["
+        f"self.taxi[v].start_pos][self.passenger[p].origin]) / (n - 1) {_VP})\n" + _END
+    )
+    answers = tmp_path / "answers.jsonl"
+    answers.write_text("".join(json.dumps({"text": code}) + "\n" for _ in range(10)))
+    where = ["--scenario", "P20_C4_T600"]
+    proc = run(
+        "evolve", *where, "--preset", "best", "--proposer", "replay", "--replay", str(answers),
+        "--population", "1", "--iterations", "0", "--run-dir", str(tmp_path / "run"), cwd=tmp_path,
+    )  # fmt: skip
+    assert proc.returncode == 1 and "every one of the" in proc.stderr  # all counted as errors
+    steps = sorted((tmp_path / "run" / "best" / "steps").glob("step_*.txt"))
+    assert steps and all(s.read_text().startswith("def dynamic_obj_func") for s in steps)
+    copy = shutil.copytree(tmp_path / "run" / "best" / "steps", tmp_path / "copy")
+    got, _ = _replay(copy, cwd=tmp_path)
+    assert got["total_wait_s"] == _fitness(tmp_path / "run") and got["fallbacks"] > 0
+    default, _ = _replay(Path("default"), *where, "--preset", "best", cwd=tmp_path)
+    assert default["total_wait_s"] != got["total_wait_s"]  # the default in every round differs

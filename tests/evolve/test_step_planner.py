@@ -38,8 +38,12 @@ def test_settle_folds_the_compile_outcomes() -> None:
     rec, feedback = settle(decision, _compiled(None))
     assert (rec.ok, rec.fallback, feedback) == (True, False, None)
     refused = ObjectiveCodeError(Verdict.failure("too_large", "too large", line=3))
-    rec, feedback = settle(decision, _compiled(None, refused))
+    rec, feedback = settle(decision, _compiled(refused, refused))
     assert (rec.ok, rec.fallback, rec.error_kind) == (False, True, "too_large")
+    assert feedback == Feedback("too large", 3, "code")
+    # a round that compiled, then one that did not: not ok (counted), but the program was used
+    rec, feedback = settle(decision, _compiled(None, refused))
+    assert (rec.ok, rec.fallback, rec.error_kind) == (False, False, "too_large")
     assert feedback == Feedback("too large", 3, "code")
     rec, feedback = settle(decision, _compiled(refused, None))  # the last round decides
     assert (rec.ok, rec.fallback, feedback) == (True, False, None)

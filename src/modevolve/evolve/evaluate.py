@@ -112,14 +112,19 @@ class CompiledStep:
 
 def settle(decision: Decision, compiled: CompiledStep | None) -> tuple[StepRecord, Feedback | None]:
     """The step's final record and the next query's feedback: the decision's, updated by each
-    compile outcome in turn (the last one decides whether the step fell back)."""
+    compile outcome in turn (the last one decides whether the step is ok; it fell back when no
+    compile of it succeeded: in rounds some rounds may use the program and others the default,
+    and `best/steps/` then keeps the program, whose replay falls back in the same rounds)."""
     rec, feedback = decision.record, decision.feedback
+    used = False
     for error in compiled.outcomes if compiled is not None else ():
         if error is None:
-            rec, feedback = replace(rec, ok=True, fallback=False), None
+            rec, feedback, used = replace(rec, ok=True, fallback=False), None, True
             continue
         v = error.verdict
-        rec = replace(rec, ok=False, error_kind=v.error_kind, message=v.message_llm, fallback=True)
+        rec = replace(
+            rec, ok=False, error_kind=v.error_kind, message=v.message_llm, fallback=not used
+        )
         feedback = Feedback(v.message_llm, v.line, rec.objective_code)
     return rec, feedback
 

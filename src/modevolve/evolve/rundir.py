@@ -223,9 +223,9 @@ class RunDir:
 
     def write_best(self, best: Individual, manifest: ReplayManifest | None = None) -> Path:
         """`best/objective.txt` (the first valid objective), one file per step that `simulate
-        --objective` replays exactly (a step that fell back gets the marked default), the steps'
-        `manifest` (`replay.json`, when given) and `best/individual.json`; returns the objective
-        file."""
+        --objective` replays exactly (a step whose program was never used gets the marked
+        default), the steps' `manifest` (`replay.json`, when given) and `best/individual.json`;
+        returns the objective file."""
         steps_dir = self.best_steps_dir
         steps_dir.mkdir(parents=True, exist_ok=True)
         for old in steps_dir.glob("step_*.txt"):
@@ -233,8 +233,9 @@ class RunDir:
         first = None
         for s in best.steps:
             if s.ok and s.objective_code:
+                first = first or s.objective_code
+            if s.objective_code and not s.fallback:  # used at the step (maybe not every round)
                 text = s.objective_code
-                first = first or text
             else:
                 text = f"{FALLBACK_MARKER}\n{DEFAULT_OBJECTIVE_CODE}"
             self.step_file(s.step).write_text(text + "\n", encoding="utf-8")
