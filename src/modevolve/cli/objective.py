@@ -20,6 +20,7 @@ from rich.table import Table
 from modevolve.cli.common import resolve_city_scenario
 from modevolve.cli.errors import GuardedGroup
 from modevolve.cli.options import CityOpt, JsonFlagOpt, ScenarioOpt
+from modevolve.dispatch.code_objective import read_objective_text
 from modevolve.errors import ModevolveError
 from modevolve.objective_code import (
     DEFAULT_M,
@@ -50,13 +51,7 @@ _KINDS = (
 
 
 def _read(file: str) -> str:
-    if file == "-":
-        return sys.stdin.read()
-    path = Path(file)
-    try:
-        return path.read_text(encoding="utf-8", errors="replace")
-    except OSError as exc:
-        raise ModevolveError(f"cannot read {path}: {exc.strerror or exc}") from None
+    return sys.stdin.read() if file == "-" else read_objective_text(Path(file))
 
 
 def default_context(
