@@ -127,8 +127,11 @@ _OPTIONAL = ("best_fitness", "best_mean_wait_min", "scenario_spec", "seed")
 
 def _from_run_config(cfg: Path) -> ReplayManifest | None:
     """The manifest of an old run's steps folder, from its `config.json` (None: not an
-    evolution's config)."""
-    doc = _load_json(cfg)
+    evolution's config, or unreadable: as before manifests, it is then not a run's)."""
+    try:
+        doc = _load_json(cfg)
+    except ModevolveError:
+        return None
     settings, sc = doc.get("settings"), doc.get("scenario")
     if not isinstance(settings, dict) or not isinstance(sc, dict):
         return None  # not an evolution's config
