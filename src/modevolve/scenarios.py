@@ -9,18 +9,28 @@ from __future__ import annotations
 
 import csv
 import json
-import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from modevolve.cities import City, load_city
-from modevolve.cities.city import builtin_instance_dir
+from modevolve.cities.city import MAX_ID, builtin_instance_dir
 from modevolve.errors import DataError
+from modevolve.userfiles import read_csv, read_json, validation_message, whole_number
 
 DECISION_INTERVAL_S = 300
+
+#: Limits of a scenario (README "Limits"), checked before anything is allocated: generous for
+#: real use (a city's day is about 400,000 requests and 20,000 taxis).
+MAX_PASSENGERS = 500_000
+MAX_TAXIS = 50_000
+#: The longest horizon (and so the latest request time + 1): one week, in seconds.
+MAX_HORIZON_S = 7 * 24 * 3600
+#: Seeds are whole numbers in [0, MAX_SEED].
+MAX_SEED = 2**32 - 1
 
 #: The paper's nine scenarios (Tables 1 and 2): name -> (P passengers, C taxis, T seconds).
 SUITE: dict[str, tuple[int, int, int]] = {
@@ -94,10 +104,14 @@ class Scenario:
 
 def validate_scenario(s: Scenario) -> None:
     """Raise `DataError` for unknown zones, negative or out-of-horizon times, duplicate ids."""
-    if s.horizon <= 0:
-        raise DataError(f"scenario {s.label}: horizon must be positive, got {s.horizon}")
+    if not 0 < s.horizon <= MAX_HORIZON_S:
+        raise DataError(
+            f"scenario {s.label}: the horizon must be 1 to {MAX_HORIZON_S} s (one week), "
+            f"got {s.horizon}"
+        )
     if not s.vehicles:
         raise DataError(f"scenario {s.label}: at least one taxi is needed")
+    check_sizes(len(s.requests), len(s.vehicles), s.horizon, s.label, min_passengers=0)
     for kind, items in (("passenger", s.requests), ("taxi", s.vehicles)):
         ids = [x.id for x in items]
         if len(set(ids)) != len(ids):
@@ -115,8 +129,34 @@ def validate_scenario(s: Scenario) -> None:
             )
     for v in s.vehicles:
         s.city.zone_index(v.start, f"taxi {v.id}")
-        if v.available < 0:
-            raise DataError(f"taxi {v.id}: negative available time {v.available}")
+        if not 0 <= v.available <= MAX_HORIZON_S:
+            raise DataError(
+                f"taxi {v.id}: available time {v.available} is not in [0, {MAX_HORIZON_S}]"
+            )
+
+
+def check_sizes(
+    passengers: int, taxis: int, horizon: int, what: str = "scenario", min_passengers: int = 1
+) -> None:
+    """Refuse sizes outside the documented limits (before anything is allocated for them)."""
+    for noun, n, low, high in (
+        ("passengers", passengers, min_passengers, MAX_PASSENGERS),
+        ("taxis", taxis, 1, MAX_TAXIS),
+        ("horizon (s)", horizon, 1, MAX_HORIZON_S),
+    ):
+        if not low <= n <= high:
+            raise DataError(f"{what}: {noun} must be {low} to {high:,}, got {n:,}")
+
+
+def check_seed(seed: int, what: str = "seed") -> int:
+    """`seed` if it is a whole number in [0, MAX_SEED]; a `DataError` otherwise."""
+    if (
+        isinstance(seed, bool)
+        or not isinstance(seed, int | np.integer)
+        or not 0 <= seed <= MAX_SEED
+    ):
+        raise DataError(f"{what} must be a whole number in [0, {MAX_SEED}], got {seed}")
+    return int(seed)
 
 
 def make_scenario(
@@ -125,11 +165,9 @@ def make_scenario(
     """Generate a scenario as in the paper, fully determined by `seed`."""
     if isinstance(city, str):
         city = load_city(city)
-    if passengers < 0 or taxis <= 0 or horizon <= 0:
-        raise DataError(
-            f"need passengers >= 0, taxis > 0, horizon > 0; got {passengers}, {taxis}, {horizon}"
-        )
-    rng = np.random.default_rng(seed)
+    label = name or f"P{passengers}_C{taxis}_T{horizon}"
+    check_sizes(passengers, taxis, horizon, label)
+    rng = np.random.default_rng(check_seed(seed))
     n = city.n_zones
     probs = city.od_frequency.ravel()
     pairs = rng.choice(n * n, size=passengers, p=probs / probs.sum())
@@ -141,7 +179,6 @@ def make_scenario(
         for i, (k, t) in enumerate(zip(pairs, times, strict=True))
     )
     vehicles = tuple(Vehicle(i, z[int(s)], 0) for i, s in enumerate(starts))
-    label = name or f"P{passengers}_C{taxis}_T{horizon}"
     return Scenario(
         city, requests, vehicles, horizon, label, seed, source=f"generated(seed={seed})"
     )
@@ -187,47 +224,70 @@ def default_horizon(last_request_time: int, interval: int = DECISION_INTERVAL_S)
     return (last_request_time // interval + 1) * interval
 
 
-def _read_csv(file: Path, required: list[str]) -> list[tuple[int, dict[str, str]]]:
+class ScenarioMeta(BaseModel):
+    """`scenario.json` of an instance folder (other keys are ignored)."""
+
+    model_config = ConfigDict(frozen=True, extra="ignore", strict=True)
+
+    city: str | None = None
+    horizon: int | None = Field(default=None, ge=1, le=MAX_HORIZON_S)
+    name: str | None = None
+    seed: int | None = Field(default=None, ge=0, le=MAX_SEED)
+
+
+def read_scenario_meta(folder: str | Path) -> ScenarioMeta:
+    """An instance folder's `scenario.json` (empty when absent); a `DataError` when broken."""
+    file = Path(folder) / "scenario.json"
     if not file.is_file():
-        raise DataError(f"{file}: file not found")
-    with file.open(newline="", encoding="utf-8") as fh:
-        reader = csv.DictReader(fh)
-        header = [h.strip() for h in (reader.fieldnames or [])]
-        missing = [c for c in required if c not in header]
-        if missing:
-            raise DataError(f"{file}, row 1: missing column(s) {', '.join(missing)}; got {header}")
-        reader.fieldnames = header
-        rows = []
-        for r, row in enumerate(reader, start=2):
-            if None in row or any(row.get(c) is None for c in required):
-                raise DataError(f"{file}, row {r}: expected {len(header)} fields")
-            rows.append((r, {k: (v or "").strip() for k, v in row.items()}))
-    return rows
-
-
-def _cell_int(file: Path, r: int, row: dict[str, str], col: str) -> int:
-    text = row[col]
+        return ScenarioMeta()
     try:
-        value = float(text)
-    except ValueError:
-        raise DataError(f"{file}, row {r}, column {col}: {text!r} is not a number") from None
-    if not math.isfinite(value) or not value.is_integer():
-        raise DataError(f"{file}, row {r}, column {col}: {text!r} is not a whole number")
-    return int(value)
+        return ScenarioMeta.model_validate(read_json(file))
+    except ValidationError as e:
+        raise DataError(validation_message(e, ScenarioMeta, f"{file}:")) from None
+
+
+def _read_csv(file: Path, required: list[str]) -> list[tuple[int, dict[str, str]]]:
+    rows = [
+        (r, row) for r, row in enumerate(read_csv(file), start=1) if any(c.strip() for c in row)
+    ]
+    if not rows:
+        raise DataError(f"{file}: the file is empty (expected a header: {', '.join(required)})")
+    header = [h.strip() for h in rows[0][1]]
+    missing = [c for c in required if c not in header]
+    if missing:
+        raise DataError(f"{file}, row 1: missing column(s) {', '.join(missing)}; got {header}")
+    out = []
+    for r, row in rows[1:]:
+        if len(row) != len(header):
+            raise DataError(f"{file}, row {r}: expected {len(header)} fields, got {len(row)}")
+        out.append((r, {k: v.strip() for k, v in zip(header, row, strict=True)}))
+    return out
+
+
+#: The range of each whole-number column of an instance's CSV files.
+_COLUMN_RANGES = {
+    "passenger_id": (0, MAX_ID),
+    "taxi_id": (0, MAX_ID),
+    "origin": (0, MAX_ID),
+    "destination": (0, MAX_ID),
+    "start_pos": (0, MAX_ID),
+    "time_slot": (0, MAX_HORIZON_S // DECISION_INTERVAL_S),
+}
+
+
+def _cell_int(file: Path, r: int, row: dict[str, str], col: str, high: int | None = None) -> int:
+    low, top = _COLUMN_RANGES.get(col, (0, MAX_HORIZON_S))
+    return whole_number(
+        row[col], f"{file}, row {r}, column {col}", low, top if high is None else high
+    )
 
 
 def load_instance(path: str | Path, city: City | str | None = None, horizon: int | None = None):
     """Read an instance directory (`passengers.csv`, `taxis.csv`, optional `scenario.json`)."""
     path = Path(path)
-    meta: dict[str, object] = {}
-    meta_file = path / "scenario.json"
-    if meta_file.is_file():
-        try:
-            meta = json.loads(meta_file.read_text(encoding="utf-8"))
-        except json.JSONDecodeError as e:
-            raise DataError(f"{meta_file}: invalid JSON ({e})") from None
+    meta = read_scenario_meta(path)
     if city is None:
-        city = str(meta.get("city", "")) or None
+        city = meta.city or None
         if city is None:
             raise DataError(f"{path}: no city given and no 'city' in scenario.json")
     if isinstance(city, str):
@@ -239,12 +299,10 @@ def load_instance(path: str | Path, city: City | str | None = None, horizon: int
             _cell_int(pfile, r, row, "passenger_id"),
             _cell_int(pfile, r, row, "origin"),
             _cell_int(pfile, r, row, "destination"),
-            _cell_int(pfile, r, row, "arrival_time"),
+            _cell_int(pfile, r, row, "arrival_time", MAX_HORIZON_S - 1),
         )
         for col, z in (("origin", req.origin), ("destination", req.destination)):
             city.zone_index(z, f"{pfile}, row {r}, column {col}")
-        if req.time < 0:
-            raise DataError(f"{pfile}, row {r}, column arrival_time: negative time {req.time}")
         if row.get("time_slot"):
             slot = _cell_int(pfile, r, row, "time_slot")
             if slot != req.time // DECISION_INTERVAL_S:
@@ -253,6 +311,8 @@ def load_instance(path: str | Path, city: City | str | None = None, horizon: int
                     f"= {req.time // DECISION_INTERVAL_S}"
                 )
         requests.append(req)
+    if not requests:
+        raise DataError(f"{pfile}: no requests (the file has a header but no rows)")
     vehicles = []
     for r, row in _read_csv(tfile, ["taxi_id", "start_pos", "arrival_time"]):
         v = Vehicle(
@@ -261,21 +321,20 @@ def load_instance(path: str | Path, city: City | str | None = None, horizon: int
             _cell_int(tfile, r, row, "arrival_time"),
         )
         city.zone_index(v.start, f"{tfile}, row {r}, column start_pos")
-        if v.available < 0:
-            raise DataError(f"{tfile}, row {r}, column arrival_time: negative time {v.available}")
         vehicles.append(v)
+    check_sizes(len(requests), len(vehicles), horizon or meta.horizon or 1, str(path))
     if horizon is None:
-        if "horizon" in meta:
-            horizon = int(meta["horizon"])  # type: ignore[call-overload]
+        if meta.horizon is not None:
+            horizon = meta.horizon
         else:
-            horizon = default_horizon(max((q.time for q in requests), default=0))
+            horizon = default_horizon(max(q.time for q in requests))
     requests.sort(key=lambda q: (q.time, q.id))
     return Scenario(
         city,
         tuple(requests),
         tuple(vehicles),
         horizon,
-        str(meta.get("name", path.name)),
+        meta.name if meta.name is not None else path.name,
         None,
         str(path),
     )

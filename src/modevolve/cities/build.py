@@ -50,8 +50,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from modevolve.cities.city import BUILTIN_CITIES, City, load_city
+from modevolve.cities.city import BUILTIN_CITIES, MAX_ID, City, load_city
 from modevolve.errors import DataError
+from modevolve.userfiles import read_csv, whole_number
 
 if TYPE_CHECKING:
     import polars as pl
@@ -500,8 +501,7 @@ def _check_zone_ids(ids: list[int], where: str) -> list[int]:
 
 
 def _read_zones_file(path: Path) -> tuple[list[int], list[str]]:
-    with path.open(newline="", encoding="utf-8-sig") as fh:
-        rows = [r for r in csv.reader(fh) if r and any(c.strip() for c in r)]
+    rows = [r for r in read_csv(path) if r and any(c.strip() for c in r)]
     if not rows:
         raise DataError(f"{path}: zones file is empty")
     header = [h.strip().lower() for h in rows[0]]
@@ -511,10 +511,11 @@ def _read_zones_file(path: Path) -> tuple[list[int], list[str]]:
     name_col = next((header.index(h) for h in ("name", "zone") if h in header), None)
     ids, names = [], []
     for r, row in enumerate(rows[1:], start=2):
-        try:
-            ids.append(int(row[id_col]))
-        except (ValueError, IndexError):
-            raise DataError(f"{path}, row {r}: zone id {row!r} is not an integer") from None
+        if len(row) <= id_col:
+            raise DataError(f"{path}, row {r}: no zone id (expected {len(header)} fields)")
+        ids.append(
+            whole_number(row[id_col], f"{path}, row {r}, column {header[id_col]}", 0, MAX_ID)
+        )
         name = row[name_col].strip() if name_col is not None and len(row) > name_col else ""
         names.append(name or str(ids[-1]))
     return _check_zone_ids(ids, str(path)), names

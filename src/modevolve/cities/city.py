@@ -7,7 +7,6 @@ cities come from the paper's public release (see `data/LICENSE-authors.txt`).
 
 from __future__ import annotations
 
-import csv
 import math
 from dataclasses import dataclass, field
 from importlib import resources
@@ -16,6 +15,12 @@ from pathlib import Path
 import numpy as np
 
 from modevolve.errors import DataError
+from modevolve.userfiles import finite_number, plain, read_csv, whole_number
+
+#: Zone, passenger and taxi ids are whole numbers in [0, MAX_ID].
+MAX_ID = 2**31 - 1
+#: The longest travel time between two zones: one week, in seconds.
+MAX_TRAVEL_S = 7 * 24 * 3600
 
 BUILTIN_CITIES: dict[str, tuple[str, str]] = {
     "nyc": ("nyc", "Downtown Manhattan (NYC TLC zones below 14th Street)"),
@@ -135,23 +140,14 @@ def _read_city_folder(path: Path, name: str, description: str, source: str) -> C
 
 
 def _open_rows(file: Path) -> list[list[str]]:
-    if not file.is_file():
-        raise DataError(f"{file}: file not found")
-    with file.open(newline="", encoding="utf-8") as fh:
-        rows = [row for row in csv.reader(fh) if row and any(c.strip() for c in row)]
+    rows = [row for row in read_csv(file) if row and any(c.strip() for c in row)]
     if not rows:
         raise DataError(f"{file}: file is empty")
     return rows
 
 
 def _parse_int(text: str, file: Path, row: int, column: str) -> int:
-    try:
-        value = float(text)
-    except ValueError:
-        raise DataError(f"{file}, row {row}, column {column}: {text!r} is not a number") from None
-    if not value.is_integer():
-        raise DataError(f"{file}, row {row}, column {column}: {text!r} is not an integer")
-    return int(value)
+    return whole_number(text, f"{file}, row {row}, column {column}", 0, MAX_ID)
 
 
 def _read_zones(file: Path) -> tuple[list[int], list[str]]:
@@ -204,36 +200,33 @@ def _read_matrix(file: Path, zone_ids: list[int]) -> np.ndarray:
                 f"{file}, row {r}: matrix is not square: {len(row) - 1} values, expected {n}"
             )
         for c, text in enumerate(row[1:]):
-            try:
-                value = float(text)
-            except ValueError:
-                raise DataError(
-                    f"{file}, row {r}, column {c + 2} (zone {cols[c]}): {text!r} is not a number"
-                ) from None
-            out[pos[origin], pos[cols[c]]] = value
+            where = f"{file}, row {r}, column {c + 2} (zone {cols[c]})"
+            out[pos[origin], pos[cols[c]]] = finite_number(text, where)
     return out
 
 
 def _check_travel_time(file: Path, tt: np.ndarray, zone_ids: list[int]) -> None:
-    for i, j in zip(*np.nonzero(~np.isfinite(tt) | (tt < 0)), strict=True):
+    bad = ~np.isfinite(tt) | (tt < 0) | (tt > MAX_TRAVEL_S)
+    for i, j in zip(*np.nonzero(bad), strict=True):
         raise DataError(
-            f"{file}: travel time {zone_ids[i]}->{zone_ids[j]} is {tt[i, j]!r}; "
-            "it must be finite and non-negative"
+            f"{file}: travel time {zone_ids[i]}->{zone_ids[j]} is {plain(tt[i, j])}; "
+            f"it must be a finite number of seconds in [0, {MAX_TRAVEL_S}] (one week)"
         )
     for i in range(len(zone_ids)):
         if tt[i, i] != 0:
             raise DataError(
-                f"{file}: diagonal entry {zone_ids[i]}->{zone_ids[i]} is {tt[i, i]}; must be 0"
+                f"{file}: diagonal entry {zone_ids[i]}->{zone_ids[i]} is {plain(tt[i, i])}; "
+                "must be 0"
             )
 
 
 def _check_od(file: Path, od: np.ndarray, zone_ids: list[int]) -> np.ndarray:
     for i, j in zip(*np.nonzero(~np.isfinite(od) | (od < 0)), strict=True):
         raise DataError(
-            f"{file}: OD frequency {zone_ids[i]}->{zone_ids[j]} is {od[i, j]!r}; "
+            f"{file}: OD frequency {zone_ids[i]}->{zone_ids[j]} is {plain(od[i, j])}; "
             "it must be finite and non-negative"
         )
     total = float(od.sum())
     if not total > 0 or not math.isfinite(total):
-        raise DataError(f"{file}: OD frequencies sum to {total}; need a positive total")
+        raise DataError(f"{file}: OD frequencies sum to {plain(total)}; need a positive total")
     return od / total

@@ -19,7 +19,7 @@ from modevolve.atomic import write_text_atomic
 from modevolve.cities import load_city
 from modevolve.errors import ModevolveError
 from modevolve.llm import LLMError, LLMSettings, check_endpoint
-from modevolve.scenarios import Scenario, resolve_scenario
+from modevolve.scenarios import Scenario, check_seed, read_scenario_meta, resolve_scenario
 
 
 def _existing_ancestor(path: Path) -> Path:
@@ -66,23 +66,13 @@ def write_json_file(path: Path, data: Any) -> None:
     write_text_atomic(path, json.dumps(data, indent=2, default=str) + "\n")
 
 
-def _instance_city(spec: str) -> str | None:
-    meta = Path(spec) / "scenario.json"
-    if not meta.is_file():
-        return None
-    try:
-        city = json.loads(meta.read_text(encoding="utf-8")).get("city")
-    except (OSError, ValueError, AttributeError):
-        return None  # load_instance reports a broken scenario.json with its own message
-    return str(city) if city else None
-
-
 def resolve_city_scenario(
     city: str | None, scenario: str, *, seed: int = 0, horizon: int | None = None
 ) -> Scenario:
     """A CLI scenario: an instance folder runs in the city of its `scenario.json` (an explicit
     `--city` that names another city is an error), everything else in `--city` (default nyc)."""
-    own = _instance_city(scenario) if Path(scenario).is_dir() else None
+    check_seed(seed, "--seed")
+    own = (read_scenario_meta(scenario).city or None) if Path(scenario).is_dir() else None
     if own is not None:
         if city is not None and load_city(city).source != load_city(own).source:
             raise ModevolveError(

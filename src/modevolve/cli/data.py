@@ -17,7 +17,7 @@ from rich.table import Table
 
 from modevolve.cities.build import build_city
 from modevolve.cities.compare import compare_cities, comparison_tables
-from modevolve.cli.options import JsonFlagOpt
+from modevolve.cli.options import JsonFlagOpt, finite
 from modevolve.errors import DataError
 
 data_app = typer.Typer(
@@ -63,9 +63,13 @@ def build(
     min_trips: Annotated[
         int, typer.Option(help="Pairs with fewer kept trips get the shortest observed path.")
     ] = 5,
-    max_speed_kmh: Annotated[float, typer.Option(help="Drop faster trips.")] = 100.0,
-    min_seconds: Annotated[float, typer.Option(help="Drop shorter trips.")] = 60.0,
-    max_seconds: Annotated[float, typer.Option(help="Drop longer trips.")] = 10800.0,
+    max_speed_kmh: Annotated[
+        float, typer.Option(help="Drop faster trips.", callback=finite)
+    ] = 100.0,
+    min_seconds: Annotated[float, typer.Option(help="Drop shorter trips.", callback=finite)] = 60.0,
+    max_seconds: Annotated[
+        float, typer.Option(help="Drop longer trips.", callback=finite)
+    ] = 10800.0,
     datetime_format: Annotated[
         str | None, typer.Option(help="strftime format of text time stamps (else auto).")
     ] = None,

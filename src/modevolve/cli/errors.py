@@ -7,6 +7,8 @@ Only the standard library, typer and rich are imported here: the root app import
 from __future__ import annotations
 
 import functools
+import os
+import sys
 import traceback
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -27,6 +29,9 @@ F = TypeVar("F", bound=Callable[..., Any])
 EXIT_ERROR = 2
 #: Exit status of Ctrl-C (128 + SIGINT), as shells report it.
 EXIT_INTERRUPTED = 130
+#: Exit status when the reader of stdout has gone (`modevolve ... | head`): 128 + SIGPIPE, as a
+#: shell reports a program that a closed pipe stopped; nothing is printed.
+EXIT_BROKEN_PIPE = 141
 #: Exit status of a bug (EX_SOFTWARE): an exception that is not a user's error.
 EXIT_BUG = 70
 BUG_REPORT = (
@@ -52,13 +57,43 @@ def os_error_message(e: OSError) -> str:
     return f"{' -> '.join(names)}: {reason}" if names else reason
 
 
+def quiet_stdout() -> int:
+    """Point stdout at /dev/null after its reader has gone, so that no later write or the
+    interpreter's final flush fails again; returns `EXIT_BROKEN_PIPE`."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError):  # no file descriptor behind stdout: nothing to redirect
+        pass
+    return EXIT_BROKEN_PIPE
+
+
+def _on_broken_pipe(console: Console) -> None:
+    console.quiet = True
+    raise SystemExit(quiet_stdout())
+
+
+#: rich's own hook for a closed stdout (its default exits 1): the same quiet exit as ours.
+Console.on_broken_pipe = _on_broken_pipe  # type: ignore[method-assign]
+
+
+def flush_stdout() -> None:
+    """Flush stdout at exit; a closed pipe there ends the process quietly (`quiet_stdout`)."""
+    try:
+        sys.stdout.flush()
+    except BrokenPipeError:
+        sys.exit(quiet_stdout())
+
+
 @contextmanager
 def handle_errors(user_errors: tuple[type[Exception], ...] = ()) -> Iterator[None]:
     """The one place where an exception becomes a message and an exit status.
 
     A `ModevolveError`, an OS error on a path or one of `user_errors` is one line on stderr
-    (exit 2); Ctrl-C is `stopped: ...` (exit 130; a `KeyboardInterrupt` raised with a message
-    says how to continue); anything else is a bug: its traceback and how to report it (exit 70).
+    (exit 2); a closed stdout (`... | head`) ends quietly (exit 141); Ctrl-C is `stopped: ...`
+    (exit 130; a `KeyboardInterrupt` raised with a message says how to continue); anything else
+    is a bug: its traceback and how to report it (exit 70).
     """
     try:
         yield
@@ -67,6 +102,8 @@ def handle_errors(user_errors: tuple[type[Exception], ...] = ()) -> Iterator[Non
     except ModevolveError as e:
         print_error(str(e))
         raise typer.Exit(EXIT_ERROR) from None
+    except BrokenPipeError:
+        raise typer.Exit(quiet_stdout()) from None
     except OSError as e:
         print_error(os_error_message(e))
         raise typer.Exit(EXIT_ERROR) from None

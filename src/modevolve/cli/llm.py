@@ -8,7 +8,7 @@ from typing import Annotated
 import typer
 
 from modevolve.cli.errors import GuardedGroup
-from modevolve.cli.options import BaseUrlOpt, ConfigOpt, LLMModelOpt
+from modevolve.cli.options import BaseUrlOpt, ConfigOpt, LLMModelOpt, finite
 from modevolve.llm.cache import LLMCache
 from modevolve.llm.client import PROBE_UPDATE, LLMClient, LLMModelNotFound, LLMResponseError
 from modevolve.llm.settings import (
@@ -54,7 +54,9 @@ def ping(
     api_key: Annotated[str | None, typer.Option("--api-key", help="API key, if needed.")] = None,
     model: LLMModelOpt = None,
     config: ConfigOpt = None,
-    timeout: Annotated[float, typer.Option("--timeout", help="Seconds per request.")] = 20.0,
+    timeout: Annotated[
+        float, typer.Option("--timeout", help="Seconds per request.", callback=finite)
+    ] = 20.0,
 ) -> None:
     """List the endpoint's models and ask for a tiny completion; exit 1 saying what is wrong."""
 

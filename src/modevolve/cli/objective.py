@@ -31,6 +31,7 @@ from modevolve.objective_code import (
     solver_variables,
 )
 from modevolve.solvers import describe
+from modevolve.userfiles import read_text
 
 objective_app = typer.Typer(
     cls=GuardedGroup,
@@ -52,11 +53,7 @@ _KINDS = (
 def _read(file: str) -> str:
     if file == "-":
         return sys.stdin.read()
-    path = Path(file)
-    try:
-        return path.read_text(encoding="utf-8", errors="replace")
-    except OSError as exc:
-        raise ModevolveError(f"cannot read {path}: {exc.strerror or exc}") from None
+    return read_text(Path(file))
 
 
 def default_context(

@@ -7,12 +7,21 @@ rich markup: a literal `[` is written `\\[`.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
 from modevolve.methods import MANUAL_OBJECTIVE_NAMES, METHODS
+
+
+def finite(value: float | None) -> float | None:
+    """The callback of a float option without a settings model: nan and inf are refused."""
+    if value is not None and not math.isfinite(value):
+        raise typer.BadParameter(f"must be a finite number, got {value}")
+    return value
+
 
 # -- where: city, scenario, seed ------------------------------------------------------------------
 

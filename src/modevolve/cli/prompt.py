@@ -20,6 +20,7 @@ from modevolve.cli.options import (
     ScenarioOpt,
     SeedOpt,
     SemanticsOpt,
+    finite,
 )
 from modevolve.errors import ModevolveError
 from modevolve.prompts import (
@@ -35,6 +36,7 @@ from modevolve.prompts import (
     state_at_step,
 )
 from modevolve.proposers import OfflineProposer, ProposalRequest
+from modevolve.userfiles import read_text
 
 
 class PromptGroup(GuardedGroup):
@@ -83,7 +85,8 @@ def prompt_show(
         typer.Option(help="File with the parent's objective code (W2/W3; default objective)."),
     ] = None,
     fitness: Annotated[
-        float | None, typer.Option(help="The parent's fitness (total passenger wait, s).")
+        float | None,
+        typer.Option(help="The parent's fitness (total passenger wait, s).", callback=finite),
     ] = None,
     feedback: Annotated[
         str | None, typer.Option(help="Checker message on the previous answer.")
@@ -104,7 +107,7 @@ def prompt_show(
         else:
             if not parent.is_file():
                 raise ModevolveError(f"{parent}: no such file")
-            code, desc = parent.read_text(encoding="utf-8"), f"from {parent.name}"
+            code, desc = read_text(parent), f"from {parent.name}"
         par = ParentInfo(code, fitness, desc, n_passengers=len(sc.requests))
     prompt = build_prompt(
         state, composition=composition, operator=operator, parent=par, feedback=feedback

@@ -21,7 +21,7 @@ from rich.markup import escape
 from rich.table import Table
 from typer.core import TyperCommand
 
-from modevolve.cli.errors import GuardedGroup
+from modevolve.cli.errors import GuardedGroup, flush_stdout
 from modevolve.registry import REGISTRY
 
 
@@ -176,6 +176,7 @@ def main() -> None:
     try:
         app()
     finally:
+        flush_stdout()
         # The process exits now and every file is written and closed: spare the interpreter's
         # final garbage collections over the ~900 imported modules (about 0.1 s).
         gc.freeze()

@@ -38,6 +38,7 @@ from modevolve.objective_code import ObjectiveCodeError, parse_answer
 from modevolve.registry import REGISTRY
 from modevolve.sim import check_invariants, simulate
 from modevolve.solvers import require_backend
+from modevolve.userfiles import read_text
 
 console = Console()
 
@@ -120,7 +121,7 @@ def _precheck_objective_file(spec: str) -> None:
     path = Path(spec)
     if spec in MANUAL_OBJECTIVE_NAMES or spec == "-" or not path.is_file():
         return
-    text = path.read_text(encoding="utf-8", errors="replace")
+    text = read_text(path)
     kinds = f"a manual objective ({', '.join(MANUAL_OBJECTIVE_NAMES)}) or a file of objective code"
     if not text.strip():
         raise ModevolveError(f"--objective {spec}: the file is empty; give {kinds}")

@@ -8,6 +8,7 @@ the paper).
 
 from __future__ import annotations
 
+import re
 import sys
 from collections.abc import Callable
 from dataclasses import replace
@@ -18,7 +19,7 @@ from modevolve.dispatch.assignment import Objective
 from modevolve.dispatch.objectives import manual_objective
 from modevolve.dispatch.presets import run_dir_preset
 from modevolve.dispatch.problem import AssignmentProblem
-from modevolve.errors import ModevolveError
+from modevolve.errors import DataError, ModevolveError
 from modevolve.objective_code import (
     ObjectiveCodeError,
     ObjectiveContext,
@@ -37,6 +38,7 @@ from modevolve.objective_code.vectorize import NotVectorizable, vectorize
 from modevolve.objective_code.verdict import Verdict
 from modevolve.sim.state import PlanningState
 from modevolve.solvers import Model
+from modevolve.userfiles import read_text
 
 if TYPE_CHECKING:
     from modevolve.objective_code.algebra import Algebra
@@ -78,10 +80,7 @@ class CodeObjective:
         if str(path) == "-":
             return cls.from_text(sys.stdin.read(), "stdin")
         p = Path(path)
-        try:
-            text = p.read_text(encoding="utf-8")
-        except OSError as e:
-            raise ModevolveError(f"{p}: cannot read objective file ({e})") from None
+        text = read_text(p)
         try:
             return cls.from_text(text, p.stem)
         except ObjectiveCodeError as e:
@@ -159,10 +158,15 @@ class StepwiseObjective:
 
     def __init__(self, folder: str | Path) -> None:
         self.folder = Path(folder)
-        files = sorted(self.folder.glob("step_*.txt"))
+        files = sorted(self.folder.glob("step_*"))
         if not files:
             raise ModevolveError(f"{self.folder}: no step_*.txt objective files")
-        self.by_step = {int(f.stem.split("_")[1]): _step_objective(f) for f in files}
+        steps = {f: step_number(f) for f in files}
+        if len(set(steps.values())) != len(steps):
+            k = next(k for k in steps.values() if list(steps.values()).count(k) > 1)
+            twins = ", ".join(f.name for f, n in steps.items() if n == k)
+            raise DataError(f"{self.folder}: two files for decision step {k} ({twins})")
+        self.by_step = {n: _step_objective(f) for f, n in steps.items()}
         self.name = f"stepwise:{self.folder.name}"
         #: The preset of the evolution that wrote the folder (`dispatch.presets`), if recorded.
         self.preset = run_dir_preset(self.folder)
@@ -172,8 +176,23 @@ class StepwiseObjective:
         return self.by_step[max(earlier) if earlier else min(self.by_step)]
 
 
+#: The name of a step's objective file: `step_000.txt` (three or more digits).
+STEP_FILE = re.compile(r"step_(\d{3,6})\.txt")
+
+
+def step_number(path: Path) -> int:
+    """The decision step of a `step_NNN.txt` file; a `DataError` for any other `step_*` name."""
+    m = STEP_FILE.fullmatch(path.name)
+    if m is None:
+        raise DataError(
+            f"{path}: odd file name in a steps folder; step files are named step_NNN.txt "
+            "(step_000.txt, step_001.txt, ...): rename or remove it"
+        )
+    return int(m.group(1))
+
+
 def _step_objective(path: Path) -> Objective:
-    text = path.read_text(encoding="utf-8")
+    text = read_text(path)
     if text.startswith(FALLBACK_MARKER):
         return manual_objective("default")
     return CodeObjective.from_file(path)

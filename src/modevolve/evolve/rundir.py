@@ -19,17 +19,21 @@ Layout::
 from __future__ import annotations
 
 import csv
-import json
 import logging
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, TypedDict, cast
+from typing import Any, cast
+
+from pydantic import TypeAdapter, ValidationError
+from typing_extensions import TypedDict  # pydantic validates it on Python 3.11
 
 from modevolve.atomic import write_json_atomic
 from modevolve.dispatch.code_objective import FALLBACK_MARKER, StepwiseObjective
+from modevolve.errors import DataError
 from modevolve.evolve.individual import Individual
 from modevolve.prompts import DEFAULT_OBJECTIVE_CODE
+from modevolve.userfiles import plain, read_csv, read_json
 
 log = logging.getLogger(__name__)
 
@@ -90,6 +94,28 @@ SEARCH_KEYS: tuple[str, ...] = (
 
 #: A row of `convergence.csv` as read back: every column a float, an empty cell None.
 ConvergenceRow = dict[str, float | None]
+#: The columns `convergence.csv` must have (`modevolve report` shows them).
+CONVERGENCE_COLUMNS = ("generation", "best_fitness", "mean_fitness", "queries", "errors")
+
+
+def _cell_float(text: str, where: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise DataError(f"{where}: {plain(text.strip())} is not a number") from None
+
+
+def _validated(kind: Any, file: Path) -> Any:
+    """JSON `file` checked against the TypedDict `kind` (its keys and their types)."""
+    data = read_json(file)
+    try:
+        return TypeAdapter(kind).validate_python(data)
+    except ValidationError as e:
+        first = e.errors()[0]
+        where = ".".join(str(x) for x in first["loc"]) or "the file"
+        raise DataError(
+            f"{file}: {where}: {first['msg']} (got {plain(first.get('input'))})"
+        ) from None
 
 
 class Subpath:
@@ -144,8 +170,9 @@ class RunDir:
     # -- config and progress
 
     def read_config(self) -> RunConfig:
-        """The run's config (raises OSError or ValueError when absent or unreadable)."""
-        return cast(RunConfig, json.loads(self.config_file.read_text(encoding="utf-8")))
+        """The run's config (a `DataError`, a ValueError, when absent, unreadable or not an
+        object with the config's keys)."""
+        return cast(RunConfig, _validated(RunConfig, self.config_file))
 
     def write_config(self, config: RunConfig) -> None:
         write_json_atomic(self.config_file, config)
@@ -161,7 +188,7 @@ class RunDir:
     def read_spent(self) -> float:
         """Wall time spent in the run so far (0 when unknown)."""
         try:
-            return float(json.loads(self.progress_file.read_text("utf-8"))["wall_s"])
+            return float(read_json(self.progress_file)["wall_s"])
         except (OSError, ValueError, KeyError, TypeError):
             return 0.0
 
@@ -180,7 +207,7 @@ class RunDir:
         if not path.exists():
             return None
         try:
-            return Individual.from_dict(json.loads(path.read_text(encoding="utf-8")))
+            return Individual.from_dict(read_json(path))
         except (OSError, ValueError, TypeError, KeyError):
             log.warning("ignoring unreadable individual file %s (it will be re-evaluated)", path)
             return None
@@ -210,9 +237,23 @@ class RunDir:
         """The convergence rows (none when the file is absent)."""
         if not self.convergence_csv.is_file():
             return []
-        with self.convergence_csv.open(newline="", encoding="utf-8") as fh:
-            rows = list(csv.DictReader(fh))
-        return [{k: float(v) if v not in ("", None) else None for k, v in r.items()} for r in rows]
+        file = self.convergence_csv
+        rows = [r for r in read_csv(file) if r]
+        header = [h.strip() for h in rows[0]] if rows else []
+        missing = [c for c in CONVERGENCE_COLUMNS if c not in header]
+        if missing:
+            raise DataError(f"{file}, row 1: missing column(s) {', '.join(missing)}")
+        out = []
+        for r, row in enumerate(rows[1:], start=2):
+            if len(row) != len(header):
+                raise DataError(f"{file}, row {r}: expected {len(header)} fields, got {len(row)}")
+            out.append(
+                {
+                    k: _cell_float(v, f"{file}, row {r}, column {k}") if v.strip() else None
+                    for k, v in zip(header, row, strict=True)
+                }
+            )
+        return out
 
     # -- best individual and summary
 
@@ -241,16 +282,25 @@ class RunDir:
         return obj
 
     def read_best(self) -> Individual:
-        """The best individual (raises OSError or ValueError when absent or unreadable)."""
-        return Individual.from_dict(json.loads(self.best_individual_file.read_text("utf-8")))
+        """The best individual (a `DataError` when absent or unreadable)."""
+        file = self.best_individual_file
+        try:
+            return Individual.from_dict(read_json(file))
+        except (KeyError, TypeError, ValueError) as e:
+            if isinstance(e, DataError):
+                raise
+            raise DataError(
+                f"{file}: not an individual's record ({type(e).__name__}: {e})"
+            ) from None
 
     def best_objective(self) -> StepwiseObjective:
         """The best individual's per-step objectives, read from `best/steps/`."""
         return StepwiseObjective(self.best_steps_dir)
 
     def read_summary(self) -> RunSummary:
-        """The finished run's summary (raises OSError or ValueError when absent or unreadable)."""
-        return cast(RunSummary, json.loads(self.summary_file.read_text(encoding="utf-8")))
+        """The finished run's summary (a `DataError` when absent, unreadable or of the wrong
+        shape: every key of `RunSummary`, each of its type)."""
+        return cast(RunSummary, _validated(RunSummary, self.summary_file))
 
     def write_summary(self, summary: RunSummary) -> None:
         """Write the summary, then the progress file with its wall time."""

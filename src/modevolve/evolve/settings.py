@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import tomllib
 from pathlib import Path
 from typing import Any, Literal
 
@@ -11,6 +10,8 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 from modevolve.dispatch.presets import PRESETS
 from modevolve.errors import ModevolveError
 from modevolve.prompts import COMPOSITIONS, DEFAULT_COMPOSITION
+from modevolve.scenarios import MAX_SEED
+from modevolve.userfiles import read_toml, toml_table, validation_message
 
 
 class EvolveSettings(BaseModel):
@@ -27,19 +28,22 @@ class EvolveSettings(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    population: int = Field(5, ge=1, le=1000)
-    iterations: int = Field(10, ge=0, le=10_000)
-    hmcr: float = Field(0.9, ge=0.0, le=1.0)
-    par: float = Field(0.5, ge=0.0, le=1.0)
+    # Numbers are strict (a boolean is not an integer, "5" is not a number) and finite.
+    population: int = Field(5, ge=1, le=1000, strict=True)
+    iterations: int = Field(10, ge=0, le=10_000, strict=True)
+    hmcr: float = Field(0.9, ge=0.0, le=1.0, strict=True, allow_inf_nan=False)
+    par: float = Field(0.5, ge=0.0, le=1.0, strict=True, allow_inf_nan=False)
     par_selects: Literal["W2", "W3"] = "W2"
-    temperature: float = Field(0.9, ge=0.0, le=2.0)
-    composition: str = DEFAULT_COMPOSITION
+    temperature: float = Field(0.9, ge=0.0, le=2.0, strict=True, allow_inf_nan=False)
+    composition: str = Field(DEFAULT_COMPOSITION, strict=True)
     loop: Literal["closed", "open"] = "closed"
-    query_interval: int = Field(300, ge=1)
-    seed: int = Field(0, ge=0)
+    query_interval: int = Field(300, ge=1, le=86_400, strict=True)
+    seed: int = Field(0, ge=0, le=MAX_SEED, strict=True)
     semantics: Literal["paper", "online"] = "paper"
-    interval: int | None = Field(None, ge=1)
-    workers: int = Field(0, ge=0, description="0: one per CPU core (threads for an LLM)")
+    interval: int | None = Field(None, ge=1, le=86_400, strict=True)
+    workers: int = Field(
+        0, ge=0, le=1024, strict=True, description="0: one per CPU core (threads for an LLM)"
+    )
     selection: Literal["rank", "tournament"] = "rank"
     preset: Literal["paper", "best"] = "paper"
 
@@ -61,15 +65,9 @@ def load_evolve_settings(path: str | Path | None = None, **overrides: Any) -> Ev
     """Settings from an `[evolve]` TOML table (if given) overridden by explicit values."""
     data: dict[str, Any] = {}
     if path is not None:
-        p = Path(path)
-        try:
-            data = dict(tomllib.loads(p.read_text(encoding="utf-8")).get("evolve", {}))
-        except (OSError, tomllib.TOMLDecodeError) as e:
-            raise ModevolveError(f"{p}: cannot read evolve settings ({e})") from None
+        data = toml_table(read_toml(path), "evolve", path)
     data.update({k: v for k, v in overrides.items() if v is not None})
     try:
         return EvolveSettings(**data)
     except ValidationError as e:
-        first = e.errors()[0]
-        where = ".".join(str(x) for x in first["loc"]) or "settings"
-        raise ModevolveError(f"evolve setting {where}: {first['msg']}") from None
+        raise ModevolveError(validation_message(e, EvolveSettings, "evolve setting")) from None

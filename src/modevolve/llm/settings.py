@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import logging
 import os
-import tomllib
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
@@ -25,7 +24,8 @@ from pydantic import (
     model_validator,
 )
 
-from modevolve.errors import ModevolveError
+from modevolve.errors import DataError, ModevolveError
+from modevolve.userfiles import read_toml, toml_table
 
 logger = logging.getLogger(__name__)
 
@@ -199,16 +199,12 @@ def _env_parser(field: str) -> Callable[[str], object]:
 
 
 def _read_toml(path: Path) -> dict[str, Any]:
+    if not path.exists():
+        raise LLMConfigError(f"config file {path} does not exist")
     try:
-        with path.open("rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError:
-        raise LLMConfigError(f"config file {path} does not exist") from None
-    except (OSError, tomllib.TOMLDecodeError) as e:
-        raise LLMConfigError(f"cannot read config file {path}: {e}") from None
-    table = data.get("llm", {})
-    if not isinstance(table, dict):
-        raise LLMConfigError(f"{path}: [llm] must be a table, got {type(table).__name__}")
+        table = toml_table(read_toml(path), "llm", path)
+    except DataError as e:
+        raise LLMConfigError(f"cannot read config file {e}") from None
     if not table:
         logger.debug("config file %s has no [llm] table", path)
     return dict(table)
