@@ -275,11 +275,14 @@ _COLUMN_RANGES = {
 }
 
 
+_ZONE_COLUMNS = ("origin", "destination", "start_pos")
+
+
 def _cell_int(file: Path, r: int, row: dict[str, str], col: str, high: int | None = None) -> int:
     low, top = _COLUMN_RANGES.get(col, (0, MAX_HORIZON_S))
-    return whole_number(
-        row[col], f"{file}, row {r}, column {col}", low, top if high is None else high
-    )
+    noun = "time" if col.endswith("time") else "zone" if col in _ZONE_COLUMNS else "id"
+    where = f"{file}, row {r}, column {col}"
+    return whole_number(row[col], where, low, top if high is None else high, noun)
 
 
 def load_instance(path: str | Path, city: City | str | None = None, horizon: int | None = None):

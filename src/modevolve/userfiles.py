@@ -154,18 +154,21 @@ def read_csv(path: str | Path) -> list[list[str]]:
         raise DataError(f"{path}: malformed CSV ({e})") from None
 
 
-def whole_number(text: str, where: str, low: int, high: int) -> int:
+def whole_number(text: str, where: str, low: int, high: int, noun: str = "number") -> int:
     """Cell `text` as an int in [low, high] ("277" and "277.0" alike), parsed exactly; a
-    `DataError` starting with `where` (file, row, column) when it is not one."""
+    `DataError` starting with `where` (file, row, column) when it is not one (`noun`: what the
+    number is, for the message)."""
     t = text.strip()
     if len(t) > _MAX_NUMBER_CHARS:
-        raise DataError(f"{where}: {plain(t)} is out of range (must be {low} to {high})")
+        raise DataError(f"{where}: {noun} {plain(t)} is out of range (must be {low} to {high})")
     try:
         value = int(t)
     except ValueError:
         value = _whole_float(t, where)
+    if value < low and low == 0:
+        raise DataError(f"{where}: negative {noun} {t} (must be 0 to {high})")
     if not low <= value <= high:
-        raise DataError(f"{where}: {t} is out of range (must be {low} to {high})")
+        raise DataError(f"{where}: {noun} {t} is out of range (must be {low} to {high})")
     return value
 
 

@@ -210,7 +210,7 @@ def _check_travel_time(file: Path, tt: np.ndarray, zone_ids: list[int]) -> None:
     for i, j in zip(*np.nonzero(bad), strict=True):
         raise DataError(
             f"{file}: travel time {zone_ids[i]}->{zone_ids[j]} is {plain(tt[i, j])}; "
-            f"it must be a finite number of seconds in [0, {MAX_TRAVEL_S}] (one week)"
+            f"it must be finite and non-negative, at most {MAX_TRAVEL_S} s (one week)"
         )
     for i in range(len(zone_ids)):
         if tt[i, i] != 0:

@@ -45,6 +45,7 @@ def report_evolution(run_dir: str | Path) -> Path:
     rd = RunDir(Path(run_dir))
     if not rd.summary_file.is_file():
         raise ModevolveError(f"{rd.root}: no summary.json (is the run finished? resume it first)")
+    rd.read_config()  # a broken config.json is said, not taken as "passengers unknown"
     s = rd.read_summary()
     rows = rd.read_convergence()
     title = f"{s['city']} {s['scenario']}"
