@@ -337,3 +337,36 @@ def test_a_city_value_out_of_range_is_a_plain_number(
     (city / "travel_time_peak.csv").write_text("\n".join(rows) + "\n")
     line = one_line_error(run("city", "show", str(city), cwd=tmp_path), 2, "travel_time_peak.csv")
     assert needle in line and "np.float64" not in line
+
+
+@pytest.mark.parametrize(
+    ("content", "needle"),
+    [
+        (b"[1]", "expected a JSON object"),
+        (b'{"suite": "x", "runs": 5}', "not a suite manifest"),
+        (b'{"suite": "x", "runs": [1', "truncated"),
+        ("{}".encode("utf-16"), "UTF-16"),
+    ],
+)
+def test_report_on_a_broken_bench_manifest(tmp_path: Path, content: bytes, needle: str) -> None:
+    (tmp_path / "bench" / "suites").mkdir(parents=True)
+    (tmp_path / "bench" / "suites" / "table1.json").write_bytes(content)
+    proc = run("report", str(tmp_path / "bench"), cwd=tmp_path)
+    one_line_error(proc, 2, "table1.json", needle)
+
+
+def test_replay_refuses_a_run_directory(tmp_path: Path, finished_run: Path) -> None:
+    """Its config.json and summary.json are not recorded answers."""
+    proc = run(
+        "evolve",
+        "--proposer",
+        "replay",
+        "--replay",
+        str(finished_run),
+        "--run-dir",
+        "r",
+        *("--scenario", "P10_C5_T300", "--population", "1", "--iterations", "0"),
+        cwd=tmp_path,
+    )
+    one_line_error(proc, 2, "run directory", "not a folder of recorded answers")
+    assert not (tmp_path / "r").exists()

@@ -17,7 +17,6 @@ A result's `files` and `evolve_dir` are paths relative to the bench directory.
 
 from __future__ import annotations
 
-import json
 import logging
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -25,9 +24,11 @@ from pathlib import Path
 from typing import Any
 
 from modevolve.atomic import write_json_atomic, write_text_atomic
+from modevolve.errors import DataError
 from modevolve.evolve.rundir import RunDir, Subpath
 from modevolve.experiments import analysis as an
 from modevolve.experiments.suites import SUITES, RunSpec
+from modevolve.userfiles import read_json
 
 log = logging.getLogger(__name__)
 
@@ -74,10 +75,11 @@ class BenchDir:
         order = {name: k for k, name in enumerate(SUITES)}
         manifests = []
         for path in sorted(self.suites_dir.glob("*.json")):
-            try:
-                manifests.append(json.loads(path.read_text(encoding="utf-8")))
-            except (OSError, ValueError):
-                log.warning("ignoring unreadable manifest %s", path)
+            data = read_json(path)
+            runs = data.get("runs")
+            if not isinstance(runs, list) or not all(isinstance(r, dict) for r in runs):
+                raise DataError(f"{path}: not a suite manifest (its 'runs' must be a list of runs)")
+            manifests.append(data)
         manifests.sort(key=lambda m: (order.get(m.get("suite"), 99), bool(m.get("quick"))))
         return manifests
 
@@ -99,22 +101,27 @@ class BenchDir:
         if not path.is_file():
             return None
         try:
-            data = json.loads(path.read_text(encoding="utf-8"))
-        except (OSError, ValueError):
-            log.warning("ignoring unreadable result %s (the run is repeated)", path)
+            data = read_json(path)
+        except DataError as e:
+            log.warning("ignoring an unreadable result (the run is repeated): %s", e)
             return None
-        return data if isinstance(data, dict) and data.get("status") in STATUSES else None
+        return data if data.get("status") in STATUSES else None
 
     def read_results(self) -> dict[str, dict[str, Any]]:
         """Every readable result, by run id."""
         results = {}
         for path in sorted(self.runs_dir.glob("*.json")):
             try:
-                data = json.loads(path.read_text(encoding="utf-8"))
-            except (OSError, ValueError):
-                log.warning("ignoring unreadable result %s", path)
+                data = read_json(path)
+            except DataError as e:
+                log.warning("ignoring an unreadable result: %s", e)
                 continue
-            results[data.get("run_id", path.stem)] = data
+            if data.get("status") not in STATUSES:
+                log.warning(
+                    "ignoring %s: not a run result (no status %s)", path, "/".join(STATUSES)
+                )
+                continue
+            results[str(data.get("run_id", path.stem))] = data
         return results
 
     def write_result(self, result: dict[str, Any]) -> Path:
@@ -158,10 +165,10 @@ class BenchDir:
 
     def read_sessions(self, manifest_name: str) -> list[dict[str, Any]]:
         try:
-            data = json.loads(self.session_file(manifest_name).read_text(encoding="utf-8"))
-        except (OSError, ValueError):
+            data = read_json(self.session_file(manifest_name), expect=list)
+        except DataError:
             return []
-        return data if isinstance(data, list) else []
+        return [s for s in data if isinstance(s, dict)]
 
     def append_session(self, manifest_name: str, session: Mapping[str, Any]) -> None:
         sessions = self.read_sessions(manifest_name)

@@ -21,6 +21,7 @@ from pathlib import Path
 
 from modevolve.errors import ModevolveError
 from modevolve.proposers.base import Concurrency, Proposal, ProposalRequest
+from modevolve.userfiles import read_text
 
 SUFFIXES = (".txt", ".md", ".json", ".jsonl")
 _KEY_IN_NAME = re.compile(
@@ -48,6 +49,11 @@ def load_recorded(sources: str | Path | Iterable[str | Path]) -> tuple[Recorded,
     files: list[Path] = []
     for src in sources:
         path = Path(src)
+        if path.is_dir() and (path / "config.json").is_file() and (path / "individuals").is_dir():
+            raise ReplayError(
+                f"{path}: an evolution's run directory, not a folder of recorded answers (its "
+                "config.json and summary.json are no answers); give answer files or their folder"
+            )
         if path.is_dir():
             found = sorted(p for p in path.iterdir() if p.is_file() and p.suffix in SUFFIXES)
             if not found:
@@ -66,7 +72,7 @@ def load_recorded(sources: str | Path | Iterable[str | Path]) -> tuple[Recorded,
 
 
 def _read_file(file: Path) -> list[Recorded]:
-    text = file.read_text(encoding="utf-8")
+    text = read_text(file)
     if file.suffix != ".jsonl":
         m = _KEY_IN_NAME.search(file.stem)
         key = None if m is None else (int(m.group(1)), int(m.group(2)), int(m.group(3) or 0))
