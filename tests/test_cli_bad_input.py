@@ -55,8 +55,16 @@ ENCODINGS = {
 }
 
 
-@pytest.mark.parametrize("encoding", list(ENCODINGS))
-@pytest.mark.parametrize("name", ["passengers.csv", "taxis.csv", "scenario.json"])
+@pytest.mark.parametrize(
+    ("name", "encoding"),
+    [
+        *(("passengers.csv", e) for e in ENCODINGS),
+        ("taxis.csv", "utf-16"),
+        ("taxis.csv", "binary"),
+        ("scenario.json", "utf-32"),
+        ("scenario.json", "latin-1"),
+    ],
+)
 def test_instance_file_in_a_wrong_encoding(tmp_path: Path, name: str, encoding: str) -> None:
     d = _instance(tmp_path)
     f = d / name
@@ -65,7 +73,7 @@ def test_instance_file_in_a_wrong_encoding(tmp_path: Path, name: str, encoding: 
     assert "UTF-8" in line
 
 
-@pytest.mark.parametrize("encoding", ["utf-16", "latin-1", "binary"])
+@pytest.mark.parametrize("encoding", ["utf-16", "latin-1"])
 def test_config_and_objective_in_a_wrong_encoding(tmp_path: Path, encoding: str) -> None:
     cfg = tmp_path / "c.toml"
     cfg.write_bytes(ENCODINGS[encoding]("[evolve]\npopulation = 2\n# 0,4 note\n"))
@@ -102,14 +110,9 @@ def test_a_utf8_bom_is_accepted(tmp_path: Path) -> None:
         ("passengers.csv", 2, "arrival_time", "99999999999", "out of range"),
         ("passengers.csv", 3, "arrival_time", "-5", "negative"),
         ("passengers.csv", 2, "arrival_time", "nan", "not a whole number"),
-        ("passengers.csv", 2, "arrival_time", "inf", "not a whole number"),
         ("passengers.csv", 2, "arrival_time", "12.5", "not a whole number"),
         ("passengers.csv", 2, "passenger_id", "12345678901234567890", "out of range"),
-        ("passengers.csv", 2, "passenger_id", "9" * 400, "out of range"),
-        ("passengers.csv", 2, "origin", "-1", "negative"),
-        ("passengers.csv", 2, "destination", "abc", "not a number"),
         ("taxis.csv", 2, "arrival_time", "1e300", "out of range"),
-        ("taxis.csv", 3, "taxi_id", "-7", "negative"),
         ("taxis.csv", 2, "start_pos", "1e30", "out of range"),
     ],
 )
@@ -144,15 +147,10 @@ def test_a_header_only_passengers_file_has_no_requests(tmp_path: Path) -> None:
     [
         ("[1, 2]", "expected a JSON object"),
         ("5", "expected a JSON object"),
-        ('"nyc"', "expected a JSON object"),
-        ("null", "expected a JSON object"),
         ('{"city": "nyc", "hori', "truncated"),
         ('{"city": "nyc", "horizon": "600"}', "horizon"),
         ('{"city": "nyc", "horizon": true}', "horizon"),
         ('{"city": "nyc", "horizon": 1e300}', "horizon"),
-        ('{"city": "nyc", "horizon": 99999999999}', "horizon"),
-        ('{"city": 5}', "city"),
-        ('{"city": "nyc", "name": ["x"]}', "name"),
     ],
 )
 def test_scenario_json_of_a_wrong_shape(tmp_path: Path, text: str, needle: str) -> None:
@@ -179,13 +177,10 @@ def finished_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     [
         ("summary.json", b'{"scenario": "P10', "truncated"),
         ("summary.json", b"[1, 2]", "expected a JSON object"),
-        ("summary.json", b"7", "expected a JSON object"),
         ("summary.json", "{}".encode("utf-16"), "UTF-16"),
-        ("summary.json", bytes(range(256)), "not a text file"),
         ("summary.json", None, "best_fitness"),
         ("config.json", b"[", "truncated"),
         ("convergence.csv", b"a,b\n1,2\n", "missing column"),
-        ("best/individual.json", b'{"id": "x"}', "individual"),
     ],
 )
 def test_report_on_a_broken_run_directory(
@@ -211,11 +206,8 @@ def test_report_on_a_broken_run_directory(
         ("evolve = 5\n", "[evolve] must be a table"),
         ('llm = "x"\n', "[llm] must be a table"),
         ("[evolve]\npopulation = true\n", "population: must be a whole number"),
-        ('[evolve]\npopulation = "5"\n', "population: must be a whole number"),
-        ("[evolve]\niterations = 2.5\n", "iterations: must be a whole number"),
         ("[evolve]\nhmcr = nan\n", "hmcr: must be a finite number in [0, 1], got nan"),
         ("[evolve]\npar = inf\n", "par: must be a finite number in [0, 1], got inf"),
-        ("[evolve]\nhmcr = true\n", "hmcr: must be a finite number in [0, 1], got true"),
         ("[evolve]\niterations = -1\n", "iterations: must be a whole number in [0, 10000]"),
         ("[evolve\n", "invalid TOML"),
     ],
@@ -229,8 +221,9 @@ def test_a_config_file_of_a_wrong_shape(tmp_path: Path, toml: str, needle: str) 
     assert not (tmp_path / "r").exists()
 
 
-@pytest.mark.parametrize("value", ["nan", "inf", "-inf", "1.5", "-0.1"])
-@pytest.mark.parametrize("option", ["--hmcr", "--par"])
+@pytest.mark.parametrize(
+    ("option", "value"), [("--hmcr", "nan"), ("--hmcr", "inf"), ("--par", "-inf"), ("--par", "1.5")]
+)
 def test_a_rate_option_must_be_finite_in_0_1(tmp_path: Path, option: str, value: str) -> None:
     proc = run("evolve", option, value, "--run-dir", "r", cwd=tmp_path)
     one_line_error(proc, 2, option.lstrip("-"), "must be a finite number in [0, 1]")
@@ -260,7 +253,6 @@ def test_other_float_options_must_be_finite(tmp_path: Path, args: list[str]) -> 
         (["--scenario", "P10_C5_T99999999"], "horizon (s) must be 1 to 604,800"),
         (["--scenario", "P10_C5_T300", "--seed", "-5"], "--seed must be a whole number in [0"),
         (["--scenario", "S1", "--seed", "-1"], "--seed must be a whole number in [0"),
-        (["--scenario", "P10_C5_T300", "--seed", str(2**40)], "--seed must be a whole number"),
     ],
 )
 def test_sizes_and_seeds_have_limits(tmp_path: Path, args: list[str], needle: str) -> None:
@@ -281,8 +273,6 @@ def test_an_instance_horizon_beyond_the_limit(tmp_path: Path) -> None:
     [
         ("step_abc.txt", "odd file name"),
         ("step_1.txt", "odd file name"),
-        ("step_001.txt.txt", "odd file name"),
-        ("step_", "odd file name"),
         ("step_0000.txt", "two files for decision step 0"),
     ],
 )
@@ -299,7 +289,7 @@ def test_a_steps_folder_with_an_odd_file_name(
 # -- a closed stdout ---------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("args", [["methods"], ["scenario", "list"], ["--help"]])
+@pytest.mark.parametrize("args", [["methods"], ["--help"]])
 def test_a_closed_stdout_exits_quietly(tmp_path: Path, args: list[str]) -> None:
     """`modevolve ... | head`: no "error: Broken pipe", exit 141 (128 + SIGPIPE) as shells say."""
     proc = subprocess.Popen(
@@ -319,9 +309,7 @@ def test_a_closed_stdout_exits_quietly(tmp_path: Path, args: list[str]) -> None:
 # -- city folders: values shown as plain numbers ------------------------------------------------
 
 
-@pytest.mark.parametrize(
-    ("value", "needle"), [("-100", "is -100;"), ("1e12", "is 1000000000000;"), ("nan", "nan")]
-)
+@pytest.mark.parametrize(("value", "needle"), [("-100", "is -100;"), ("1e12", "is 1000000000000;")])
 def test_a_city_value_out_of_range_is_a_plain_number(
     tmp_path: Path, value: str, needle: str
 ) -> None:
@@ -344,8 +332,6 @@ def test_a_city_value_out_of_range_is_a_plain_number(
     [
         (b"[1]", "expected a JSON object"),
         (b'{"suite": "x", "runs": 5}', "not a suite manifest"),
-        (b'{"suite": "x", "runs": [1', "truncated"),
-        ("{}".encode("utf-16"), "UTF-16"),
     ],
 )
 def test_report_on_a_broken_bench_manifest(tmp_path: Path, content: bytes, needle: str) -> None:

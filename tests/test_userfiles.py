@@ -128,3 +128,79 @@ def test_a_toml_file_with_a_bom_reads(tmp_path: Path) -> None:
     cfg = tmp_path / "c.toml"
     cfg.write_bytes(codecs.BOM_UTF8 + b"[evolve]\npopulation = 3\n")
     assert load_evolve_settings(cfg).population == 3
+
+
+PASSENGERS = "passenger_id,origin,destination,arrival_time\n0,4,261,10\n"
+TAXIS = "taxi_id,start_pos,arrival_time\n0,45,0\n"
+
+
+def _instance(root: Path, passengers: str = PASSENGERS, taxis: str = TAXIS, meta: str = "") -> Path:
+    (root / "passengers.csv").write_text(passengers)
+    (root / "taxis.csv").write_text(taxis)
+    if meta:
+        (root / "scenario.json").write_text(meta)
+    return root
+
+
+@pytest.mark.parametrize(
+    ("meta", "needle"),
+    [
+        ("[]", "expected a JSON object"),
+        ("3.5", "expected a JSON object"),
+        ("true", "expected a JSON object"),
+        ('{"city": "nyc", "horizon": 600', "truncated"),
+        ('{"city": "nyc"} trailing', "invalid JSON"),
+        ("[" * 100_000, "invalid JSON"),
+        ('{"city": "nyc", "horizon": "600"}', "horizon: must be a whole number"),
+        ('{"city": "nyc", "horizon": false}', "horizon: must be a whole number"),
+        ('{"city": "nyc", "horizon": NaN}', "horizon: must be a whole number"),
+        ('{"city": "nyc", "horizon": -600}', "horizon: must be a whole number in [1, 604800]"),
+        ('{"city": ["nyc"]}', "city"),
+        ('{"city": "nyc", "seed": -1}', "seed: must be a whole number in [0, 4294967295]"),
+    ],
+)
+def test_scenario_json_shapes(tmp_path: Path, meta: str, needle: str) -> None:
+    d = _instance(tmp_path, meta=meta)
+    with pytest.raises(DataError, match=r"scenario\.json") as info:
+        load_instance(d)
+    assert needle in str(info.value) and "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize(
+    ("toml", "needle"),
+    [
+        ("evolve = [1, 2]\n", "[evolve] must be a table, got a list"),
+        ('evolve = "x"\n', "[evolve] must be a table, got a string"),
+        ("[evolve]\npopulation = 2.0\n", "population: must be a whole number in [1, 1000]"),
+        ("[evolve]\npopulation = 0\n", "population: must be a whole number in [1, 1000]"),
+        ("[evolve]\nworkers = -1\n", "workers: must be a whole number in [0, 1024]"),
+        ("[evolve]\ntemperature = -inf\n", "temperature: must be a finite number in [0, 2]"),
+        ('[evolve]\nhmcr = "0.5"\n', "hmcr: must be a finite number in [0, 1]"),
+        ("[evolve]\nseed = 99999999999999\n", "seed: must be a whole number in [0, "),
+        ("[evolve]\nloop = 3\n", "loop"),
+        ("[evolve]\npopulation = 2\npopulation = 3\n", "invalid TOML"),
+    ],
+)
+def test_evolve_toml_shapes(tmp_path: Path, toml: str, needle: str) -> None:
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(toml)
+    with pytest.raises(ModevolveError) as info:
+        load_evolve_settings(cfg)
+    assert needle in str(info.value) and "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize(
+    ("taxis", "needle"),
+    [
+        ("taxi_id,start_pos,arrival_time\n", "taxis.csv: no taxis"),
+        ("taxi_id,start_pos\n0,45\n", "missing column(s) arrival_time"),
+        ("taxi_id,start_pos,arrival_time\n0,45\n", "row 2: expected 3 fields, got 2"),
+        ("taxi_id,start_pos,arrival_time\n0,45,0,9\n", "row 2: expected 3 fields, got 4"),
+        ("taxi_id,start_pos,arrival_time\n0,45,604801\n", "row 2, column arrival_time"),
+        ("", "the file is empty"),
+    ],
+)
+def test_taxi_file_shapes(tmp_path: Path, taxis: str, needle: str) -> None:
+    with pytest.raises(DataError) as info:
+        load_instance(_instance(tmp_path, taxis=taxis), "nyc")
+    assert needle in str(info.value)

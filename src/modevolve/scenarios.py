@@ -325,6 +325,8 @@ def load_instance(path: str | Path, city: City | str | None = None, horizon: int
         )
         city.zone_index(v.start, f"{tfile}, row {r}, column start_pos")
         vehicles.append(v)
+    if not vehicles:
+        raise DataError(f"{tfile}: no taxis (the file has a header but no rows)")
     check_sizes(len(requests), len(vehicles), horizon or meta.horizon or 1, str(path))
     if horizon is None:
         if meta.horizon is not None:

@@ -67,8 +67,9 @@ def kind_of(value: object) -> str:
     return "null" if value is None else type(value).__name__
 
 
-def decode_text(data: bytes, name: str | Path) -> str:
-    """`data` as UTF-8 text (a UTF-8 BOM dropped); a `DataError` naming `name` otherwise."""
+def decode_text(data: bytes, name: str | Path, final: bool = True) -> str:
+    """`data` as UTF-8 text (a UTF-8 BOM dropped); a `DataError` naming `name` otherwise
+    (`final=False`: `data` is a prefix, a character cut at its end is fine)."""
     for bom, encoding in _FOREIGN_BOMS:
         if data.startswith(bom):
             raise DataError(f"{name}: the file is {encoding} text; save it as UTF-8")
@@ -81,13 +82,26 @@ def decode_text(data: bytes, name: str | Path) -> str:
             "UTF-16 without a BOM); save it as UTF-8 text"
         )
     try:
-        return data.decode("utf-8")
+        return codecs.getincrementaldecoder("utf-8")().decode(data, final=final)
     except UnicodeDecodeError as e:
         line = data.count(b"\n", 0, e.start) + 1
         raise DataError(
             f"{name}, line {line}: not UTF-8 text (byte 0x{data[e.start]:02x} at offset "
             f"{e.start}); save the file as UTF-8"
         ) from None
+
+
+def sniff_text(path: str | Path, size: int = 1 << 16) -> None:
+    """Check the start of a large text file (read by another library) as `decode_text` checks a
+    whole one: a `DataError` for UTF-16/32, binary bytes or invalid UTF-8 in its first `size`
+    bytes (a character cut at the end of that prefix is fine)."""
+    path = Path(path)
+    try:
+        with path.open("rb") as fh:
+            head = fh.read(size)
+    except OSError as e:
+        raise DataError(f"{path}: cannot read the file ({e.strerror or e})") from None
+    decode_text(head, path, final=len(head) < size)
 
 
 def read_text(path: str | Path) -> str:

@@ -52,7 +52,7 @@ import numpy as np
 
 from modevolve.cities.city import BUILTIN_CITIES, MAX_ID, City, load_city
 from modevolve.errors import DataError
-from modevolve.userfiles import read_csv, whole_number
+from modevolve.userfiles import read_csv, sniff_text, whole_number
 
 if TYPE_CHECKING:
     import polars as pl
@@ -536,6 +536,8 @@ def _normalised_scan(
     import polars as pl  # optional extra
 
     kind = _FORMATS[file.suffix.lower()]
+    if kind == "csv":
+        sniff_text(file)
     try:
         lf = pl.scan_parquet(file) if kind == "parquet" else pl.scan_csv(file, infer_schema=False)
         schema = lf.collect_schema()
