@@ -253,6 +253,8 @@ def test_other_float_options_must_be_finite(tmp_path: Path, args: list[str]) -> 
         (["--scenario", "P10_C5_T99999999"], "horizon (s) must be 1 to 604,800"),
         (["--scenario", "P10_C5_T300", "--seed", "-5"], "--seed must be a whole number in [0"),
         (["--scenario", "S1", "--seed", "-1"], "--seed must be a whole number in [0"),
+        (["--scenario", "S1", "--tie-seed", "-1"], "--tie-seed must be a whole number in [0"),
+        (["--scenario", "S1", "--horizon", "0"], "--horizon must be 1 to 604800 s"),
     ],
 )
 def test_sizes_and_seeds_have_limits(tmp_path: Path, args: list[str], needle: str) -> None:

@@ -203,6 +203,8 @@ def resolve_scenario(
     city: City | str, spec: str, seed: int = 0, horizon: int | None = None
 ) -> Scenario:
     """Turn a CLI `--scenario` value into a Scenario: S1..S9, `P65_C80_T600`, or a directory."""
+    if horizon is not None and not 0 < horizon <= MAX_HORIZON_S:
+        raise DataError(f"--horizon must be 1 to {MAX_HORIZON_S} s (one week), got {horizon}")
     if isinstance(city, str):
         city = load_city(city)
     if spec.upper() in SUITE:

@@ -46,7 +46,8 @@ def plain(value: object) -> str:
     if isinstance(value, float):
         return str(int(value)) if value.is_integer() and abs(value) < 1e16 else repr(value)
     if isinstance(value, int):
-        return str(value) if abs(value) < 10**30 else f"a {len(str(abs(value)))}-digit number"
+        digits = int(abs(value).bit_length() * math.log10(2)) + 1  # str() of a huge int fails
+        return str(value) if abs(value) < 10**30 else f"a {digits}-digit number"
     if isinstance(value, str):
         return repr(value if len(value) <= 60 else value[:57] + "...")
     return kind_of(value)

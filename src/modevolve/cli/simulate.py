@@ -36,6 +36,7 @@ from modevolve.llm import load_settings
 from modevolve.methods import MANUAL_OBJECTIVE_NAMES, METHODS, make_planner, run_method
 from modevolve.objective_code import ObjectiveCodeError, parse_answer
 from modevolve.registry import REGISTRY
+from modevolve.scenarios import check_seed
 from modevolve.sim import check_invariants, simulate
 from modevolve.solvers import require_backend
 from modevolve.userfiles import read_text
@@ -79,6 +80,8 @@ def simulate_cmd(
         raise ModevolveError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
     if ties < 0:
         raise ModevolveError(f"--ties must be >= 0, got {ties}")
+    if tie_seed is not None:
+        check_seed(tie_seed, "--tie-seed")
     if ties and method != "two-level":
         raise ModevolveError("--ties applies to --method two-level only")
     if semantics not in ("paper", "online"):
