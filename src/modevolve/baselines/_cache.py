@@ -14,6 +14,7 @@ import numpy as np
 
 from modevolve.cities import City, load_city
 from modevolve.errors import DataError
+from modevolve.userfiles import read_json
 
 
 class _Saveable(Protocol):
@@ -86,7 +87,7 @@ def read_meta(path: Path, what: str) -> dict[str, Any]:
     meta_file = path.with_suffix(".json")
     if not path.is_file() or not meta_file.is_file():
         raise DataError(f"{path}: {what} not found")
-    meta: dict[str, Any] = json.loads(meta_file.read_text(encoding="utf-8"))
+    meta: dict[str, Any] = read_json(meta_file)
     return meta
 
 
