@@ -111,7 +111,7 @@ def read_text(path: str | Path) -> str:
     try:
         data = path.read_bytes()
     except FileNotFoundError:
-        raise DataError(f"{path}: file not found") from None
+        raise DataError(f"{path}: cannot read the file: it does not exist") from None
     except IsADirectoryError:
         raise DataError(f"{path}: is a folder, not a file") from None
     except OSError as e:
