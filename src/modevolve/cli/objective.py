@@ -20,7 +20,6 @@ from rich.table import Table
 from modevolve.cli.common import resolve_city_scenario
 from modevolve.cli.errors import GuardedGroup
 from modevolve.cli.options import CityOpt, JsonFlagOpt, ScenarioOpt
-from modevolve.dispatch.code_objective import read_objective_text
 from modevolve.errors import ModevolveError
 from modevolve.objective_code import (
     DEFAULT_M,
@@ -32,6 +31,7 @@ from modevolve.objective_code import (
     solver_variables,
 )
 from modevolve.solvers import describe
+from modevolve.userfiles import read_text
 
 objective_app = typer.Typer(
     cls=GuardedGroup,
@@ -51,7 +51,9 @@ _KINDS = (
 
 
 def _read(file: str) -> str:
-    return sys.stdin.read() if file == "-" else read_objective_text(Path(file))
+    if file == "-":
+        return sys.stdin.read()
+    return read_text(Path(file))
 
 
 def default_context(

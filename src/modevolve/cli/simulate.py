@@ -32,7 +32,6 @@ from modevolve.cli.options import (
     ObjectiveOpt,
     ProposerOpt,
 )
-from modevolve.dispatch.code_objective import read_objective_text
 from modevolve.dispatch.presets import PRESETS
 from modevolve.dispatch.replay_manifest import ReplayManifest, agree, read_manifest
 from modevolve.errors import ModevolveError
@@ -41,8 +40,10 @@ from modevolve.methods import MANUAL_OBJECTIVE_NAMES, METHODS, make_planner, run
 from modevolve.objective_code import ObjectiveCodeError, parse_answer
 from modevolve.provenance import provenance
 from modevolve.registry import REGISTRY
+from modevolve.scenarios import check_seed
 from modevolve.sim import check_invariants, simulate
 from modevolve.solvers import require_backend
+from modevolve.userfiles import read_text
 
 console = Console()
 
@@ -89,6 +90,8 @@ def simulate_cmd(
         raise ModevolveError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
     if ties < 0:
         raise ModevolveError(f"--ties must be >= 0, got {ties}")
+    if tie_seed is not None:
+        check_seed(tie_seed, "--tie-seed")
     if ties and method != "two-level":
         raise ModevolveError("--ties applies to --method two-level only")
     if semantics is not None and semantics not in ("paper", "online"):
@@ -160,7 +163,7 @@ def _precheck_objective_file(spec: str) -> None:
     path = Path(spec)
     if spec in MANUAL_OBJECTIVE_NAMES or spec == "-" or not path.is_file():
         return
-    text = read_objective_text(path)
+    text = read_text(path)
     kinds = f"a manual objective ({', '.join(MANUAL_OBJECTIVE_NAMES)}) or a file of objective code"
     if not text.strip():
         raise ModevolveError(f"--objective {spec}: the file is empty; give {kinds}")

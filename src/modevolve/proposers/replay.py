@@ -28,6 +28,7 @@ from typing import Any
 
 from modevolve.errors import ModevolveError
 from modevolve.proposers.base import Concurrency, Proposal, ProposalRequest
+from modevolve.userfiles import read_text
 
 SUFFIXES = (".txt", ".md", ".json", ".jsonl")
 _KEY_IN_NAME = re.compile(
@@ -98,12 +99,7 @@ def _run_answer_files(run_dir: Path) -> list[Path]:
 
 
 def _read_file(file: Path) -> list[Recorded]:
-    try:
-        text = file.read_text(encoding="utf-8")
-    except UnicodeDecodeError as e:
-        raise ReplayError(
-            f"{file}: not a text file of answers (not UTF-8 at byte {e.start})"
-        ) from None
+    text = read_text(file)
     if file.suffix == ".jsonl":
         return [r for n, line in enumerate(text.splitlines(), 1) for r in _line(file, n, line)]
     m = _KEY_IN_NAME.search(file.stem)
