@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+from modevolve.errors import DataError
 from modevolve.objective_code import parse_answer
 from modevolve.proposers import (
     OfflineProposer,
@@ -143,5 +144,5 @@ def test_what_holds_no_answers_is_refused(tmp_path: Path) -> None:
     (folder / "raw.json").write_text("```json\n{broken", encoding="utf-8")  # a raw LLM answer
     assert [r.text[:3] for r in RecordedProposer(folder).records] == ["an ", "```"]
     (folder / "b.md").write_bytes(b"\xff\xfe")
-    with pytest.raises(ReplayError, match="not UTF-8"):
+    with pytest.raises(DataError, match=r"b\.md: the file is UTF-16 text; save it as UTF-8"):
         RecordedProposer(folder)
