@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from modevolve.atomic import atomic_open, write_text_atomic
 from modevolve.cities import City, load_city
 from modevolve.cities.city import builtin_instance_dir
 from modevolve.errors import DataError
@@ -285,12 +286,12 @@ def save_instance(scenario: Scenario, path: str | Path) -> Path:
     """Write a scenario as an instance directory that `load_instance` reads back identically."""
     path = Path(path)
     path.mkdir(parents=True, exist_ok=True)
-    with (path / "passengers.csv").open("w", newline="", encoding="utf-8") as fh:
+    with atomic_open(path / "passengers.csv", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["passenger_id", "origin", "destination", "arrival_time", "time_slot"])
         for r in scenario.requests:
             w.writerow([r.id, r.origin, r.destination, r.time, r.time // DECISION_INTERVAL_S])
-    with (path / "taxis.csv").open("w", newline="", encoding="utf-8") as fh:
+    with atomic_open(path / "taxis.csv", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["taxi_id", "start_pos", "arrival_time"])
         for v in scenario.vehicles:
@@ -301,5 +302,5 @@ def save_instance(scenario: Scenario, path: str | Path) -> Path:
         "name": scenario.label,
         "seed": scenario.seed,
     }
-    (path / "scenario.json").write_text(json.dumps(meta, indent=2) + "\n", encoding="utf-8")
+    write_text_atomic(path / "scenario.json", json.dumps(meta, indent=2) + "\n")
     return path

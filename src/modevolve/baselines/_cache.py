@@ -12,6 +12,7 @@ from typing import Any, Protocol, TypeVar
 
 import numpy as np
 
+from modevolve.atomic import write_text_atomic
 from modevolve.cities import City, load_city
 from modevolve.errors import DataError
 
@@ -78,7 +79,7 @@ def write_meta(path: Path, method: str, model: Any, **fields: Any) -> None:
         "settings": asdict(model.settings),
         **model.meta,
     }
-    path.with_suffix(".json").write_text(json.dumps(meta, indent=2) + "\n", encoding="utf-8")
+    write_text_atomic(path.with_suffix(".json"), json.dumps(meta, indent=2) + "\n")
 
 
 def read_meta(path: Path, what: str) -> dict[str, Any]:

@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from modevolve.atomic import atomic_open
 from modevolve.baselines._cache import (
     artifact_path,
     as_city,
@@ -156,7 +157,8 @@ class ValueTable:
     def save(self, path: str | Path) -> Path:
         """Write `path` (.npz with the table) and `path` with suffix .json (metadata)."""
         path = artifact_path(path, ".npz")
-        np.savez(path, values=self.values, zone_ids=np.array(self.zone_ids))
+        with atomic_open(path, binary=True) as fh:
+            np.savez(fh, values=self.values, zone_ids=np.array(self.zone_ids))
         st = self.settings
         shape = {"bins": st.n_bins, "bin_s": st.bin_s, "gamma": st.gamma, "episodes": st.episodes}
         write_meta(path, "full-rl", self, fingerprint=self.fingerprint, **shape)

@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from modevolve.atomic import atomic_open
 from modevolve.baselines import _cache
 from modevolve.cities import City
 from modevolve.dispatch.assignment import AssignmentSettings
@@ -125,7 +126,8 @@ class SeqPolicy:
         """Write `path` (.pt, the weights) and `path` with suffix .json (metadata)."""
         torch = require_torch()
         path = _cache.artifact_path(path, ".pt")
-        torch.save(self.net.state_dict(), path)
+        with atomic_open(path, binary=True) as fh:
+            torch.save(self.net.state_dict(), fh)
         _cache.write_meta(
             path, "rl-seq", self, zone_ids=list(self.zone_ids), fingerprint=self.fingerprint
         )

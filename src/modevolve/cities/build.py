@@ -50,6 +50,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from modevolve.atomic import atomic_open, write_text_atomic
 from modevolve.cities.city import BUILTIN_CITIES, City, load_city
 from modevolve.errors import DataError
 
@@ -309,7 +310,7 @@ def build_city(
         last_pickup=None if last is None else last.isoformat(sep=" "),
     )
     report.elapsed_s = time.perf_counter() - started
-    (out_dir / "build.json").write_text(json.dumps(report.to_dict(), indent=2) + "\n")
+    write_text_atomic(out_dir / "build.json", json.dumps(report.to_dict(), indent=2) + "\n")
     report.city = load_city(out_dir)
     return report
 
@@ -649,7 +650,7 @@ def _fmt(value: float) -> str:
 
 
 def _write_zones(path: Path, zone_ids: Sequence[int], names: Sequence[str]) -> None:
-    with path.open("w", newline="", encoding="utf-8") as fh:
+    with atomic_open(path, newline="") as fh:
         writer = csv.writer(fh, lineterminator="\n")
         writer.writerow(["zone_id", "name"])
         writer.writerows(zip(zone_ids, names, strict=True))
@@ -658,7 +659,7 @@ def _write_zones(path: Path, zone_ids: Sequence[int], names: Sequence[str]) -> N
 def _write_matrix(
     path: Path, zone_ids: Sequence[int], matrix: np.ndarray, as_int: bool = False
 ) -> None:
-    with path.open("w", newline="", encoding="utf-8") as fh:
+    with atomic_open(path, newline="") as fh:
         writer = csv.writer(fh, lineterminator="\n")
         writer.writerow(["", *zone_ids])
         for z, row in zip(zone_ids, matrix, strict=True):

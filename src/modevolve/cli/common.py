@@ -15,7 +15,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from modevolve.atomic import write_text_atomic
+from modevolve.atomic import output_target, write_text_atomic
 from modevolve.cities import load_city
 from modevolve.errors import ModevolveError
 from modevolve.llm import LLMError, LLMSettings, check_endpoint
@@ -51,7 +51,12 @@ def check_output_file(path: Path | None, option: str) -> None:
         raise ModevolveError(f"{option} {path}: is a folder; give a file name")
     if path.exists() and not os.access(path, os.W_OK):
         raise ModevolveError(f"{option} {path}: the file is not writable")
-    _probe_writable(_existing_ancestor(path.parent), option, path)
+    try:
+        out = output_target(path)
+    except ModevolveError as e:
+        raise ModevolveError(f"{option} {e}") from None
+    if not out.direct:  # a device, FIFO or socket is written in place, not next to
+        _probe_writable(_existing_ancestor(out.target.parent), option, path)
 
 
 def check_output_dir(path: Path, option: str) -> None:

@@ -8,6 +8,7 @@ from pathlib import Path
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
+from modevolve.atomic import save_figure, write_text_atomic
 from modevolve.errors import ModevolveError
 from modevolve.evolve.rundir import ConvergenceRow, RunDir
 
@@ -36,8 +37,7 @@ def plot_convergence(
     ax.grid(alpha=0.3)
     ax.legend()
     fig.tight_layout()
-    fig.savefig(out)
-    return out
+    return save_figure(fig, out)
 
 
 def report_evolution(run_dir: str | Path) -> Path:
@@ -80,7 +80,7 @@ def report_evolution(run_dir: str | Path) -> Path:
             "Errors by kind: " + ", ".join(f"{k} {v}" for k, v in s["errors_by_kind"].items()),
         ]
     lines += ["", f"![convergence]({png.name})", ""]
-    rd.report_md.write_text("\n".join(lines), encoding="utf-8")
+    write_text_atomic(rd.report_md, "\n".join(lines))
     return rd.report_md
 
 

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TypedDict, cast
 
-from modevolve.atomic import write_json_atomic
+from modevolve.atomic import atomic_open, write_json_atomic, write_text_atomic
 from modevolve.dispatch.code_objective import FALLBACK_MARKER, StepwiseObjective
 from modevolve.evolve.individual import Individual
 from modevolve.prompts import DEFAULT_OBJECTIVE_CODE
@@ -201,7 +201,7 @@ class RunDir:
 
     def write_convergence(self, rows: Sequence[Mapping[str, Any]]) -> None:
         """One row per generation; the columns are the first row's keys."""
-        with self.convergence_csv.open("w", newline="", encoding="utf-8") as fh:
+        with atomic_open(self.convergence_csv, newline="") as fh:
             w = csv.DictWriter(fh, fieldnames=list(rows[0]))
             w.writeheader()
             w.writerows(rows)
@@ -234,9 +234,9 @@ class RunDir:
                 first = first or text
             else:
                 text = f"{FALLBACK_MARKER}\n{DEFAULT_OBJECTIVE_CODE}"
-            self.step_file(s.step).write_text(text + "\n", encoding="utf-8")
+            write_text_atomic(self.step_file(s.step), text + "\n")
         obj = self.best_objective_file
-        obj.write_text((first or DEFAULT_OBJECTIVE_CODE) + "\n", encoding="utf-8")
+        write_text_atomic(obj, (first or DEFAULT_OBJECTIVE_CODE) + "\n")
         write_json_atomic(self.best_individual_file, best.to_dict())
         return obj
 

@@ -14,6 +14,8 @@ from matplotlib import colormaps
 from matplotlib.figure import Figure
 from matplotlib.ticker import FixedLocator, MaxNLocator, NullLocator, ScalarFormatter
 
+from modevolve.atomic import save_figure
+
 
 def _subplots(
     rows: int, cols: int, *, figsize: tuple[float, float], dpi: int = 110, **kw: Any
@@ -23,12 +25,6 @@ def _subplots(
     layout = kw.pop("layout", None)
     fig = Figure(figsize=figsize, dpi=dpi, layout=layout)
     return fig, fig.subplots(rows, cols, **kw)
-
-
-def _save(fig: Figure, path: Path) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    return path
 
 
 def _grid(n: int, max_cols: int = 4) -> tuple[int, int]:
@@ -98,7 +94,7 @@ def plot_heatmaps(
     if image is not None:
         fig.colorbar(image, ax=axes, shrink=0.6, label="mean wait (min)", extend="max")
     fig.suptitle(textwrap.fill(title, 110), fontsize=10)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 #: Tick values of the waits axis (minutes); symlog's own ticks overlap near zero.
@@ -142,7 +138,7 @@ def plot_wait_distributions(
         ax.grid(axis="y", alpha=0.3)
     fig.suptitle(title, fontsize=10)
     fig.tight_layout(rect=(0, 0, 1, 0.98))
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_fleet(
@@ -175,7 +171,7 @@ def plot_fleet(
     axes.flat[0].legend(fontsize=7, loc="upper right")
     fig.suptitle(title, fontsize=10)
     fig.tight_layout(rect=(0, 0, 1, 0.97))
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_curves(
@@ -212,7 +208,7 @@ def plot_curves(
             ax.legend(fontsize=6)
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_grid(
@@ -244,7 +240,7 @@ def plot_grid(
         fig.colorbar(im, ax=ax, shrink=0.8, label="mean wait (min)")
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_landscape(
@@ -268,4 +264,4 @@ def plot_landscape(
         ax.set_title(name, fontsize=9)
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)

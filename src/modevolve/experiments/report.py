@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from modevolve.atomic import write_text_atomic
 from modevolve.errors import ModevolveError
 from modevolve.evolve.report import report_evolution
 from modevolve.evolve.rundir import RunDir
@@ -72,7 +73,7 @@ def report_dir(root: str | Path) -> Path:
             continue
         lines += renderer(ctx)
     out = b.dir.report_md
-    out.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    write_text_atomic(out, "\n".join(lines) + "\n")
     return out
 
 

@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from modevolve.atomic import atomic_open, write_text_atomic
 from modevolve.scenarios import Scenario
 
 EVENT_ORDER = {"assigned": 0, "reached_pickup": 1, "picked_up": 2, "dropped_off": 3}
@@ -70,15 +71,13 @@ class SimResult:
 
     def write_json(self, path: str | Path) -> Path:
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(self.metrics, indent=2, default=_jsonable) + "\n", "utf-8")
+        write_text_atomic(path, json.dumps(self.metrics, indent=2, default=_jsonable) + "\n")
         return path
 
     def write_records_csv(self, path: str | Path) -> Path:
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
         fields = list(PassengerRecord.__dataclass_fields__)
-        with path.open("w", newline="", encoding="utf-8") as fh:
+        with atomic_open(path, newline="") as fh:
             w = csv.writer(fh)
             w.writerow(fields)
             for rec in self.records:
@@ -87,7 +86,7 @@ class SimResult:
 
     def write_events_csv(self, path: str | Path) -> Path:
         path = Path(path)
-        with path.open("w", newline="", encoding="utf-8") as fh:
+        with atomic_open(path, newline="") as fh:
             w = csv.writer(fh)
             w.writerow(["time", "kind", "vehicle", "passenger", "zone"])
             for e in self.events:
