@@ -43,6 +43,7 @@ from modevolve.cli.options import (
 )
 from modevolve.errors import ModevolveError
 from modevolve.evolve import EvolveResult, EvolveSettings, evolve, load_evolve_settings
+from modevolve.evolve.rundir import RunDir
 from modevolve.experiments.report import report_any
 from modevolve.llm import LLMEndpointDown, LLMSettings
 from modevolve.proposers import Proposer
@@ -274,7 +275,8 @@ def demo(
     with the offline proposer (no LLM) on NYC S2, then its comparison table."""
     check_output_dir(run_dir, "--run-dir")
     if (run_dir / "config.json").exists():
-        shutil.rmtree(run_dir)
+        with RunDir(run_dir).lock():  # never delete a run another process writes
+            shutil.rmtree(run_dir)
     evolve_cmd(proposer="offline", run_dir=run_dir, json_out=run_dir / "summary_cli.json")
     report_cmd(run_dir)
     console.print(escape(DEMO_NEXT.format(steps=run_dir / "best" / "steps")))

@@ -24,7 +24,7 @@ from modevolve.dispatch.presets import get_preset
 from modevolve.dispatch.two_level import TwoLevelDispatcher
 from modevolve.errors import ModevolveError
 from modevolve.evolve.evaluate import Task, evaluate
-from modevolve.evolve.executor import Executor, LocalExecutor
+from modevolve.evolve.executor import Executor, LocalExecutor, map_keeping
 from modevolve.evolve.harmony import plan_individual, ranked, rng_for, survivors
 from modevolve.evolve.individual import Individual
 from modevolve.evolve.rundir import RunConfig, RunDir, RunSummary
@@ -138,8 +138,24 @@ def evolve(
     individual finished before the resume), `individual` (one just evaluated) and
     `generation_done` (its convergence row).
     """
-    settings = settings or EvolveSettings()
     rd = RunDir(Path(run_dir))
+    with rd.lock():
+        return _evolve(
+            scenario, proposer, settings or EvolveSettings(), rd, resume, executor, meta, on_event
+        )
+
+
+def _evolve(
+    scenario: Scenario,
+    proposer: Proposer,
+    settings: EvolveSettings,
+    rd: RunDir,
+    resume: bool,
+    executor: Executor | None,
+    meta: dict[str, Any] | None,
+    on_event: Callable[[dict[str, Any]], None] | None,
+) -> EvolveResult:
+    """`evolve` with the run directory locked."""
     t_start = time.perf_counter()
     config: RunConfig = {
         "settings": settings.model_dump(),
@@ -196,12 +212,21 @@ def evolve(
                 if ind is not None:
                     emit({"kind": "loaded", "generation": gen, "individual": ind})
             items = [(scenario, tasks[s], proposer, settings) for s in todo]
-            for k, ind in executor.map_unordered(_evaluate_task, items):
+
+            def keep(
+                k: int,
+                ind: Individual,
+                new: list[Individual | None] = new,
+                todo: list[int] = todo,
+                gen: int = gen,
+            ) -> None:
                 rd.write_individual(ind)
                 rd.write_progress(time.perf_counter() - t_start)
                 new[todo[k]] = ind
                 evaluated.append(ind)
                 emit({"kind": "individual", "generation": gen, "individual": ind})
+
+            map_keeping(executor, _evaluate_task, items, keep)  # Ctrl-C: the finished are kept
             finished = [ind for ind in new if ind is not None]
             population = survivors(population, finished, n)
             row = _generation_row(gen, population, finished)

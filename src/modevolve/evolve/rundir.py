@@ -22,11 +22,13 @@ import csv
 import json
 import logging
 from collections.abc import Mapping, Sequence
+from contextlib import AbstractContextManager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TypedDict, cast
 
 from modevolve.atomic import atomic_open, write_json_atomic, write_text_atomic
+from modevolve.dirlock import locked
 from modevolve.dispatch.code_objective import FALLBACK_MARKER, StepwiseObjective
 from modevolve.evolve.individual import Individual
 from modevolve.prompts import DEFAULT_OBJECTIVE_CODE
@@ -130,6 +132,11 @@ class RunDir:
     llm_cache_dir = Subpath("llm_cache")
 
     # -- state
+
+    def lock(self) -> AbstractContextManager[None]:
+        """Hold the run directory while writing it: a second writer is refused, naming this
+        process (`modevolve.dirlock`)."""
+        return locked(self.root, "run directory")
 
     def has_config(self) -> bool:
         return self.config_file.is_file()

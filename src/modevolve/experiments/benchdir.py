@@ -20,11 +20,13 @@ from __future__ import annotations
 import json
 import logging
 from collections.abc import Mapping
+from contextlib import AbstractContextManager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from modevolve.atomic import write_json_atomic, write_text_atomic
+from modevolve.dirlock import locked
 from modevolve.evolve.rundir import RunDir, Subpath
 from modevolve.experiments import analysis as an
 from modevolve.experiments.suites import SUITES, RunSpec
@@ -43,6 +45,10 @@ class BenchDir:
     """A bench directory (the folder need not exist yet)."""
 
     root: Path
+
+    def lock(self) -> AbstractContextManager[None]:
+        """Hold the bench directory while running a suite in it (`modevolve.dirlock`)."""
+        return locked(self.root, "bench directory")
 
     def rel(self, path: Path) -> str:
         """`path` relative to the bench directory, with forward slashes."""

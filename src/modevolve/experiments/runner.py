@@ -31,7 +31,7 @@ from modevolve.dispatch.presets import get_preset
 from modevolve.dispatch.two_level import TwoLevelDispatcher
 from modevolve.errors import ModevolveError
 from modevolve.evolve import EvolveSettings, evolve
-from modevolve.evolve.executor import Executor, LocalExecutor
+from modevolve.evolve.executor import Executor, LocalExecutor, map_keeping
 from modevolve.evolve.rundir import SEARCH_KEYS, RunDir
 from modevolve.experiments.benchdir import STATUSES, BenchDir
 from modevolve.experiments.methods import (
@@ -330,10 +330,36 @@ def run_suite(
     after each run's result is written; `only` restricts the runs (the manifest still lists
     all). A kill loses at most the runs in flight; an evolution resumes in its own run dir.
     """
+    with BenchDir(Path(out_dir)).lock():
+        return _run_suite(
+            get_suite(suite) if isinstance(suite, str) else suite,
+            Path(out_dir),
+            executor,
+            quick=quick,
+            proposer=proposer,
+            retry_failed=retry_failed,
+            options=options,
+            progress=progress,
+            on_result=on_result,
+            only=only,
+        )
+
+
+def _run_suite(
+    suite: Suite,
+    out: Path,
+    executor: Executor | None,
+    *,
+    quick: bool,
+    proposer: str,
+    retry_failed: bool,
+    options: RunOptions | None,
+    progress: bool,
+    on_result: Callable[[RunSpec, dict[str, Any]], None] | None,
+    only: Callable[[RunSpec], bool] | None,
+) -> SuiteOutcome:
+    """`run_suite` with the bench directory locked."""
     t_start = time.perf_counter()
-    suite = get_suite(suite) if isinstance(suite, str) else suite
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     specs = suite.runs(quick=quick, proposer=proposer)
     manifest = write_manifest(out, suite, specs, quick, proposer)
     outcome = SuiteOutcome(out, suite.name, manifest)
@@ -365,7 +391,8 @@ def run_suite(
                 # depend on the order: runs are deterministic)
                 wave = sorted(wave, key=lambda s: -s.cost)
                 items = [(s.to_dict(), str(out), opts) for s in wave]
-                for k, result in executor.map_unordered(execute_run, items):
+
+                def keep(k: int, result: dict[str, Any], wave: list[RunSpec] = wave) -> None:
                     spec = wave[k]
                     store_result(out, result)
                     outcome.executed.append(spec.run_id)
@@ -375,6 +402,8 @@ def run_suite(
                     bar.advance(spec, result["status"])
                     if on_result is not None:
                         on_result(spec, result)
+
+                map_keeping(executor, execute_run, items, keep)  # Ctrl-C: the finished are kept
         interrupted = False
     finally:
         if own:
