@@ -18,6 +18,7 @@ from modevolve.cli.common import (
     resolve_city_scenario,
     write_json_file,
 )
+from modevolve.cli.errors import err
 from modevolve.cli.options import (
     BackendOpt,
     CityOpt,
@@ -31,6 +32,7 @@ from modevolve.cli.options import (
     SeedOpt,
     SemanticsOpt,
 )
+from modevolve.cli.progress import sim_progress
 from modevolve.errors import ModevolveError
 from modevolve.llm import load_settings
 from modevolve.methods import MANUAL_OBJECTIVE_NAMES, METHODS, make_planner, run_method
@@ -95,12 +97,16 @@ def simulate_cmd(
     sc = resolve_city_scenario(city, scenario, seed=seed, horizon=horizon)
     two_level = {"objective": objective, "backend": backend, "level1": level1}
     run = (sc, method, semantics, interval, seed, model, proposer)
-    result, extra = _simulate_once(*run, tie_seed, two_level, check)
+    with sim_progress(err):  # a long run shows its progress on stderr
+        result, extra = _simulate_once(*run, tie_seed, two_level, check)
     summary = dict(result.metrics)
     summary.update(extra)
     print_result(summary)
     if ties > 0:
-        waits = [_simulate_once(*run, k, two_level, check)[0].mean_wait_min for k in range(ties)]
+        with sim_progress(err):
+            waits = [
+                _simulate_once(*run, k, two_level, check)[0].mean_wait_min for k in range(ties)
+            ]
         spread = tie_spread(waits)
         summary["ties"] = spread
         console.print(

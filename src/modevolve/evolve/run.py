@@ -33,7 +33,7 @@ from modevolve.llm import LLMEndpointDown
 from modevolve.proposers import OFFLINE_LABEL, Proposer
 from modevolve.proposers.base import concurrency_of
 from modevolve.scenarios import Scenario, save_instance
-from modevolve.sim import SimSettings, decision_times, simulate
+from modevolve.sim import SimSettings, n_decisions, simulate
 
 log = logging.getLogger(__name__)
 
@@ -169,7 +169,7 @@ def _evolve(
     if not rd.has_scenario():
         save_instance(scenario, rd.scenario_dir)
     sim = SimSettings(settings.semantics, settings.interval)
-    n_steps = len(decision_times(scenario, sim))
+    n_steps = n_decisions(scenario, sim)
     n = settings.population
     own_executor = executor is None
     if executor is None:

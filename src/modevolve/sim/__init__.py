@@ -1,6 +1,14 @@
 """The simulator: state, planner interface, the paper's transition, metrics and invariants."""
 
-from modevolve.sim.engine import SEMANTICS, SimSettings, decision_times, simulate
+from modevolve.sim.engine import (
+    SEMANTICS,
+    SimSettings,
+    StepWatcher,
+    decision_times,
+    n_decisions,
+    simulate,
+    watching,
+)
 from modevolve.sim.invariants import check_invariants
 from modevolve.sim.metrics import Event, PassengerRecord, SimResult
 from modevolve.sim.state import Plan, Planner, PlanningState, VehicleView
@@ -14,8 +22,11 @@ __all__ = [
     "PlanningState",
     "SimResult",
     "SimSettings",
+    "StepWatcher",
     "VehicleView",
     "check_invariants",
     "decision_times",
+    "n_decisions",
     "simulate",
+    "watching",
 ]

@@ -13,8 +13,11 @@ from __future__ import annotations
 import math
 import time as _time
 from collections import deque
+from collections.abc import Iterator
+from contextlib import contextmanager
+from contextvars import ContextVar
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -24,6 +27,31 @@ from modevolve.sim.metrics import Event, PassengerRecord, SimResult, summarise
 from modevolve.sim.state import Plan, Planner, PlanningState, VehicleView
 
 SEMANTICS = ("paper", "online")
+
+
+class StepWatcher(Protocol):
+    """Follows a run's progress (the CLI's progress display): `start` once per run, then
+    `step` as each decision step begins (idle stretches are skipped)."""
+
+    def start(self, n_steps: int) -> None: ...
+
+    def step(self, step: int, time: int) -> None: ...
+
+
+#: The watcher of the runs in this context (`watching`); None: nobody watches.
+_watcher: ContextVar[StepWatcher | None] = ContextVar("modevolve_sim_watcher", default=None)
+
+
+@contextmanager
+def watching(watcher: StepWatcher) -> Iterator[None]:
+    """Let `watcher` follow every `simulate` run in the block."""
+    token = _watcher.set(watcher)
+    try:
+        yield
+    finally:
+        _watcher.reset(token)
+
+
 ONLINE_INTERVAL_S = 30
 
 
@@ -57,14 +85,23 @@ class SimSettings:
         return self.step_s if self.semantics == "paper" else 1
 
 
-def decision_times(scenario: Scenario, settings: SimSettings) -> list[int]:
-    """Decision times: every step up to the horizon, and on until the last request is visible."""
+def n_decisions(scenario: Scenario, settings: SimSettings) -> int:
+    """The number of decision steps: every step up to the horizon, and on until the last request
+    is visible (the smallest n >= ceil(horizon / step) with (n - 1) * step + lookahead > last)."""
     step, look = settings.step_s, settings.lookahead_s
-    n = math.ceil(scenario.horizon / step)
     last = max((r.time for r in scenario.requests), default=-1)
-    while (n - 1) * step + look <= last:
-        n += 1
-    return [k * step for k in range(n)]
+    return max(-(-scenario.horizon // step), (last - look) // step + 2)
+
+
+def decision_times(scenario: Scenario, settings: SimSettings) -> list[int]:
+    """Decision times: step k is at k * step seconds (`n_decisions` of them)."""
+    step = settings.step_s
+    return [k * step for k in range(n_decisions(scenario, settings))]
+
+
+def _first_step_seeing(request_time: int, settings: SimSettings) -> int:
+    """The first decision step at which a request of `request_time` is visible."""
+    return (request_time - settings.lookahead_s) // settings.step_s + 1
 
 
 class _Taxi:
@@ -126,8 +163,14 @@ def simulate(
     planner: Planner,
     semantics: str = "paper",
     interval: int | None = None,
+    *,
+    skip_idle: bool = True,
 ) -> SimResult:
-    """Run `planner` on `scenario` and measure every passenger's wait (the paper's fitness)."""
+    """Run `planner` on `scenario` and measure every passenger's wait (the paper's fitness).
+
+    A decision step with no new request and no queued task does nothing (the planner is not
+    called), so the loop jumps from such a step to the first step at which the next request is
+    visible (`skip_idle`; False steps through every one, as the release does: same result)."""
     settings = SimSettings(semantics, interval)
     t_start = _time.perf_counter()
     city = scenario.city
@@ -142,10 +185,18 @@ def simulate(
     k_of = {q.id: k for k, q in enumerate(reqs)}
     order = sorted(range(len(reqs)), key=lambda k: (reqs[k].time, reqs[k].id))
     released = 0  # requests in `order[:released]` have been handed to a planner
-    times = decision_times(scenario, settings)
+    n_steps = n_decisions(scenario, settings)
     steps: list[dict[str, Any]] = []
     planner_s = 0.0
-    for step, t in enumerate(times):
+    watcher = _watcher.get()
+    if watcher is not None:
+        watcher.start(n_steps)
+    step = -1
+    while step + 1 < n_steps:
+        step += 1
+        t = step * settings.step_s
+        if watcher is not None:
+            watcher.step(step, t)
         for taxi in taxis:
             run.advance(taxi, t)
         new: list[int] = []
@@ -157,14 +208,18 @@ def simulate(
             if taxi.queue:
                 replan.extend(taxi.queue)
                 taxi.queue.clear()
-        if not new and not replan:
+        if not new and not replan:  # every queue is empty: nothing happens before a request
+            if skip_idle:
+                rest = released < len(order)
+                nxt = _first_step_seeing(reqs[order[released]].time, settings) if rest else n_steps
+                step = max(step, nxt - 1)
             continue
         pool = sorted(new + replan, key=lambda k: (reqs[k].time, reqs[k].id))
         views = tuple(_view(taxi, t, city.zone_ids) for taxi in taxis)
         state = PlanningState(
             time=t,
             step=step,
-            n_steps=len(times),
+            n_steps=n_steps,
             city=city,
             vehicles=views,
             requests=tuple(reqs[k] for k in pool),
