@@ -18,10 +18,12 @@ from __future__ import annotations
 import errno
 import json
 import os
+import re
 import stat
+import sys
 import threading
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any, Protocol
@@ -32,6 +34,9 @@ from modevolve.errors import ModevolveError
 _WRITE_ERRNOS = frozenset(
     {errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EIO, errno.EPIPE, errno.EROFS}
 )
+
+#: How a device, FIFO or socket is opened (a file behind /dev/stdout is appended to).
+_DIRECT_FLAGS = os.O_WRONLY | os.O_APPEND | os.O_NOCTTY
 
 
 class OutputError(ModevolveError):
@@ -53,16 +58,31 @@ def _reason(e: OSError) -> str:
     return e.strerror or str(e)
 
 
+_OWN_FD = re.compile(r"/proc/(?:self|thread-self|(\d+))/fd/(\d+)|/dev/fd/(\d+)")
+
+
+def _links(path: Path) -> Iterator[Path]:
+    """`path` and each link on the way to its file (at most the kernel's 40)."""
+    p = path.absolute()
+    for _ in range(40):
+        yield p
+        if not p.is_symlink():
+            return
+        p = p.parent / os.readlink(p)
+
+
 def _through_proc(path: Path) -> bool:
     """`path`, or a link on the way to its file, lies in /proc (`/dev/stdout`, `/dev/fd/1`)."""
-    p = path.absolute()
-    for _ in range(40):  # the kernel's limit on a chain of links
-        if os.path.realpath(p.parent).startswith("/proc/"):
-            return True
-        if not p.is_symlink():
-            return False
-        p = p.parent / os.readlink(p)
-    return False
+    return any(os.path.realpath(p.parent).startswith("/proc/") for p in _links(path))
+
+
+def _own_fd(path: Path) -> int | None:
+    """The descriptor of this process that `path` names (`/dev/stdout`: 1), else None."""
+    for p in _links(path):
+        m = _OWN_FD.fullmatch(str(p))
+        if m and (m.group(1) is None or int(m.group(1)) == os.getpid()):
+            return int(m.group(2) or m.group(3))
+    return None
 
 
 def output_target(path: str | Path) -> OutputTarget:
@@ -96,8 +116,13 @@ def atomic_open(
     mode = "wb" if binary else "w"
     encoding = None if binary else "utf-8"
     if out.direct:
+        for stream in (sys.stdout, sys.stderr):  # what was printed comes first
+            with suppress(Exception):
+                stream.flush()
+        own = _own_fd(out.target)
         try:
-            fd = os.open(out.target, os.O_WRONLY | os.O_APPEND | os.O_NOCTTY)
+            # one of our descriptors (/dev/stdout) is written at its offset, as print does
+            fd = os.dup(own) if own is not None else os.open(out.target, _DIRECT_FLAGS)
         except OSError as e:
             raise OutputError(f"{out.path}: cannot write ({_reason(e)})") from None
         try:

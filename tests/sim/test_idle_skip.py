@@ -1,0 +1,127 @@
+"""The simulator jumps over idle decision steps: the same run as stepping through every one."""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from modevolve.cities import City
+from modevolve.dispatch import GreedyDispatcher
+from modevolve.scenarios import Request, Scenario, Vehicle
+from modevolve.sim import Plan, PlanningState, SimResult, SimSettings, n_decisions, simulate
+
+
+@st.composite
+def sparse_scenarios(draw: Any) -> Scenario:
+    """Small cities and requests in bursts far apart (long idle stretches between them)."""
+    n = draw(st.integers(2, 4))
+    tt = np.array(
+        [[0 if i == j else draw(st.integers(1, 900)) for j in range(n)] for i in range(n)],
+        dtype=float,
+    )
+    city = City("rand", tuple(range(1, n + 1)), tuple("abcd"[:n]), tt, np.ones((n, n)))
+    bursts = draw(st.lists(st.integers(0, 20_000), min_size=1, max_size=4))
+    times = [b + draw(st.integers(0, 700)) for b in bursts for _ in range(draw(st.integers(1, 4)))]
+    reqs = tuple(
+        Request(i, draw(st.integers(1, n)), draw(st.integers(1, n)), t) for i, t in enumerate(times)
+    )
+    vehs = tuple(
+        Vehicle(i, draw(st.integers(1, n)), draw(st.integers(0, 3000)))
+        for i in range(draw(st.integers(1, 3)))
+    )
+    horizon = max(times) + 1 + draw(st.sampled_from([0, 299, 3600, 30_000]))
+    return Scenario(city, reqs, vehs, horizon)
+
+
+class Recording:
+    """Random routes, and every state it was handed (its step, time and batch)."""
+
+    name = "recording"
+
+    def __init__(self, seed: int) -> None:
+        self.rng = np.random.default_rng(seed)
+        self.seen: list[tuple[int, int, int, tuple[int, ...], tuple[Any, ...]]] = []
+
+    def plan(self, state: PlanningState) -> Plan:
+        ids = [q.id for q in state.requests]
+        self.seen.append((state.step, state.n_steps, state.time, tuple(ids), state.vehicles))
+        self.rng.shuffle(ids)
+        routes: dict[int, list[int]] = {}
+        for pid in ids:
+            v = state.vehicles[int(self.rng.integers(len(state.vehicles)))].id
+            routes.setdefault(v, []).append(pid)
+        return Plan({v: tuple(r) for v, r in routes.items()})
+
+
+def _same(a: SimResult, b: SimResult) -> None:
+    timing = ("planner_s", "wall_s", "level1_s", "level2_s")
+    assert a.records == b.records
+    assert a.events == b.events
+    strip = [{k: v for k, v in s.items() if k not in timing} for s in (*a.steps, *b.steps)]
+    assert strip[: len(a.steps)] == strip[len(a.steps) :]
+    assert {k: v for k, v in a.metrics.items() if k not in timing} == {
+        k: v for k, v in b.metrics.items() if k not in timing
+    }
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    sparse_scenarios(),
+    st.sampled_from(["paper", "online"]),
+    st.sampled_from([None, 60, 300, 450]),
+    st.integers(0, 1000),
+)
+def test_skipping_idle_steps_changes_nothing(
+    sc: Scenario, semantics: str, interval: int | None, seed: int
+) -> None:
+    skipped, stepped = Recording(seed), Recording(seed)
+    a = simulate(sc, skipped, semantics, interval)
+    b = simulate(sc, stepped, semantics, interval, skip_idle=False)
+    _same(a, b)
+    assert skipped.seen == stepped.seen  # same steps, same numbering, same states
+    greedy = simulate(sc, GreedyDispatcher(), semantics, interval)
+    _same(greedy, simulate(sc, GreedyDispatcher(), semantics, interval, skip_idle=False))
+    assert greedy.metrics["n_served"] == len(sc.requests)
+
+
+@given(
+    st.integers(1, 50_000),
+    st.lists(st.integers(0, 10**7), max_size=5),
+    st.sampled_from(["paper", "online"]),
+    st.sampled_from([None, 1, 7, 30, 300, 301]),
+)
+def test_n_decisions_is_the_stepping_count(
+    horizon: int, times: list[int], semantics: str, interval: int | None
+) -> None:
+    """The closed form equals the release's loop: extend until the last request is visible."""
+    city = City("one", (1,), ("a",), np.zeros((1, 1)), np.ones((1, 1)))
+    horizon = max([horizon, *(t + 1 for t in times)])
+    reqs = tuple(Request(i, 1, 1, t) for i, t in enumerate(times))
+    sc = Scenario(city, reqs, (Vehicle(0, 1, 0),), horizon)
+    s = SimSettings(semantics, interval)
+    n = math.ceil(horizon / s.step_s)
+    last = max(times, default=-1)
+    while (n - 1) * s.step_s + s.lookahead_s <= last:
+        n += 1
+    assert n_decisions(sc, s) == n
+
+
+def test_a_request_in_the_far_future_takes_no_time(tiny: City) -> None:
+    """5 passengers, one 3000 years away: 10^10 idle steps are jumped, not simulated."""
+    reqs = (*(Request(i, 1, 2, 60 * i) for i in range(4)), Request(4, 2, 3, 99_999_999_999))
+    sc = Scenario(tiny, reqs, (Vehicle(0, 1, 0), Vehicle(1, 3, 0)), 100_000_000_000)
+    for semantics in ("paper", "online"):
+        t0 = time.perf_counter()
+        res = simulate(sc, GreedyDispatcher(), semantics)
+        assert time.perf_counter() - t0 < 5
+        far = res.records[4]
+        step = SimSettings(semantics).step_s
+        assert far.served and far.assigned == (99_999_999_999 // step) * step + (
+            step if semantics == "online" and 99_999_999_999 % step else 0
+        )
+        assert res.steps[-1]["step"] == far.assigned // step
