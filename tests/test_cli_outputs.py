@@ -213,15 +213,7 @@ def test_a_passenger_far_in_the_future_takes_seconds(tmp_path: Path, semantics: 
 def test_a_long_simulation_says_how_far_it_is(tmp_path: Path) -> None:
     """Piped stderr: plain lines naming the decision step and simulated time; stdout unchanged
     (the JSON summary is clean)."""
-    proc = run(
-        "simulate",
-        "--scenario",
-        "P300_C2_T1800",
-        "--json",
-        "/dev/stdout",
-        cwd=tmp_path,
-        timeout=600,
-    )
+    proc = run("simulate", "--scenario", "P1000_C100_T3600", "--json", "/dev/stdout", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     lines = proc.stderr.splitlines()
     assert lines and all(s.startswith("simulating: decision step ") for s in lines), lines
