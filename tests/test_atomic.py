@@ -102,8 +102,14 @@ def test_a_forked_child_does_not_keep_the_lock(tmp_path: Path) -> None:
     )
     subprocess.run([sys.executable, "-c", holder], check=True, timeout=60)
     assert (tmp_path / ".lock").exists()
-    with locked(tmp_path):
-        pass
+    deadline = time.monotonic() + 5  # the worker drops its copy once it is scheduled
+    while True:
+        try:
+            with locked(tmp_path):
+                break
+        except DirLockedError:
+            assert time.monotonic() < deadline, "the forked worker kept the lock"
+            time.sleep(0.05)
 
 
 def _progress_of(force_terminal: bool) -> str:
