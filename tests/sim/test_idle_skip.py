@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from tests.sim.test_engine import RandomPlanner
 
 from modevolve.cities import City
 from modevolve.dispatch import GreedyDispatcher
@@ -38,24 +39,19 @@ def sparse_scenarios(draw: Any) -> Scenario:
     return Scenario(city, reqs, vehs, horizon)
 
 
-class Recording:
+class Recording(RandomPlanner):
     """Random routes, and every state it was handed (its step, time and batch)."""
 
     name = "recording"
 
     def __init__(self, seed: int) -> None:
-        self.rng = np.random.default_rng(seed)
+        super().__init__(seed)
         self.seen: list[tuple[int, int, int, tuple[int, ...], tuple[Any, ...]]] = []
 
     def plan(self, state: PlanningState) -> Plan:
-        ids = [q.id for q in state.requests]
-        self.seen.append((state.step, state.n_steps, state.time, tuple(ids), state.vehicles))
-        self.rng.shuffle(ids)
-        routes: dict[int, list[int]] = {}
-        for pid in ids:
-            v = state.vehicles[int(self.rng.integers(len(state.vehicles)))].id
-            routes.setdefault(v, []).append(pid)
-        return Plan({v: tuple(r) for v, r in routes.items()})
+        ids = tuple(q.id for q in state.requests)
+        self.seen.append((state.step, state.n_steps, state.time, ids, state.vehicles))
+        return super().plan(state)
 
 
 def _same(a: SimResult, b: SimResult) -> None:
