@@ -27,6 +27,7 @@ from modevolve.sim.metrics import Event, PassengerRecord, SimResult, summarise
 from modevolve.sim.state import Plan, Planner, PlanningState, VehicleView
 
 SEMANTICS = ("paper", "online")
+ONLINE_INTERVAL_S = 30
 
 
 class StepWatcher(Protocol):
@@ -35,7 +36,7 @@ class StepWatcher(Protocol):
 
     def start(self, n_steps: int) -> None: ...
 
-    def step(self, step: int, time: int) -> None: ...
+    def step(self, step: int, time_s: int) -> None: ...
 
 
 #: The watcher of the runs in this context (`watching`); None: nobody watches.
@@ -50,9 +51,6 @@ def watching(watcher: StepWatcher) -> Iterator[None]:
         yield
     finally:
         _watcher.reset(token)
-
-
-ONLINE_INTERVAL_S = 30
 
 
 @dataclass(frozen=True)
