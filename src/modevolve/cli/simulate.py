@@ -18,6 +18,7 @@ from modevolve.cli.common import (
     resolve_city_scenario,
     write_json_file,
 )
+from modevolve.cli.errors import err
 from modevolve.cli.options import (
     BackendOpt,
     CityOpt,
@@ -32,6 +33,7 @@ from modevolve.cli.options import (
     ObjectiveOpt,
     ProposerOpt,
 )
+from modevolve.cli.progress import sim_progress
 from modevolve.dispatch.presets import PRESETS
 from modevolve.dispatch.replay_manifest import ReplayManifest, agree, read_manifest
 from modevolve.errors import ModevolveError
@@ -136,14 +138,18 @@ def simulate_cmd(
         "fallbacks": fallback_policy(objective),
     }
     run = (sc, method, semantics, interval, seed, model, proposer)
-    result, extra = _simulate_once(*run, tie_seed, two_level, check)
+    with sim_progress(err):  # a long run shows its progress on stderr
+        result, extra = _simulate_once(*run, tie_seed, two_level, check)
     summary = dict(result.metrics)
     summary.update(extra)
     print_result(summary)
     if manifest is not None and tie_seed is None:
         _compare_with_run(manifest, float(result.total_wait_s))
     if ties > 0:
-        waits = [_simulate_once(*run, k, two_level, check)[0].mean_wait_min for k in range(ties)]
+        with sim_progress(err):
+            waits = [
+                _simulate_once(*run, k, two_level, check)[0].mean_wait_min for k in range(ties)
+            ]
         spread = tie_spread(waits)
         summary["ties"] = spread
         console.print(

@@ -22,6 +22,7 @@ from __future__ import annotations
 import csv
 import logging
 from collections.abc import Mapping, Sequence
+from contextlib import AbstractContextManager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, cast
@@ -29,7 +30,8 @@ from typing import Any, cast
 from pydantic import TypeAdapter, ValidationError
 from typing_extensions import TypedDict  # pydantic validates it on Python 3.11
 
-from modevolve.atomic import write_json_atomic
+from modevolve.atomic import atomic_open, write_json_atomic, write_text_atomic
+from modevolve.dirlock import locked
 from modevolve.dispatch.code_objective import FALLBACK_MARKER, StepwiseObjective
 from modevolve.dispatch.replay_manifest import ReplayManifest, write_manifest
 from modevolve.errors import DataError
@@ -161,6 +163,11 @@ class RunDir:
 
     # -- state
 
+    def lock(self) -> AbstractContextManager[None]:
+        """Hold the run directory while writing it: a second writer is refused, naming this
+        process (`modevolve.dirlock`)."""
+        return locked(self.root, "run directory")
+
     def has_config(self) -> bool:
         return self.config_file.is_file()
 
@@ -232,7 +239,7 @@ class RunDir:
 
     def write_convergence(self, rows: Sequence[Mapping[str, Any]]) -> None:
         """One row per generation; the columns are the first row's keys."""
-        with self.convergence_csv.open("w", newline="", encoding="utf-8") as fh:
+        with atomic_open(self.convergence_csv, newline="") as fh:
             w = csv.DictWriter(fh, fieldnames=list(rows[0]))
             w.writeheader()
             w.writerows(rows)
@@ -281,11 +288,11 @@ class RunDir:
                 text = s.objective_code
             else:
                 text = f"{FALLBACK_MARKER}\n{DEFAULT_OBJECTIVE_CODE}"
-            self.step_file(s.step).write_text(text + "\n", encoding="utf-8")
+            write_text_atomic(self.step_file(s.step), text + "\n")
         if manifest is not None:
             write_manifest(steps_dir, manifest)
         obj = self.best_objective_file
-        obj.write_text((first or DEFAULT_OBJECTIVE_CODE) + "\n", encoding="utf-8")
+        write_text_atomic(obj, (first or DEFAULT_OBJECTIVE_CODE) + "\n")
         write_json_atomic(self.best_individual_file, best.to_dict())
         return obj
 
