@@ -17,6 +17,7 @@ from pathlib import Path
 
 import pytest
 
+from modevolve.scenarios import MAX_HORIZON_S
 from tests.test_cli_subprocess import SCRIPT, _env, _ind_files, _start, one_line_error, run
 
 SIM = ["simulate", "--scenario", "P10_C5_T600"]
@@ -196,8 +197,11 @@ def _instance(folder: Path, times: list[int]) -> Path:
 
 @pytest.mark.parametrize("semantics", ["paper", "online"])
 def test_a_passenger_far_in_the_future_takes_seconds(tmp_path: Path, semantics: str) -> None:
-    """Before: every one of 3 * 10^8 idle decision steps was simulated (225 s)."""
-    _instance(tmp_path / "far", [432, 323, 411, 526, 99_999_999_999])
+    """Before: every idle decision step was simulated (a passenger at 99999999999 s took 225 s).
+    Now a request just inside the one-week limit of request times takes seconds, and one past it
+    is refused in one line before anything is simulated."""
+    late = MAX_HORIZON_S - 1
+    _instance(tmp_path / "far", [432, 323, 411, 526, late])
     t0 = time.perf_counter()
     proc = run(
         "simulate", "--scenario", "far", "--semantics", semantics, "--json", "s.json", cwd=tmp_path
@@ -205,8 +209,12 @@ def test_a_passenger_far_in_the_future_takes_seconds(tmp_path: Path, semantics: 
     assert time.perf_counter() - t0 < 30
     assert proc.returncode == 0, proc.stderr
     s = json.loads((tmp_path / "s.json").read_text())
-    assert s["n_served"] == 5 and s["completion_time_s"] > 99_999_999_999
+    assert s["n_served"] == 5 and s["completion_time_s"] > late
     assert proc.stderr == ""  # a quick run shows no progress
+    _instance(tmp_path / "beyond", [432, 323, 411, 526, 99_999_999_999])
+    proc = run("simulate", "--scenario", "beyond", "--semantics", semantics, cwd=tmp_path)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1 and "passengers.csv" in proc.stderr
 
 
 @pytest.mark.slow
