@@ -13,8 +13,16 @@ from tests.sim.test_engine import RandomPlanner
 
 from modevolve.cities import City
 from modevolve.dispatch import GreedyDispatcher
-from modevolve.scenarios import Request, Scenario, Vehicle
-from modevolve.sim import Plan, PlanningState, SimResult, SimSettings, n_decisions, simulate
+from modevolve.scenarios import MAX_HORIZON_S, Request, Scenario, Vehicle
+from modevolve.sim import (
+    Plan,
+    PlanningState,
+    SimResult,
+    SimSettings,
+    n_decisions,
+    simulate,
+    watching,
+)
 
 
 @st.composite
@@ -87,7 +95,7 @@ def test_skipping_idle_steps_changes_nothing(
 
 @given(
     st.integers(1, 50_000),
-    st.lists(st.integers(0, 10**7), max_size=5),
+    st.lists(st.integers(0, MAX_HORIZON_S - 1), max_size=5),
     st.sampled_from(["paper", "online"]),
     st.sampled_from([None, 1, 7, 30, 300, 301]),
 )
@@ -108,16 +116,36 @@ def test_n_decisions_is_the_stepping_count(
 
 
 def test_a_request_in_the_far_future_takes_no_time(tiny: City) -> None:
-    """5 passengers, one 3000 years away: 10^10 idle steps are jumped, not simulated."""
-    reqs = (*(Request(i, 1, 2, 60 * i) for i in range(4)), Request(4, 2, 3, 99_999_999_999))
-    sc = Scenario(tiny, reqs, (Vehicle(0, 1, 0), Vehicle(1, 3, 0)), 100_000_000_000)
+    """5 passengers, one at the end of the one-week limit: the idle steps before it are jumped
+    (a watcher sees only the few steps where something happens), not simulated one by one."""
+    late = MAX_HORIZON_S - 1
+    reqs = (*(Request(i, 1, 2, 60 * i) for i in range(4)), Request(4, 2, 3, late))
+    sc = Scenario(tiny, reqs, (Vehicle(0, 1, 0), Vehicle(1, 3, 0)), MAX_HORIZON_S)
     for semantics in ("paper", "online"):
+        seen = _Counter()
         t0 = time.perf_counter()
-        res = simulate(sc, GreedyDispatcher(), semantics)
+        with watching(seen):
+            res = simulate(sc, GreedyDispatcher(), semantics)
         assert time.perf_counter() - t0 < 5
-        far = res.records[4]
         step = SimSettings(semantics).step_s
-        assert far.served and far.assigned == (99_999_999_999 // step) * step + (
-            step if semantics == "online" and 99_999_999_999 % step else 0
+        assert seen.n_steps == n_decisions(sc, SimSettings(semantics)) > 2000
+        assert len(seen.steps) < 20  # of thousands of decision steps
+        far = res.records[4]
+        assert far.served and far.assigned == (late // step) * step + (
+            step if semantics == "online" and late % step else 0
         )
         assert res.steps[-1]["step"] == far.assigned // step
+
+
+class _Counter:
+    """A `StepWatcher` that records the steps a run begins."""
+
+    def __init__(self) -> None:
+        self.n_steps = 0
+        self.steps: list[int] = []
+
+    def start(self, n_steps: int) -> None:
+        self.n_steps = n_steps
+
+    def step(self, step: int, time_s: int) -> None:
+        self.steps.append(step)
