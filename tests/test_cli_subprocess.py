@@ -188,6 +188,7 @@ def _valid_answer() -> str:
 
 def test_endpoint_lost_mid_run_stops_resumably(tmp_path: Path) -> None:
     with FakeLLMServer(default=drop()) as server:
+        server.script(answer("pong"))  # the preflight's test request; then the endpoint is lost
         env = _env(
             MODEVOLVE_LLM_BASE_URL=server.base_url,
             MODEVOLVE_LLM_MODEL="fake-model",
@@ -196,7 +197,7 @@ def test_endpoint_lost_mid_run_stops_resumably(tmp_path: Path) -> None:
         args = ["evolve", "--proposer", "llm", *TINY, "--workers", "1", "--run-dir", "r"]
         proc = run(*args, cwd=tmp_path, env=env)
         one_line_error(proc, 2, "3 calls in a row", "continue with: modevolve evolve", "--resume")
-        assert server.chat_count == 3
+        assert server.chat_count == 1 + 3
         assert (tmp_path / "r" / "config.json").is_file()
         assert not (tmp_path / "r" / "summary.json").exists()
         server.default = answer(_valid_answer())

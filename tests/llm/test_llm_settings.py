@@ -63,11 +63,19 @@ def test_env_values_are_parsed() -> None:
 @pytest.mark.parametrize(
     ("env", "needle"),
     [
-        ({"MODEVOLVE_LLM_TEMPERATURE": "hot"}, "MODEVOLVE_LLM_TEMPERATURE='hot' is not valid"),
+        ({"MODEVOLVE_LLM_TEMPERATURE": "hot"}, "MODEVOLVE_LLM_TEMPERATURE=hot: temperature must"),
         ({"MODEVOLVE_LLM_REPLAY_ONLY": "maybe"}, "true/false"),
-        ({"MODEVOLVE_LLM_TEMPERATURE": "5"}, "temperature = 5.0 (from env"),
+        (
+            {"MODEVOLVE_LLM_TEMPERATURE": "5"},
+            "MODEVOLVE_LLM_TEMPERATURE=5: temperature must be in [0, 2]",
+        ),
+        ({"MODEVOLVE_LLM_TEMPERATURE": "nan"}, "temperature must be in [0, 2]"),
+        ({"MODEVOLVE_LLM_TEMPERATURE": "-0.1"}, "temperature must be in [0, 2]"),
         ({"MODEVOLVE_LLM_BASE_URL": "localhost:8000"}, "must be an http(s) URL"),
-        ({"MODEVOLVE_LLM_CONCURRENCY": "0"}, "concurrency"),
+        ({"MODEVOLVE_LLM_CONCURRENCY": "0"}, "MODEVOLVE_LLM_CONCURRENCY=0: concurrency must be in"),
+        ({"MODEVOLVE_LLM_MAX_RETRIES": "2.5"}, "max_retries must be a whole number"),
+        ({"MODEVOLVE_LLM_BACKOFF_MAX_S": "inf"}, "backoff_max_s must be in (0, 3600]"),
+        ({"MODEVOLVE_LLM_TIMEOUT_S": "-1"}, "MODEVOLVE_LLM_TIMEOUT_S=-1: timeout_s must be in"),
     ],
 )
 def test_bad_env_values_are_explained(env: dict[str, str], needle: str) -> None:
@@ -82,7 +90,7 @@ def test_toml_errors_name_the_file(tmp_path: Path) -> None:
     with pytest.raises(LLMConfigError, match="unknown setting 'modle'"):
         load_settings(config_file=cfg, env={})
     cfg.write_text('[llm]\ntemperature = "0.5"\n')  # strict: a string is not a number
-    with pytest.raises(LLMConfigError, match=r"temperature = '0.5' \(from \[llm\] in .*c.toml\)"):
+    with pytest.raises(LLMConfigError, match=r"c.toml: \[llm\] temperature = '0.5': temperature"):
         load_settings(config_file=cfg, env={})
     cfg.write_text("[llm\n")
     with pytest.raises(LLMConfigError, match="cannot read config file"):

@@ -1,5 +1,6 @@
 """What the `modevolve` commands share: output-path checks, atomic output files, the scenario a
-command runs on, the LLM preflight and the command line to continue a stopped run.
+command runs on, the LLM preflight, Ctrl-C during LLM calls and the command line to continue a
+stopped run.
 
 Only command modules import this (the root app loads them when they run), so it imports what it
 needs at the top.
@@ -10,15 +11,22 @@ from __future__ import annotations
 import json
 import os
 import shlex
+import signal
 import sys
 import tempfile
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
+from types import FrameType
 from typing import Any
 
 from modevolve.atomic import write_text_atomic
 from modevolve.cities import load_city
+from modevolve.cli.errors import EXIT_INTERRUPTED, print_error
 from modevolve.errors import ModevolveError
-from modevolve.llm import LLMError, LLMSettings, check_endpoint
+from modevolve.llm import LLMClient, LLMError, LLMSettings, check_endpoint
+from modevolve.llm.settings import redact_url
 from modevolve.scenarios import Scenario, resolve_scenario
 
 
@@ -94,15 +102,58 @@ def resolve_city_scenario(
 
 
 def preflight_llm(settings: LLMSettings) -> None:
-    """Before any work: the endpoint must answer (as `llm ping` checks it), else one line."""
+    """Before any work: the endpoint must answer a test chat request (`check_endpoint`), else
+    one line naming the endpoint and what was wrong."""
     if settings.replay_only:
         return
     try:
         check_endpoint(settings)
     except LLMError as e:
         raise ModevolveError(
-            f"the LLM endpoint does not answer: {e} (details: modevolve llm ping)"
+            f"the LLM endpoint {redact_url(settings.effective_base_url)} does not answer: {e} "
+            "(details: modevolve llm ping)"
         ) from None
+
+
+@contextmanager
+def interruptible(client: LLMClient | None) -> Iterator[None]:
+    """Ctrl-C while `client` works in threads: the first stops it at once (retry waits end, no
+    new request is sent; `LLMClient.stop`) and then interrupts as usual, so the command stops
+    with its resume line once the requests in flight are answered; a second exits at once
+    (130), with the same line. Without a client (or off the main thread) nothing changes."""
+    if client is None or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.getsignal(signal.SIGINT)
+    presses = 0
+
+    def on_sigint(signum: int, frame: FrameType | None) -> None:
+        nonlocal presses
+        presses += 1
+        client.stop()
+        if presses > 1:
+            print_error(
+                f"interrupted twice: quit without waiting; continue with: {rerun_command()}",
+                prefix="stopped",
+            )
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(EXIT_INTERRUPTED)
+        if client.in_flight:
+            print_error(
+                f"waiting for {client.in_flight} LLM request(s) in flight (at most "
+                f"timeout_s={client.settings.timeout_s:g} s); Ctrl-C again to quit at once",
+                prefix="stopping",
+            )
+        if callable(previous):
+            previous(signum, frame)
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGINT, on_sigint)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def rerun_command(extra: str = "--resume") -> str:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import shutil
 from pathlib import Path
 from typing import Annotated, Any
@@ -15,6 +16,7 @@ from rich.table import Table
 from modevolve.cli.common import (
     check_output_dir,
     check_output_file,
+    interruptible,
     preflight_llm,
     rerun_command,
     resolve_city_scenario,
@@ -33,18 +35,19 @@ from modevolve.cli.options import (
     MaybeLoopOpt,
     MaybeParOpt,
     MaybePopulationOpt,
+    MaybeSeedOpt,
     MaybeSemanticsOpt,
     MaybeTemperatureOpt,
     MaybeWorkersOpt,
     ProposerOpt,
     RunDirOpt,
     ScenarioOpt,
-    SeedOpt,
 )
 from modevolve.errors import ModevolveError
 from modevolve.evolve import EvolveResult, EvolveSettings, evolve, load_evolve_settings
 from modevolve.experiments.report import report_any
-from modevolve.llm import LLMEndpointDown, LLMSettings
+from modevolve.llm import LLMClient, LLMEndpointDown, LLMSettings
+from modevolve.llm.settings import env_name
 from modevolve.proposers import Proposer
 from modevolve.proposers.factory import make_proposer
 from modevolve.scenarios import Scenario
@@ -72,12 +75,42 @@ def _status(state: dict[str, Any]) -> Table:
     return t
 
 
+def llm_client(prop: Proposer) -> LLMClient | None:
+    """The `LLMClient` an LLM proposer calls, else None."""
+
+    client = getattr(prop, "client", None)
+    return client if isinstance(client, LLMClient) else None
+
+
 def preflight_proposer(prop: Proposer) -> None:
     """Before the first generation: an LLM proposer's endpoint must answer (as `llm ping`)."""
 
-    settings = getattr(getattr(prop, "client", None), "settings", None)
-    if isinstance(settings, LLMSettings):
-        preflight_llm(settings)
+    client = llm_client(prop)
+    if client is not None:
+        preflight_llm(client.settings)
+
+
+def sent_temperature(
+    settings: EvolveSettings, llm: LLMSettings | None, flag: float | None, config: Path | None
+) -> EvolveSettings:
+    """`settings` with the temperature the LLM is sent, so that the run records what it sends.
+
+    One precedence for the temperature: `--temperature` > MODEVOLVE_LLM_TEMPERATURE > the
+    config file (`[llm] temperature` or `[evolve] temperature`; both, different, is an error) >
+    0.9. `load_evolve_settings` gave `settings` the flag or `[evolve]`, and `make_proposer` the
+    LLM `[evolve]`'s value as its default; the LLM settings hold the result.
+    """
+
+    if llm is None:
+        return settings
+    from_evolve_table = flag is None and "temperature" in settings.model_fields_set
+    env_set = bool(os.environ.get(env_name("temperature"), "").strip())
+    if from_evolve_table and not env_set and llm.temperature != settings.temperature:
+        raise ModevolveError(
+            f"{config}: temperature is {settings.temperature:g} in [evolve] but "
+            f"{llm.temperature:g} in [llm]; set it in one table"
+        )
+    return settings.model_copy(update={"temperature": llm.temperature})
 
 
 def _count_individuals(run_dir: Path) -> int:
@@ -88,7 +121,7 @@ def _count_individuals(run_dir: Path) -> int:
 def evolve_cmd(
     city: CityOpt = None,
     scenario: ScenarioOpt = "S2",
-    seed: SeedOpt = 0,
+    seed: MaybeSeedOpt = None,
     proposer: ProposerOpt = "auto",
     replay: Annotated[
         Path | None, typer.Option(help="Recorded answers for --proposer replay.")
@@ -113,13 +146,21 @@ def evolve_cmd(
     base_url: BaseUrlOpt = None,
     model: LLMModelOpt = None,
     replay_only: Annotated[
-        bool, typer.Option(help="Never call the endpoint; answers must be in the cache.")
-    ] = False,
+        bool | None,
+        typer.Option(
+            "--replay-only/--no-replay-only",
+            help="Never call the endpoint; answers must be in the cache.",
+        ),
+    ] = None,
     run_dir: RunDirOpt = Path("runs/evolve"),
     resume: Annotated[bool, typer.Option(help="Continue the run in --run-dir.")] = False,
     json_out: JsonFileOpt = None,
 ) -> None:
-    """Evolve level-1 objectives with harmony search over prompts (the paper's method)."""
+    """Evolve level-1 objectives with harmony search over prompts (the paper's method).
+
+    Every setting is taken from its flag when given, else the environment (MODEVOLVE_LLM_*),
+    else the --config file (`[evolve]`, `[llm]`), else its default.
+    """
 
     check_output_dir(run_dir, "--run-dir")
     check_output_file(json_out, "--json")
@@ -137,30 +178,35 @@ def evolve_cmd(
         seed=seed,
         workers=workers,
     )
-    sc = resolve_city_scenario(city, scenario, seed=seed)
+    sc = resolve_city_scenario(city, scenario, seed=settings.seed)
     llm_overrides = {
         "base_url": base_url,
         "model": model,
-        "temperature": settings.temperature,
-        "replay_only": replay_only or None,
+        "temperature": temperature,
+        "replay_only": replay_only,
     }
+    in_table = temperature is None and "temperature" in settings.model_fields_set
     prop = make_proposer(
         proposer,
-        seed=seed,
+        seed=settings.seed,
         replay=replay,
         llm_config=config,
         llm_overrides=llm_overrides,
+        llm_defaults={"temperature": settings.temperature} if in_table else None,
         cache_dir=run_dir / "llm_cache",
     )
+    client = llm_client(prop)
+    settings = sent_temperature(settings, client.settings if client else None, temperature, config)
     preflight_proposer(prop)
     total = settings.population * (settings.iterations + 1)
     console.print(
         escape(f"{sc.city.name} {sc.label} with {prop.label}; run dir {run_dir}"), style="bold"
     )
     try:
-        result = run_with_progress(
-            sc, prop, settings, run_dir, resume, {"city": city, "scenario": scenario}
-        )
+        with interruptible(client):
+            result = run_with_progress(
+                sc, prop, settings, run_dir, resume, {"city": city, "scenario": scenario}
+            )
     except KeyboardInterrupt:
         raise KeyboardInterrupt(
             f"interrupted after {_count_individuals(run_dir)} of {total} individuals; "

@@ -28,6 +28,8 @@ llm_app = typer.Typer(
 )
 
 PING_MAX_TOKENS = 256
+#: `llm ping`'s timeout where neither --timeout, the env nor the file sets timeout_s.
+PING_TIMEOUT_S = 20.0
 PING_MESSAGES = [{"role": "user", "content": "Reply with the single word: pong"}]
 
 
@@ -54,7 +56,9 @@ def ping(
     api_key: Annotated[str | None, typer.Option("--api-key", help="API key, if needed.")] = None,
     model: LLMModelOpt = None,
     config: ConfigOpt = None,
-    timeout: Annotated[float, typer.Option("--timeout", help="Seconds per request.")] = 20.0,
+    timeout: Annotated[
+        float | None, typer.Option("--timeout", help="Seconds per request (default 20).")
+    ] = None,
 ) -> None:
     """List the endpoint's models and ask for a tiny completion; exit 1 saying what is wrong."""
 
@@ -68,6 +72,7 @@ def ping(
                 "timeout_s": timeout,
                 "max_retries": 0,
             },
+            defaults={"timeout_s": PING_TIMEOUT_S},
         )
     except LLMError as e:
         raise _fail(str(e)) from None

@@ -28,9 +28,9 @@ ScenarioOpt = Annotated[
     str,
     typer.Option("--scenario", "-s", help="S1..S9, a name like P65_C80_T600, or an instance dir."),
 ]
-SeedOpt = Annotated[
-    int, typer.Option(help="Seed of the run (search, training) and of a generated scenario.")
-]
+SEED_HELP = "Seed of the run (search, training) and of a generated scenario"
+SeedOpt = Annotated[int, typer.Option(help=f"{SEED_HELP}.")]
+MaybeSeedOpt = Annotated[int | None, typer.Option(help=f"{SEED_HELP} (0).")]
 HorizonOpt = Annotated[
     int | None, typer.Option(help="Horizon T in seconds (instance dirs without scenario.json).")
 ]

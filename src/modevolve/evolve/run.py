@@ -226,12 +226,10 @@ def evolve(
 
 
 def _unanswered(ind: Individual) -> bool:
-    """Every query of `ind` failed to reach the endpoint (its fitness says nothing)."""
+    """Every query of `ind` got no answer from the endpoint (no connection, an HTTP error, a
+    malformed reply: its fitness says nothing)."""
     queried = [s for s in ind.steps if s.queried]
-    return bool(queried) and all(
-        not s.ok and s.message.startswith(("no answer: connection", "no answer: timeout"))
-        for s in queried
-    )
+    return bool(queried) and all(not s.ok and s.message.startswith("no answer: ") for s in queried)
 
 
 def _drop_unanswered(rd: RunDir, evaluated: list[Individual]) -> None:

@@ -5,10 +5,17 @@ retries off) and retries here, with exponential backoff and deterministic jitter
 429/5xx, timeouts, connection errors and unusable replies (non-JSON body, no choices, empty
 answer). 400/401/403/404/422 are not retried. Every failure is an `LLMError` subclass whose
 message says what went wrong and how to fix it, and whose `kind` is a short tag to record.
+
+A call that fails after its retries counts toward `max_consecutive_failures` whatever the
+failure (no connection, timeout, any HTTP error, a malformed reply), except an empty answer cut
+at `max_tokens` (the model answered, verbosely); at the limit the client stops calling the
+endpoint (`LLMEndpointDown`). Waits between retries honour Retry-After up to `backoff_max_s`,
+are announced when long (`LONG_WAIT_S`) and end at once on `stop()` (Ctrl-C).
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import random
@@ -23,8 +30,8 @@ from typing import TYPE_CHECKING, Any, TypeVar
 from modevolve.llm.cache import CacheEntry, LLMCache, LLMCacheError, LLMCacheMiss, request_key
 from modevolve.llm.errors import (
     LLMBudgetExceeded,
-    LLMConnectionError,
     LLMEndpointDown,
+    LLMInterrupted,
     LLMModelNotFound,
     LLMResponseError,
     _classify,
@@ -40,6 +47,10 @@ if TYPE_CHECKING:
     import openai
 
 logger = logging.getLogger(__name__)
+#: Long retry waits are announced on this logger (not quieted by the CLI, unlike `logger`).
+wait_logger = logging.getLogger("modevolve.llm.wait")
+#: A retry wait at least this long (seconds) is announced, so that a run is never silent.
+LONG_WAIT_S = 5.0
 
 T = TypeVar("T")
 _ROLES = frozenset({"system", "user", "assistant", "tool", "developer"})
@@ -117,7 +128,8 @@ class LLMClient:
     """Calls one endpoint from many threads, within `concurrency`, budget and cache.
 
     `cache` defaults to an `LLMCache` on `settings.cache_dir` when that is set. `sleep` is the
-    function used to wait between retries (tests may record delays with it). `http_client` is an
+    function used to wait between retries (tests may record delays with it; by default the wait
+    ends at once on `stop()`). `http_client` is an
     optional `httpx` client handed to the `openai` SDK (proxies, custom CAs, or one connection
     pool shared by several clients); its owner closes it, `close()` leaves it open.
     """
@@ -127,7 +139,7 @@ class LLMClient:
         settings: LLMSettings,
         cache: LLMCache | None = None,
         *,
-        sleep: Callable[[float], None] = time.sleep,
+        sleep: Callable[[float], None] | None = None,
         http_client: Any | None = None,
     ) -> None:
         if cache is None and settings.cache_dir is not None:
@@ -149,6 +161,8 @@ class LLMClient:
         self._usage = LLMUsage()
         self._consecutive_failures = 0
         self._down: str | None = None
+        self._stop = threading.Event()
+        self._in_flight = 0
 
     def __enter__(self) -> LLMClient:
         return self
@@ -176,6 +190,18 @@ class LLMClient:
             self._resolve_model()
         assert self._model is not None
         return self._model
+
+    def stop(self) -> None:
+        """Stop (Ctrl-C): retry waits end now and every call from now on raises
+        `LLMInterrupted`; requests already sent finish (within `timeout_s`). Thread-safe, and
+        safe to call from a signal handler."""
+        self._stop.set()
+
+    @property
+    def in_flight(self) -> int:
+        """Requests sent and not yet answered."""
+        with self._lock:
+            return self._in_flight
 
     def usage(self) -> LLMUsage:
         """A snapshot of the running totals."""
@@ -222,19 +248,21 @@ class LLMClient:
         hit = self._replay(key)
         if hit is not None:
             return hit
-        with self._lock:
-            down = self._down
-        if down is not None:
-            raise LLMEndpointDown(down)
+        self._check_going()
         self._reserve(key)
         try:
             parsed, attempts, latency = self._fetch(request, key)
-        except LLMConnectionError as e:
+        except LLMEndpointDown:
+            self._add(failed_calls=1)
+            raise
+        except LLMResponseError as e:
+            self._add(failed_calls=1)
+            if e.finish_reason != "length":  # an answer cut at max_tokens: the model's verbosity
+                self._count_failure(e)
+            raise
+        except LLMError as e:
             self._add(failed_calls=1)
             self._count_failure(e)
-            raise
-        except LLMError:
-            self._add(failed_calls=1)
             raise
         with self._lock:
             self._consecutive_failures = 0
@@ -255,8 +283,26 @@ class LLMClient:
 
     # -- internals ---------------------------------------------------------------------------
 
-    def _count_failure(self, e: LLMConnectionError) -> None:
-        """Count a call that could not reach the endpoint; raise LLMEndpointDown at the limit."""
+    def _check_going(self) -> None:
+        """Raise `LLMInterrupted` after `stop()`, `LLMEndpointDown` once the endpoint is down."""
+        if self._stop.is_set():
+            raise LLMInterrupted("stopped (Ctrl-C) before the request was sent")
+        with self._lock:
+            down = self._down
+        if down is not None:
+            raise LLMEndpointDown(down)
+
+    def _wait(self, delay: float) -> None:
+        """Wait `delay` seconds before a retry; `LLMInterrupted` at once on `stop()`."""
+        if self._sleep is not None:
+            self._sleep(delay)
+        elif self._stop.wait(delay):
+            raise LLMInterrupted(f"stopped (Ctrl-C) during a {delay:.0f} s wait before a retry")
+        if self._stop.is_set():
+            raise LLMInterrupted("stopped (Ctrl-C) during a wait before a retry")
+
+    def _count_failure(self, e: LLMError) -> None:
+        """Count a call that failed after its retries; raise LLMEndpointDown at the limit."""
         limit = self.settings.max_consecutive_failures
         with self._lock:
             self._consecutive_failures += 1
@@ -387,8 +433,15 @@ class LLMClient:
             attempt += 1
             try:
                 with self._slots:
+                    self._check_going()
                     self._add(attempts=1)
-                    return call(), attempt
+                    with self._lock:
+                        self._in_flight += 1
+                    try:
+                        return call(), attempt
+                    finally:
+                        with self._lock:
+                            self._in_flight -= 1
             except LLMResponseError as e:
                 failure = _Failure(e, retryable=True)
             except _sdk().APIError as e:
@@ -408,7 +461,16 @@ class LLMClient:
                 s.max_retries,
                 delay,
             )
-            self._sleep(delay)
+            if delay >= LONG_WAIT_S:
+                wait_logger.warning(
+                    "%s; waiting %.0f s%s before retry %d/%d (Ctrl-C stops the run)",
+                    failure.error,
+                    delay,
+                    _why_wait(s, failure.retry_after),
+                    attempt,
+                    s.max_retries,
+                )
+            self._wait(delay)
 
 
 def _reply(src: CacheEntry, key: str, *, latency_s: float, cached: bool, attempts: int) -> LLMReply:
@@ -428,8 +490,18 @@ def _reply(src: CacheEntry, key: str, *, latency_s: float, cached: bool, attempt
     )
 
 
+def _why_wait(s: LLMSettings, retry_after: float | None) -> str:
+    """Where a retry's wait comes from, for the line that announces it."""
+    if retry_after is None:
+        return " (backoff)"
+    if retry_after > s.backoff_max_s:
+        return f" (Retry-After {retry_after:.0f} s, capped at backoff_max_s={s.backoff_max_s:g})"
+    return " (Retry-After)"
+
+
 def _backoff(s: LLMSettings, key: str, attempt: int, retry_after: float | None) -> float:
-    """Delay before retry `attempt`: Retry-After when given, else exponential with jitter."""
+    """Delay before retry `attempt`: Retry-After when given (at most `backoff_max_s`), else
+    exponential with jitter."""
     if retry_after is not None:
         return min(max(retry_after, 0.0), s.backoff_max_s)
     base = min(s.backoff_max_s, s.backoff_initial_s * s.backoff_factor ** (attempt - 1))
@@ -531,9 +603,10 @@ PROBE_UPDATE: dict[str, Any] = {
 def check_endpoint(settings: LLMSettings, *, timeout_s: float = 15.0) -> None:
     """Before a run: raise an `LLMError` saying what is wrong if the endpoint cannot answer.
 
-    Lists the served models (as `modevolve llm ping` does) without retries and within
-    `timeout_s`; a tiny completion decides where the list is missing or lacks the model. Nothing
-    is cached or counted against the run's budget.
+    Lists the served models (as `modevolve llm ping` does) and sends one tiny chat completion,
+    without retries and within `timeout_s`: the reply must be HTTP 200 with a JSON object whose
+    `choices[0].message.content` is text (an answer cut at max_tokens counts: a reasoning model
+    thinks past 16 tokens). Nothing is cached or counted against the run's budget.
     """
     probe = settings.model_copy(
         update={
@@ -545,12 +618,8 @@ def check_endpoint(settings: LLMSettings, *, timeout_s: float = 15.0) -> None:
         }
     )
     with LLMClient(probe) as client:
-        try:
-            served: list[str] | None = client.list_models()
-        except (LLMModelNotFound, LLMResponseError):
-            served = None
-        if served is not None and probe.model is not None and probe.model in served:
-            return
+        with contextlib.suppress(LLMModelNotFound, LLMResponseError):
+            client.list_models()  # some servers have no usable /models: the chat decides
         try:
             client.complete(PREFLIGHT_MESSAGES, temperature=0.0)
         except LLMResponseError as e:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import email.utils
 import json
+import math
 import socket
 import ssl
 from collections.abc import Mapping
@@ -93,6 +94,14 @@ class LLMResponseError(LLMError):
         self.finish_reason = finish_reason
 
 
+class LLMInterrupted(KeyboardInterrupt):
+    """`LLMClient.stop()` was called (Ctrl-C): a retry's wait ended early and nothing more is
+    sent. A `KeyboardInterrupt`, so that no handler of ordinary errors records it as a failed
+    answer: the individual it interrupted is not finished, and a resume asks for it again."""
+
+    kind = "interrupted"
+
+
 class LLMBudgetExceeded(LLMError):
     """The run's budget of paid calls or tokens is used up; nothing was sent."""
 
@@ -138,27 +147,33 @@ def _detail(body: object) -> str:
 
 
 def _retry_after(headers: Mapping[str, str]) -> float | None:
-    """Seconds from `retry-after-ms` or `retry-after` (seconds or an HTTP date)."""
-    ms = headers.get("retry-after-ms")
-    if ms:
-        try:
-            return float(ms) / 1000.0
-        except ValueError:
-            pass
+    """Seconds from `retry-after-ms` or `retry-after` (seconds or an HTTP date); None when
+    absent or unusable (not a number or date, negative, NaN or infinite). The caller caps it."""
+    ms = _seconds(headers.get("retry-after-ms"))
+    if ms is not None:
+        return ms / 1000.0
     value = headers.get("retry-after")
     if not value:
         return None
-    try:
-        return float(value)
-    except ValueError:
-        pass
+    seconds = _seconds(value)
+    if seconds is not None:
+        return seconds
     try:
         when = email.utils.parsedate_to_datetime(value)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, IndexError, OverflowError):
         return None
     if when.tzinfo is None:
         when = when.replace(tzinfo=UTC)
     return max(0.0, (when - datetime.now(UTC)).total_seconds())
+
+
+def _seconds(value: str | None) -> float | None:
+    """`value` as a finite number >= 0, else None."""
+    try:
+        seconds = float(value) if value else None
+    except ValueError:
+        return None
+    return seconds if seconds is not None and math.isfinite(seconds) and seconds >= 0 else None
 
 
 def describe_connection_error(exc: BaseException, url: str) -> str:

@@ -2,7 +2,10 @@
 
 Precedence, highest first: explicit overrides (CLI flags) > environment variables
 (`MODEVOLVE_LLM_<FIELD>`, e.g. `MODEVOLVE_LLM_BASE_URL`) > the `[llm]` table of a TOML file
-(given explicitly or by `MODEVOLVE_LLM_CONFIG`) > the defaults below.
+(given explicitly or by `MODEVOLVE_LLM_CONFIG`) > a command's own defaults (e.g. the run's reply
+cache) > the defaults below. Every value is validated the same way whatever its source, and an
+invalid one is reported as it was given (`MODEVOLVE_LLM_TEMPERATURE=5: temperature must be in
+[0, 2]`).
 """
 
 from __future__ import annotations
@@ -76,14 +79,16 @@ class LLMSettings(BaseModel):
     max_tokens: int | None = Field(4096, ge=1, description="Completion token cap per call.")
     timeout_s: float = Field(120.0, gt=0.0, le=3600.0, description="Per-request timeout.")
     max_retries: int = Field(4, ge=0, le=20, description="Retries after the first attempt.")
-    backoff_initial_s: float = Field(1.0, gt=0.0, description="First retry delay.")
-    backoff_max_s: float = Field(30.0, gt=0.0, description="Cap on any retry delay.")
+    backoff_initial_s: float = Field(1.0, gt=0.0, le=3600.0, description="First retry delay.")
+    backoff_max_s: float = Field(
+        30.0, gt=0.0, le=3600.0, description="Cap on any retry delay, Retry-After included."
+    )
     backoff_factor: float = Field(2.0, ge=1.0, le=10.0, description="Delay growth per retry.")
     concurrency: int = Field(4, ge=1, le=256, description="Most requests in flight at once.")
     max_consecutive_failures: int = Field(
         3,
         ge=0,
-        description="Stop the run after this many calls in a row failed to connect (0: never).",
+        description="Stop the run after this many calls in a row failed (0: never).",
     )
     budget_calls: int | None = Field(None, ge=0, description="Most paid calls per run.")
     budget_tokens: int | None = Field(None, ge=0, description="Most paid tokens per run.")
@@ -188,14 +193,43 @@ _INTS = {
 }
 
 
+def _parse_float(text: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise ValueError("must be a number") from None
+
+
+def _parse_int(text: str) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise ValueError("must be a whole number") from None
+
+
 def _env_parser(field: str) -> Callable[[str], object]:
     if field in _FLOATS:
-        return float
+        return _parse_float
     if field in _INTS:
-        return int
+        return _parse_int
     if field == "replay_only":
         return _parse_bool
     return str
+
+
+#: The command-line flag of a setting where it is not `--` + the field with dashes.
+_FLAGS = {"timeout_s": "--timeout"}
+
+
+def flag_name(field: str) -> str:
+    """The command-line flag that sets `field` (as the commands spell it)."""
+    return _FLAGS.get(field, "--" + field.replace("_", "-"))
+
+
+def _show(field: str, value: object) -> str:
+    if field == "api_key":
+        return "(hidden)"
+    return repr(value) if isinstance(value, str) else str(value)
 
 
 def _read_toml(path: Path) -> dict[str, Any]:
@@ -219,15 +253,24 @@ def load_settings(
     config_file: str | Path | None = None,
     overrides: Mapping[str, object] | None = None,
     env: Mapping[str, str] | None = None,
+    defaults: Mapping[str, object] | None = None,
 ) -> LLMSettings:
-    """Settings from overrides > env > TOML `[llm]` table > defaults; `None` overrides are unset.
+    """Settings from overrides > env > TOML `[llm]` table > `defaults` > the model's defaults;
+    `None` overrides and defaults are unset.
 
     `env` defaults to `os.environ`; the TOML file is `config_file`, else `$MODEVOLVE_LLM_CONFIG`.
-    Raises `LLMConfigError` naming each bad value and where it came from.
+    `defaults` are a command's own defaults (the run's cache, `llm ping`'s short timeout): any
+    source beats them. Raises `LLMConfigError` naming each bad value as it was given.
     """
     env = os.environ if env is None else env
     values: dict[str, object] = {}
     sources: dict[str, str] = {}
+
+    for key, value in (defaults or {}).items():
+        if key not in FIELDS:
+            raise LLMConfigError(f"unknown LLM setting {key!r}; known: {', '.join(FIELDS)}")
+        if value is not None:
+            values[key], sources[key] = value, f"{key} = {_show(key, value)} (default)"
 
     path = config_file if config_file is not None else (env.get(CONFIG_ENV) or None)
     if path is not None:
@@ -237,24 +280,24 @@ def load_settings(
                 raise LLMConfigError(
                     f"{path}: unknown setting {key!r} in [llm]; known: {', '.join(FIELDS)}"
                 )
-            values[key], sources[key] = value, f"[llm] in {path}"
+            values[key], sources[key] = value, f"{path}: [llm] {key} = {_show(key, value)}"
 
     for field in FIELDS:
         raw = env.get(env_name(field))
         if raw is None or not raw.strip():
             continue
+        given = f"{env_name(field)}={'(hidden)' if field == 'api_key' else raw.strip()}"
         try:
             values[field] = _env_parser(field)(raw.strip())
         except ValueError as e:
-            shown = "(hidden)" if field == "api_key" else repr(raw)
-            raise LLMConfigError(f"{env_name(field)}={shown} is not valid: {e}") from None
-        sources[field] = f"env {env_name(field)}"
+            raise LLMConfigError(f"{given}: {field} {e}") from None
+        sources[field] = given
 
     for key, value in (overrides or {}).items():
         if key not in FIELDS:
             raise LLMConfigError(f"unknown LLM setting {key!r}; known: {', '.join(FIELDS)}")
         if value is not None:
-            values[key], sources[key] = value, "command line"
+            values[key], sources[key] = value, f"{flag_name(key)} {_show(key, value)}"
 
     try:
         return LLMSettings(**values)  # type: ignore[arg-type]
@@ -262,15 +305,46 @@ def load_settings(
         raise LLMConfigError(_explain(e, sources)) from None
 
 
+_BOUND_ERRORS = frozenset({"greater_than", "greater_than_equal", "less_than", "less_than_equal"})
+
+
+def bounds_text(field: str) -> str:
+    """`must be in [0, 2]`, `must be >= 1`, ...: the range of a numeric setting in words."""
+    lo = hi = None
+    lo_open = hi_open = False
+    for m in LLMSettings.model_fields[field].metadata:
+        for attr, is_lo, is_open in (("ge", 1, 0), ("gt", 1, 1), ("le", 0, 0), ("lt", 0, 1)):
+            bound = getattr(m, attr, None)
+            if bound is None:
+                continue
+            if is_lo:
+                lo, lo_open = bound, bool(is_open)
+            else:
+                hi, hi_open = bound, bool(is_open)
+    if lo is not None and hi is not None:
+        return f"must be in {'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
+    if lo is not None:
+        return f"must be {'>' if lo_open else '>='} {lo:g}"
+    if hi is not None:
+        return f"must be {'<' if hi_open else '<='} {hi:g}"
+    return "is out of range"
+
+
 def _explain(error: ValidationError, sources: Mapping[str, str]) -> str:
-    lines = []
+    """One line per bad value, as it was given: `SOURCE: field must be ...`."""
+    parts = []
     for item in error.errors():
-        field = str(item["loc"][0]) if item["loc"] else "settings"
-        where = sources.get(field, "defaults")
-        shown = "(hidden)" if field == "api_key" else repr(item.get("input"))
         msg = item["msg"].removeprefix("Value error, ")
-        if item["loc"]:
-            lines.append(f"  {field} = {shown} (from {where}): {msg}")
+        if not item["loc"]:
+            parts.append(msg)
+            continue
+        field = str(item["loc"][0])
+        where = sources.get(field) or f"{field} = {_show(field, item.get('input'))}"
+        if item["type"] in _BOUND_ERRORS and field in LLMSettings.model_fields:
+            rule = bounds_text(field)
+        elif msg.startswith("must "):
+            rule = msg
         else:
-            lines.append(f"  {msg}")
-    return "invalid LLM settings:\n" + "\n".join(lines)
+            rule = f"is not valid ({msg})"
+        parts.append(f"{where}: {field} {rule}")
+    return "; ".join(parts)

@@ -22,9 +22,14 @@ def make_proposer(
     replay: str | Path | None = None,
     llm_config: str | Path | None = None,
     llm_overrides: dict[str, Any] | None = None,
+    llm_defaults: dict[str, Any] | None = None,
     cache_dir: str | Path | None = None,
 ) -> ObjectiveProposer:
-    """`auto` is `llm` when an endpoint is configured (flags, env or config), else `offline`."""
+    """`auto` is `llm` when an endpoint is configured (flags, env or config), else `offline`.
+
+    The LLM settings are `llm_overrides` (flags) > env > the `[llm]` table of `llm_config` >
+    `llm_defaults` and `cache_dir` (the run's reply cache: an explicit `cache_dir` setting from
+    any source wins over it) > the settings' defaults (`modevolve.llm.load_settings`)."""
     if kind not in PROPOSERS:
         raise ModevolveError(f"unknown proposer {kind!r}; choose one of {', '.join(PROPOSERS)}")
     if kind == "replay":
@@ -33,10 +38,10 @@ def make_proposer(
         return RecordedProposer(replay)
     if kind == "offline":
         return OfflineProposer(seed)
-    overrides = {k: v for k, v in (llm_overrides or {}).items() if v is not None}
-    if cache_dir is not None and "cache_dir" not in overrides:
-        overrides["cache_dir"] = str(cache_dir)
-    settings = load_settings(config_file=llm_config, overrides=overrides)
+    defaults = dict(llm_defaults or {})
+    if cache_dir is not None:
+        defaults.setdefault("cache_dir", str(cache_dir))
+    settings = load_settings(config_file=llm_config, overrides=llm_overrides, defaults=defaults)
     if not settings.configured():
         if kind == "auto":
             return OfflineProposer(seed)
