@@ -16,7 +16,9 @@ from modevolve.llm import (
     LLMClient,
     LLMConfigError,
     LLMConnectionError,
+    LLMEndpointDown,
     LLMError,
+    LLMInterrupted,
     LLMModelNotFound,
     LLMRateLimited,
     LLMResponseError,
@@ -344,3 +346,110 @@ def test_model_resolution_needs_one_model(make_client: MakeClient) -> None:
 def test_bad_messages(make_client: MakeClient, messages: object) -> None:
     with pytest.raises(ValueError, match="messages"):
         make_client().complete(messages)  # type: ignore[arg-type]
+
+
+# -- issue 26: every failure counts toward the stop; waits are bounded, announced, interruptible --
+
+BROKEN_REPLIES = [
+    error(502),
+    error(500),
+    error(429),
+    error(400),
+    raw(b'{"id": "x", "choices": []}'),
+    answer(None),  # content: null
+    raw(b'{"choices": [{"message": {"content": 5}}]}'),
+    raw(b'{"choices": [{"message": {"content": "po'),  # truncated JSON
+    raw(b"<html>busy</html>", "text/html"),
+    raw(b"[1, 2]"),
+]
+
+
+@pytest.mark.parametrize("step", BROKEN_REPLIES, ids=lambda s: str(s.status) + repr(s.body)[:30])
+def test_every_failed_call_counts_toward_the_stop(
+    fake_llm: FakeLLMServer, make_client: MakeClient, step
+) -> None:
+    fake_llm.default = step
+    with make_client(max_retries=1, max_consecutive_failures=3) as client:
+        for _ in range(3 - 1):
+            with pytest.raises(LLMError) as info:
+                client.complete(MSG)
+            assert not isinstance(info.value, LLMEndpointDown)
+        with pytest.raises(LLMEndpointDown, match="failed 3 calls in a row"):
+            client.complete(MSG)
+        with pytest.raises(LLMEndpointDown):  # nothing more is sent
+            client.complete(MSG)
+    assert fake_llm.chat_count <= 3 * 2  # 3 calls of at most 1 + max_retries attempts
+
+
+def test_a_success_resets_the_count_and_cut_answers_do_not_count(
+    fake_llm: FakeLLMServer, make_client: MakeClient
+) -> None:
+    cut = answer("<think>long thoughts", finish_reason="length")
+    fake_llm.script(error(502), error(502), answer("ok"), error(502), error(502), cut, cut, cut)
+    with make_client(max_retries=0, max_consecutive_failures=3) as client:
+        for expected in (LLMServerError, LLMServerError, None, LLMServerError, LLMServerError):
+            if expected is None:
+                assert client.complete(MSG).text == "ok"
+                continue
+            with pytest.raises(expected):
+                client.complete(MSG)
+        for _ in range(3):  # the model answered, verbosely: not an endpoint failure
+            with pytest.raises(LLMResponseError, match="max_tokens"):
+                client.complete(MSG)
+
+
+@pytest.mark.parametrize(
+    "value", ["nan", "inf", "-inf", "-5", "1e999", "soon", "Fri, 31 Dec 9999 23:59:59 GMT"]
+)
+def test_absurd_retry_after_is_bounded(
+    fake_llm: FakeLLMServer, make_client: MakeClient, value: str
+) -> None:
+    fake_llm.script(error(429, headers={"Retry-After": value}), answer("ok"))
+    delays: list[float] = []
+    with make_client(max_retries=1, sleep=delays.append) as client:
+        assert client.complete(MSG).text == "ok"
+    assert len(delays) == 1 and 0.0 <= delays[0] <= 0.05  # backoff_max_s of make_settings
+
+
+def test_long_retry_after_is_honoured_up_to_backoff_max_and_announced(
+    fake_llm: FakeLLMServer, make_client: MakeClient, caplog: pytest.LogCaptureFixture
+) -> None:
+    later = error(429, headers={"Retry-After": "600"})
+    fake_llm.script(later, answer("ok"), later, answer("ok"))
+    delays: list[float] = []
+    with caplog.at_level("WARNING", logger="modevolve.llm.wait"):
+        with make_client(backoff_max_s=600.0, sleep=delays.append) as client:
+            client.complete(MSG)
+        with make_client(backoff_max_s=30.0, sleep=delays.append) as client:
+            client.complete(MSG)
+    assert delays == [600.0, 30.0]
+    lines = [r.getMessage() for r in caplog.records if r.name == "modevolve.llm.wait"]
+    assert "HTTP 429" in lines[0] and "waiting 600 s (Retry-After) before retry 1/2" in lines[0]
+    assert "waiting 30 s (Retry-After 600 s, capped at backoff_max_s=30)" in lines[1]
+
+
+def test_stop_ends_a_retry_wait_at_once(fake_llm: FakeLLMServer, make_client: MakeClient) -> None:
+    fake_llm.default = error(429, headers={"Retry-After": "600"})
+    client = make_client(backoff_max_s=600.0)
+    outcome: list[BaseException] = []
+
+    def call() -> None:
+        try:
+            client.complete(MSG)
+        except BaseException as e:  # the test inspects what the thread raised
+            outcome.append(e)
+
+    worker = threading.Thread(target=call, daemon=True)
+    worker.start()
+    deadline = time.monotonic() + 10
+    while fake_llm.chat_count < 1 and time.monotonic() < deadline:
+        time.sleep(0.01)
+    time.sleep(0.2)  # now in its 600 s wait
+    t0 = time.monotonic()
+    client.stop()
+    worker.join(5)
+    assert not worker.is_alive() and time.monotonic() - t0 < 1.0
+    assert isinstance(outcome[0], LLMInterrupted) and isinstance(outcome[0], KeyboardInterrupt)
+    with pytest.raises(LLMInterrupted):  # nothing more is sent
+        client.complete(MSG)
+    assert fake_llm.chat_count == 1

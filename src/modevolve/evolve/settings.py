@@ -9,7 +9,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from modevolve.dispatch.presets import PRESETS
-from modevolve.errors import ModevolveError
+from modevolve.errors import ModevolveError, explain_invalid
 from modevolve.prompts import COMPOSITIONS, DEFAULT_COMPOSITION
 
 
@@ -54,11 +54,15 @@ class EvolveSettings(BaseModel):
 
     def model_post_init(self, _: Any) -> None:
         if self.composition not in COMPOSITIONS:
-            raise ValueError(f"composition must be one of {COMPOSITIONS}, got {self.composition!r}")
+            raise ValueError(
+                f"composition must be one of {', '.join(COMPOSITIONS)}, got {self.composition!r}"
+            )
 
 
 def load_evolve_settings(path: str | Path | None = None, **overrides: Any) -> EvolveSettings:
-    """Settings from an `[evolve]` TOML table (if given) overridden by explicit values."""
+    """Settings from an `[evolve]` TOML table (if given) overridden by explicit values (flags;
+    None: not given); a bad value is reported as it was given (`--hmcr 2: hmcr must be in
+    [0, 1]`)."""
     data: dict[str, Any] = {}
     if path is not None:
         p = Path(path)
@@ -66,10 +70,11 @@ def load_evolve_settings(path: str | Path | None = None, **overrides: Any) -> Ev
             data = dict(tomllib.loads(p.read_text(encoding="utf-8")).get("evolve", {}))
         except (OSError, tomllib.TOMLDecodeError) as e:
             raise ModevolveError(f"{p}: cannot read evolve settings ({e})") from None
-    data.update({k: v for k, v in overrides.items() if v is not None})
+    sources = {k: f"{path}: [evolve] {k} = {v!r}" for k, v in data.items()}
+    for k, v in overrides.items():
+        if v is not None:
+            data[k], sources[k] = v, f"--{k.replace('_', '-')} {v}"
     try:
         return EvolveSettings(**data)
     except ValidationError as e:
-        first = e.errors()[0]
-        where = ".".join(str(x) for x in first["loc"]) or "settings"
-        raise ModevolveError(f"evolve setting {where}: {first['msg']}") from None
+        raise ModevolveError(explain_invalid(e, EvolveSettings, sources)) from None

@@ -327,7 +327,7 @@ class LLMClient:
                     f"replay_only is on but the cached reply for request {key} is {why} in "
                     f"{self.cache.directory} (model {self._model!r}); nothing was sent. "
                     f"Point cache_dir at the recorded run's cache, or turn replay_only off "
-                    f"({ENV_PREFIX}REPLAY_ONLY=0 / no --replay-only) to fetch it.",
+                    f"({ENV_PREFIX}REPLAY_ONLY=0 or --no-replay-only) to fetch it.",
                     key=key,
                 )
             return None

@@ -28,7 +28,7 @@ from pydantic import (
     model_validator,
 )
 
-from modevolve.errors import ModevolveError
+from modevolve.errors import ModevolveError, explain_invalid
 
 logger = logging.getLogger(__name__)
 
@@ -305,46 +305,6 @@ def load_settings(
         raise LLMConfigError(_explain(e, sources)) from None
 
 
-_BOUND_ERRORS = frozenset({"greater_than", "greater_than_equal", "less_than", "less_than_equal"})
-
-
-def bounds_text(field: str) -> str:
-    """`must be in [0, 2]`, `must be >= 1`, ...: the range of a numeric setting in words."""
-    lo = hi = None
-    lo_open = hi_open = False
-    for m in LLMSettings.model_fields[field].metadata:
-        for attr, is_lo, is_open in (("ge", 1, 0), ("gt", 1, 1), ("le", 0, 0), ("lt", 0, 1)):
-            bound = getattr(m, attr, None)
-            if bound is None:
-                continue
-            if is_lo:
-                lo, lo_open = bound, bool(is_open)
-            else:
-                hi, hi_open = bound, bool(is_open)
-    if lo is not None and hi is not None:
-        return f"must be in {'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
-    if lo is not None:
-        return f"must be {'>' if lo_open else '>='} {lo:g}"
-    if hi is not None:
-        return f"must be {'<' if hi_open else '<='} {hi:g}"
-    return "is out of range"
-
-
 def _explain(error: ValidationError, sources: Mapping[str, str]) -> str:
-    """One line per bad value, as it was given: `SOURCE: field must be ...`."""
-    parts = []
-    for item in error.errors():
-        msg = item["msg"].removeprefix("Value error, ")
-        if not item["loc"]:
-            parts.append(msg)
-            continue
-        field = str(item["loc"][0])
-        where = sources.get(field) or f"{field} = {_show(field, item.get('input'))}"
-        if item["type"] in _BOUND_ERRORS and field in LLMSettings.model_fields:
-            rule = bounds_text(field)
-        elif msg.startswith("must "):
-            rule = msg
-        else:
-            rule = f"is not valid ({msg})"
-        parts.append(f"{where}: {field} {rule}")
-    return "; ".join(parts)
+    shown = {f: f"{f} = (hidden)" for f in ("api_key",) if f not in sources}
+    return explain_invalid(error, LLMSettings, {**shown, **sources})
