@@ -378,7 +378,22 @@ def test_every_failed_call_counts_toward_the_stop(
             client.complete(MSG)
         with pytest.raises(LLMEndpointDown):  # nothing more is sent
             client.complete(MSG)
-    assert fake_llm.chat_count <= 3 * 2  # 3 calls of at most 1 + max_retries attempts
+    assert fake_llm.chat_count <= 2 + 1 + 1  # then tried once: the call before failed
+
+
+def test_after_a_failed_call_calls_are_tried_once_until_one_succeeds(
+    fake_llm: FakeLLMServer, make_client: MakeClient
+) -> None:
+    fake_llm.script(error(502), error(502), error(502), answer("back"), error(502), answer("ok"))
+    with make_client(max_retries=1, max_consecutive_failures=3) as client:
+        with pytest.raises(LLMServerError, match="gave up after 2 attempts"):
+            client.complete(MSG)
+        with pytest.raises(LLMServerError, match="gave up after 1 attempt; the calls before"):
+            client.complete(MSG)
+        assert client.complete(MSG).text == "back"  # a success restores the retries
+        reply = client.complete(MSG, sample=1)
+    assert reply.text == "ok" and reply.attempts == 2
+    assert fake_llm.chat_count == 6
 
 
 def test_a_success_resets_the_count_and_cut_answers_do_not_count(

@@ -106,7 +106,8 @@ def test_a_break_after_the_preflight_stops_the_run_in_bounded_requests(
         proc = _run(*args, "r", cwd=tmp_path, env=_env(server, **FAST))
         elapsed = time.perf_counter() - t0
         _one_line(proc, 2, "failed 3 calls in a row", "continue with: modevolve evolve", "--resume")
-        assert server.chat_count == 1 + 3 * 2  # the preflight, then 3 calls of 1 + 1 retry
+        # the preflight, one call with its retry, then 2 calls tried once (the one before failed)
+        assert server.chat_count == 1 + 2 + 1 + 1
     assert elapsed < 30
     assert not (tmp_path / "r" / "summary.json").exists()
     assert not list((tmp_path / "r" / "individuals").glob("ind_*.json"))  # none answered: redone
@@ -118,8 +119,8 @@ def test_a_break_with_parallel_calls_stops_within_the_bound(tmp_path: Path) -> N
         args = ["--proposer", "llm", *TINY, "--population", "4", "--workers", "4"]
         proc = _run(*args, "--run-dir", "r", cwd=tmp_path, env=_env(server, **FAST))
         _one_line(proc, 2, "failed 3 calls in a row", "--resume")
-        # at most (limit + concurrency - 1) calls of 1 + max_retries attempts after the preflight
-        assert server.chat_count <= 1 + (3 + 4 - 1) * 2
+        # the preflight, the calls in flight with their retries, then calls tried once
+        assert server.chat_count <= 1 + 4 * 2 + 3
 
 
 def _popen(args: list[str], cwd: Path, env: dict[str, str]) -> tuple[subprocess.Popen[str], list]:

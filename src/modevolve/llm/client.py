@@ -8,9 +8,10 @@ message says what went wrong and how to fix it, and whose `kind` is a short tag 
 
 A call that fails after its retries counts toward `max_consecutive_failures` whatever the
 failure (no connection, timeout, any HTTP error, a malformed reply), except an empty answer cut
-at `max_tokens` (the model answered, verbosely); at the limit the client stops calling the
-endpoint (`LLMEndpointDown`). Waits between retries honour Retry-After up to `backoff_max_s`,
-are announced when long (`LONG_WAIT_S`) and end at once on `stop()` (Ctrl-C).
+at `max_tokens` (the model answered, verbosely); until a call succeeds again, calls are tried
+once, and at the limit the client stops calling the endpoint (`LLMEndpointDown`). Waits between
+retries honour Retry-After up to `backoff_max_s`, are announced when long (`LONG_WAIT_S`) and end
+at once on `stop()` (Ctrl-C).
 """
 
 from __future__ import annotations
@@ -292,6 +293,13 @@ class LLMClient:
         if down is not None:
             raise LLMEndpointDown(down)
 
+    def _failing(self) -> bool:
+        """Whether the last call failed after all its retries: until a call succeeds, calls try
+        once (a broken endpoint is given up in seconds, not `max_consecutive_failures` times
+        the full retry schedule)."""
+        with self._lock:
+            return bool(self.settings.max_consecutive_failures) and self._consecutive_failures > 0
+
     def _wait(self, delay: float) -> None:
         """Wait `delay` seconds before a retry; `LLMInterrupted` at once on `stop()`."""
         if self._sleep is not None:
@@ -446,10 +454,13 @@ class LLMClient:
                 failure = _Failure(e, retryable=True)
             except _sdk().APIError as e:
                 failure = _classify(e, s, self._model)
-            if not failure.retryable or attempt >= attempts:
+            failing = self._failing()
+            if not failure.retryable or attempt >= attempts or failing:
                 err = failure.error
                 if failure.retryable and attempts > 1:
-                    err = _with_suffix(err, f" (gave up after {attempts} attempts)")
+                    why = "; the calls before failed too" if attempt < attempts else ""
+                    plural = "s" if attempt > 1 else ""
+                    err = _with_suffix(err, f" (gave up after {attempt} attempt{plural}{why})")
                 raise err from failure.error.__cause__
             delay = _backoff(s, key, attempt, failure.retry_after)
             logger.warning(
