@@ -147,14 +147,17 @@ def _wait_for(what, timeout: float = 30.0) -> None:
         time.sleep(0.05)
 
 
-@pytest.mark.parametrize(("backoff_max", "shown"), [("600", "600 s (Retry-After)"), (None, "30 s")])
+@pytest.mark.parametrize(
+    ("backoff_max", "workers", "shown"),
+    [("600", "2", "600 s (Retry-After)"), ("600", "1", "600 s (Retry-After)"), (None, "2", "30 s")],
+)
 def test_ctrl_c_during_a_retry_after_wait_exits_at_once(
-    tmp_path: Path, backoff_max: str | None, shown: str
+    tmp_path: Path, backoff_max: str | None, workers: str, shown: str
 ) -> None:
     with FakeLLMServer(default=error(429, "slow down", headers={"Retry-After": "600"})) as server:
         server.script(answer("pong"))
         extra = {"MODEVOLVE_LLM_BACKOFF_MAX_S": backoff_max} if backoff_max else {}
-        args = ["--proposer", "llm", *TINY, "--population", "2", "--workers", "2", "--run-dir"]
+        args = ["--proposer", "llm", *TINY, "--population", "2", "--workers", workers, "--run-dir"]
         proc, lines = _popen([*args, "r"], tmp_path, _env(server, **extra))
         try:
             _wait_for(lambda: any(f"waiting {shown}" in line for line in lines))
