@@ -23,7 +23,9 @@ from fake_server import FakeLLMServer, Step, answer, error, raw, slow
 
 from modevolve.prompts import DEFAULT_OBJECTIVE_CODE
 
-SCRIPT = Path(sys.executable).with_name("modevolve")
+sys.path.insert(0, str(Path(__file__).parents[1]))
+from test_cli_subprocess import SCRIPT, one_line_error  # the CLI tests' helpers
+
 TINY = ["--scenario", "P10_C5_T600", "--population", "1", "--iterations", "0"]
 GOOD = json.dumps({"obj_description": "the default", "obj_code": DEFAULT_OBJECTIVE_CODE})
 FAST = {  # short retries, so that a test of the stop takes seconds
@@ -56,16 +58,6 @@ def _run(*args: str, cwd: Path, env: dict[str, str]) -> subprocess.CompletedProc
     )
 
 
-def _one_line(proc: subprocess.CompletedProcess[str], code: int, *needles: str) -> str:
-    assert proc.returncode == code, (proc.returncode, proc.stdout, proc.stderr)
-    assert "Traceback" not in proc.stderr + proc.stdout
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1, proc.stderr
-    for needle in needles:
-        assert needle in lines[0], (needle, lines[0])
-    return lines[0]
-
-
 BROKEN: dict[str, tuple[Step, str]] = {
     "502": (error(502, "Bad Gateway"), "HTTP 502"),
     "503-retry-after": (error(503, headers={"Retry-After": "600"}), "HTTP 503"),
@@ -88,7 +80,7 @@ def test_preflight_refuses_a_broken_chat_endpoint_at_once(tmp_path: Path, kind: 
         t0 = time.perf_counter()
         proc = _run("--proposer", "llm", *TINY, "--run-dir", "r", cwd=tmp_path, env=_env(server))
         elapsed = time.perf_counter() - t0
-        _one_line(proc, 2, f"the LLM endpoint {server.base_url} does not answer", needle)
+        one_line_error(proc, 2, f"the LLM endpoint {server.base_url} does not answer", needle)
         assert server.chat_count == 1 and server.models_count == 1  # one test request, no retry
     assert elapsed < 20
     assert not (tmp_path / "r").exists()  # before any work
@@ -105,7 +97,9 @@ def test_a_break_after_the_preflight_stops_the_run_in_bounded_requests(
         t0 = time.perf_counter()
         proc = _run(*args, "r", cwd=tmp_path, env=_env(server, **FAST))
         elapsed = time.perf_counter() - t0
-        _one_line(proc, 2, "failed 3 calls in a row", "continue with: modevolve evolve", "--resume")
+        one_line_error(
+            proc, 2, "failed 3 calls in a row", "continue with: modevolve evolve", "--resume"
+        )
         # the preflight, one call with its retry, then 2 calls tried once (the one before failed)
         assert server.chat_count == 1 + 2 + 1 + 1
     assert elapsed < 30
@@ -118,7 +112,7 @@ def test_a_break_with_parallel_calls_stops_within_the_bound(tmp_path: Path) -> N
         server.script(answer("pong"))
         args = ["--proposer", "llm", *TINY, "--population", "4", "--workers", "4"]
         proc = _run(*args, "--run-dir", "r", cwd=tmp_path, env=_env(server, **FAST))
-        _one_line(proc, 2, "failed 3 calls in a row", "--resume")
+        one_line_error(proc, 2, "failed 3 calls in a row", "--resume")
         # the preflight, the calls in flight with their retries, then calls tried once
         assert server.chat_count <= 1 + 4 * 2 + 3
 
@@ -203,6 +197,17 @@ def test_second_ctrl_c_does_not_wait_for_requests_in_flight(tmp_path: Path) -> N
 # -- settings: flag > environment > config file > default, each validated as given ---------------
 
 
+def _evolve_with_config(
+    tmp_path: Path, toml: str, env: dict[str, str], flags: list[str]
+) -> tuple[subprocess.CompletedProcess[str], FakeLLMServer]:
+    """`evolve --proposer llm --config c.toml FLAGS` (c.toml holding `toml`) with `env` added,
+    against a server that answers well; the finished process and the (stopped) server."""
+    (tmp_path / "c.toml").write_text(toml)
+    with FakeLLMServer(default=answer(GOOD)) as server:
+        args = ["--proposer", "llm", *TINY, "--config", "c.toml", *flags, "--run-dir", "r"]
+        return _run(*args, cwd=tmp_path, env=_env(server, **env)), server
+
+
 def _sent_temperatures(server: FakeLLMServer) -> set[float]:
     """The temperatures of the run's chat requests (the preflight's test request sends 0)."""
     chats = [r.body for r in server.requests if r.path.endswith("/chat/completions")]
@@ -227,12 +232,9 @@ def _sent_temperatures(server: FakeLLMServer) -> set[float]:
 def test_temperature_sent_follows_flag_env_file_default(
     tmp_path: Path, toml: str, env: dict[str, str], flags: list[str], sent: float
 ) -> None:
-    (tmp_path / "c.toml").write_text(toml)
-    with FakeLLMServer(default=answer(GOOD)) as server:
-        args = ["--proposer", "llm", *TINY, "--config", "c.toml", *flags, "--run-dir", "r"]
-        proc = _run(*args, cwd=tmp_path, env=_env(server, **env))
-        assert proc.returncode == 0, proc.stderr
-        assert _sent_temperatures(server) == {sent}
+    proc, server = _evolve_with_config(tmp_path, toml, env, flags)
+    assert proc.returncode == 0, proc.stderr
+    assert _sent_temperatures(server) == {sent}
     config = json.loads((tmp_path / "r" / "config.json").read_text())
     assert config["settings"]["temperature"] == sent  # the run records what it sent
 
@@ -253,6 +255,7 @@ def test_temperature_sent_follows_flag_env_file_default(
         ("[llm]\nconcurrency = 0\n", {}, [], "[llm] concurrency = 0: concurrency must be in"),
         ("[llm]\nmax_retries = 1.5\n", {}, [], "max_retries"),
         ("", {"MODEVOLVE_LLM_BACKOFF_MAX_S": "1e9"}, [], "backoff_max_s must be in (0, 3600]"),
+        ('[llm]\ncache_dir = "c.toml/x"\n', {}, [], "cache_dir c.toml/x: "),
         (
             "[llm]\ntemperature = 0.2\n[evolve]\ntemperature = 0.5\n",
             {},
@@ -264,12 +267,9 @@ def test_temperature_sent_follows_flag_env_file_default(
 def test_invalid_settings_are_one_line_naming_their_source(
     tmp_path: Path, toml: str, env: dict[str, str], flags: list[str], needle: str
 ) -> None:
-    (tmp_path / "c.toml").write_text(toml)
-    with FakeLLMServer(default=answer(GOOD)) as server:
-        args = ["--proposer", "llm", *TINY, "--config", "c.toml", *flags, "--run-dir", "r"]
-        proc = _run(*args, cwd=tmp_path, env=_env(server, **env))
-        _one_line(proc, 2, needle)
-        assert server.chat_count == 0  # refused before anything is sent
+    proc, server = _evolve_with_config(tmp_path, toml, env, flags)
+    one_line_error(proc, 2, needle)
+    assert server.chat_count == 0  # refused before anything is sent
 
 
 def test_config_cache_dir_wins_over_the_runs_cache(tmp_path: Path) -> None:
@@ -302,7 +302,7 @@ def test_no_replay_only_flag_beats_the_file(tmp_path: Path) -> None:
     with FakeLLMServer(default=answer(GOOD)) as server:
         args = ["--proposer", "llm", *TINY, "--config", "c.toml", "--run-dir"]
         refused = _run(*args, "r", cwd=tmp_path, env=_env(server))
-        _one_line(refused, 2, "replay_only is on", "--no-replay-only")
+        one_line_error(refused, 2, "replay_only is on", "--no-replay-only")
         assert server.chat_count == 0
         proc = _run(*args, "r2", "--no-replay-only", cwd=tmp_path, env=_env(server))
         assert proc.returncode == 0, proc.stderr

@@ -196,6 +196,8 @@ def evolve_cmd(
         cache_dir=run_dir / "llm_cache",
     )
     client = llm_client(prop)
+    if client is not None and client.cache is not None and not client.settings.replay_only:
+        check_output_dir(client.cache.directory, "cache_dir")
     settings = sent_temperature(settings, client.settings if client else None, temperature, config)
     preflight_proposer(prop)
     total = settings.population * (settings.iterations + 1)
