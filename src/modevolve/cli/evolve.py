@@ -91,24 +91,22 @@ def preflight_proposer(prop: Proposer) -> None:
 
 
 def sent_temperature(
-    settings: EvolveSettings, llm: LLMSettings | None, flag: float | None, config: Path | None
+    settings: EvolveSettings, llm: LLMSettings | None, table: float | None, config: Path | None
 ) -> EvolveSettings:
     """`settings` with the temperature the LLM is sent, so that the run records what it sends.
 
     One precedence for the temperature: `--temperature` > MODEVOLVE_LLM_TEMPERATURE > the
-    config file (`[llm] temperature` or `[evolve] temperature`; both, different, is an error) >
-    0.9. `load_evolve_settings` gave `settings` the flag or `[evolve]`, and `make_proposer` the
-    LLM `[evolve]`'s value as its default; the LLM settings hold the result.
+    config file (`[llm] temperature` or `[evolve] temperature`, `table`; both, different, is an
+    error) > 0.9. The LLM settings hold the result: `make_proposer` had `table` as their default.
     """
 
     if llm is None:
         return settings
-    from_evolve_table = flag is None and "temperature" in settings.model_fields_set
     env_set = bool(os.environ.get(env_name("temperature"), "").strip())
-    if from_evolve_table and not env_set and llm.temperature != settings.temperature:
+    if table is not None and not env_set and llm.temperature != table:
         raise ModevolveError(
-            f"{config}: temperature is {settings.temperature:g} in [evolve] but "
-            f"{llm.temperature:g} in [llm]; set it in one table"
+            f"{config}: temperature is {table:g} in [evolve] but {llm.temperature:g} in [llm]; "
+            "set it in one table"
         )
     return settings.model_copy(update={"temperature": llm.temperature})
 
@@ -185,20 +183,22 @@ def evolve_cmd(
         "temperature": temperature,
         "replay_only": replay_only,
     }
-    in_table = temperature is None and "temperature" in settings.model_fields_set
+    from_table = temperature is None and "temperature" in settings.model_fields_set
+    table_temperature = settings.temperature if from_table else None  # [evolve] temperature
     prop = make_proposer(
         proposer,
         seed=settings.seed,
         replay=replay,
         llm_config=config,
         llm_overrides=llm_overrides,
-        llm_defaults={"temperature": settings.temperature} if in_table else None,
+        llm_defaults={"temperature": table_temperature},
         cache_dir=run_dir / "llm_cache",
     )
     client = llm_client(prop)
     if client is not None and client.cache is not None and not client.settings.replay_only:
         check_output_dir(client.cache.directory, "cache_dir")
-    settings = sent_temperature(settings, client.settings if client else None, temperature, config)
+    llm = client.settings if client else None
+    settings = sent_temperature(settings, llm, table_temperature, config)
     preflight_proposer(prop)
     total = settings.population * (settings.iterations + 1)
     console.print(
