@@ -117,7 +117,9 @@ def test_evolve_settings_refuse_or_accept_in_range(name: str, value: object) -> 
         s = load_evolve_settings(**{name: value})
     except ModevolveError as e:
         msg = str(e)
-        assert msg.startswith(f"evolve setting {name}: must be a ") and "np." not in msg
+        flag = f"--{name} "  # the value as the flag gave it, then the rule
+        assert msg.startswith(flag) and f": {name}: must be a " in msg, msg
+        assert "np." not in msg and "\n" not in msg
     else:
         got = getattr(s, name)
         assert not isinstance(value, bool | str) and got == value

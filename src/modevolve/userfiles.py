@@ -209,8 +209,9 @@ def finite_number(text: str, where: str) -> float:
     return value
 
 
-def _field_rule(model: type[BaseModel], field: str) -> tuple[str, object, object] | None:
-    """(noun, low, high) of a number field of `model`; None for other fields."""
+def _field_rule(model: type[BaseModel], field: str) -> str | None:
+    """`must be a finite number in [0, 2]`, `must be a whole number >= 1`, ...: the kind and
+    range of a number field of `model`; None for other fields."""
     info = model.model_fields.get(field)
     if info is None:
         return None
@@ -222,31 +223,47 @@ def _field_rule(model: type[BaseModel], field: str) -> tuple[str, object, object
     else:
         return None
     low = high = None
+    low_open = high_open = False
     for m in info.metadata:
-        low = getattr(m, "ge", getattr(m, "gt", low))
-        high = getattr(m, "le", getattr(m, "lt", high))
-    return noun, low, high
-
-
-def validation_message(error: ValidationError, model: type[BaseModel], prefix: str) -> str:
-    """The first problem of a pydantic `error` on `model`, as `prefix FIELD: what is wrong`:
-    a number field says its kind and range ("must be a finite number in [0, 1], got nan"; a
-    boolean is no whole number), and values are shown as plain numbers."""
-    first = error.errors()[0]
-    loc = [str(x) for x in first["loc"]]
-    where = ".".join(loc) or "settings"
-    value = first.get("input")
-    rule = _field_rule(model, loc[0]) if len(loc) == 1 else None
-    if rule is None:
-        msg = str(first["msg"]).removeprefix("Value error, ")
-        return f"{prefix} {where}: {msg}" + ("" if not loc else f", got {plain(value)}")
-    noun, low, high = rule
+        for attr, is_low, is_open in (("ge", 1, 0), ("gt", 1, 1), ("le", 0, 0), ("lt", 0, 1)):
+            bound = getattr(m, attr, None)
+            if bound is None:
+                continue
+            if is_low:
+                low, low_open = bound, bool(is_open)
+            else:
+                high, high_open = bound, bool(is_open)
     if low is not None and high is not None:
-        text = f"must be {noun} in [{plain(low)}, {plain(high)}]"
-    elif low is not None:
-        text = f"must be {noun} >= {plain(low)}"
-    elif high is not None:
-        text = f"must be {noun} <= {plain(high)}"
-    else:
-        text = f"must be {noun}"
-    return f"{prefix} {where}: {text}, got {plain(value)}"
+        lb, hb = "(" if low_open else "[", ")" if high_open else "]"
+        return f"must be {noun} in {lb}{plain(low)}, {plain(high)}{hb}"
+    if low is not None:
+        return f"must be {noun} {'>' if low_open else '>='} {plain(low)}"
+    if high is not None:
+        return f"must be {noun} {'<' if high_open else '<='} {plain(high)}"
+    return f"must be {noun}"
+
+
+def validation_message(
+    error: ValidationError,
+    model: type[BaseModel],
+    prefix: str = "",
+    sources: Mapping[str, str] | None = None,
+) -> str:
+    """A pydantic `error` on settings or file `model` as one line, each problem as
+    `SOURCE: FIELD: what is wrong`. `sources[field]` says where a value came from, as given
+    (`MODEVOLVE_LLM_TEMPERATURE=5`, `c.toml: [llm] temperature = 5`, `--temperature 5`); a
+    field without a source is named after `prefix` and its value shown (`got nan`). A number
+    field says its kind and range (a boolean is no whole number); values are plain numbers."""
+    parts = []
+    for item in error.errors():
+        loc = [str(x) for x in item["loc"]]
+        msg = str(item["msg"]).removeprefix("Value error, ")
+        if not loc:
+            parts.append(msg)
+            continue
+        rule = _field_rule(model, loc[0]) if len(loc) == 1 else None
+        source = (sources or {}).get(loc[0])
+        head = f"{source}: " if source else (f"{prefix} " if prefix else "")
+        got = "" if source else f", got {plain(item.get('input'))}"
+        parts.append(f"{head}{'.'.join(loc)}: {rule or msg}{got}")
+    return "; ".join(parts)

@@ -28,6 +28,8 @@ llm_app = typer.Typer(
 )
 
 PING_MAX_TOKENS = 256
+#: `llm ping`'s timeout where neither --timeout, the env nor the file sets timeout_s.
+PING_TIMEOUT_S = 20.0
 PING_MESSAGES = [{"role": "user", "content": "Reply with the single word: pong"}]
 
 
@@ -55,8 +57,9 @@ def ping(
     model: LLMModelOpt = None,
     config: ConfigOpt = None,
     timeout: Annotated[
-        float, typer.Option("--timeout", help="Seconds per request.", callback=finite)
-    ] = 20.0,
+        float | None,
+        typer.Option("--timeout", help="Seconds per request (default 20).", callback=finite),
+    ] = None,
 ) -> None:
     """List the endpoint's models and ask for a tiny completion; exit 1 saying what is wrong."""
 
@@ -70,6 +73,7 @@ def ping(
                 "timeout_s": timeout,
                 "max_retries": 0,
             },
+            defaults={"timeout_s": PING_TIMEOUT_S},
         )
     except LLMError as e:
         raise _fail(str(e)) from None

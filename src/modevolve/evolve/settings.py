@@ -11,7 +11,7 @@ from modevolve.dispatch.presets import PRESETS
 from modevolve.errors import ModevolveError
 from modevolve.prompts import COMPOSITIONS, DEFAULT_COMPOSITION
 from modevolve.scenarios import MAX_SEED
-from modevolve.userfiles import read_toml, toml_table, validation_message
+from modevolve.userfiles import plain, read_toml, toml_table, validation_message
 
 
 class EvolveSettings(BaseModel):
@@ -58,16 +58,23 @@ class EvolveSettings(BaseModel):
 
     def model_post_init(self, _: Any) -> None:
         if self.composition not in COMPOSITIONS:
-            raise ValueError(f"composition must be one of {COMPOSITIONS}, got {self.composition!r}")
+            raise ValueError(
+                f"composition must be one of {', '.join(COMPOSITIONS)}, got {self.composition!r}"
+            )
 
 
 def load_evolve_settings(path: str | Path | None = None, **overrides: Any) -> EvolveSettings:
-    """Settings from an `[evolve]` TOML table (if given) overridden by explicit values."""
+    """Settings from an `[evolve]` TOML table (if given) overridden by explicit values (flags;
+    None: not given); a bad value is reported as it was given (`--hmcr 2: hmcr must be in
+    [0, 1]`)."""
     data: dict[str, Any] = {}
     if path is not None:
         data = toml_table(read_toml(path), "evolve", path)
-    data.update({k: v for k, v in overrides.items() if v is not None})
+    sources = {k: f"{path}: [evolve] {k} = {plain(v)}" for k, v in data.items()}
+    for k, v in overrides.items():
+        if v is not None:
+            data[k], sources[k] = v, f"--{k.replace('_', '-')} {plain(v)}"
     try:
         return EvolveSettings(**data)
     except ValidationError as e:
-        raise ModevolveError(validation_message(e, EvolveSettings, "evolve setting")) from None
+        raise ModevolveError(validation_message(e, EvolveSettings, sources=sources)) from None
