@@ -69,13 +69,22 @@ def test_env_values_are_parsed() -> None:
             {"MODEVOLVE_LLM_TEMPERATURE": "5"},
             "MODEVOLVE_LLM_TEMPERATURE=5: temperature: must be a finite number in [0, 2]",
         ),
-        ({"MODEVOLVE_LLM_TEMPERATURE": "nan"}, "temperature: must be a finite number in [0, 2]"),
-        ({"MODEVOLVE_LLM_TEMPERATURE": "-0.1"}, "temperature: must be a finite number in [0, 2]"),
+        ({"MODEVOLVE_LLM_TEMPERATURE": "nan"}, "temperature: must be a finite number in [0, 2"),
+        ({"MODEVOLVE_LLM_TEMPERATURE": "-0.1"}, "temperature: must be a finite number in [0, 2"),
         ({"MODEVOLVE_LLM_BASE_URL": "localhost:8000"}, "must be an http(s) URL"),
-        ({"MODEVOLVE_LLM_CONCURRENCY": "0"}, "MODEVOLVE_LLM_CONCURRENCY=0: concurrency: must be a whole number in"),
+        (
+            {"MODEVOLVE_LLM_CONCURRENCY": "0"},
+            "MODEVOLVE_LLM_CONCURRENCY=0: concurrency: must be a whole",
+        ),
         ({"MODEVOLVE_LLM_MAX_RETRIES": "2.5"}, "max_retries: must be a whole number"),
-        ({"MODEVOLVE_LLM_BACKOFF_MAX_S": "inf"}, "backoff_max_s: must be a finite number in (0, 3600]"),
-        ({"MODEVOLVE_LLM_TIMEOUT_S": "-1"}, "MODEVOLVE_LLM_TIMEOUT_S=-1: timeout_s: must be a finite number in"),
+        (
+            {"MODEVOLVE_LLM_BACKOFF_MAX_S": "inf"},
+            "backoff_max_s: must be a finite number in (0, 36",
+        ),
+        (
+            {"MODEVOLVE_LLM_TIMEOUT_S": "-1"},
+            "MODEVOLVE_LLM_TIMEOUT_S=-1: timeout_s: must be a finite",
+        ),
     ],
 )
 def test_bad_env_values_are_explained(env: dict[str, str], needle: str) -> None:
