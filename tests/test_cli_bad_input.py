@@ -262,6 +262,14 @@ def test_sizes_and_seeds_have_limits(tmp_path: Path, args: list[str], needle: st
     one_line_error(proc, 2, needle)
 
 
+@pytest.mark.parametrize("scenario", ["P400000_C1_T1", "P200000_C2_T10", "P500000_C50000_T600"])
+def test_a_decision_step_too_large_for_level1_is_refused(tmp_path: Path, scenario: str) -> None:
+    """Within the scenario limits, but one step's level-1 problem would need terabytes."""
+    proc = run("simulate", "--scenario", scenario, cwd=tmp_path, env=_env_cache(tmp_path))
+    one_line_error(proc, 2, "too large for level 1")
+    assert "over the limit of 20,000,000" in proc.stderr
+
+
 def test_an_instance_horizon_beyond_the_limit(tmp_path: Path) -> None:
     d = _instance(tmp_path)
     one_line_error(_simulate(d, tmp_path, "--horizon", "9999999999"), 2, "horizon")

@@ -58,6 +58,28 @@ class RouteError(ModevolveError):
     """An explicitly requested level-1 route cannot solve this objective (never a fallback)."""
 
 
+#: The most (passenger, taxi, load slot) entries one decision step's level-1 problem may have
+#: (160 MB of float64): a larger step is refused before anything is allocated, in one line.
+MAX_LEVEL1_ENTRIES = 20_000_000
+
+
+class Level1TooLarge(RouteError):
+    """A decision step's level-1 problem is over `MAX_LEVEL1_ENTRIES` (never a fallback)."""
+
+
+def check_level1_size(n_passengers: int, n_taxis: int, slots: int = 1) -> None:
+    """Refuse a level-1 problem of more than `MAX_LEVEL1_ENTRIES` entries before allocating."""
+    entries = n_passengers * n_taxis * slots
+    if entries > MAX_LEVEL1_ENTRIES:
+        what = f"{n_passengers:,} passengers x {n_taxis:,} taxis"
+        what += f" x {slots:,} load slots" if slots > 1 else ""
+        raise Level1TooLarge(
+            f"a decision step is too large for level 1: {what} = {entries:,} entries, over the "
+            f"limit of {MAX_LEVEL1_ENTRIES:,}; use a shorter --interval or fewer passengers "
+            "per step"
+        )
+
+
 @dataclass(frozen=True)
 class AssignmentSettings:
     """Level-1 settings. The paper used Gurobi with a 10 s limit and MIPGap 0.05; we solve
@@ -135,6 +157,7 @@ def solve_assignment(
     """Solve level 1 by the route the objective's structure allows; report everything."""
     t0 = time.perf_counter()
     nv, npas = problem.n_taxis, problem.n_passengers
+    check_level1_size(npas, nv)
     canon = canonical_objective(objective, problem)
     if settings.tie_seed is not None:
         canon = canon.with_linear(tie_perturbation(nv, npas, settings.tie_seed))
@@ -368,6 +391,7 @@ def load_assignment(canon: CanonicalObjective) -> np.ndarray:
                 return taxi_of
     if npas * nv * k > DENSE_LIMIT and npas < nv:
         return _sparse_slot_assignment(cost, np.ascontiguousarray(slots))
+    check_level1_size(npas, nv, k)
     big = (cost.T[:, :, None] + slots[None, :, :]).reshape(npas, nv * k)
     rows, cols = linear_sum_assignment(big)
     taxi_of = np.empty(npas, dtype=np.int64)
