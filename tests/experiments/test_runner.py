@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+from modevolve.dispatch.two_level import TwoLevelDispatcher
 from modevolve.evolve.executor import LocalExecutor
 from modevolve.experiments import runner
 from modevolve.experiments.runner import load_result, run_suite
@@ -129,3 +130,39 @@ def test_unreadable_result_is_run_again(tiny_bench: Path, tmp_path: Path) -> Non
     again = run_suite(TINY, out, LocalExecutor("serial"), progress=False)
     assert victim.run_id in again.executed
     assert metrics_by_run(out) == metrics_by_run(tiny_bench)
+
+
+@pytest.mark.parametrize(
+    ("preset", "mode"), [("best", "rounds"), ("paper", "batch"), (None, "batch")]
+)
+def test_a_transfer_replays_its_source_in_the_sources_level1_mode(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, preset: str | None, mode: str
+) -> None:
+    """A transfer uses the preset in its source's `best/steps/replay.json` (a `--preset best`
+    source replayed in batch level 1 would be silently different); none: the paper's."""
+    from modevolve.dispatch.replay_manifest import read_manifest as real_read
+
+    src = tmp_path / "src"
+    steps = src / "best" / "steps"
+    steps.mkdir(parents=True)
+    corpus = Path(__file__).parents[1] / "data" / "level1_corpus" / "01_default_blueprint.txt"
+    shutil.copy(corpus, steps / "step_000.txt")
+    seen: dict[str, object] = {}
+
+    def fake_manifest(folder: Path) -> object:
+        assert Path(folder) == steps and real_read(folder) is None
+        return None if preset is None else type("M", (), {"level1_mode": mode})()
+
+    def fake_simulate(scenario: object, planner: TwoLevelDispatcher, semantics: str) -> object:
+        seen["mode"] = planner.level1_mode
+        raise StopIteration
+
+    monkeypatch.setattr(
+        runner, "load_result", lambda out, rid: {"status": "ok", "evolve_dir": "src"}
+    )
+    monkeypatch.setattr(runner, "read_manifest", fake_manifest)
+    monkeypatch.setattr(runner, "simulate", fake_simulate)
+    spec = next(s for s in TINY.runs() if s.method == "transfer")
+    with pytest.raises(StopIteration):
+        runner._run_transfer(spec, None, tmp_path)  # type: ignore[arg-type]
+    assert seen["mode"] == mode

@@ -26,6 +26,7 @@ from typing import Any
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
 from modevolve.dispatch.presets import get_preset
+from modevolve.dispatch.replay_manifest import read_manifest
 from modevolve.dispatch.two_level import TwoLevelDispatcher
 from modevolve.errors import ModevolveError
 from modevolve.evolve import EvolveSettings, evolve
@@ -238,8 +239,12 @@ def _run_transfer(
     src = load_result(out_dir, spec.source.run_id)
     if src is None or src["status"] != "ok" or "evolve_dir" not in src:
         raise DependencyMissing(f"transfer: source run {spec.source.run_id} has no result yet")
-    steps = RunDir(out_dir / src["evolve_dir"]).best_objective()
-    res = simulate(scenario, TwoLevelDispatcher(steps, name="transfer"), spec.semantics)
+    source_dir = RunDir(out_dir / src["evolve_dir"])
+    steps = source_dir.best_objective()
+    manifest = read_manifest(source_dir.best_steps_dir)  # the source's preset: its level-1 mode
+    mode = manifest.level1_mode if manifest is not None else get_preset("paper").level1_mode
+    planner = TwoLevelDispatcher(steps, name="transfer", level1_mode=mode)
+    res = simulate(scenario, planner, spec.semantics)
     n_files = len(steps.by_step)
     return res, {
         "transfer": {
