@@ -222,6 +222,27 @@ def test_a_config_file_of_a_wrong_shape(tmp_path: Path, toml: str, needle: str) 
 
 
 @pytest.mark.parametrize(
+    ("toml", "flag"),
+    [
+        ('population = "5"', ["--population", "2"]),
+        ("population = {a = 1}", ["--population", "2"]),
+        ("hmcr = 2", ["--hmcr", "0.5"]),
+        ("iterations = -1", ["--iterations", "1"]),
+    ],
+)
+def test_a_bad_config_value_is_an_error_even_when_a_flag_overrides_it(
+    tmp_path: Path, toml: str, flag: list[str]
+) -> None:
+    """The file would be silently wrong for the next run that does not give the flag."""
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(f"[evolve]\n{toml}\n")
+    proc = run("evolve", "--config", str(cfg), "--run-dir", "r", *flag, cwd=tmp_path)
+    line = one_line_error(proc, 2, toml.split(" ")[0])
+    assert "c.toml: evolve setting" in line
+    assert not (tmp_path / "r").exists()
+
+
+@pytest.mark.parametrize(
     ("option", "value"), [("--hmcr", "nan"), ("--hmcr", "inf"), ("--par", "-inf"), ("--par", "1.5")]
 )
 def test_a_rate_option_must_be_finite_in_0_1(tmp_path: Path, option: str, value: str) -> None:

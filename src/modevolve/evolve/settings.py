@@ -66,8 +66,14 @@ def load_evolve_settings(path: str | Path | None = None, **overrides: Any) -> Ev
     data: dict[str, Any] = {}
     if path is not None:
         data = toml_table(read_toml(path), "evolve", path)
+        _validated(data, f"{path}: evolve setting")  # a bad file value is an error even if a
+        # flag overrides it: the file would be silently wrong for the next run
     data.update({k: v for k, v in overrides.items() if v is not None})
+    return _validated(data, "evolve setting")
+
+
+def _validated(data: dict[str, Any], what: str) -> EvolveSettings:
     try:
         return EvolveSettings(**data)
     except ValidationError as e:
-        raise ModevolveError(validation_message(e, EvolveSettings, "evolve setting")) from None
+        raise ModevolveError(validation_message(e, EvolveSettings, what)) from None
