@@ -131,6 +131,31 @@ def test_a_number_out_of_range_names_file_row_and_column(
     assert "np." not in line
 
 
+@pytest.mark.parametrize(
+    ("passengers", "taxis", "needle"),
+    [
+        (
+            PASSENGERS.replace("arrival_time\n", "arrival_time,origin\n")
+            .replace("10\n", "10,13\n")
+            .replace("120\n", "120,13\n"),
+            TAXIS,
+            "passengers.csv, row 1: column(s) origin",
+        ),
+        (
+            PASSENGERS,
+            "taxi_id,start_pos,arrival_time,taxi_id\n0,45,0,1\n1,232,0,0\n",
+            "taxis.csv, row 1: column(s) taxi_id",
+        ),
+    ],
+)
+def test_a_column_given_twice_is_refused(
+    tmp_path: Path, passengers: str, taxis: str, needle: str
+) -> None:
+    """Which of the two columns would be read is a guess, so neither is."""
+    d = _instance(tmp_path, passengers, taxis)
+    one_line_error(_simulate(d, tmp_path), 2, needle, "more than once")
+
+
 def test_a_header_only_passengers_file_has_no_requests(tmp_path: Path) -> None:
     d = _instance(tmp_path, passengers="passenger_id,origin,destination,arrival_time\n")
     one_line_error(_simulate(d, tmp_path), 2, "passengers.csv", "no requests")

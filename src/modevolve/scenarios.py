@@ -259,6 +259,9 @@ def _read_csv(file: Path, required: list[str]) -> list[tuple[int, dict[str, str]
     missing = [c for c in required if c not in header]
     if missing:
         raise DataError(f"{file}, row 1: missing column(s) {', '.join(missing)}; got {header}")
+    twice = sorted({h for h in header if header.count(h) > 1})
+    if twice:  # which of the two would be read is a guess: the user must say
+        raise DataError(f"{file}, row 1: column(s) {', '.join(twice)} given more than once")
     out = []
     for r, row in rows[1:]:
         if len(row) != len(header):
