@@ -395,3 +395,38 @@ def test_report_on_a_broken_bench_manifest(tmp_path: Path, content: bytes, needl
     (tmp_path / "bench" / "suites" / "table1.json").write_bytes(content)
     proc = run("report", str(tmp_path / "bench"), cwd=tmp_path)
     one_line_error(proc, 2, "table1.json", needle)
+
+
+# -- LLM cache entries --------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "corrupt",
+    [
+        {"created_at": 5},
+        {"created_at": None},
+        {"response": []},
+        {"response": {"raw_text": "x", "model": "m", "reasoning_content": 3}},
+        {"response": {"raw_text": "x", "model": "m", "finish_reason": ["stop"]}},
+        {"usage": "none"},
+    ],
+)
+def test_a_cache_entry_of_a_wrong_shape_is_counted_corrupt(
+    tmp_path: Path, corrupt: dict[str, object]
+) -> None:
+    """Valid JSON of the wrong shape next to a good entry: counted, never a traceback."""
+    from modevolve.llm.cache import CacheEntry, LLMCache, request_key
+
+    cache = LLMCache(tmp_path / "c")
+    for n, extra in enumerate([{}, corrupt]):
+        request = {"n": n}
+        key = request_key(request)
+        doc = CacheEntry(key, request, "answer", None, "m", "stop", 1, 2, 0.5).to_json()
+        doc.update(extra)
+        path = cache.path_for(key)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(doc), encoding="utf-8")
+    proc = run("llm", "cache-stats", str(tmp_path / "c"), cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert "entries      1" in proc.stdout and "corrupt      1" in proc.stdout

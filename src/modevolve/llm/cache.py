@@ -126,6 +126,9 @@ class CacheEntry:
             isinstance(entry.prompt_tokens, int),
             isinstance(entry.completion_tokens, int),
             isinstance(entry.latency_s, int | float),
+            isinstance(entry.created_at, str),
+            isinstance(entry.reasoning_content, str | None),
+            isinstance(entry.finish_reason, str | None),
         )
         if not all(checks):
             raise ValueError("a field has the wrong type")
