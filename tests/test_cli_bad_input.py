@@ -131,6 +131,31 @@ def test_a_number_out_of_range_names_file_row_and_column(
     assert "np." not in line
 
 
+@pytest.mark.parametrize(
+    ("passengers", "taxis", "needle"),
+    [
+        (
+            PASSENGERS.replace("arrival_time\n", "arrival_time,origin\n")
+            .replace("10\n", "10,13\n")
+            .replace("120\n", "120,13\n"),
+            TAXIS,
+            "passengers.csv, row 1: column(s) origin",
+        ),
+        (
+            PASSENGERS,
+            "taxi_id,start_pos,arrival_time,taxi_id\n0,45,0,1\n1,232,0,0\n",
+            "taxis.csv, row 1: column(s) taxi_id",
+        ),
+    ],
+)
+def test_a_column_given_twice_is_refused(
+    tmp_path: Path, passengers: str, taxis: str, needle: str
+) -> None:
+    """Which of the two columns would be read is a guess, so neither is."""
+    d = _instance(tmp_path, passengers, taxis)
+    one_line_error(_simulate(d, tmp_path), 2, needle, "more than once")
+
+
 def test_a_header_only_passengers_file_has_no_requests(tmp_path: Path) -> None:
     d = _instance(tmp_path, passengers="passenger_id,origin,destination,arrival_time\n")
     one_line_error(_simulate(d, tmp_path), 2, "passengers.csv", "no requests")
@@ -222,6 +247,27 @@ def test_a_config_file_of_a_wrong_shape(tmp_path: Path, toml: str, needle: str) 
 
 
 @pytest.mark.parametrize(
+    ("toml", "flag"),
+    [
+        ('population = "5"', ["--population", "2"]),
+        ("population = {a = 1}", ["--population", "2"]),
+        ("hmcr = 2", ["--hmcr", "0.5"]),
+        ("iterations = -1", ["--iterations", "1"]),
+    ],
+)
+def test_a_bad_config_value_is_an_error_even_when_a_flag_overrides_it(
+    tmp_path: Path, toml: str, flag: list[str]
+) -> None:
+    """The file would be silently wrong for the next run that does not give the flag."""
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(f"[evolve]\n{toml}\n")
+    proc = run("evolve", "--config", str(cfg), "--run-dir", "r", *flag, cwd=tmp_path)
+    line = one_line_error(proc, 2, toml.split(" ")[0])
+    assert "c.toml: [evolve] " in line
+    assert not (tmp_path / "r").exists()
+
+
+@pytest.mark.parametrize(
     ("option", "value"), [("--hmcr", "nan"), ("--hmcr", "inf"), ("--par", "-inf"), ("--par", "1.5")]
 )
 def test_a_rate_option_must_be_finite_in_0_1(tmp_path: Path, option: str, value: str) -> None:
@@ -260,6 +306,14 @@ def test_other_float_options_must_be_finite(tmp_path: Path, args: list[str]) -> 
 def test_sizes_and_seeds_have_limits(tmp_path: Path, args: list[str], needle: str) -> None:
     proc = run("simulate", *args, cwd=tmp_path, timeout=60)
     one_line_error(proc, 2, needle)
+
+
+@pytest.mark.parametrize("scenario", ["P400000_C1_T1", "P200000_C2_T10", "P500000_C50000_T600"])
+def test_a_decision_step_too_large_for_level1_is_refused(tmp_path: Path, scenario: str) -> None:
+    """Within the scenario limits, but one step's level-1 problem would need terabytes."""
+    proc = run("simulate", "--scenario", scenario, cwd=tmp_path, env=_env_cache(tmp_path))
+    one_line_error(proc, 2, "too large for level 1")
+    assert "over the limit of 20,000,000" in proc.stderr
 
 
 def test_an_instance_horizon_beyond_the_limit(tmp_path: Path) -> None:
@@ -341,3 +395,38 @@ def test_report_on_a_broken_bench_manifest(tmp_path: Path, content: bytes, needl
     (tmp_path / "bench" / "suites" / "table1.json").write_bytes(content)
     proc = run("report", str(tmp_path / "bench"), cwd=tmp_path)
     one_line_error(proc, 2, "table1.json", needle)
+
+
+# -- LLM cache entries --------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "corrupt",
+    [
+        {"created_at": 5},
+        {"created_at": None},
+        {"response": []},
+        {"response": {"raw_text": "x", "model": "m", "reasoning_content": 3}},
+        {"response": {"raw_text": "x", "model": "m", "finish_reason": ["stop"]}},
+        {"usage": "none"},
+    ],
+)
+def test_a_cache_entry_of_a_wrong_shape_is_counted_corrupt(
+    tmp_path: Path, corrupt: dict[str, object]
+) -> None:
+    """Valid JSON of the wrong shape next to a good entry: counted, never a traceback."""
+    from modevolve.llm.cache import CacheEntry, LLMCache, request_key
+
+    cache = LLMCache(tmp_path / "c")
+    for n, extra in enumerate([{}, corrupt]):
+        request = {"n": n}
+        key = request_key(request)
+        doc = CacheEntry(key, request, "answer", None, "m", "stop", 1, 2, 0.5).to_json()
+        doc.update(extra)
+        path = cache.path_for(key)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(doc), encoding="utf-8")
+    proc = run("llm", "cache-stats", str(tmp_path / "c"), cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert "entries      1" in proc.stdout and "corrupt      1" in proc.stdout

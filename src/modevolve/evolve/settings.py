@@ -71,9 +71,15 @@ def load_evolve_settings(path: str | Path | None = None, **overrides: Any) -> Ev
     if path is not None:
         data = toml_table(read_toml(path), "evolve", path)
     sources = {k: f"{path}: [evolve] {k} = {plain(v)}" for k, v in data.items()}
+    if path is not None:  # a bad file value is an error even if a flag overrides it: the file
+        _validated(data, sources)  # would be silently wrong for the next run
     for k, v in overrides.items():
         if v is not None:
             data[k], sources[k] = v, f"--{k.replace('_', '-')} {plain(v)}"
+    return _validated(data, sources)
+
+
+def _validated(data: dict[str, Any], sources: dict[str, str]) -> EvolveSettings:
     try:
         return EvolveSettings(**data)
     except ValidationError as e:
