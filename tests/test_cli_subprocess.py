@@ -52,10 +52,11 @@ def run(
 
 
 def one_line_error(proc: subprocess.CompletedProcess[str], code: int, *needles: str) -> str:
-    """Assert exit `code`, a single stderr line holding every needle, and no traceback."""
+    """Assert exit `code`, a single stderr line holding every needle, and no traceback. Plain
+    progress lines of a simulation that ran over 2 s before failing (a loaded machine) aside."""
     assert proc.returncode == code, (proc.returncode, proc.stdout, proc.stderr)
     assert "Traceback" not in proc.stderr + proc.stdout
-    lines = proc.stderr.strip().splitlines()
+    lines = [s for s in proc.stderr.strip().splitlines() if not s.startswith("simulating: ")]
     assert len(lines) == 1, proc.stderr
     for needle in needles:
         assert needle in lines[0], (needle, lines[0])
