@@ -2,8 +2,10 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+# Tests marked slow run in CI (CI=true) and with `make test-all`; `make test` skips them elsewhere.
+PYTEST_ARGS ?= $(if $(CI),,-m "not slow")
 
-.PHONY: setup demo test results lint format bench clean
+.PHONY: setup demo test test-all results lint format bench clean
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -20,7 +22,10 @@ test: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks
 	$(BIN)/ruff format --check src tests benchmarks
 	$(BIN)/mypy
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest $(PYTEST_ARGS)
+
+test-all:
+	$(MAKE) test PYTEST_ARGS=
 
 # Every suite at full budget (hours on 2 cores; resumable: rerun after a stop), then results/.
 results: $(STAMP)
