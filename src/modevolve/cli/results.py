@@ -52,7 +52,7 @@ def results_cmd(
     It writes results/report.md, tables/*.csv, figures/*.png, results/COMMANDS.md and
     meta.json; the runs stay in the bench directory, which a rerun resumes. With --method, only
     that method's runs are made and only its rows of results/ rewritten (meta.json and
-    COMMANDS.md record which, at which commit)."""
+    results/COMMANDS.md record which, at which commit)."""
 
     suites = tuple(suite) if suite else RESULT_SUITES
     methods = tuple(dict.fromkeys(method or ()))

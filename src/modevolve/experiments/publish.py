@@ -130,7 +130,7 @@ def publish(
 ) -> Path:
     """Write `out/`: report.md, tables/*.csv, figures/*.png (from `report_dir(bench)`),
     meta.json (version, commit, machine, wall time per suite), results/COMMANDS.md (how it was
-    made) and README-tables.md (README's Tables 1 and 2)."""
+    made) and results/README-tables.md (README's Tables 1 and 2)."""
     for sub in ("tables", "figures"):  # no figure of an earlier report survives
         shutil.rmtree(bench / sub, ignore_errors=True)
     report = report_dir(bench)
@@ -179,8 +179,8 @@ def publish(
 
 
 def write_readme_tables(out: Path) -> None:
-    """`out/README-tables.md`: what README's Results section shows (tests/test_results_readme.py
-    checks it), from `out/tables/table{1,2}_main.csv`."""
+    """`results/README-tables.md` (`out` is `results/`): what README's Results section shows
+    (tests/test_results_readme.py checks it), from `out/tables/table{1,2}_main.csv`."""
     tables = [
         f"### {name}\n\n" + "\n".join(readme_table(path)) + "\n"
         for name, path in (

@@ -4,10 +4,10 @@ the committed tables while every other row stays as it is.
 `modevolve results --suite S --method M` runs only M's runs of the suites S (and the default
 objective's, which the paired differences need) into its bench directory, reports them there,
 and then replaces M's rows, and only those, in `results/tables/S_*.csv`, in the tables of
-`results/report.md` (every table row naming M's label) and in README-tables.md; `meta.json`
-(under `reruns`) and COMMANDS.md say which rows were recomputed, by which command, at which
-commit, on what. Figures need every method's runs and are left as they were (COMMANDS.md says
-so). A full `modevolve results` publish replaces all of this.
+`results/report.md` (every table row naming M's label) and in results/README-tables.md; `meta.json`
+(under `reruns`) and results/COMMANDS.md say which rows were recomputed, by which command, at which
+commit, on what. Figures need every method's runs and are left as they were
+(results/COMMANDS.md says so). A full `modevolve results` publish replaces all of this.
 """
 
 from __future__ import annotations
