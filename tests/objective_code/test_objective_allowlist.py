@@ -66,9 +66,9 @@ def test_interpreter_tables_match_the_allow_list() -> None:
     assert set(tables._GUROBI.members) == set(al.GUROBI_ATTRS)
     assert dict(tables._GRB.members) == al.GRB_VALUES
     assert set(tables._MATH.members) == {*al.MATH_FUNCS, *al.MATH_CONSTS}
-    assert frozenset(al.SELF_ATTRS) == tables._SELF_ATTRS
+    assert frozenset(al.SELF_ATTRS) == tables.SELF_ATTR_SET
     assert set(tables._MODEL_METHODS) == set(al.MODEL_METHODS)
-    assert {*tables._MAPPING_METHODS, *tables._OTHER_METHODS} == set(al.METHODS)
+    assert {*tables.MAPPING_METHODS, *tables.OTHER_METHODS} == set(al.METHODS)
     assert {f.name for f in fields(TaxiInfo)} == set(al.TAXI_FIELDS)
     assert {f.name for f in fields(PassengerInfo)} == set(al.PASSENGER_FIELDS)
 
@@ -120,13 +120,13 @@ IMPLEMENTED: dict[str, tuple[str, set[str], set[str]]] = {
     "gurobi": ("f = gb.{}", set(tables._GUROBI.members), set(al.GUROBI_ATTRS)),
     "GRB": ("f = GRB.{}", set(tables._GRB.members), set(al.GRB_ATTRS)),
     "math": ("f = math.{}", set(tables._MATH.members), {*al.MATH_FUNCS, *al.MATH_CONSTS}),
-    "self": ("f = self.{}", set(tables._SelfView.__slots__), set(al.SELF_ATTRS)),
+    "self": ("f = self.{}", set(tables.SelfView.__slots__), set(al.SELF_ATTRS)),
     "model": ("f = self.model.{}", set(tables._MODEL_METHODS), set(al.MODEL_METHODS)),
     "records and methods": (
         "f = self.taxi.{}",
         {
-            *tables._MAPPING_METHODS,
-            *tables._OTHER_METHODS,
+            *tables.MAPPING_METHODS,
+            *tables.OTHER_METHODS,
             *(f.name for f in fields(TaxiInfo)),
             *(f.name for f in fields(PassengerInfo)),
         },
@@ -160,7 +160,7 @@ def test_every_free_name_the_checker_accepts_resolves_in_the_interpreter() -> No
     members |= {f"gurobi.{a}" for a in al.GUROBI_ATTRS if a != "GRB"}
     assert kinds >= {f"builtin.{b}" for b in al.BUILTINS} | members
     for kind in kinds:
-        assert tables._global_value(kind) is not None, kind
+        assert tables.global_value(kind) is not None, kind
 
 
 @pytest.mark.parametrize("name", al.BUILTINS)

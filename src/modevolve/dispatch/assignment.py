@@ -261,7 +261,7 @@ def build_milp(canon: CanonicalObjective) -> Model:
     nv, npas = canon.n_taxis, canon.n_passengers
     n = nv * npas
     residual = canon.residual
-    if isinstance(residual, Expr) and residual._model is not None:
+    if isinstance(residual, Expr) and isinstance(residual._model, Model):
         model = residual._model
         if model.n_vars < n or model.n_rows:
             raise ValueError("the residual's model must start with the V*P assignment binaries")

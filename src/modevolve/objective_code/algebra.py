@@ -130,12 +130,12 @@ class SolverAlgebra:
         self._expr_type: type = solvers.Expr
         self._var_type: type = solvers.Var
         self._nonlinear: tuple[type[BaseException], ...] = (solvers.NonlinearExpressionError,)
-        self.direct_types = frozenset(
+        self.direct_types: frozenset[type] = frozenset(
             t
             for t in vars(expr_module).values()
             if isinstance(t, type) and issubclass(t, solvers.Expr)
         )
-        self.leaf_types = frozenset({solvers.Var})
+        self.leaf_types: frozenset[type] = frozenset({solvers.Var})
 
     def is_expression(self, value: object) -> bool:
         return isinstance(value, self._expr_type)

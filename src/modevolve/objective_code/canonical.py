@@ -255,6 +255,10 @@ def _max_index(expr: Any) -> int:
 # ---------------------------------------------------------------------- from the solver IR
 
 
+#: A linear form (indices into y, their coefficients, the constant).
+_Form = tuple[np.ndarray, np.ndarray, float]
+
+
 class _Acc:
     """Accumulates the canonical parts while walking a solver expression."""
 
@@ -263,7 +267,7 @@ class _Acc:
         self.constant = 0.0
         self.linear = np.zeros(nv * npas)
         self.sq = np.zeros(nv)  # sum of w * k^2 per taxi
-        self.groups: dict[tuple[str, int, float | None], list[dict[int, tuple]]] = {}
+        self.groups: dict[tuple[str, int, float | None], list[dict[int, tuple[Any, ...]]]] = {}
         self.pair_parts: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
         self.n_pairs = 0
         self.max_pairs = max_pairs
@@ -290,7 +294,7 @@ class _Acc:
             raise CanonicalTooLarge(too_many_pairs(self.n_pairs))
         self.pair_parts.append((i, j, q))
 
-    def product(self, a: tuple, b: tuple, w: float) -> None:
+    def product(self, a: _Form, b: _Form, w: float) -> None:
         """w * (a_lin)(b_lin), each (idx, cf, const), expanded exactly."""
         ia, ca, ka = a
         ib, cb, kb = b
@@ -316,14 +320,20 @@ class _Acc:
                 np.add.at(self.linear, ii[same], qq[same])
             self.add_pairs(ii[~same], jj[~same], qq[~same])
 
-    def extremum(self, op: str, args: list[tuple], constant: float | None, w: float, node: Any):
+    def extremum(
+        self, op: str, args: list[_Form], constant: float | None, w: float, node: Any
+    ) -> None:
         """max/min/abs of linear forms: a load function, a function of one binary, or residual."""
         loads = [self.load_of(i, c) for i, c, _ in args]
         taxis = {x[0] for x in loads if x is not None}
         if all(x is not None for x in loads) and len(taxis) == 1:
             v = taxis.pop()
             key = (op, len(args), constant)
-            entry = {v: tuple((x[1], k) for x, (_, _, k) in zip(loads, args, strict=True))}
+            entry = {
+                v: tuple(
+                    (x[1], k) for x, (_, _, k) in zip(loads, args, strict=True) if x is not None
+                )
+            }
             for group in self.groups.setdefault(key, []):
                 if v not in group:
                     group[v] = (*entry[v], w)
@@ -417,7 +427,7 @@ def too_many_pairs(n: int) -> str:
     )
 
 
-def _extremum_at(op: str, args: list[tuple], constant: float | None, x: float) -> float:
+def _extremum_at(op: str, args: list[_Form], constant: float | None, x: float) -> float:
     vals = [float(k + (c.sum() * x if len(c) else 0.0)) for _, c, k in args]
     if op == "abs":
         return abs(vals[0])
@@ -473,7 +483,7 @@ def from_expression(
         acc.lin(idx, cf, sign)
         acc.constant += sign * k
         terms = [(sign * c, n) for c, n in expr.nonlinear_terms]
-    elif isinstance(expr, ir._Node):
+    elif isinstance(expr, ir.NodeExpr):
         terms = [(sign, expr)]
     else:
         raise TypeError(f"not an objective expression: {type(expr).__name__}")

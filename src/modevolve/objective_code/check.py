@@ -26,42 +26,18 @@ from modevolve.objective_code.allowlist import (
     MATH_CONSTS,
     MATH_FUNCS,
     MODULE_NAMES,
-    SELF_ATTRS,
     Limits,
 )
-from modevolve.objective_code.check_body import _Checker, _fail, _simple_annotation, _snippet
+from modevolve.objective_code.check_body import (
+    BodyChecker,
+    EntryPoint,
+    refusal,
+    simple_annotation,
+    snippet,
+)
 from modevolve.objective_code.verdict import ObjectiveCodeError
 
 __all__ = ["OBJECTIVE_ENTRY", "CheckedProgram", "EntryPoint", "check_code"]
-
-
-@dataclass(frozen=True, slots=True)
-class EntryPoint:
-    """The function an answer must define.
-
-    `name` (or one of `aliases`) with `self` and as many further positional parameters as
-    `params` names (the code may call them anything; the interpreter binds them by position).
-    `returns`: the result is the value of a `return <expr>` (a number) instead of a
-    `self.model.setObjective(...)` call. `self_attrs` are the attributes of `self` the code may
-    read. The default is the paper's objective.
-    """
-
-    name: str = FUNCTION_NAME
-    params: tuple[str, ...] = ()
-    aliases: tuple[str, ...] = ()
-    returns: bool = False
-    self_attrs: tuple[str, ...] = SELF_ATTRS
-    #: How the answer must end, in the checker's messages.
-    finish: str = "call self.model.setObjective(objective, gb.GRB.MINIMIZE)"
-
-    @property
-    def names(self) -> tuple[str, ...]:
-        return (self.name, *self.aliases)
-
-    @property
-    def signature(self) -> str:
-        args = ", ".join(("self", *self.params))
-        return f"def {self.name}({args}):"
 
 
 #: The paper's `def dynamic_obj_func(self):` ending in `self.model.setObjective(...)`.
@@ -91,7 +67,7 @@ def check_code(
     ObjectiveCodeError with a Verdict if anything is refused."""
     sig = f"`{entry.signature}`" if entry != OBJECTIVE_ENTRY else "`def dynamic_obj_func(self):`"
     if len(code) > limits.max_source_chars:
-        raise _fail(
+        raise refusal(
             "too_large",
             f"the code has {len(code)} characters (limit {limits.max_source_chars}); "
             "write a shorter objective with 1-5 cost terms.",
@@ -109,28 +85,28 @@ def check_code(
         elif _is_docstring(stmt) or isinstance(stmt, ast.Pass):
             continue
         elif isinstance(stmt, ast.ClassDef):
-            raise _fail(
+            raise refusal(
                 "forbidden",
                 "class definitions are not allowed: answer with only the function "
                 f"{sig} (no class around it).",
                 stmt,
             )
         else:
-            raise _fail(
+            raise refusal(
                 "forbidden",
-                f"statement `{_snippet(stmt)}` is outside the function; put all code inside {sig}.",
+                f"statement `{snippet(stmt)}` is outside the function; put all code inside {sig}.",
                 stmt,
             )
     if len(functions) != 1:
         what = "no function" if not functions else f"{len(functions)} functions"
-        raise _fail(
+        raise refusal(
             "forbidden",
             f"the code defines {what}; define exactly one {sig}.",
             functions[1] if len(functions) > 1 else None,
         )
     fn = functions[0]
     params = _check_signature(fn, entry)
-    checker = _Checker(limits, globals_map, entry)
+    checker = BodyChecker(limits, globals_map, entry)
     body: list[ast.stmt] = []
     for stmt in fn.body:
         if isinstance(stmt, ast.Import | ast.ImportFrom):
@@ -139,7 +115,7 @@ def check_code(
         body.append(stmt)
     if not body:
         what = "build the objective and call" if not entry.returns else "compute and"
-        raise _fail("forbidden", f"the function body is empty; {what} {entry.finish}.", fn)
+        raise refusal("forbidden", f"the function body is empty; {what} {entry.finish}.", fn)
     fn = ast.FunctionDef(
         name=fn.name,
         args=fn.args,
@@ -155,9 +131,9 @@ def check_code(
         checker.check_target_name(name, fn)
     checker.block(fn.body, loops=0)
     if entry.returns and not checker.returns_value:
-        raise _fail("forbidden", f"the function never returns a value; {entry.finish}.", fn)
+        raise refusal("forbidden", f"the function never returns a value; {entry.finish}.", fn)
     if not entry.returns and not checker.calls_set_objective:
-        raise _fail(
+        raise refusal(
             "forbidden",
             f"the function never calls {entry.finish.removeprefix('call ')}; "
             "end it with that call.",
@@ -178,17 +154,17 @@ def _parse(code: str, sig: str) -> tuple[ast.Module, list[str]]:
     except SyntaxError as exc:
         raise _syntax(exc, sig) from None
     except (RecursionError, MemoryError):
-        raise _fail(
+        raise refusal(
             "too_large", "the code is nested too deeply to parse; flatten the expressions."
         ) from None
     except ValueError as exc:
-        raise _fail("syntax", f"the code cannot be parsed: {exc}") from None
+        raise refusal("syntax", f"the code cannot be parsed: {exc}") from None
     try:
         return ast.parse(code), notes
     except SyntaxError as exc:
         raise _syntax(exc, sig) from None
     except (RecursionError, MemoryError, ValueError):
-        raise _fail("too_large", "the code is nested too deeply to parse.") from None
+        raise refusal("too_large", "the code is nested too deeply to parse.") from None
 
 
 def _syntax(exc: SyntaxError, sig: str) -> ObjectiveCodeError:
@@ -212,14 +188,14 @@ def _check_size(tree: ast.AST, limits: Limits) -> None:
         node, depth = stack.pop()
         count += 1
         if count > limits.max_ast_nodes:
-            raise _fail(
+            raise refusal(
                 "too_large",
                 f"the code has more than {limits.max_ast_nodes} syntax nodes; write a shorter "
                 "objective with 1-5 cost terms.",
                 node,
             )
         if depth > limits.max_ast_depth:
-            raise _fail(
+            raise refusal(
                 "too_large",
                 f"expressions are nested more than {limits.max_ast_depth} levels deep; "
                 "split them into named intermediate costs.",
@@ -260,7 +236,7 @@ def _drop_import(stmt: ast.Import | ast.ImportFrom, globals_map: dict[str, str])
 
 
 def _import_refused(name: str, node: ast.AST) -> ObjectiveCodeError:
-    return _fail(
+    return refusal(
         "forbidden",
         f"import of `{name}` is not allowed; only gurobipy (as gb) and math are available, "
         "without importing anything.",
@@ -274,18 +250,18 @@ def _check_signature(fn: ast.FunctionDef, entry: EntryPoint = OBJECTIVE_ENTRY) -
     plain = [arg.arg for arg in a.posonlyargs + a.args]
     if fn.name not in entry.names:
         if entry == OBJECTIVE_ENTRY:
-            raise _fail(
+            raise refusal(
                 "forbidden",
                 f"the function is named `{fn.name}`; name it `{FUNCTION_NAME}(self)`.",
                 fn,
             )
-        raise _fail(
+        raise refusal(
             "forbidden", f"the function is named `{fn.name}`; write `{entry.signature}`.", fn
         )
     bad = a.vararg or a.kwarg or a.kwonlyargs or a.defaults or a.kw_defaults
     annotations = [arg.annotation for arg in a.posonlyargs + a.args] + [fn.returns]
-    if any(not _simple_annotation(x) for x in annotations):
-        raise _fail("forbidden", "annotations must be plain names (or be left out).", fn)
+    if any(not simple_annotation(x) for x in annotations):
+        raise refusal("forbidden", "annotations must be plain names (or be left out).", fn)
     if entry != OBJECTIVE_ENTRY:
         params = plain[1:]
         if (
@@ -295,7 +271,7 @@ def _check_signature(fn: ast.FunctionDef, entry: EntryPoint = OBJECTIVE_ENTRY) -
             or bad
             or fn.decorator_list
         ):
-            raise _fail(
+            raise refusal(
                 "forbidden",
                 f"the signature must be exactly `{entry.signature}` ({len(entry.params)} "
                 "parameter(s) after self, no defaults, *args, **kwargs or decorators).",
@@ -303,7 +279,7 @@ def _check_signature(fn: ast.FunctionDef, entry: EntryPoint = OBJECTIVE_ENTRY) -
             )
         return tuple(params)
     if plain != ["self"] or bad or fn.decorator_list:
-        raise _fail(
+        raise refusal(
             "forbidden",
             f"the signature must be exactly `def {FUNCTION_NAME}(self):` with no other "
             "parameters or decorators.",

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import ast
 import re
-from typing import TYPE_CHECKING
+from dataclasses import dataclass
 
 from modevolve.objective_code.allowlist import (
     BINOPS,
@@ -22,6 +22,7 @@ from modevolve.objective_code.allowlist import (
     MODEL_METHODS,
     NAMESPACE_KINDS,
     PASSENGER_FIELDS,
+    SELF_ATTRS,
     SIMPLE_STMTS,
     TAXI_FIELDS,
     Limits,
@@ -29,8 +30,35 @@ from modevolve.objective_code.allowlist import (
 )
 from modevolve.objective_code.verdict import ObjectiveCodeError
 
-if TYPE_CHECKING:
-    from modevolve.objective_code.check import EntryPoint
+
+@dataclass(frozen=True, slots=True)
+class EntryPoint:
+    """The function an answer must define.
+
+    `name` (or one of `aliases`) with `self` and as many further positional parameters as
+    `params` names (the code may call them anything; the interpreter binds them by position).
+    `returns`: the result is the value of a `return <expr>` (a number) instead of a
+    `self.model.setObjective(...)` call. `self_attrs` are the attributes of `self` the code may
+    read. The default is the paper's objective.
+    """
+
+    name: str = FUNCTION_NAME
+    params: tuple[str, ...] = ()
+    aliases: tuple[str, ...] = ()
+    returns: bool = False
+    self_attrs: tuple[str, ...] = SELF_ATTRS
+    #: How the answer must end, in the checker's messages.
+    finish: str = "call self.model.setObjective(objective, gb.GRB.MINIMIZE)"
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return (self.name, *self.aliases)
+
+    @property
+    def signature(self) -> str:
+        args = ", ".join(("self", *self.params))
+        return f"def {self.name}({args}):"
+
 
 #: Namespace kind -> the prefix of its members, what it offers and the end of a refusal.
 _OFFERS = {
@@ -40,18 +68,18 @@ _OFFERS = {
 _SPEC = re.compile(r"^[ <>=^+\-#0-9,_.%a-zA-Z]{0,16}$")
 
 
-def _fail(kind: str, message: str, node: ast.AST | None = None) -> ObjectiveCodeError:
+def refusal(kind: str, message: str, node: ast.AST | None = None) -> ObjectiveCodeError:
     return ObjectiveCodeError.of(kind, message, getattr(node, "lineno", None))
 
 
-def _simple_annotation(node: ast.expr | None) -> bool:
+def simple_annotation(node: ast.expr | None) -> bool:
     """None, a name, a constant or a dotted name: annotations are never evaluated anyway."""
     while isinstance(node, ast.Attribute):
         node = node.value
     return node is None or isinstance(node, ast.Name | ast.Constant)
 
 
-def _snippet(node: ast.AST, limit: int = 60) -> str:
+def snippet(node: ast.AST, limit: int = 60) -> str:
     try:
         text = ast.unparse(node)
     except (ValueError, RecursionError, AttributeError):  # pragma: no cover - defensive
@@ -60,7 +88,7 @@ def _snippet(node: ast.AST, limit: int = 60) -> str:
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
-class _Checker:
+class BodyChecker:
     """Walks the function body; raises on the first construct outside the allow-list."""
 
     def __init__(self, limits: Limits, globals_map: dict[str, str], entry: EntryPoint) -> None:
@@ -79,9 +107,9 @@ class _Checker:
     def stmt(self, node: ast.stmt, loops: int) -> None:
         reason = FORBIDDEN_STMTS.get(type(node))
         if reason is not None:
-            raise _fail("forbidden", f"{reason} are not allowed in the objective.", node)
+            raise refusal("forbidden", f"{reason} are not allowed in the objective.", node)
         if isinstance(node, ast.Import | ast.ImportFrom):
-            raise _fail("forbidden", "imports must be at the top of the function.", node)
+            raise refusal("forbidden", "imports must be at the top of the function.", node)
         if isinstance(node, ast.Assign):
             for target in node.targets:
                 self.target(target)
@@ -92,11 +120,13 @@ class _Checker:
             self.target(node.target)
             self.expr(node.value, loops)
         elif isinstance(node, ast.AnnAssign):
-            if not _simple_annotation(node.annotation):
-                raise _fail("forbidden", "annotations must be plain names (or be left out).", node)
+            if not simple_annotation(node.annotation):
+                raise refusal(
+                    "forbidden", "annotations must be plain names (or be left out).", node
+                )
             self.target(node.target)
             if node.value is None:
-                raise _fail("forbidden", "annotations without a value are not allowed.", node)
+                raise refusal("forbidden", "annotations without a value are not allowed.", node)
             self.expr(node.value, loops)
         elif isinstance(node, ast.For):
             if loops + 1 > self.limits.max_loop_nesting:
@@ -116,7 +146,7 @@ class _Checker:
                 self.returns_value = True
                 self.expr(node.value, loops)
         elif not isinstance(node, SIMPLE_STMTS):
-            raise _fail("forbidden", f"`{_snippet(node)}` is not an allowed statement.", node)
+            raise refusal("forbidden", f"`{snippet(node)}` is not an allowed statement.", node)
 
     def expr_statement(self, node: ast.Expr, loops: int) -> None:
         value = node.value
@@ -125,9 +155,9 @@ class _Checker:
         if type(value) in FORBIDDEN_EXPRS:
             self.expr(value, loops)
         if not isinstance(value, ast.Call):
-            raise _fail(
+            raise refusal(
                 "forbidden",
-                f"the expression statement `{_snippet(value)}` has no effect; assign it to a "
+                f"the expression statement `{snippet(value)}` has no effect; assign it to a "
                 "variable or remove it.",
                 node,
             )
@@ -145,9 +175,9 @@ class _Checker:
                 self.expr(base.slice, 0)
                 base = base.value
             if not isinstance(base, ast.Name) or base.id in ("self", *self._modules()):
-                raise _fail(
+                raise refusal(
                     "forbidden",
-                    f"`{_snippet(node)} = ...` writes into something that is not a local "
+                    f"`{snippet(node)} = ...` writes into something that is not a local "
                     "list or dict; self.* data is read-only.",
                     node,
                 )
@@ -158,20 +188,20 @@ class _Checker:
                 if isinstance(base, ast.Attribute) and self._is_self_model(base.value):
                     self.attribute(base, 0, 0)  # `self.model.Params.X = ...`: name Params
                 base = base.value
-            raise _fail(
+            raise refusal(
                 "forbidden",
-                f"attribute writes such as `{_snippet(node)} = ...` are not allowed; use a "
+                f"attribute writes such as `{snippet(node)} = ...` are not allowed; use a "
                 "local variable.",
                 node,
             )
         elif isinstance(node, ast.Starred):
-            raise _fail("forbidden", "starred assignment targets are not allowed.", node)
+            raise refusal("forbidden", "starred assignment targets are not allowed.", node)
         else:
-            raise _fail("forbidden", f"cannot assign to `{_snippet(node)}`.", node)
+            raise refusal("forbidden", f"cannot assign to `{snippet(node)}`.", node)
 
     def check_target_name(self, name: str, node: ast.AST) -> None:
         if name == "self" or name in DANGEROUS or name.startswith("__"):
-            raise _fail("forbidden", f"assigning to `{name}` is not allowed.", node)
+            raise refusal("forbidden", f"assigning to `{name}` is not allowed.", node)
 
     def _modules(self) -> tuple[str, ...]:
         return tuple(k for k, v in self.globals.items() if v in NAMESPACE_KINDS and v != "self")
@@ -180,7 +210,7 @@ class _Checker:
     def expr(self, node: ast.expr, loops: int, comps: int = 0) -> None:
         reason = FORBIDDEN_EXPRS.get(type(node))
         if reason is not None:
-            raise _fail("forbidden", f"{reason} is not allowed in the objective.", node)
+            raise refusal("forbidden", f"{reason} is not allowed in the objective.", node)
         if isinstance(node, ast.Constant):
             self.constant(node)
         elif isinstance(node, ast.Name):
@@ -214,7 +244,7 @@ class _Checker:
         elif isinstance(node, ast.Dict):
             for k in node.keys:
                 if k is None:
-                    raise _fail(
+                    raise refusal(
                         "forbidden", "`**` unpacking in dict literals is not allowed.", node
                     )
                 self.expr(k, loops, comps)
@@ -226,38 +256,38 @@ class _Checker:
             self.expr(node.value, loops, comps)
             self.expr(node.slice, loops, comps)
         elif isinstance(node, ast.Slice):
-            for v in (node.lower, node.upper, node.step):
-                if v is not None:
-                    self.expr(v, loops, comps)
+            for bound in (node.lower, node.upper, node.step):
+                if bound is not None:
+                    self.expr(bound, loops, comps)
         elif isinstance(node, ast.JoinedStr):
             self.fstring(node, loops, comps)
         else:
-            raise _fail(
-                "forbidden", f"`{_snippet(node)}` ({type(node).__name__}) is not allowed.", node
+            raise refusal(
+                "forbidden", f"`{snippet(node)}` ({type(node).__name__}) is not allowed.", node
             )
 
     def constant(self, node: ast.Constant) -> None:
         value = node.value
         if isinstance(value, bytes):
-            raise _fail("forbidden", "bytes literals are not allowed.", node)
+            raise refusal("forbidden", "bytes literals are not allowed.", node)
         if isinstance(value, complex):
-            raise _fail("type", "complex numbers are not allowed in an objective.", node)
+            raise refusal("type", "complex numbers are not allowed in an objective.", node)
         if value is Ellipsis:
-            raise _fail("forbidden", "`...` placeholders are not allowed; write real code.", node)
+            raise refusal("forbidden", "`...` placeholders are not allowed; write real code.", node)
 
     def name(self, node: ast.Name) -> None:
         name = node.id
         if name in DANGEROUS or name.startswith("__"):
-            raise _fail("forbidden", f"`{name}` is not available in the objective.", node)
+            raise refusal("forbidden", f"`{name}` is not available in the objective.", node)
         if name == FUNCTION_NAME or name in self.entry.names:
-            raise _fail("forbidden", f"`{name}` must not call itself (no recursion).", node)
+            raise refusal("forbidden", f"`{name}` must not call itself (no recursion).", node)
         if name in self.assigned:
             return
         kind = self.globals.get(name)
         if kind is None:
-            raise _fail("unknown_name", _unknown_name_message(name), node)
+            raise refusal("unknown_name", _unknown_name_message(name), node)
         if kind in NAMESPACE_KINDS:
-            raise _fail(
+            raise refusal(
                 "forbidden",
                 f"`{name}` may only be used as `{name}.<attribute>` (for example "
                 f"{_example(kind)}).",
@@ -267,19 +297,19 @@ class _Checker:
     def attribute(self, node: ast.Attribute, loops: int, comps: int) -> None:
         attr = node.attr
         if attr.startswith("_"):
-            raise _fail(
+            raise refusal(
                 "forbidden", f"the private/dunder attribute `.{attr}` is not allowed.", node
             )
         if attr == "format":
-            raise _fail("forbidden", "string formatting with `.format` is not allowed.", node)
+            raise refusal("forbidden", "string formatting with `.format` is not allowed.", node)
         if attr == FUNCTION_NAME or attr in self.entry.names:
-            raise _fail("forbidden", f"`{attr}` must not call itself (no recursion).", node)
+            raise refusal("forbidden", f"`{attr}` must not call itself (no recursion).", node)
         root = node.value
         kind = self._module_kind(root)
         if kind is not None:
             allowed = self._namespace_attrs(kind)
             if attr not in allowed:
-                raise _fail("unknown_name", self._unknown_attr(kind, node, allowed), node)
+                raise refusal("unknown_name", self._unknown_attr(kind, node, allowed), node)
             return
         if (
             isinstance(root, ast.Attribute)
@@ -289,7 +319,7 @@ class _Checker:
             if "model" not in self.entry.self_attrs:
                 self.attribute(root, loops, comps)
             if attr not in MODEL_METHODS:
-                raise _fail(
+                raise refusal(
                     "forbidden",
                     f"`self.model.{attr}` is not allowed; the only model call is "
                     "self.model.setObjective(objective, gb.GRB.MINIMIZE): no new variables, "
@@ -300,9 +330,9 @@ class _Checker:
             return
         allowed = TAXI_FIELDS + PASSENGER_FIELDS + METHODS
         if attr not in allowed:
-            raise _fail(
+            raise refusal(
                 "forbidden",
-                f"the attribute `.{attr}` in `{_snippet(node)}` is not available; allowed "
+                f"the attribute `.{attr}` in `{snippet(node)}` is not available; allowed "
                 "attributes: " + ", ".join(dict.fromkeys(allowed)) + ".",
                 node,
             )
@@ -323,7 +353,7 @@ class _Checker:
             return f"`math.{node.attr}` is not available; allowed: {', '.join(allowed)}."
         prefix, offers, tail = _OFFERS[kind]
         offered = ", ".join(prefix + a for a in allowed)
-        return f"`{_snippet(node)}` is not available; {offers} {offered}{tail}"
+        return f"`{snippet(node)}` is not available; {offers} {offered}{tail}"
 
     def _is_self_model(self, node: ast.expr) -> bool:
         return (
@@ -348,9 +378,9 @@ class _Checker:
     def call(self, node: ast.Call, loops: int, comps: int) -> None:
         func = node.func
         if not isinstance(func, ast.Name | ast.Attribute):
-            raise _fail(
+            raise refusal(
                 "forbidden",
-                f"only named functions may be called, not `{_snippet(func)}`.",
+                f"only named functions may be called, not `{snippet(func)}`.",
                 node,
             )
         callee = func.id if isinstance(func, ast.Name) else func.attr
@@ -359,12 +389,12 @@ class _Checker:
         self.expr(func, loops, comps)  # a refused callee is named before its arguments
         for arg in node.args:
             if isinstance(arg, ast.Starred):
-                raise _fail("forbidden", "starred arguments (`*args`) are not allowed.", node)
+                raise refusal("forbidden", "starred arguments (`*args`) are not allowed.", node)
         for kw in node.keywords:
             if kw.arg is None:
-                raise _fail("forbidden", "`**kwargs` arguments are not allowed.", node)
+                raise refusal("forbidden", "`**kwargs` arguments are not allowed.", node)
             if kw.arg not in KEYWORDS.get(callee, frozenset()):
-                raise _fail(
+                raise refusal(
                     "forbidden",
                     f"the keyword argument `{kw.arg}=` of `{callee}` is not allowed"
                     + (" (`key=` would need a lambda)" if kw.arg == "key" else "")
@@ -390,7 +420,7 @@ class _Checker:
         comps: int,
     ) -> None:
         if comps + 1 > self.limits.max_comprehension_nesting:
-            raise _fail(
+            raise refusal(
                 "too_large",
                 f"comprehensions are nested more than {self.limits.max_comprehension_nesting} "
                 "deep; use for loops or intermediate lists.",
@@ -399,7 +429,7 @@ class _Checker:
         depth = loops
         for gen in node.generators:
             if gen.is_async:
-                raise _fail("forbidden", "async comprehensions are not allowed.", node)
+                raise refusal("forbidden", "async comprehensions are not allowed.", node)
             depth += 1
             if depth > self.limits.max_loop_nesting:
                 raise self._too_deep(node)
@@ -418,11 +448,13 @@ class _Checker:
             if isinstance(part, ast.Constant):
                 continue
             if not isinstance(part, ast.FormattedValue):
-                raise _fail("forbidden", "unsupported f-string part.", node)
+                raise refusal("forbidden", "unsupported f-string part.", node)
             if part.conversion != -1:
-                raise _fail("forbidden", "f-string conversions (!r, !s, !a) are not allowed.", node)
+                raise refusal(
+                    "forbidden", "f-string conversions (!r, !s, !a) are not allowed.", node
+                )
             if any(isinstance(n, ast.Attribute | ast.Call) for n in ast.walk(part.value)):
-                raise _fail(
+                raise refusal(
                     "forbidden",
                     "f-strings may only format plain variables (no attributes or calls).",
                     node,
@@ -433,22 +465,24 @@ class _Checker:
                     isinstance(spec, ast.JoinedStr)
                     and all(isinstance(v, ast.Constant) for v in spec.values)
                 ):
-                    raise _fail("forbidden", "nested f-string format specs are not allowed.", node)
+                    raise refusal(
+                        "forbidden", "nested f-string format specs are not allowed.", node
+                    )
                 text = "".join(str(v.value) for v in spec.values)  # type: ignore[attr-defined]
                 widths = [int(d) for d in re.findall(r"\d+", text)]
                 if not _SPEC.match(text) or any(w > 100 for w in widths):
-                    raise _fail("forbidden", f"the format spec `{text}` is not allowed.", node)
+                    raise refusal("forbidden", f"the format spec `{text}` is not allowed.", node)
             self.expr(part.value, loops, comps)
 
     def _bad_op(self, op: ast.AST, node: ast.AST) -> ObjectiveCodeError:
-        return _fail(
+        return refusal(
             "forbidden",
             f"the operator {type(op).__name__} is not allowed; use + - * / // % ** only.",
             node,
         )
 
     def _too_deep(self, node: ast.AST) -> ObjectiveCodeError:
-        return _fail(
+        return refusal(
             "too_large",
             f"loops are nested more than {self.limits.max_loop_nesting} deep.",
             node,

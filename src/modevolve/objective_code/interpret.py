@@ -26,15 +26,9 @@ from modevolve.objective_code.algebra import Algebra
 from modevolve.objective_code.allowlist import GRB_MAXIMIZE, GRB_MINIMIZE, Limits
 from modevolve.objective_code.check import CheckedProgram
 from modevolve.objective_code.context import ObjectiveContext
-from modevolve.objective_code.interpret_run import _Run
-from modevolve.objective_code.interpret_stmts import _Translator
-from modevolve.objective_code.interpret_values import (
-    _MISSING,
-    _NUM_TYPES,
-    _describe,
-    _Frame,
-    refuse,
-)
+from modevolve.objective_code.interpret_run import Frame, Run
+from modevolve.objective_code.interpret_stmts import Translator
+from modevolve.objective_code.interpret_values import MISSING, NUM_TYPES, describe, refuse
 from modevolve.objective_code.verdict import ObjectiveCodeError
 
 _COST_NAME = re.compile(r"^(cost|c)_?\d+$")
@@ -65,7 +59,7 @@ class CompiledProgram:
 
     def __init__(self, checked: CheckedProgram) -> None:
         self.checked = checked
-        self._body = _Translator(checked).block(checked.function.body)
+        self._body = Translator(checked).block(checked.function.body)
 
     def run(
         self,
@@ -75,7 +69,7 @@ class CompiledProgram:
         args: tuple[Any, ...] = (),
     ) -> RunResult:
         """Run against `context`; `args` are the entry point's parameters after `self`."""
-        run = _Run(context, algebra, limits)
+        run = Run(context, algebra, limits)
         frame = self._execute(run, args, "the objective is too large to build.")
         if self.checked.entry.returns:
             value = _returned(frame, self.checked)
@@ -101,10 +95,10 @@ class CompiledProgram:
             notes.append("the objective is a constant: it has no decision variables")
         return RunResult(expr, sense, tuple(dict.fromkeys(notes)), dict(frame.vars))
 
-    def _execute(self, run: _Run, args: tuple[Any, ...], too_large: str) -> _Frame:
+    def _execute(self, run: Run, args: tuple[Any, ...], too_large: str) -> Frame:
         """The frame after running the body with `args`; `too_large` refuses a stack or memory
         overflow."""
-        frame = _Frame(self._bind_args(args), run)
+        frame = Frame(self._bind_args(args), run)
         try:
             self._body(frame)
         except ObjectiveCodeError:
@@ -139,12 +133,12 @@ class BoundProgram:
         self, program: CompiledProgram, context: ObjectiveContext, algebra: Algebra, limits: Limits
     ) -> None:
         self._program = program
-        self._run = _Run(context, algebra, limits)
+        self._run = Run(context, algebra, limits)
         self.work = 0
 
     def rebind(self, context: ObjectiveContext) -> None:
         run = self._run
-        self._run = _Run(context, run.algebra, run.limits)
+        self._run = Run(context, run.algebra, run.limits)
 
     def call(self, *args: Any) -> Any:
         """The value the entry point returns for `args` (it must be an entry that `returns`)."""
@@ -161,18 +155,18 @@ class BoundProgram:
         return _returned(frame, program.checked)
 
 
-def _returned(frame: _Frame, checked: CheckedProgram) -> Any:
+def _returned(frame: Frame, checked: CheckedProgram) -> Any:
     """The number a `returns` entry point gave back (refused when missing or not a number)."""
     value = frame.ret
     name = checked.function.name
-    if value is _MISSING or value is None:
+    if value is MISSING or value is None:
         raise refuse(
             "type",
             f"{name} finished without returning a value; {checked.entry.finish}.",
             None,
         )
-    if type(value) not in _NUM_TYPES:
-        raise refuse("type", f"{name} returned {_describe(value)}; return a number.", None)
+    if type(value) not in NUM_TYPES:
+        raise refuse("type", f"{name} returned {describe(value)}; return a number.", None)
     if type(value) is float and not math.isfinite(value):
         raise refuse(
             "type", f"{name} returned {value!r}; return a finite number (no inf or nan).", None
@@ -182,14 +176,14 @@ def _returned(frame: _Frame, checked: CheckedProgram) -> Any:
 
 def components(variables: Mapping[str, Any]) -> list[tuple[str, float | None, Any]]:
     """Cost components named by the program: `costs`/`weights` lists, else `cost1`, `c2`, ..."""
-    costs = variables.get("costs")
-    weights = variables.get("weights")
+    costs: Any = variables.get("costs")
+    weights: Any = variables.get("weights")
     names = {id(v): k for k, v in variables.items() if _COST_NAME.match(k)}
     if type(costs) in (list, tuple):
         ws: list[Any] = list(weights) if type(weights) in (list, tuple) else []
         out = []
         for i, c in enumerate(costs):
-            w = ws[i] if i < len(ws) and type(ws[i]) in _NUM_TYPES else None
+            w = ws[i] if i < len(ws) and type(ws[i]) in NUM_TYPES else None
             out.append((names.get(id(c), f"costs[{i}]"), w, c))
         return out
     return [(k, None, v) for k, v in variables.items() if _COST_NAME.match(k)]

@@ -1,5 +1,5 @@
-"""Translation of checked expressions (and assignment targets) into closures over a `_Frame`,
-as the base of the interpreter's `_Translator`."""
+"""Translation of checked expressions (and assignment targets) into closures over a `Frame`,
+as the base of the interpreter's `Translator`."""
 
 from __future__ import annotations
 
@@ -13,32 +13,28 @@ from modevolve.objective_code.algebra import OPS
 from modevolve.objective_code.allowlist import PASSENGER_FIELDS, TAXI_FIELDS
 from modevolve.objective_code.check import CheckedProgram
 from modevolve.objective_code.context import PassengerInfo, TaxiInfo, ZoneMatrix
+from modevolve.objective_code.interpret_run import Expr, Frame, Target, hashable, unpack_values
 from modevolve.objective_code.interpret_tables import (
-    _SELF_ATTRS,
-    _global_value,
+    SELF_ATTR_SET,
     get_attr,
     get_item,
+    global_value,
     set_item,
 )
 from modevolve.objective_code.interpret_values import (
-    _CONTAINERS,
-    _MISSING,
-    _NUM_TYPES,
-    Expr,
-    Target,
+    CONTAINERS,
+    MISSING,
+    NUM_TYPES,
+    Bound,
+    Builtin,
+    Table,
     YTable,
-    _Bound,
-    _Builtin,
-    _describe,
-    _flat_key,
-    _Frame,
-    _hashable,
-    _Table,
-    _unpack,
+    describe,
+    flat_key,
     refuse,
 )
 
-_BINOP_SYMBOL: dict[type, str] = {
+BINOP_SYMBOL: dict[type, str] = {
     ast.Add: "+",
     ast.Sub: "-",
     ast.Mult: "*",
@@ -73,7 +69,7 @@ _CMP_SYMBOL = {
 }
 
 
-def bind_each(f: _Frame, items: Iterator[Any], name: str | None, target: Target, line: int) -> Any:
+def bind_each(f: Frame, items: Iterator[Any], name: str | None, target: Target, line: int) -> Any:
     """Yield once per item of a loop, after counting it as work and binding it to the loop's
     target (`name` when that is a plain name)."""
     run = f.run
@@ -89,8 +85,8 @@ def bind_each(f: _Frame, items: Iterator[Any], name: str | None, target: Target,
         yield
 
 
-class _ExprTranslator:
-    """Expressions and assignment targets; `_Translator` adds the statements."""
+class ExprTranslator:
+    """Expressions and assignment targets; `Translator` adds the statements."""
 
     def __init__(self, checked: CheckedProgram) -> None:
         self.globals = checked.globals
@@ -101,7 +97,7 @@ class _ExprTranslator:
         if isinstance(node, ast.Name):
             name = node.id
 
-            def store(f: _Frame, v: Any) -> None:
+            def store(f: Frame, v: Any) -> None:
                 f.vars[name] = v
 
             return store
@@ -109,8 +105,8 @@ class _ExprTranslator:
             parts = tuple(self.target(e) for e in node.elts)
             n = len(parts)
 
-            def unpack(f: _Frame, v: Any) -> None:
-                for part, item in zip(parts, _unpack(f.run, v, n, line), strict=True):
+            def unpack(f: Frame, v: Any) -> None:
+                for part, item in zip(parts, unpack_values(f.run, v, n, line), strict=True):
                     part(f, item)
 
             return unpack
@@ -118,7 +114,7 @@ class _ExprTranslator:
             base = self.expr(node.value)
             key = self.expr(node.slice)
 
-            def store_item(f: _Frame, v: Any) -> None:
+            def store_item(f: Frame, v: Any) -> None:
                 set_item(f.run, base(f), key(f), v, line)
 
             return store_item
@@ -126,7 +122,7 @@ class _ExprTranslator:
 
     # expressions ----------------------------------------------------------------------------
     def expr(self, node: ast.expr) -> Expr:
-        method = getattr(self, "e_" + type(node).__name__, None)
+        method: Callable[[ast.expr], Expr] | None = getattr(self, "e_" + type(node).__name__, None)
         if method is None:
             raise refuse("forbidden", f"unsupported expression {type(node).__name__}.", node.lineno)
         return method(node)
@@ -147,15 +143,15 @@ class _ExprTranslator:
                 return lambda f: f.run.self_view
             if kind is None:
                 raise refuse("unknown_name", f"the name `{name}` is not defined.", line)
-            value = _global_value(kind)
+            value = global_value(kind)
             return lambda f: value
-        fallback = _MISSING if kind is None or kind == "self" else _global_value(kind)
+        fallback = MISSING if kind is None or kind == "self" else global_value(kind)
 
-        def load(f: _Frame) -> Any:
+        def load(f: Frame) -> Any:
             try:
                 return f.vars[name]
             except KeyError:
-                if fallback is not _MISSING:
+                if fallback is not MISSING:
                     return fallback
                 raise refuse(
                     "unknown_name", f"the variable `{name}` is used before it is assigned.", line
@@ -172,7 +168,7 @@ class _ExprTranslator:
             isinstance(root, ast.Name)
             and self.globals.get(root.id) == "self"
             and root.id not in self.assigned
-            and name in _SELF_ATTRS
+            and name in SELF_ATTR_SET
         ):
             return lambda f: getattr(f.run.self_view, name)
         if name in TAXI_FIELDS or name in PASSENGER_FIELDS:
@@ -180,7 +176,7 @@ class _ExprTranslator:
             record = TaxiInfo if name in TAXI_FIELDS else PassengerInfo
             other = PassengerInfo if name in PASSENGER_FIELDS else record
 
-            def field(f: _Frame) -> Any:
+            def field(f: Frame) -> Any:
                 obj = value(f)
                 t = type(obj)
                 if t is record or t is other:
@@ -204,13 +200,13 @@ class _ExprTranslator:
         ):
             table = operator.attrgetter(root.attr)
 
-            def self_subscript(f: _Frame) -> Any:
+            def self_subscript(f: Frame) -> Any:
                 obj = table(f.run.self_view)
                 k = key(f)
                 if type(k) is tuple:
                     for item in k:
                         if type(item) is tuple:
-                            _flat_key(k, line)
+                            flat_key(k, line)
                 try:
                     return obj._data[k]
                 except (KeyError, TypeError):
@@ -218,13 +214,13 @@ class _ExprTranslator:
 
             return self_subscript
 
-        def subscript(f: _Frame) -> Any:
+        def subscript(f: Frame) -> Any:
             obj = value(f)
             k = key(f)
             t = type(obj)
             if type(k) is tuple:
-                _flat_key(k, line)
-            if t is _Table or t is YTable or t is ZoneMatrix:
+                flat_key(k, line)
+            if t is Table or t is YTable or t is ZoneMatrix:
                 try:
                     return obj._data[k]
                 except (KeyError, TypeError):
@@ -261,24 +257,30 @@ class _ExprTranslator:
     def e_Set(self, node: ast.Set) -> Expr:
         elts = tuple(self.expr(e) for e in node.elts)
         line = node.lineno
-        return lambda f: {_hashable(f.run, e(f), line) for e in elts}
+        return lambda f: {hashable(f.run, e(f), line) for e in elts}
 
     def e_Dict(self, node: ast.Dict) -> Expr:
+        if None in node.keys:  # the checker refuses these first
+            raise refuse(
+                "forbidden", "`**` unpacking in dict literals is not allowed.", node.lineno
+            )
         pairs = tuple(
-            (self.expr(k), self.expr(v)) for k, v in zip(node.keys, node.values, strict=True)
-        )  # type: ignore[arg-type]
+            (self.expr(k), self.expr(v))
+            for k, v in zip(node.keys, node.values, strict=True)
+            if k is not None
+        )
         line = node.lineno
-        return lambda f: {_hashable(f.run, k(f), line): v(f) for k, v in pairs}
+        return lambda f: {hashable(f.run, k(f), line): v(f) for k, v in pairs}
 
     def e_BinOp(self, node: ast.BinOp) -> Expr:
-        op = _BINOP_SYMBOL[type(node.op)]
+        op = BINOP_SYMBOL[type(node.op)]
         left = self.expr(node.left)
         right = self.expr(node.right)
         line = node.lineno
         fn = OPS[op]
         if op in ("+", "-"):
 
-            def fast_add(f: _Frame) -> Any:
+            def fast_add(f: Frame) -> Any:
                 a = left(f)
                 b = right(f)
                 ta = type(a)
@@ -295,7 +297,7 @@ class _ExprTranslator:
             return fast_add
         if op == "*":
 
-            def fast_mul(f: _Frame) -> Any:
+            def fast_mul(f: Frame) -> Any:
                 a = left(f)
                 b = right(f)
                 ta = type(a)
@@ -321,13 +323,13 @@ class _ExprTranslator:
 
         neg = isinstance(node.op, ast.USub)
 
-        def unary(f: _Frame) -> Any:
+        def unary(f: Frame) -> Any:
             v = operand(f)
             run = f.run
-            if type(v) in _NUM_TYPES:
+            if type(v) in NUM_TYPES:
                 return -v if neg else +v
             if not run.is_expr(v):
-                raise refuse("type", f"cannot negate {_describe(v)}.", line)
+                raise refuse("type", f"cannot negate {describe(v)}.", line)
             return run.solver_call(lambda: -v if neg else v, line)
 
         return unary
@@ -338,7 +340,7 @@ class _ExprTranslator:
         word = "and" if is_and else "or"
         line = node.lineno
 
-        def boolop(f: _Frame) -> Any:
+        def boolop(f: Frame) -> Any:
             result: Any = None
             for v in values:
                 result = v(f)
@@ -357,12 +359,12 @@ class _ExprTranslator:
         )
         line = node.lineno
 
-        def compare(f: _Frame) -> Any:
+        def compare(f: Frame) -> Any:
             run = f.run
             a = left(f)
             for op_type, fn, right in rest:
                 b = right(f)
-                if type(a) in _NUM_TYPES and type(b) in _NUM_TYPES:
+                if type(a) in NUM_TYPES and type(b) in NUM_TYPES:
                     if not fn(a, b):
                         return False
                     a = b
@@ -378,10 +380,10 @@ class _ExprTranslator:
                 if op_type in (ast.In, ast.NotIn):
                     if type(b) in (list, tuple, str):
                         run.charge(len(b), line)
-                    elif type(b) in _CONTAINERS or isinstance(b, KeysView | ValuesView | ItemsView):
-                        _flat_key(a, line)
+                    elif type(b) in CONTAINERS or isinstance(b, KeysView | ValuesView | ItemsView):
+                        flat_key(a, line)
                     else:
-                        raise refuse("type", f"`in` needs a container, not {_describe(b)}.", line)
+                        raise refuse("type", f"`in` needs a container, not {describe(b)}.", line)
                 elif type(a) in (list, tuple, str) and type(b) in (list, tuple, str):
                     run.charge(min(len(a), len(b)), line)
                 if not fn(a, b):
@@ -409,12 +411,14 @@ class _ExprTranslator:
             return lambda f: None
         callee = self.expr(func)
         args = tuple(self.expr(a) for a in node.args)
-        kwargs = tuple((kw.arg, self.expr(kw.value)) for kw in node.keywords)
+        if any(kw.arg is None for kw in node.keywords):  # the checker refuses these first
+            raise refuse("forbidden", "`**kwargs` arguments are not allowed.", node.lineno)
+        kwargs = tuple((kw.arg, self.expr(kw.value)) for kw in node.keywords if kw.arg is not None)
         if isinstance(func, ast.Attribute) and func.attr == "append" and len(args) == 1:
             owner = self.expr(func.value)
             arg = args[0]
 
-            def append(f: _Frame) -> Any:
+            def append(f: Frame) -> Any:
                 obj = owner(f)
                 if type(obj) is not list:
                     return get_attr(f.run, obj, "append", line).call(f.run, [arg(f)], {}, line)
@@ -431,10 +435,10 @@ class _ExprTranslator:
 
             return append
 
-        def call(f: _Frame) -> Any:
+        def call(f: Frame) -> Any:
             fn = callee(f)
-            if type(fn) is not _Builtin and type(fn) is not _Bound:
-                raise refuse("type", f"{_describe(fn)} is not callable.", line)
+            if type(fn) is not Builtin and type(fn) is not Bound:
+                raise refuse("type", f"{describe(fn)} is not callable.", line)
             return fn.call(f.run, [a(f) for a in args], {k: v(f) for k, v in kwargs}, line)
 
         return call
@@ -455,7 +459,7 @@ class _ExprTranslator:
                 parts.append((self.expr(part.value), spec))
         line = node.lineno
 
-        def fstring(f: _Frame) -> str:
+        def fstring(f: Frame) -> str:
             out: list[str] = []
             for p in parts:
                 if type(p) is str:
@@ -463,7 +467,7 @@ class _ExprTranslator:
                     continue
                 fn, spec = p
                 v = fn(f)
-                if type(v) not in _NUM_TYPES and type(v) is not str:
+                if type(v) not in NUM_TYPES and type(v) is not str:
                     raise refuse("type", "f-strings may format numbers and strings only.", line)
                 out.append(format(v, spec))
             text = "".join(out)
@@ -474,7 +478,9 @@ class _ExprTranslator:
         return fstring
 
     # comprehensions -------------------------------------------------------------------------
-    def _generators(self, gens: list[ast.comprehension], line: int) -> Callable[[_Frame], Any]:
+    def _generators(
+        self, gens: list[ast.comprehension], line: int
+    ) -> Callable[[Frame, int], Iterator[None]]:
         compiled = tuple(
             (
                 self.expr(g.iter),
@@ -486,7 +492,7 @@ class _ExprTranslator:
         )
         n = len(compiled)
 
-        def walk(f: _Frame, i: int) -> Any:
+        def walk(f: Frame, i: int) -> Iterator[None]:
             iterable, target, name, conds = compiled[i]
             run = f.run
             for _ in bind_each(f, run.iterator(iterable(f), line), name, target, line):
@@ -508,27 +514,27 @@ class _ExprTranslator:
 
     def _scope(
         self, node: ast.GeneratorExp | ast.ListComp | ast.SetComp | ast.DictComp
-    ) -> Callable[[_Frame], tuple[_Frame, Iterator[None]]]:
+    ) -> Callable[[Frame], tuple[Frame, Iterator[None]]]:
         """A comprehension's loops: for a frame, the comprehension's own frame (a copy of the
         variables) and its iterations (one per element, with the loop variables bound)."""
         walk = self._generators(node.generators, node.lineno)
 
-        def scope(f: _Frame) -> tuple[_Frame, Iterator[None]]:
-            inner = _Frame(dict(f.vars), f.run)
+        def scope(f: Frame) -> tuple[Frame, Iterator[None]]:
+            inner = Frame(dict(f.vars), f.run)
             return inner, walk(inner, 0)
 
         return scope
 
     def _element_scope(
         self, node: ast.GeneratorExp | ast.ListComp | ast.SetComp
-    ) -> tuple[Callable[[_Frame], tuple[_Frame, Iterator[None]]], Expr, int]:
+    ) -> tuple[Callable[[Frame], tuple[Frame, Iterator[None]]], Expr, int]:
         """A one-element comprehension's `_scope`, its compiled element and its line."""
         return self._scope(node), self.expr(node.elt), node.lineno
 
     def e_GeneratorExp(self, node: ast.GeneratorExp) -> Expr:
         scope, elt, _ = self._element_scope(node)
 
-        def genexp(f: _Frame) -> Any:
+        def genexp(f: Frame) -> Any:
             inner, loops = scope(f)
             return (elt(inner) for _ in loops)
 
@@ -537,7 +543,7 @@ class _ExprTranslator:
     def e_ListComp(self, node: ast.ListComp) -> Expr:
         scope, elt, line = self._element_scope(node)
 
-        def listcomp(f: _Frame) -> Any:
+        def listcomp(f: Frame) -> Any:
             inner, loops = scope(f)
             cap = f.run.limits.max_container
             out = []
@@ -552,9 +558,9 @@ class _ExprTranslator:
     def e_SetComp(self, node: ast.SetComp) -> Expr:
         scope, elt, line = self._element_scope(node)
 
-        def setcomp(f: _Frame) -> Any:
+        def setcomp(f: Frame) -> Any:
             inner, loops = scope(f)
-            return {_hashable(f.run, elt(inner), line) for _ in loops}
+            return {hashable(f.run, elt(inner), line) for _ in loops}
 
         return setcomp
 
@@ -564,11 +570,11 @@ class _ExprTranslator:
         value = self.expr(node.value)
         line = node.lineno
 
-        def dictcomp(f: _Frame) -> Any:
+        def dictcomp(f: Frame) -> Any:
             inner, loops = scope(f)
             out: dict[Any, Any] = {}
             for _ in loops:
-                out[_hashable(f.run, key(inner), line)] = value(inner)
+                out[hashable(f.run, key(inner), line)] = value(inner)
             return out
 
         return dictcomp

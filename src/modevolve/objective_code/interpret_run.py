@@ -13,19 +13,25 @@ from modevolve.objective_code.algebra import OPS, Algebra
 from modevolve.objective_code.allowlist import Limits
 from modevolve.objective_code.context import ObjectiveContext, ZoneMatrix
 from modevolve.objective_code.interpret_values import (
-    _CONTAINERS,
-    _NUM_TYPES,
-    _SEQ_TYPES,
+    CONTAINERS,
+    MISSING,
+    NUM_TYPES,
+    SEQ_TYPES,
+    ModelProxy,
+    SelfView,
+    Table,
     YTable,
-    _describe,
-    _ModelProxy,
-    _SelfView,
-    _Table,
+    describe,
+    flat_key,
     refuse,
 )
 from modevolve.objective_code.verdict import ObjectiveCodeError
 
-_DICT_VIEWS = (type({}.keys()), type({}.values()), type({}.items()))
+Expr = Callable[["Frame"], Any]
+Stmt = Callable[["Frame"], Any]
+Target = Callable[["Frame", Any], None]
+
+_DICT_VIEWS: tuple[type[Any], ...] = (type({}.keys()), type({}.values()), type({}.items()))
 _ITERABLE_TYPES = frozenset(
     {list, tuple, dict, set, frozenset, range, str, zip, enumerate, reversed, GeneratorType}
     | set(_DICT_VIEWS)
@@ -34,7 +40,7 @@ _ITERABLE_TYPES = frozenset(
 _BASE = {op: op.rstrip("=") for op in OPS}
 
 
-class _Run:
+class Run:
     """State of one build: algebra, limits, work counter, deadline, the model proxy, notes."""
 
     __slots__ = (
@@ -57,8 +63,8 @@ class _Run:
         self.direct = algebra.direct_types
         self.leaf = algebra.leaf_types
         self.limits = limits
-        self.model = _ModelProxy()
-        self.self_view = _SelfView(context, self.model)
+        self.model = ModelProxy()
+        self.self_view = SelfView(context, self.model)
         self.work = 0
         self.next_check = 256
         self.deadline = time.monotonic() + limits.max_seconds
@@ -118,7 +124,7 @@ class _Run:
     def iterator(self, obj: Any, line: int | None) -> Any:
         t = type(obj)
         if t in _ITERABLE_TYPES or isinstance(
-            obj, _Table | YTable | ZoneMatrix | MappingProxyType | KeysView | ValuesView | ItemsView
+            obj, Table | YTable | ZoneMatrix | MappingProxyType | KeysView | ValuesView | ItemsView
         ):
             return iter(obj)
         if self.is_expr(obj):
@@ -130,7 +136,7 @@ class _Run:
             )
         raise refuse(
             "type",
-            f"cannot loop over {_describe(obj)}; loop over self.taxi.keys(), "
+            f"cannot loop over {describe(obj)}; loop over self.taxi.keys(), "
             "self.passenger.keys(), range(...), zip(...), enumerate(...) or a list.",
             line,
         )
@@ -155,14 +161,14 @@ class _Run:
     def arith(self, op: str, a: Any, b: Any, line: int | None) -> Any:
         ta = type(a)
         tb = type(b)
-        if ta in _NUM_TYPES and tb in _NUM_TYPES:
+        if ta in NUM_TYPES and tb in NUM_TYPES:
             return self.num_op(op, a, b, line)
-        if ta in _SEQ_TYPES or tb in _SEQ_TYPES:
+        if ta in SEQ_TYPES or tb in SEQ_TYPES:
             return self.seq_op(op, a, b, line)
-        if ta in _CONTAINERS or tb in _CONTAINERS:
+        if ta in CONTAINERS or tb in CONTAINERS:
             raise refuse(
                 "type",
-                f"unsupported operation {_describe(a)} {op.rstrip('=')} {_describe(b)}.",
+                f"unsupported operation {describe(a)} {op.rstrip('=')} {describe(b)}.",
                 line,
             )
         return self.expr_op(op, a, b, line)
@@ -212,22 +218,22 @@ class _Run:
         base = _BASE[op]
         ta = type(a)
         if base == "*":
-            seq, n = (a, b) if ta in _SEQ_TYPES else (b, a)
+            seq, n = (a, b) if ta in SEQ_TYPES else (b, a)
             if type(n) not in (int, bool):
-                raise refuse("type", f"cannot multiply {_describe(seq)} by {_describe(n)}.", line)
+                raise refuse("type", f"cannot multiply {describe(seq)} by {describe(n)}.", line)
             cap = self.limits.max_str if type(seq) is str else self.limits.max_container
             size = len(seq) * max(int(n), 0)
             if size > cap:
                 raise refuse(
                     "too_large",
-                    f"`{_describe(seq)} * {n!r:.20}` would have {size} elements (limit {cap}).",
+                    f"`{describe(seq)} * {n!r:.20}` would have {size} elements (limit {cap}).",
                     line,
                 )
             self.charge(size, line)
             return OPS[op](a, b)
         if base == "+":
             if ta is not type(b):
-                raise refuse("type", f"cannot add {_describe(a)} and {_describe(b)}.", line)
+                raise refuse("type", f"cannot add {describe(a)} and {describe(b)}.", line)
             cap = self.limits.max_str if ta is str else self.limits.max_container
             size = len(a) + len(b)
             if size > cap:
@@ -238,12 +244,12 @@ class _Run:
             return OPS[op](a, b)
         if base == "%" and ta is str:
             raise refuse("forbidden", "string formatting with `%` is not allowed.", line)
-        raise refuse("type", f"unsupported operation {_describe(a)} {base} {_describe(b)}.", line)
+        raise refuse("type", f"unsupported operation {describe(a)} {base} {describe(b)}.", line)
 
     def expr_op(self, op: str, a: Any, b: Any, line: int | None) -> Any:
         base = _BASE[op]
         alg = self.algebra
-        if base in ("+", "-") or (base == "*" and (type(a) in _NUM_TYPES or type(b) in _NUM_TYPES)):
+        if base in ("+", "-") or (base == "*" and (type(a) in NUM_TYPES or type(b) in NUM_TYPES)):
             try:
                 return alg.binop(op, a, b)
             except ObjectiveCodeError:
@@ -282,13 +288,13 @@ class _Run:
         return self.solver_call(lambda: self.algebra.quicksum(terms), line)
 
 
-def _convert_any(exc: Exception, run: _Run, line: int | None) -> ObjectiveCodeError:
+def convert_any_error(exc: Exception, run: Run, line: int | None) -> ObjectiveCodeError:
     if isinstance(exc, RecursionError | MemoryError):
         return refuse("too_large", "the objective is too large to build.", line)
-    return _convert(exc, run, line)
+    return convert_error(exc, run, line)
 
 
-def _convert(exc: Exception, run: _Run, line: int | None) -> ObjectiveCodeError:
+def convert_error(exc: Exception, run: Run, line: int | None) -> ObjectiveCodeError:
     """Turn an unexpected Python exception raised by an operation into a verdict."""
     if isinstance(exc, run.algebra.nonlinear_errors()):
         return refuse("nonlinear", str(exc), line)
@@ -300,3 +306,49 @@ def _convert(exc: Exception, run: _Run, line: int | None) -> ObjectiveCodeError:
         return refuse("type", "division by zero.", line)
     text = str(exc)[:200]
     return refuse("type", f"{type(exc).__name__}: {text}", line)
+
+
+class Frame:
+    __slots__ = ("ret", "run", "vars")
+
+    def __init__(self, variables: dict[str, Any], run: Run) -> None:
+        self.vars = variables
+        self.run = run
+        self.ret: Any = MISSING
+
+
+_HASHABLE = frozenset({int, float, str, bool, type(None)})
+
+
+def hashable(run: Run, key: Any, line: int | None) -> Any:
+    if type(key) in _HASHABLE:
+        return key
+    flat_key(key, line)
+    if run.is_expr(key):
+        raise refuse(
+            "type", "an expression with decision variables cannot be used as an index.", line
+        )
+    try:
+        hash(key)
+    except TypeError:
+        raise refuse("type", f"{describe(key)} cannot be used as a key.", line) from None
+    return key
+
+
+def unpack_values(run: Run, value: Any, n: int, line: int | None) -> list[Any]:
+    if type(value) in (list, tuple) and len(value) == n:
+        return list(value)
+    items: list[Any] = []
+    for item in run.iterator(value, line):
+        items.append(item)
+        run.charge(1, line)
+        if len(items) > n:
+            break
+    if len(items) != n:
+        raise refuse(
+            "type",
+            f"cannot unpack {describe(value)} into {n} names"
+            + (f" (it has {len(items)}{'+' if len(items) > n else ''} items)." if items else "."),
+            line,
+        )
+    return items

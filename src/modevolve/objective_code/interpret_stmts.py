@@ -6,22 +6,14 @@ import ast
 from typing import Any
 
 from modevolve.objective_code.algebra import OPS
-from modevolve.objective_code.interpret_exprs import _BINOP_SYMBOL, _ExprTranslator, bind_each
-from modevolve.objective_code.interpret_run import _convert, _convert_any
+from modevolve.objective_code.interpret_exprs import BINOP_SYMBOL, ExprTranslator, bind_each
+from modevolve.objective_code.interpret_run import Frame, Stmt, convert_any_error, convert_error
 from modevolve.objective_code.interpret_tables import get_item, set_item
-from modevolve.objective_code.interpret_values import (
-    _BREAK,
-    _CONTINUE,
-    _NUM_TYPES,
-    _RETURN,
-    Stmt,
-    _Frame,
-    refuse,
-)
+from modevolve.objective_code.interpret_values import BREAK, CONTINUE, NUM_TYPES, RETURN, refuse
 from modevolve.objective_code.verdict import ObjectiveCodeError
 
 
-class _Translator(_ExprTranslator):
+class Translator(ExprTranslator):
     """A checked function body as one closure (`block`)."""
 
     # statements -----------------------------------------------------------------------------
@@ -30,7 +22,7 @@ class _Translator(_ExprTranslator):
         if len(stmts) == 1:
             return stmts[0]
 
-        def block(f: _Frame) -> Any:
+        def block(f: Frame) -> Any:
             for s in stmts:
                 sig = s(f)
                 if sig is not None:
@@ -49,7 +41,7 @@ class _Translator(_ExprTranslator):
             return inner  # these convert exceptions themselves
         line = node.lineno
 
-        def guarded(f: _Frame) -> Any:
+        def guarded(f: Frame) -> Any:
             try:
                 return inner(f)
             except ObjectiveCodeError:
@@ -57,7 +49,7 @@ class _Translator(_ExprTranslator):
             except (RecursionError, MemoryError):
                 raise refuse("too_large", "the objective is too large to build.", line) from None
             except Exception as exc:
-                raise _convert(exc, f.run, line) from None
+                raise convert_error(exc, f.run, line) from None
 
         return guarded
 
@@ -69,24 +61,24 @@ class _Translator(_ExprTranslator):
             if len(targets) == 1 and isinstance(node.targets[0], ast.Name):
                 name = node.targets[0].id
 
-                def assign_name(f: _Frame) -> None:
+                def assign_name(f: Frame) -> None:
                     try:
                         f.vars[name] = value(f)
                     except ObjectiveCodeError:
                         raise
                     except Exception as exc:
-                        raise _convert_any(exc, f.run, line) from None
+                        raise convert_any_error(exc, f.run, line) from None
 
                 return assign_name
             if len(targets) == 1:
                 target = targets[0]
 
-                def assign1(f: _Frame) -> None:
+                def assign1(f: Frame) -> None:
                     target(f, value(f))
 
                 return assign1
 
-            def assign(f: _Frame) -> None:
+            def assign(f: Frame) -> None:
                 v = value(f)
                 for t in targets:
                     t(f, v)
@@ -106,13 +98,13 @@ class _Translator(_ExprTranslator):
             body = self.block(node.body)
             orelse = self.block(node.orelse) if node.orelse else None
 
-            def if_(f: _Frame) -> Any:
+            def if_(f: Frame) -> Any:
                 try:
                     cond = f.run.truth(test(f), line, "if")
                 except ObjectiveCodeError:
                     raise
                 except Exception as exc:
-                    raise _convert(exc, f.run, line) from None
+                    raise convert_error(exc, f.run, line) from None
                 if cond:
                     return body(f)
                 return orelse(f) if orelse is not None else None
@@ -121,28 +113,28 @@ class _Translator(_ExprTranslator):
         if isinstance(node, ast.Expr):
             value = self.expr(node.value)
 
-            def expr_stmt(f: _Frame) -> None:
+            def expr_stmt(f: Frame) -> None:
                 value(f)
 
             return expr_stmt
         if isinstance(node, ast.Return):
-            value = self.expr(node.value) if node.value is not None else None
+            result = self.expr(node.value) if node.value is not None else None
 
-            def return_(f: _Frame) -> Any:
-                f.ret = value(f) if value is not None else None
-                return _RETURN
+            def return_(f: Frame) -> Any:
+                f.ret = result(f) if result is not None else None
+                return RETURN
 
             return return_
         if isinstance(node, ast.Break):
-            return lambda f: _BREAK
+            return lambda f: BREAK
         if isinstance(node, ast.Continue):
-            return lambda f: _CONTINUE
+            return lambda f: CONTINUE
         if isinstance(node, ast.Pass):
             return lambda f: None
         raise refuse("forbidden", f"unsupported statement {type(node).__name__}.", line)
 
     def augassign(self, node: ast.AugAssign) -> Stmt:
-        op = _BINOP_SYMBOL[type(node.op)] + "="
+        op = BINOP_SYMBOL[type(node.op)] + "="
         line = node.lineno
         value = self.expr(node.value)
         target = node.target
@@ -153,7 +145,7 @@ class _Translator(_ExprTranslator):
             fn = OPS[op[:-1]]
             simple = op in ("+=", "-=", "*=")
 
-            def aug_name(f: _Frame) -> None:
+            def aug_name(f: Frame) -> None:
                 try:
                     cur = load(f)
                     v = value(f)
@@ -171,29 +163,29 @@ class _Translator(_ExprTranslator):
                                 f.vars[name] = r
                                 return
                         direct = f.run.direct
-                        if op != "*=" and tc in direct and (tv in direct or tv in _NUM_TYPES):
+                        if op != "*=" and tc in direct and (tv in direct or tv in NUM_TYPES):
                             f.vars[name] = fn(cur, v)
                             return
                     f.vars[name] = f.run.arith(op, cur, v, line)
                 except ObjectiveCodeError:
                     raise
                 except Exception as exc:
-                    raise _convert_any(exc, f.run, line) from None
+                    raise convert_any_error(exc, f.run, line) from None
 
             return aug_name
         assert isinstance(target, ast.Subscript)
         base = self.expr(target.value)
         key = self.expr(target.slice)
 
-        def aug_item(f: _Frame) -> None:
+        def aug_item(f: Frame) -> None:
             try:
                 aug_item_(f)
             except ObjectiveCodeError:
                 raise
             except Exception as exc:
-                raise _convert_any(exc, f.run, line) from None
+                raise convert_any_error(exc, f.run, line) from None
 
-        def aug_item_(f: _Frame) -> None:
+        def aug_item_(f: Frame) -> None:
             run = f.run
             obj = base(f)
             k = key(f)
@@ -210,21 +202,21 @@ class _Translator(_ExprTranslator):
         body = self.block(node.body)
         orelse = self.block(node.orelse) if node.orelse else None
 
-        def for_(f: _Frame) -> Any:
+        def for_(f: Frame) -> Any:
             run = f.run
             try:
                 it = run.iterator(iterable(f), line)
             except ObjectiveCodeError:
                 raise
             except Exception as exc:
-                raise _convert(exc, run, line) from None
+                raise convert_error(exc, run, line) from None
             for _ in bind_each(f, it, name, target, line):
                 sig = body(f)
                 if sig is not None:
-                    if sig is _BREAK:
+                    if sig is BREAK:
                         return None
-                    if sig is _RETURN:
-                        return _RETURN
+                    if sig is RETURN:
+                        return RETURN
             if orelse is not None:
                 return orelse(f)
             return None

@@ -9,25 +9,17 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from modevolve.objective_code.context import ObjectiveContext, PassengerInfo, TaxiInfo, ZoneMatrix
 from modevolve.objective_code.verdict import ObjectiveCodeError
 
-if TYPE_CHECKING:
-    from modevolve.objective_code.interpret_run import _Run
-
-
-Expr = Callable[["_Frame"], Any]
-Stmt = Callable[["_Frame"], Any]
-Target = Callable[["_Frame", Any], None]
-
-_MISSING = object()
-_BREAK = object()
-_CONTINUE = object()
-_RETURN = object()
-_NUM_TYPES = frozenset({int, float, bool})
-_SEQ_TYPES = frozenset({list, tuple, str})
+MISSING = object()
+BREAK = object()
+CONTINUE = object()
+RETURN = object()
+NUM_TYPES = frozenset({int, float, bool})
+SEQ_TYPES = frozenset({list, tuple, str})
 
 
 def refuse(kind: str, message: str, line: int | None) -> ObjectiveCodeError:
@@ -58,7 +50,7 @@ class _ReadOnly(Mapping[Any, Any]):
             return False
 
 
-class _Table(_ReadOnly):
+class Table(_ReadOnly):
     """Read-only `self.taxi` / `self.passenger`: id -> record, with helpful missing-key errors."""
 
     __slots__ = ("_label", "_records")
@@ -110,19 +102,19 @@ class YTable(_ReadOnly):
         )
 
 
-class _SelfView:
+class SelfView:
     __slots__ = ("M", "distMatrix", "model", "passenger", "taxi", "y")
 
-    def __init__(self, context: ObjectiveContext, model: _ModelProxy) -> None:
+    def __init__(self, context: ObjectiveContext, model: ModelProxy) -> None:
         self.y = YTable(context.y)
         self.distMatrix = context.distMatrix
-        self.taxi = _Table("taxi", {t.id: t for t in context.taxis})
-        self.passenger = _Table("passenger", {p.id: p for p in context.passengers})
+        self.taxi = Table("taxi", {t.id: t for t in context.taxis})
+        self.passenger = Table("passenger", {p.id: p for p in context.passengers})
         self.M = context.M
         self.model = model
 
 
-class _ModelProxy:
+class ModelProxy:
     """`self.model`: records setObjective calls; nothing else."""
 
     __slots__ = ("calls",)
@@ -132,12 +124,12 @@ class _ModelProxy:
 
 
 @dataclass(frozen=True, slots=True)
-class _Namespace:
+class Namespace:
     label: str
     members: Mapping[str, Any]
 
 
-class _Builtin:
+class Builtin:
     """A function a program may call: `fn(run, args, kwargs, line)`."""
 
     __slots__ = ("fn", "name")
@@ -146,11 +138,11 @@ class _Builtin:
         self.name = name
         self.fn = fn
 
-    def call(self, run: _Run, args: list[Any], kwargs: dict[str, Any], line: int) -> Any:
+    def call(self, run: object, args: list[Any], kwargs: dict[str, Any], line: int) -> Any:
         return self.fn(run, args, kwargs, line)
 
 
-class _Bound:
+class Bound:
     """A method bound to one of the interpreter's objects: `fn(run, obj, args, kwargs, line)`."""
 
     __slots__ = ("fn", "name", "obj")
@@ -160,25 +152,16 @@ class _Bound:
         self.obj = obj
         self.fn = fn
 
-    def call(self, run: _Run, args: list[Any], kwargs: dict[str, Any], line: int) -> Any:
+    def call(self, run: object, args: list[Any], kwargs: dict[str, Any], line: int) -> Any:
         return self.fn(run, self.obj, args, kwargs, line)
 
 
-_CONTAINERS = frozenset({dict, set, frozenset, range, MappingProxyType, _Table, YTable, ZoneMatrix})
+CONTAINERS = frozenset({dict, set, frozenset, range, MappingProxyType, Table, YTable, ZoneMatrix})
 
 
-class _Frame:
-    __slots__ = ("ret", "run", "vars")
-
-    def __init__(self, variables: dict[str, Any], run: _Run) -> None:
-        self.vars = variables
-        self.run = run
-        self.ret: Any = _MISSING
-
-
-def _describe(value: Any) -> str:
+def describe(value: Any) -> str:
     t = type(value)
-    if t in _NUM_TYPES:
+    if t in NUM_TYPES:
         return f"the number {value!r:.20}"
     if t is TaxiInfo:
         return "a taxi record (self.taxi[v])"
@@ -186,26 +169,25 @@ def _describe(value: Any) -> str:
         return "a passenger record (self.passenger[p])"
     if t in (list, tuple, dict, str, set):
         return f"a {t.__name__} of length {len(value)}"
-    if t is _Table:
+    if t is Table:
         return "a table (self.taxi / self.passenger)"
     if t is YTable:
         return "self.y"
     if t is ZoneMatrix:
         return "self.distMatrix"
-    if t is _Namespace:
+    if t is Namespace:
         return f"the module {value.label}"
-    if t is _Builtin or t is _Bound:
+    if t is Builtin or t is Bound:
         return f"the function {value.name}"
     return f"a value of type {t.__name__}"
 
 
-_HASHABLE = frozenset({int, float, str, bool, type(None)})
 #: Tuples nested deeper than this are refused as keys: CPython hashes tuples recursively
 #: without a recursion guard, so hashing a tuple nested ~10**5 deep crashes the process.
 MAX_KEY_NESTING = 16
 
 
-def _flat_key(key: Any, line: int | None) -> Any:
+def flat_key(key: Any, line: int | None) -> Any:
     """`key`, after checking that it is not a deeply nested tuple (before anything hashes it)."""
     if type(key) is tuple:
         stack = [(key, 1)]
@@ -221,37 +203,3 @@ def _flat_key(key: Any, line: int | None) -> Any:
                         )
                     stack.append((item, depth + 1))
     return key
-
-
-def _hashable(run: _Run, key: Any, line: int | None) -> Any:
-    if type(key) in _HASHABLE:
-        return key
-    _flat_key(key, line)
-    if run.is_expr(key):
-        raise refuse(
-            "type", "an expression with decision variables cannot be used as an index.", line
-        )
-    try:
-        hash(key)
-    except TypeError:
-        raise refuse("type", f"{_describe(key)} cannot be used as a key.", line) from None
-    return key
-
-
-def _unpack(run: _Run, value: Any, n: int, line: int | None) -> list[Any]:
-    if type(value) in (list, tuple) and len(value) == n:
-        return list(value)
-    items: list[Any] = []
-    for item in run.iterator(value, line):
-        items.append(item)
-        run.charge(1, line)
-        if len(items) > n:
-            break
-    if len(items) != n:
-        raise refuse(
-            "type",
-            f"cannot unpack {_describe(value)} into {n} names"
-            + (f" (it has {len(items)}{'+' if len(items) > n else ''} items)." if items else "."),
-            line,
-        )
-    return items

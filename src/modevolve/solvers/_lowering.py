@@ -25,15 +25,15 @@ from modevolve.solvers.expr import (
     LinExpr,
     MaxExpr,
     MinExpr,
+    NodeExpr,
     NonlinearExpressionError,
     ProductExpr,
     SquareExpr,
+    SumExpr,
     Var,
-    _Node,
-    _num,
-    _parts_of,
-    _sgn,
-    _Sum,
+    as_number,
+    parts_of,
+    sign_of,
 )
 
 INF = math.inf
@@ -99,7 +99,7 @@ class Lowering:
         self.max_terms = max_terms
         self.memo: dict[Any, Any] = {}
         self.expansions: dict[int, Poly] = {}
-        self.atoms: dict[int, _Node] = {}
+        self.atoms: dict[int, NodeExpr] = {}
         self.pairs: list[tuple[int, int, float]] = []
         self.pair_blocks: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
         self.stats: Counter[str] = Counter()
@@ -156,7 +156,7 @@ class Lowering:
 
     def add_objective(self, expr: Any, sign: float) -> None:
         """Add sign * expr to the (minimised) objective."""
-        lin, const, nodes = _parts_of(expr)
+        lin, const, nodes = parts_of(expr)
         self.offset += sign * const
         self.add_cost((lin, 0.0), sign)
         sq_rows: list[tuple[np.ndarray, np.ndarray, float, float]] = []
@@ -170,7 +170,7 @@ class Lowering:
             elif type(node) is ProductExpr or type(node) is SquareExpr:
                 self._objective_product(node, c)
             else:
-                self.add_cost(self.lower_node(node, _sgn(c)), c)
+                self.add_cost(self.lower_node(node, sign_of(c)), c)
         if sq_rows:
             lens = np.fromiter((len(s[0]) for s in sq_rows), dtype=np.int64, count=len(sq_rows))
             self.add_squares(
@@ -209,7 +209,7 @@ class Lowering:
 
     # ------------------------------------------------------------------ products
 
-    def _objective_product(self, node: _Node, c: float) -> None:
+    def _objective_product(self, node: NodeExpr, c: float) -> None:
         if type(node) is ProductExpr:
             a, b = node.factors
             if type(a) is Var and type(b) is Var and a._nb == 0 and b._nb == 0:  # y[v,p]*y[v,q]
@@ -270,10 +270,10 @@ class Lowering:
                 elif len(B) == 2:
                     self.pairs.append((B[0], B[1], k))
                 else:
-                    w = self.and_var(B, _sgn(k))
+                    w = self.and_var(B, sign_of(k))
                     self.cost[w] = self.cost.get(w, 0.0) + k
             else:
-                self.add_cost(self.mccormick(B, atom, _sgn(k)), k)
+                self.add_cost(self.mccormick(B, atom, sign_of(k)), k)
 
     def poly_form(self, poly: Poly, s: int) -> Form:
         d: dict[int, float] = {}
@@ -281,7 +281,7 @@ class Lowering:
         for (B, atom), cp in poly.items():
             if cp == 0.0:
                 continue
-            es = s * _sgn(cp)
+            es = s * sign_of(cp)
             if atom is None:
                 if not B:
                     const += cp
@@ -297,13 +297,13 @@ class Lowering:
 
     def expand(self, e: Any) -> Poly:
         """Polynomial of e: monomials of binaries, each times at most one non-binary atom."""
-        c = _num(e)
+        c = as_number(e)
         if c is not None:
             return {((), None): c}
         if type(e) is Var:
             return {self._var_key(e.index): 1.0}
-        if isinstance(e, _Sum):
-            lin, const, nodes = _parts_of(e)
+        if isinstance(e, SumExpr):
+            lin, const, nodes = parts_of(e)
             p: Poly = {((), None): const} if const else {}
             for i, ci in lin.items():
                 if ci:
@@ -408,20 +408,20 @@ class Lowering:
     # ------------------------------------------------------------------ general lowering
 
     def lower_expr(self, e: Any, s: int) -> Form:
-        lin, const, nodes = _parts_of(e)
+        lin, const, nodes = parts_of(e)
         if not nodes:
             return lin, const
         d = dict(lin)
         for c, nd in nodes:
             if c == 0.0:
                 continue
-            f, fc = self.lower_node(nd, s * _sgn(c))
+            f, fc = self.lower_node(nd, s * sign_of(c))
             for j, v in f.items():
                 d[j] = d.get(j, 0.0) + c * v
             const += c * fc
         return d, const
 
-    def lower_node(self, node: _Node, s: int) -> Form:
+    def lower_node(self, node: NodeExpr, s: int) -> Form:
         key = (id(node), s)
         hit: Form | None = self.memo.get(key)
         if hit is not None:
@@ -622,7 +622,7 @@ class Lowering:
 def _lin_arrays(e: Expr) -> tuple[np.ndarray, np.ndarray, float]:
     if type(e) is Var:
         return np.array([e.index], np.int64), np.ones(1), 0.0
-    assert isinstance(e, _Sum)
+    assert isinstance(e, SumExpr)
     idx, cf = e._arrays()
     return idx, cf, e._const
 

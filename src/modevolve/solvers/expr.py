@@ -15,9 +15,9 @@ them, with a message (`expr_messages`) that tells the author (often an LLM) what
 from __future__ import annotations
 
 import numbers
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from itertools import islice
-from typing import TYPE_CHECKING, Any, ClassVar
+from typing import Any, ClassVar, Protocol
 
 import numpy as np
 
@@ -31,9 +31,6 @@ from modevolve.solvers.expr_messages import (
     MSG_SQUARE,
     NonlinearExpressionError,
 )
-
-if TYPE_CHECKING:
-    from modevolve.solvers.model import Model
 
 __all__ = [
     "AbsExpr",
@@ -49,7 +46,20 @@ __all__ = [
 ]
 
 
-def _num(x: Any) -> float | None:
+class ModelRef(Protocol):
+    """The `Model` an expression's variables belong to, as expressions see it (compared by
+    identity, asked for bounds and names; model.py builds on this module, so it is not named)."""
+
+    @property
+    def lower_bounds(self) -> np.ndarray: ...
+
+    @property
+    def upper_bounds(self) -> np.ndarray: ...
+
+    def var_name(self, i: int) -> str: ...
+
+
+def as_number(x: Any) -> float | None:
     """`x` as a float if it is a real number (Python or NumPy), else None."""
     t = type(x)
     if t is float or t is int or t is bool:
@@ -68,11 +78,11 @@ def _num(x: Any) -> float | None:
 _new = object.__new__
 
 
-def _sgn(c: float) -> int:
+def sign_of(c: float) -> int:
     return 1 if c > 0 else (-1 if c < 0 else 0)
 
 
-def _join_models(ma: Model | None, mb: Model | None) -> Model | None:
+def join_models(ma: ModelRef | None, mb: ModelRef | None) -> ModelRef | None:
     if ma is None:
         return mb
     if mb is None or mb is ma:
@@ -80,8 +90,8 @@ def _join_models(ma: Model | None, mb: Model | None) -> Model | None:
     raise NonlinearExpressionError("An expression mixes variables of two different models.")
 
 
-def _join_model(a: Expr, b: Expr) -> Model | None:
-    return _join_models(a._model, b._model)
+def _join_model(a: Expr, b: Expr) -> ModelRef | None:
+    return join_models(a._model, b._model)
 
 
 class Expr:
@@ -90,7 +100,7 @@ class Expr:
     __slots__ = ()
     __array_ufunc__ = None  # numpy scalars/arrays defer to our reflected operators
     _is_linear = False
-    _model: Model | None
+    _model: ModelRef | None
     _nb: int  # 0: polynomial in binaries only; 1: contains a continuous var or max/min/abs atom
 
     def __add__(self, other: Any) -> Any:
@@ -118,7 +128,7 @@ class Expr:
         return _mul(self, other)
 
     def __truediv__(self, other: Any) -> Expr:
-        c = _num(other)
+        c = as_number(other)
         if c is None:
             c = other._constant_value() if isinstance(other, Expr) else None
             if c is None:
@@ -148,9 +158,10 @@ class Expr:
         raise NonlinearExpressionError(MSG_POW)
 
     def __abs__(self) -> Any:
-        from modevolve.solvers.expr_functions import abs_  # cycle: it imports this module
-
-        return abs_(self)
+        c = self._constant_value()
+        if c is not None:
+            return abs(c)
+        return self if type(self) is AbsExpr else AbsExpr(self)
 
     def __bool__(self) -> bool:
         c = self._constant_value()
@@ -171,7 +182,7 @@ class Expr:
         return round(self.__float__(), ndigits)
 
     def _compare(self, other: Any, op: Callable[[float, float], bool]) -> Any:
-        o = _num(other)
+        o = as_number(other)
         if o is None:
             if not isinstance(other, Expr):
                 return NotImplemented
@@ -216,13 +227,13 @@ class Var(Expr):
     __slots__ = ("_model", "_nb", "index")
     _is_linear = True
 
-    def __init__(self, model: Model, index: int, binary: bool) -> None:
+    def __init__(self, model: ModelRef, index: int, binary: bool) -> None:
         self._model = model
         self.index = index
         self._nb = 0 if binary else 1
 
     @property
-    def model(self) -> Model:
+    def model(self) -> ModelRef:
         assert self._model is not None
         return self._model
 
@@ -257,7 +268,7 @@ class Var(Expr):
     __rmul__ = __mul__
 
 
-class _Sum(Expr):
+class SumExpr(Expr):
     """A weighted sum: lazy (the first `_n` (scale, Expr) items of the shared list `_parts`,
     plus `_const`) or flat (`_coefs` + `_const`)."""
 
@@ -271,7 +282,7 @@ class _Sum(Expr):
 
     @classmethod
     def _lazy(
-        cls, parts: list[tuple[float, Expr]], n: int, const: float, model: Model | None, nb: int
+        cls, parts: list[tuple[float, Expr]], n: int, const: float, model: ModelRef | None, nb: int
     ) -> Any:
         e = _new(cls)
         e._parts, e._n, e._coefs, e._const, e._model, e._nb = parts, n, None, const, model, nb
@@ -282,7 +293,7 @@ class _Sum(Expr):
 
     def _flat(self) -> None:
         if self._parts is not None:
-            _materialize(self)
+            materialize(self)
 
     def _arrays(self) -> tuple[np.ndarray, np.ndarray]:
         """Linear part as (var indices, coefficients) arrays, cached."""
@@ -307,7 +318,7 @@ class _Sum(Expr):
         return len(self._coefs)
 
 
-class LinExpr(_Sum):
+class LinExpr(SumExpr):
     """Linear expression sum_i c_i x_i + constant.
 
     Constructors mirror gurobipy: `LinExpr()`, `LinExpr(3.0)`, `LinExpr(x)`, `LinExpr(expr)`,
@@ -322,12 +333,10 @@ class LinExpr(_Sum):
             items: Any = [c * v for c, v in zip(arg1, arg2, strict=True)]
         elif arg1 is None:
             items = []
-        elif _num(arg1) is not None or isinstance(arg1, Expr):
+        elif as_number(arg1) is not None or isinstance(arg1, Expr):
             items = [arg1]
         else:
             items = [c * v for c, v in arg1]
-        from modevolve.solvers.expr_functions import quicksum  # cycle: it imports this module
-
         s = quicksum(items)
         if isinstance(s, Expr) and not s._is_linear:
             raise TypeError("LinExpr() accepts only linear terms")
@@ -342,7 +351,7 @@ class LinExpr(_Sum):
 
     @classmethod
     def _from_dict(
-        cls, coefs: dict[int, float], const: float, model: Model | None, nb: int
+        cls, coefs: dict[int, float], const: float, model: ModelRef | None, nb: int
     ) -> LinExpr:
         e = _new(cls)
         e._coefs, e._const, e._model, e._nb, e._parts, e._arr = coefs, const, model, nb, None, None
@@ -366,11 +375,11 @@ class LinExpr(_Sum):
         return f"<LinExpr {self.size()} terms + {self._const:g}>"
 
 
-class NonlinearExpr(_Sum):
+class NonlinearExpr(SumExpr):
     """A sum of a linear part and weighted nonlinear nodes (products, squares, max/min/abs)."""
 
     __slots__ = ("_nodes",)
-    _nodes: tuple[tuple[float, _Node], ...] | None
+    _nodes: tuple[tuple[float, NodeExpr], ...] | None
 
     @property
     def linear_part(self) -> LinExpr:
@@ -379,7 +388,7 @@ class NonlinearExpr(_Sum):
         return LinExpr._from_dict(dict(self._coefs), self._const, self._model, self._nb)
 
     @property
-    def nonlinear_terms(self) -> tuple[tuple[float, _Node], ...]:
+    def nonlinear_terms(self) -> tuple[tuple[float, NodeExpr], ...]:
         """(coefficient, node) pairs, one per distinct node."""
         self._flat()
         assert self._nodes is not None
@@ -390,18 +399,18 @@ class NonlinearExpr(_Sum):
         return f"<NonlinearExpr {self.size()} linear + {len(self.nonlinear_terms)} nonlinear terms>"
 
 
-class _Node(Expr):
+class NodeExpr(Expr):
     """A nonlinear node; combined with numbers and other expressions through `NonlinearExpr`."""
 
     __slots__ = ("_model", "_nb")
 
 
-class ProductExpr(_Node):
+class ProductExpr(NodeExpr):
     """a * b where at most one factor involves continuous variables or max/min/abs atoms."""
 
     __slots__ = ("factors",)
 
-    def __init__(self, a: Expr, b: Expr, model: Model | None) -> None:
+    def __init__(self, a: Expr, b: Expr, model: ModelRef | None) -> None:
         self.factors = (a, b)
         self._model = model
         self._nb = a._nb + b._nb
@@ -410,7 +419,7 @@ class ProductExpr(_Node):
         return f"<ProductExpr {self.factors[0]!r} * {self.factors[1]!r}>"
 
 
-class _Unary(_Node):
+class _Unary(NodeExpr):
     """A node of one operand, `arg`; `_NB` is its `_nb`, `_SHOW` how its repr shows `arg`."""
 
     __slots__ = ("arg",)
@@ -437,10 +446,10 @@ class SquareExpr(_Unary):
         return self.arg
 
 
-class _Extremum(_Node):
+class ExtremumExpr(NodeExpr):
     __slots__ = ("args", "constant")
 
-    def __init__(self, args: tuple[Expr, ...], constant: float | None, model: Model | None):
+    def __init__(self, args: tuple[Expr, ...], constant: float | None, model: ModelRef | None):
         self.args = args
         self.constant = constant
         self._model = model
@@ -451,13 +460,13 @@ class _Extremum(_Node):
         return f"<{type(self).__name__} of {len(self.args)} expressions{extra}>"
 
 
-class MaxExpr(_Extremum):
+class MaxExpr(ExtremumExpr):
     """max(args..., constant)."""
 
     __slots__ = ()
 
 
-class MinExpr(_Extremum):
+class MinExpr(ExtremumExpr):
     """min(args..., constant)."""
 
     __slots__ = ()
@@ -485,11 +494,11 @@ def _add(a: Expr, b: Any, sb: float) -> Any:
     """a + sb * b in O(1): extends a's part list when a is the newest node using it."""
     if isinstance(b, Expr):
         ma, mb = a._model, b._model
-        model = ma if (mb is None or mb is ma) else _join_models(ma, mb)
+        model = ma if (mb is None or mb is ma) else join_models(ma, mb)
         cls = LinExpr if (a._is_linear and b._is_linear) else NonlinearExpr
         nb = a._nb if a._nb >= b._nb else b._nb
         e = _new(cls)
-        if isinstance(a, _Sum) and a._parts is not None and len(a._parts) == a._n:
+        if isinstance(a, SumExpr) and a._parts is not None and len(a._parts) == a._n:
             a._parts.append((sb, b))  # invisible to a and to older nodes: they read a prefix
             e._parts, e._n, e._const = a._parts, a._n + 1, a._const
         else:
@@ -498,19 +507,19 @@ def _add(a: Expr, b: Any, sb: float) -> Any:
         if isinstance(e, NonlinearExpr):
             e._nodes = None
         return e
-    c = _num(b)
+    c = as_number(b)
     if c is None:
         return NotImplemented
     if c == 0.0:
         return a
     cls = LinExpr if a._is_linear else NonlinearExpr
-    if isinstance(a, _Sum) and a._parts is not None:
+    if isinstance(a, SumExpr) and a._parts is not None:
         return cls._lazy(a._parts, a._n, a._const + sb * c, a._model, a._nb)
     return cls._lazy([(1.0, a)], 1, sb * c, a._model, a._nb)
 
 
 def _mul(a: Expr, b: Any) -> Any:
-    c = _num(b)
+    c = as_number(b)
     if c is not None:
         return _scale(a, c)
     if not isinstance(b, Expr):
@@ -541,7 +550,7 @@ def _square(a: Expr) -> Any:
 
 
 def _pow(a: Expr, exponent: Any) -> Any:
-    n = _num(exponent)
+    n = as_number(exponent)
     if n is None:
         raise NonlinearExpressionError(MSG_POW)
     if n == 0.0:
@@ -558,11 +567,11 @@ def _pow(a: Expr, exponent: Any) -> Any:
     raise NonlinearExpressionError(MSG_POW)
 
 
-def _materialize(root: _Sum) -> None:
+def materialize(root: SumExpr) -> None:
     """Flatten a lazy sum in place (value unchanged); O(nodes + edges) even for shared DAGs."""
-    order: list[_Sum] = []
+    order: list[SumExpr] = []
     visited: set[int] = set()
-    stack: list[tuple[_Sum, bool]] = [(root, False)]
+    stack: list[tuple[SumExpr, bool]] = [(root, False)]
     while stack:
         node, done = stack.pop()
         if done:
@@ -575,7 +584,7 @@ def _materialize(root: _Sum) -> None:
         stack.append((node, True))
         assert node._parts is not None
         for _, ch in islice(node._parts, node._n):
-            if isinstance(ch, _Sum) and ch._parts is not None and id(ch) not in visited:
+            if isinstance(ch, SumExpr) and ch._parts is not None and id(ch) not in visited:
                 stack.append((ch, False))
     mult: dict[int, float] = {id(root): 1.0}
     coefs: dict[int, float] = {}
@@ -590,7 +599,7 @@ def _materialize(root: _Sum) -> None:
             if type(ch) is Var:
                 i = ch.index
                 coefs[i] = coefs.get(i, 0.0) + f
-            elif isinstance(ch, _Sum):
+            elif isinstance(ch, SumExpr):
                 if ch._parts is not None:
                     k = id(ch)
                     mult[k] = mult.get(k, 0.0) + f
@@ -618,22 +627,72 @@ def _materialize(root: _Sum) -> None:
         root._nodes = tuple((f, nd) for nd, f in nodes.values())
 
 
-def _parts_of(e: Any) -> tuple[dict[int, float], float, tuple[tuple[float, _Node], ...]]:
+def parts_of(e: Any) -> tuple[dict[int, float], float, tuple[tuple[float, NodeExpr], ...]]:
     """(linear coefficients, constant, nonlinear (coef, node) terms) of any expression or number.
 
     The returned dict may be shared with the expression: treat it as read-only.
     """
-    c = _num(e)
+    c = as_number(e)
     if c is not None:
         return {}, c, ()
     if type(e) is Var:
         return {e.index: 1.0}, 0.0, ()
-    if isinstance(e, _Sum):
+    if isinstance(e, SumExpr):
         e._flat()
         assert e._coefs is not None
         nodes = e._nodes if type(e) is NonlinearExpr else ()
         assert nodes is not None
         return e._coefs, e._const, nodes
-    if isinstance(e, _Node):
+    if isinstance(e, NodeExpr):
         return {}, 0.0, ((1.0, e),)
     raise TypeError(f"not an expression: {type(e).__name__}")
+
+
+def quicksum(terms: Iterable[Any]) -> Any:
+    """Sum of expressions and/or numbers in one linear-time pass (a number if no variables)."""
+    coefs: dict[int, float] = {}
+    const: Any = 0
+    model: ModelRef | None = None
+    nb = 0
+    saw_expr = False
+    extra: list[tuple[float, Expr]] = []
+    for t in terms:
+        tt = type(t)
+        if tt is Var:
+            if t._model is not model:
+                model = join_models(model, t._model)
+            i = t.index
+            coefs[i] = coefs.get(i, 0.0) + 1.0
+            if t._nb:
+                nb = 1
+            saw_expr = True
+        elif tt is LinExpr:
+            if t._model is not model and t._model is not None:
+                model = join_models(model, t._model)
+            if t._parts is not None:
+                materialize(t)
+            for i, c in t._coefs.items():
+                coefs[i] = coefs.get(i, 0.0) + c
+            const += t._const
+            if t._nb:
+                nb = 1
+            saw_expr = True
+        elif tt is float or tt is int:
+            const += t
+        else:
+            c = as_number(t)
+            if c is not None:
+                const += c
+            elif isinstance(t, Expr):
+                if t._model is not None and t._model is not model:
+                    model = join_models(model, t._model)
+                extra.append((1.0, t))
+                nb = max(nb, t._nb)
+            else:
+                raise TypeError(f"quicksum() cannot add a {type(t).__name__}")
+    if not saw_expr and not extra:
+        return const
+    lin = LinExpr._from_dict(coefs, float(const), model, nb)
+    if not extra:
+        return lin
+    return NonlinearExpr._lazy([(1.0, lin), *extra], 1 + len(extra), 0.0, model, nb)

@@ -14,7 +14,7 @@ __all__ = ["ExprSummary", "describe", "evaluate"]
 
 def evaluate(expr: Any, values: Any) -> float:
     """Value of `expr` at the full assignment `values` (array indexed by variable index)."""
-    c = ir._num(expr)
+    c = ir.as_number(expr)
     if c is not None:
         return c
     if not isinstance(expr, ir.Expr):
@@ -24,13 +24,13 @@ def evaluate(expr: Any, values: Any) -> float:
 
 
 def _value_of(e: Any, vals: np.ndarray, memo: dict[int, float]) -> float:
-    c = ir._num(e)
+    c = ir.as_number(e)
     if c is not None:
         return c
     t = type(e)
     if t is ir.Var:
         return float(vals[e.index])
-    if isinstance(e, ir._Sum):
+    if isinstance(e, ir.SumExpr):
         idx, cf = e._arrays()
         v = float(cf @ vals[idx]) + e._const if len(idx) else e._const
         if type(e) is ir.NonlinearExpr:
@@ -79,7 +79,7 @@ class ExprSummary:
 
 def describe(expr: Any) -> ExprSummary:
     """Summarise an expression: top-level linear terms, each distinct nonlinear node, constant."""
-    lin, const, nodes = ir._parts_of(expr)
+    lin, const, nodes = ir.parts_of(expr)
     counts = dict.fromkeys(("bp", "mp", "sq", "max", "min", "abs"), 0)
     seen: set[int] = set()
     stack: list[Any] = [nd for _, nd in nodes]
@@ -102,10 +102,10 @@ def describe(expr: Any) -> ExprSummary:
             counts["max" if t is ir.MaxExpr else "min"] += 1
             children = nd.args
         for ch in children:
-            if isinstance(ch, ir._Node):
+            if isinstance(ch, ir.NodeExpr):
                 stack.append(ch)
             elif isinstance(ch, ir.NonlinearExpr):
-                stack.extend(n for _, n in ir._parts_of(ch)[2])
+                stack.extend(n for _, n in ir.parts_of(ch)[2])
     return ExprSummary(
         linear_terms=sum(1 for c in lin.values() if c != 0.0),
         binary_products=counts["bp"],

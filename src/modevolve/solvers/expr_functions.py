@@ -2,82 +2,27 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable
-from typing import TYPE_CHECKING, Any
+from collections.abc import Callable
+from typing import Any
 
 from modevolve.solvers.expr import (
     AbsExpr,
     Expr,
-    LinExpr,
+    ExtremumExpr,
     MaxExpr,
     MinExpr,
-    NonlinearExpr,
-    Var,
-    _Extremum,
-    _join_models,
-    _materialize,
-    _num,
+    ModelRef,
+    as_number,
+    join_models,
+    quicksum,
 )
-
-if TYPE_CHECKING:
-    from modevolve.solvers.model import Model
 
 __all__ = ["abs_", "max_", "min_", "quicksum"]
 
 
-def quicksum(terms: Iterable[Any]) -> Any:
-    """Sum of expressions and/or numbers in one linear-time pass (a number if no variables)."""
-    coefs: dict[int, float] = {}
-    const: Any = 0
-    model: Model | None = None
-    nb = 0
-    saw_expr = False
-    extra: list[tuple[float, Expr]] = []
-    for t in terms:
-        tt = type(t)
-        if tt is Var:
-            if t._model is not model:
-                model = _join_models(model, t._model)
-            i = t.index
-            coefs[i] = coefs.get(i, 0.0) + 1.0
-            if t._nb:
-                nb = 1
-            saw_expr = True
-        elif tt is LinExpr:
-            if t._model is not model and t._model is not None:
-                model = _join_models(model, t._model)
-            if t._parts is not None:
-                _materialize(t)
-            for i, c in t._coefs.items():
-                coefs[i] = coefs.get(i, 0.0) + c
-            const += t._const
-            if t._nb:
-                nb = 1
-            saw_expr = True
-        elif tt is float or tt is int:
-            const += t
-        else:
-            c = _num(t)
-            if c is not None:
-                const += c
-            elif isinstance(t, Expr):
-                if t._model is not None and t._model is not model:
-                    model = _join_models(model, t._model)
-                extra.append((1.0, t))
-                nb = max(nb, t._nb)
-            else:
-                raise TypeError(f"quicksum() cannot add a {type(t).__name__}")
-    if not saw_expr and not extra:
-        return const
-    lin = LinExpr._from_dict(coefs, float(const), model, nb)
-    if not extra:
-        return lin
-    return NonlinearExpr._lazy([(1.0, lin), *extra], 1 + len(extra), 0.0, model, nb)
-
-
 def _collect(args: tuple[Any, ...], constant: Any) -> list[Any]:
     items: list[Any]
-    if len(args) == 1 and not isinstance(args[0], Expr) and _num(args[0]) is None:
+    if len(args) == 1 and not isinstance(args[0], Expr) and as_number(args[0]) is None:
         items = list(args[0])
     else:
         items = list(args)
@@ -86,14 +31,14 @@ def _collect(args: tuple[Any, ...], constant: Any) -> list[Any]:
     return items
 
 
-def _extremum(cls: type[_Extremum], items: list[Any], pick: Callable[..., Any]) -> Any:
+def _extremum(cls: type[ExtremumExpr], items: list[Any], pick: Callable[..., Any]) -> Any:
     if not items:
         raise TypeError(f"{'max_' if cls is MaxExpr else 'min_'}() needs at least one argument")
     exprs: list[Expr] = []
     nums: list[float] = []
-    model: Model | None = None
+    model: ModelRef | None = None
     for it in items:
-        c = _num(it)
+        c = as_number(it)
         if c is None and isinstance(it, Expr):
             c = it._constant_value()
         if c is not None:
@@ -101,7 +46,7 @@ def _extremum(cls: type[_Extremum], items: list[Any], pick: Callable[..., Any]) 
             continue
         if not isinstance(it, Expr):
             raise TypeError(f"cannot take max_/min_ of a {type(it).__name__}")
-        model = _join_models(model, it._model)
+        model = join_models(model, it._model)
         if type(it) is cls:
             exprs.extend(it.args)
             if it.constant is not None:
@@ -128,7 +73,7 @@ def min_(*args: Any, constant: Any = None) -> Any:
 
 def abs_(x: Any) -> Any:
     """|x| for an expression or a number."""
-    c = _num(x)
+    c = as_number(x)
     if c is not None:
         return abs(x)
     if not isinstance(x, Expr):

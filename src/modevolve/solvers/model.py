@@ -19,7 +19,7 @@ import numpy as np
 
 from modevolve.solvers._lowering import Lowering
 from modevolve.solvers._rows import CsrRows, Grow, RowStore, csr_from_coo
-from modevolve.solvers.expr import Expr, NonlinearExpressionError, Var, _num, _parts_of
+from modevolve.solvers.expr import Expr, NonlinearExpressionError, Var, as_number, parts_of
 from modevolve.solvers.expr_eval import evaluate
 
 __all__ = ["CompiledModel", "Model"]
@@ -198,13 +198,13 @@ class Model:
         if isinstance(lhs, Expr) or isinstance(rhs, Expr):
             e = lhs - rhs
         else:
-            a, b = _num(lhs), _num(rhs)
+            a, b = as_number(lhs), as_number(rhs)
             if a is None or b is None:
                 raise TypeError("constraint sides must be expressions or numbers")
             e = a - b
         self._check_owner(e)
         lo, hi = {"<=": (-math.inf, 0.0), ">=": (0.0, math.inf), "==": (0.0, 0.0)}[op]
-        lin, const, nodes = _parts_of(e)
+        lin, const, nodes = parts_of(e)
         if nodes:
             self._nl_rows.append((e, lo, hi))
         else:
@@ -251,7 +251,7 @@ class Model:
         s = _SENSES.get(sense)
         if s is None:
             raise ValueError(f"objective sense must be 'min' or 'max', not {sense!r}")
-        if _num(expr) is None:
+        if as_number(expr) is None:
             if not isinstance(expr, Expr):
                 raise TypeError(f"objective must be an expression or number, not {type(expr)}")
             self._check_owner(expr)
