@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from typing import Any, TypeVar
 
 from modevolve.objective_code.context import DEFAULT_M
+from modevolve.objective_code.step_fields import Record, fields_of
 
 _VP = "for v in self.taxi for p in self.passenger"
 _T = TypeVar("_T")
@@ -154,39 +155,18 @@ SELF_ATTRS: tuple[str, ...] = tuple(n.removeprefix("self.") for n in names(SELF_
 _TAXI = "obj = gb.quicksum(self.y[v, p] * self.taxi[v].{} " + _VP + ")"
 _PASS = "obj = gb.quicksum(self.y[v, p] * self.passenger[p].{} " + _VP + ")"
 
-TAXI_MEMBERS: tuple[Allowed, ...] = (
-    Allowed(
-        "start_pos",
-        "zone id where the taxi becomes free: its zone, or the drop-off zone of its trip",
-        _TAXI.format("start_pos"),
-    ),
-    Allowed(
-        "arrival_time",
-        "time in seconds at which the taxi becomes free at start_pos",
-        _TAXI.format("arrival_time"),
-    ),
-    Allowed("id", "the taxi id, the key v of self.taxi[v] and self.y[v, p]", _TAXI.format("id")),
-    Allowed(
-        "index",
-        "its position 0, 1, 2, ... in this batch: a number, not a key",
-        _TAXI.format("index"),
-    ),
-)
-PASSENGER_MEMBERS: tuple[Allowed, ...] = (
-    Allowed("origin", "pickup zone id", _PASS.format("origin")),
-    Allowed("destination", "drop-off zone id", _PASS.format("destination")),
-    Allowed("arrTime", "request time in seconds", _PASS.format("arrTime")),
-    Allowed(
-        "id",
-        "the passenger id, the key p of self.passenger[p] and self.y[v, p]",
-        _PASS.format("id"),
-    ),
-    Allowed(
-        "index",
-        "its position 0, 1, 2, ... in this batch: a number, not a key",
-        _PASS.format("index"),
-    ),
-)
+
+def _record_members(record: Record, example: str) -> tuple[Allowed, ...]:
+    """A record's members from the step's field table: the data fields, the id, then `index`
+    (its position in the batch, not a field of the step)."""
+    fields = sorted(fields_of(record), key=lambda f: f.name == "id")
+    members = [Allowed(f.name, f.meaning, example.format(f.name)) for f in fields]
+    index = "its position 0, 1, 2, ... in this batch: a number, not a key"
+    return (*members, Allowed("index", index, example.format("index")))
+
+
+TAXI_MEMBERS: tuple[Allowed, ...] = _record_members("taxi", _TAXI)
+PASSENGER_MEMBERS: tuple[Allowed, ...] = _record_members("passenger", _PASS)
 TAXI_FIELDS: tuple[str, ...] = names(TAXI_MEMBERS)
 PASSENGER_FIELDS: tuple[str, ...] = names(PASSENGER_MEMBERS)
 

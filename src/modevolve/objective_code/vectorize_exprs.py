@@ -15,6 +15,7 @@ from modevolve.objective_code.allowlist import (
     MODEL_METHODS,
     resolve_kind,
 )
+from modevolve.objective_code.step_fields import ARRAY_OF
 from modevolve.objective_code.vectorize_objects import (
     ARITH,
     DIST,
@@ -155,23 +156,13 @@ class Exprs:
         raise refuse(f"attribute .{name}", node)
 
     def field(self, rec: Rec, name: str, node: ast.AST) -> Any:
-        x = self.x
-        if rec.kind == "taxi":
-            arrays = {"id": x.taxi_ids, "start_pos": x.taxi_start, "arrival_time": x.taxi_arrival}
-            rng = self.space.taxi_range
-        else:
-            arrays = {
-                "id": x.passenger_ids,
-                "origin": x.passenger_origin,
-                "destination": x.passenger_destination,
-                "arrTime": x.passenger_time,
-            }
-            rng = self.space.passenger_range
+        rng = self.space.taxi_range if rec.kind == "taxi" else self.space.passenger_range
         if name == "index":
             return rec.pos
-        if name not in arrays:
+        array = ARRAY_OF.get((rec.kind, name))
+        if array is None:
             raise refuse(f"the record has no field .{name}", node)
-        arr = arrays[name]
+        arr = getattr(self.x, array)
         pos = rec.pos
         if type(pos) is not Arr:
             return py_number(arr[pos])

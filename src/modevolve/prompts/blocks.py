@@ -12,6 +12,7 @@ import math
 from dataclasses import dataclass
 
 from modevolve.objective_code import allowlist as al
+from modevolve.objective_code.step_fields import Record, csv_header, csv_row, fields_of
 from modevolve.sim.state import PlanningState
 
 #: Block name -> the marker its text starts with.
@@ -378,11 +379,10 @@ def dyn_block(state: PlanningState) -> str:
         f"Decision steps run from 0 to {last}; requests occur within [0, {state.horizon}) s.",
         "",
         f"Taxis ({len(vehicles)}: {busy} busy until their arrival_time, {len(vehicles) - busy} "
-        "free now): "
-        "self.taxi[v].start_pos, self.taxi[v].arrival_time",
-        "taxi_id,start_pos,arrival_time",
+        f"free now): {_members('taxi', 'self.taxi[v]')}",
+        csv_header("taxi"),
     ]
-    lines += [f"{v.id},{v.zone},{v.available}" for v in vehicles]
+    lines += [csv_row("taxi", v) for v in vehicles]
     ahead = (
         " A request time later than t is a request announced in advance."
         if any(q.time > state.time for q in requests)
@@ -391,12 +391,18 @@ def dyn_block(state: PlanningState) -> str:
     lines += [
         "",
         f"Passengers to assign now ({len(requests)}: {n_new} new, {n_re} assigned earlier whose "
-        "pickup has not started and are re-planned): self.passenger[p].origin, "
-        f"self.passenger[p].destination, self.passenger[p].arrTime.{ahead}",
-        "passenger_id,origin,destination,arrTime",
+        f"pickup has not started and are re-planned): {_members('passenger', 'self.passenger[p]')}"
+        f".{ahead}",
+        csv_header("passenger"),
     ]
-    lines += [f"{q.id},{q.origin},{q.destination},{q.time}" for q in requests]
+    lines += [csv_row("passenger", q) for q in requests]
     return "\n".join(lines)
+
+
+def _members(record: Record, prefix: str) -> str:
+    """`self.taxi[v].start_pos, self.taxi[v].arrival_time`: a record's data fields (its CSV
+    columns but the id)."""
+    return ", ".join(f"{prefix}.{f.name}" for f in fields_of(record) if f.name != "id")
 
 
 def fitness_text(parent: ParentInfo) -> str:
