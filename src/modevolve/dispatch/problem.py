@@ -16,7 +16,8 @@ class AssignmentProblem(StepProblem):
 
     `start`/`available` are each taxi's start zone index and available time (the paper's
     `self.taxi[v].start_pos` / `.arrival_time`); `origin`/`destination`/`request` the passengers'
-    (`self.passenger[p].origin` / `.destination` / `.arrTime`). Ids keep the caller's labels.
+    (`self.passenger[p].origin` / `.destination` / `.arrTime`); `objective_code/step_fields.py`
+    names each value in every shape of a step. Ids keep the caller's labels.
     The step's fields are `StepProblem`'s (what the vectorising compiler reads), then `time`.
     """
 
