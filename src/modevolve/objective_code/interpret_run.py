@@ -1,5 +1,6 @@
 """One build of the objective interpreter: limits, work counting, truth, iteration and
-arithmetic with size checks, and the conversion of stray exceptions into verdicts."""
+arithmetic with size checks, the conversion of stray exceptions into verdicts, and what needs
+the build besides: a function's `Frame`, keys (`hashable`) and unpacking (`unpack_values`)."""
 
 from __future__ import annotations
 
@@ -309,6 +310,8 @@ def convert_error(exc: Exception, run: Run, line: int | None) -> ObjectiveCodeEr
 
 
 class Frame:
+    """The variables of one running function (or comprehension), its build, its return value."""
+
     __slots__ = ("ret", "run", "vars")
 
     def __init__(self, variables: dict[str, Any], run: Run) -> None:
