@@ -1,4 +1,5 @@
-"""gurobipy-like functions on expressions: `quicksum`, `max_`, `min_`, `abs_`."""
+"""gurobipy-like functions on expressions: `quicksum`, `max_`, `min_`, `abs_` (`quicksum` is
+defined in `expr.py`, whose `LinExpr(...)` constructor uses it)."""
 
 from __future__ import annotations
 
