@@ -17,8 +17,8 @@ from modevolve.dispatch.assignment import AssignmentSettings, solve_assignment
 from modevolve.dispatch.code_objective import CodeObjective
 from modevolve.dispatch.objectives import manual_objective
 from modevolve.dispatch.problem import AssignmentProblem
-from modevolve.methods import make_planner
 from modevolve.prompts import DEFAULT_OBJECTIVE_CODE
+from modevolve.registry import make_planner
 from modevolve.scenarios import SUITE, suite_scenario
 from modevolve.sim import simulate
 

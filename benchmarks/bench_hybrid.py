@@ -32,8 +32,8 @@ from modevolve.dispatch.objectives import manual_objective
 from modevolve.dispatch.presets import get_preset
 from modevolve.dispatch.two_level import TwoLevelDispatcher
 from modevolve.evolve import EvolveSettings, evolve
-from modevolve.methods import run_method
 from modevolve.proposers import OfflineProposer
+from modevolve.registry import run_method
 from modevolve.scenarios import SUITE, Scenario, make_scenario, suite_scenario
 from modevolve.sim import simulate
 

@@ -348,9 +348,9 @@ def test_static_names_match_the_registries() -> None:
     """The CLI's help lists methods and objectives without importing the solver stack."""
     from modevolve.dispatch.objectives import MANUAL_OBJECTIVES
     from modevolve.dispatch.registry import DISPATCHERS
-    from modevolve.methods import DISPATCH_METHODS, MANUAL_OBJECTIVE_NAMES
+    from modevolve.registry import MANUAL_OBJECTIVE_NAMES, REGISTRY
 
-    assert DISPATCH_METHODS == DISPATCHERS
+    assert dict(DISPATCHERS) == dict(REGISTRY.provided_by("modevolve.dispatch"))
     assert tuple(MANUAL_OBJECTIVES) == MANUAL_OBJECTIVE_NAMES
 
 

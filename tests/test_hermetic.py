@@ -9,7 +9,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from modevolve.baselines._cache import cache_root
+from modevolve.baselines.cache import cache_root
 
 from .conftest import HERMETIC_ROOT
 

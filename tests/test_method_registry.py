@@ -8,13 +8,19 @@ from collections.abc import Iterator
 
 import pytest
 
-from modevolve import methods
+from modevolve import registry as methods
 from modevolve.dispatch.objectives import MANUAL_OBJECTIVES
 from modevolve.dispatch.registry import DISPATCHERS
-from modevolve.experiments.methods import method_info
 from modevolve.experiments.runner import execute_run
 from modevolve.experiments.suites import RunSpec
-from modevolve.registry import REGISTRY, Method, MethodUnavailable, PlannerRequest, register
+from modevolve.registry import (
+    REGISTRY,
+    Method,
+    MethodUnavailable,
+    PlannerRequest,
+    method_info,
+    register,
+)
 from modevolve.scenarios import make_scenario
 from modevolve.sim import Plan, PlanningState
 
@@ -58,12 +64,8 @@ def test_a_registered_method_runs_in_a_suite(toy: Method, tmp_path) -> None:
 
 
 def test_names_are_read_from_the_registry() -> None:
-    assert (
-        dict(methods.DISPATCH_METHODS)
-        == dict(DISPATCHERS)
-        == {n: REGISTRY[n].description for n in ("two-level", "greedy")}
-    )
-    assert tuple(MANUAL_OBJECTIVES) == methods.MANUAL_OBJECTIVE_NAMES
+    assert dict(DISPATCHERS) == {n: REGISTRY[n].description for n in ("two-level", "greedy")}
+    assert tuple(MANUAL_OBJECTIVES) == methods.MANUAL_OBJECTIVE_NAMES  # built from one table
     assert set(methods.METHODS) <= set(REGISTRY)
     with pytest.raises(ValueError, match="already registered"):
         register(Method("greedy"))
@@ -71,7 +73,7 @@ def test_names_are_read_from_the_registry() -> None:
 
 def test_every_factory_resolves() -> None:
     for m in REGISTRY.values():
-        for ref in (m.factory, m.simulation):
+        for ref in (m.factory, m.searcher, m.simulation, m.experiment):
             if isinstance(ref, str):
                 module, _, attr = ref.partition(":")
                 __import__(module)

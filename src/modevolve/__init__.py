@@ -30,9 +30,9 @@ _LAZY: dict[str, tuple[str, str]] = {
     "EvolveResult": ("modevolve.evolve", "EvolveResult"),
     "EvolveSettings": ("modevolve.evolve", "EvolveSettings"),
     "evolve": ("modevolve.evolve", "evolve"),
-    "METHODS": ("modevolve.methods", "METHODS"),
-    "make_planner": ("modevolve.methods", "make_planner"),
-    "run_method": ("modevolve.methods", "run_method"),
+    "METHODS": ("modevolve.registry", "METHODS"),
+    "make_planner": ("modevolve.registry", "make_planner"),
+    "run_method": ("modevolve.registry", "run_method"),
     "LLMProposer": ("modevolve.proposers", "LLMProposer"),
     "OfflineProposer": ("modevolve.proposers", "OfflineProposer"),
     "RecordedProposer": ("modevolve.proposers", "RecordedProposer"),
@@ -129,8 +129,8 @@ if TYPE_CHECKING:
     from modevolve.dispatch.two_level import TwoLevelDispatcher
     from modevolve.errors import DataError, ModevolveError, PlanError
     from modevolve.evolve import EvolveResult, EvolveSettings, evolve
-    from modevolve.methods import METHODS, make_planner, run_method
     from modevolve.proposers import LLMProposer, OfflineProposer, RecordedProposer
+    from modevolve.registry import METHODS, make_planner, run_method
     from modevolve.scenarios import (
         SUITE,
         Request,

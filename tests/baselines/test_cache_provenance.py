@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from modevolve.baselines import full_rl
-from modevolve.baselines._cache import cache_entries, cache_path, training_versions
+from modevolve.baselines.cache import cache_entries, cache_path, training_versions
 from modevolve.baselines.full_rl import FullRLSettings, load_or_train
 
 SCRIPT = Path(sys.executable).with_name("modevolve")

@@ -11,11 +11,11 @@ import pytest
 from modevolve.dispatch.assignment import AssignmentSettings, solve_assignment
 from modevolve.dispatch.objectives import LinearLoadObjective, manual_objective
 from modevolve.dispatch.problem import AssignmentProblem
-from modevolve.dispatch.registry import make_dispatcher
 from modevolve.dispatch.rounds import assign_in_rounds
 from modevolve.dispatch.two_level import TwoLevelDispatcher
 from modevolve.evolve import EvolveSettings, evolve
 from modevolve.proposers import OfflineProposer
+from modevolve.registry import make_planner
 from modevolve.scenarios import make_scenario, suite_scenario
 from modevolve.sim import check_invariants, simulate
 
@@ -95,7 +95,7 @@ def test_best_preset_records_and_replays_exactly(tmp_path: Path) -> None:
     result = evolve(sc, OfflineProposer(1), settings, tmp_path / "run")
     config = json.loads((tmp_path / "run" / "config.json").read_text())
     assert config["settings"]["preset"] == "best"
-    planner = make_dispatcher(objective=str(tmp_path / "run" / "best" / "steps"))
+    planner = make_planner("two-level", objective=str(tmp_path / "run" / "best" / "steps"))
     assert planner.level1_mode == "rounds"
     replay = simulate(sc, planner)
     assert replay.total_wait_s == result.best.fitness

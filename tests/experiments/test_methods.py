@@ -1,22 +1,18 @@
-"""Methods resolve at run time; a factory receives the context keys it declares."""
+"""Methods resolve at run time; a search method gets the run's budget and proposer."""
 
 from __future__ import annotations
 
 import pytest
 
-from modevolve import methods
-from modevolve.experiments.methods import (
-    METHOD_CATALOG,
-    MethodUnavailable,
-    method_info,
-    run_planner_method,
-)
+from modevolve.experiments import runner
+from modevolve.experiments.runner import run_planner_method
 from modevolve.experiments.suites import TABLE_METHODS, SearchBudget
+from modevolve.registry import REGISTRY, MethodUnavailable, method_info
 from modevolve.scenarios import make_scenario
 
 
-def test_catalog_covers_the_tables_and_unknown_names_pass_through() -> None:
-    assert set(TABLE_METHODS) <= set(METHOD_CATALOG)
+def test_registry_covers_the_tables_and_unknown_names_pass_through() -> None:
+    assert set(TABLE_METHODS) <= set(REGISTRY)
     info = method_info("brand-new")
     assert info.name == info.label == "brand-new" and info.category == "Other"
 
@@ -34,7 +30,7 @@ def test_search_methods_get_the_budget(monkeypatch) -> None:
         seen.update(method=method, **kw)
         return "result"
 
-    monkeypatch.setattr(methods, "run_method", run_method)
+    monkeypatch.setattr(runner, "run_method", run_method)
     sc = make_scenario("nyc", 5, 3, 300, seed=1)
     out = run_planner_method(method_info("eoh"), sc, 2, SearchBudget(4, 3), "paper", "offline")
     assert out == "result"
@@ -52,7 +48,7 @@ def test_missing_dependency_is_unavailable(monkeypatch) -> None:
     def run_method(scenario, method, **_):
         raise ImportError("No module named 'torch'")
 
-    monkeypatch.setattr(methods, "run_method", run_method)
+    monkeypatch.setattr(runner, "run_method", run_method)
     sc = make_scenario("nyc", 5, 3, 300, seed=1)
     with pytest.raises(MethodUnavailable, match="torch"):
         run_planner_method(method_info("rl-seq"), sc, 0, None, "paper")

@@ -164,5 +164,5 @@ def test_a_transfer_replays_its_source_in_the_sources_level1_mode(
     monkeypatch.setattr(runner, "simulate", fake_simulate)
     spec = next(s for s in TINY.runs() if s.method == "transfer")
     with pytest.raises(StopIteration):
-        runner._run_transfer(spec, None, tmp_path)  # type: ignore[arg-type]
+        runner.transfer(spec, None, tmp_path, runner.RunOptions())  # type: ignore[arg-type]
     assert seen["mode"] == mode

@@ -16,7 +16,6 @@ from modevolve.baselines.llm_search import (
     EoHSettings,
     FunSearchSettings,
     PriorityPlanner,
-    make_search_planner,
     run_search,
 )
 from modevolve.baselines.rl_seq import RLSeqPlanner, RLSeqSettings, SeqPolicy, train_rl_seq
@@ -36,7 +35,6 @@ __all__ = [
     "SeqPolicy",
     "ValueTable",
     "clairvoyant_plan",
-    "make_search_planner",
     "run_search",
     "simulate_clairvoyant",
     "train_full_rl",

@@ -28,8 +28,7 @@ from modevolve.baselines.insertion import RouteSet, insertion_routes
 from modevolve.dispatch.problem import AssignmentProblem
 from modevolve.dispatch.sequencing import DEFAULT_EXACT_LIMIT, evaluate_order, sequence
 from modevolve.errors import PlanError
-from modevolve.methods import make_planner
-from modevolve.registry import PlannerRequest
+from modevolve.registry import PlannerRequest, make_planner
 from modevolve.scenarios import Scenario
 from modevolve.sim import Plan, PlanningState, SimResult, VehicleView, simulate
 

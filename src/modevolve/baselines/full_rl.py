@@ -41,7 +41,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from modevolve.atomic import atomic_open
-from modevolve.baselines._cache import (
+from modevolve.baselines.cache import (
     artifact_path,
     as_city,
     cache_dir_of,
@@ -337,7 +337,7 @@ class FullRLPlanner:
 
     With `table=None` the table is trained on first use for the city of the first state
     (`FullRLSettings`, `seed`), read from / written to `cache_dir` (default `cache_root()`,
-    `None`: no cache) keyed by city, settings, seed and versions (`_cache`).
+    `None`: no cache) keyed by city, settings, seed and versions (`baselines.cache`).
     """
 
     name = "full-rl"

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from modevolve.atomic import atomic_open
-from modevolve.baselines import _cache
+from modevolve.baselines import cache
 from modevolve.cities import City
 from modevolve.dispatch.assignment import AssignmentSettings
 from modevolve.dispatch.objectives import manual_objective
@@ -135,10 +135,10 @@ class SeqPolicy:
     def save(self, path: str | Path) -> Path:
         """Write `path` (.pt, the weights) and `path` with suffix .json (metadata)."""
         torch = require_torch()
-        path = _cache.artifact_path(path, ".pt")
+        path = cache.artifact_path(path, ".pt")
         with atomic_open(path, binary=True) as fh:
             torch.save(self.net.state_dict(), fh)
-        _cache.write_meta(
+        cache.write_meta(
             path, "rl-seq", self, zone_ids=list(self.zone_ids), fingerprint=self.fingerprint
         )
         return path
@@ -149,7 +149,7 @@ class SeqPolicy:
         from modevolve.baselines._pointer import PointerNet  # optional extra (torch)
 
         path = Path(path).with_suffix(".pt")
-        meta = _cache.read_meta(path, "policy weights or their .json metadata")
+        meta = cache.read_meta(path, "policy weights or their .json metadata")
         raw = dict(meta.pop("settings"))
         raw["request_window_s"] = tuple(raw["request_window_s"])
         settings = RLSeqSettings(**raw)
@@ -237,7 +237,7 @@ def train_rl_seq(
     generators are never used; weights are snapped to the grid after every step (`_pointer`).
     """
     torch = require_torch()
-    city = _cache.as_city(city)
+    city = cache.as_city(city)
     s = settings
     threads = torch.get_num_threads()
     torch.set_num_threads(s.threads)
@@ -282,10 +282,10 @@ def _train(torch: Any, city: City, s: RLSeqSettings, rng: np.random.Generator, s
         net.snap_weights()
         costs.append(float(cost.mean()) / n)
     net.eval()
-    meta: dict[str, object] = {"train_wait_min_per_passenger_last20pct": _cache.tail_mean(costs)}
+    meta: dict[str, object] = {"train_wait_min_per_passenger_last20pct": cache.tail_mean(costs)}
     train_s = time.perf_counter() - t0
-    versions = _cache.training_versions(TRAINING_VERSION, LIBRARIES)
-    fingerprint = _cache.city_fingerprint(city)
+    versions = cache.training_versions(TRAINING_VERSION, LIBRARIES)
+    fingerprint = cache.city_fingerprint(city)
     return SeqPolicy(net, city.name, city.zone_ids, s, seed, fingerprint, train_s, meta, versions)
 
 
@@ -293,10 +293,10 @@ def load_or_train(
     city: City, settings: RLSeqSettings, seed: int, cache_dir: str | Path | None
 ) -> SeqPolicy:
     """The cached policy for (city, settings, seed), trained (and cached) when missing."""
-    versions = _cache.training_versions(TRAINING_VERSION, LIBRARIES)
-    path = _cache.cache_path(city, settings, seed, cache_dir, ".pt", versions)
+    versions = cache.training_versions(TRAINING_VERSION, LIBRARIES)
+    path = cache.cache_path(city, settings, seed, cache_dir, ".pt", versions)
     train = partial(train_rl_seq, city, settings, np.random.default_rng(seed), seed=seed)
-    return _cache.load_or_train_model(path, SeqPolicy.load, train, versions)
+    return cache.load_or_train_model(path, SeqPolicy.load, train, versions)
 
 
 class RLSeqPlanner:
@@ -322,7 +322,7 @@ class RLSeqPlanner:
         self.policy = policy
         self.settings = policy.settings if policy is not None else settings or RLSeqSettings()
         self.seed = seed
-        self.cache_dir = _cache.cache_dir_of(cache_dir, "rl_seq")
+        self.cache_dir = cache.cache_dir_of(cache_dir, "rl_seq")
         self.level1 = TwoLevelDispatcher(manual_objective("default"), assignment=assignment)
 
     @classmethod
@@ -331,7 +331,7 @@ class RLSeqPlanner:
 
     def policy_for(self, city: City) -> SeqPolicy:
         if self.policy is not None:
-            _cache.check_city("RL-Seq policy", self.policy.city, self.policy.zone_ids, city)
+            cache.check_city("RL-Seq policy", self.policy.city, self.policy.zone_ids, city)
             return self.policy
         self.policy = load_or_train(city, self.settings, self.seed, self.cache_dir)
         return self.policy

@@ -6,7 +6,7 @@ from typing import Annotated
 
 import typer
 
-from modevolve.baselines._cache import cache_entries, cache_root, clear_cache
+from modevolve.baselines.cache import cache_entries, cache_root, clear_cache
 from modevolve.cli.errors import GuardedGroup
 from modevolve.provenance import library_versions
 

@@ -13,7 +13,7 @@ from typing import Annotated
 
 import typer
 
-from modevolve.methods import MANUAL_OBJECTIVE_NAMES, METHODS
+from modevolve.registry import MANUAL_OBJECTIVE_NAMES, METHODS
 
 
 def finite(value: float | None) -> float | None:

@@ -38,10 +38,15 @@ from modevolve.dispatch.presets import PRESETS
 from modevolve.dispatch.replay_manifest import ReplayManifest, agree, read_manifest
 from modevolve.errors import ModevolveError
 from modevolve.llm import load_settings
-from modevolve.methods import MANUAL_OBJECTIVE_NAMES, METHODS, make_planner, run_method
 from modevolve.objective_code import ObjectiveCodeError, parse_answer
 from modevolve.provenance import provenance
-from modevolve.registry import REGISTRY
+from modevolve.registry import (
+    MANUAL_OBJECTIVE_NAMES,
+    METHODS,
+    REGISTRY,
+    run_method,
+    search_planner,
+)
 from modevolve.scenarios import check_seed
 from modevolve.sim import check_invariants, simulate
 from modevolve.solvers import require_backend
@@ -285,20 +290,19 @@ def _simulate_once(
     extra: dict[str, Any] = {}
     if REGISTRY[method].searches:
         t0 = time.perf_counter()
-        planner = make_planner(
+        searched = search_planner(
             method, scenario=sc, seed=seed, proposer=proposer, semantics=semantics
         )
         search_s = time.perf_counter() - t0
-        found = getattr(planner, "search", None)
-        if found is not None:
-            console.print(
-                escape(
-                    f"{method}: searched {len(found.samples)} programs with {found.proposer} "
-                    f"in {search_s:.1f} s (best {found.best_fitness:.2f} min on this scenario); "
-                    "simulating the best"
-                )
+        found = searched.found
+        console.print(
+            escape(
+                f"{method}: searched {len(found.samples)} programs with {found.proposer} "
+                f"in {search_s:.1f} s (best {found.best_fitness:.2f} min on this scenario); "
+                "simulating the best"
             )
-        result = simulate(sc, planner, semantics=semantics, interval=interval)
+        )
+        result = simulate(sc, searched.planner, semantics=semantics, interval=interval)
         extra = {"search_wall_s": search_s, "wall_s": result.metrics["wall_s"] + search_s}
     else:
         opts = {**two_level, "tie_seed": tie_seed} if method == "two-level" else {}

@@ -184,7 +184,7 @@ class StepwiseObjective:
     starts with `FALLBACK_MARKER` stands for the manual default objective (what the step used).
     `manifest` is how the folder's run was simulated (`dispatch.replay_manifest`: its
     `replay.json`, else its run's `config.json`; None for a hand-made folder) and `preset` its
-    preset, which `make_dispatcher` replays with."""
+    preset, which `make_planner("two-level", objective=...)` replays with."""
 
     def __init__(self, folder: str | Path) -> None:
         self.folder = Path(folder)

@@ -18,6 +18,7 @@ import numpy as np
 
 from modevolve.dispatch.problem import AssignmentProblem
 from modevolve.errors import ModevolveError
+from modevolve.registry import MANUAL_OBJECTIVE_SPECS
 
 
 def _costs(x: np.ndarray) -> np.ndarray:
@@ -82,29 +83,11 @@ class LinearLoadObjective:
         )
 
 
+#: The manual objectives by name, built from their one declaration
+#: (`modevolve.registry.MANUAL_OBJECTIVE_SPECS`, which also registers each as a method).
 MANUAL_OBJECTIVES: dict[str, LinearLoadObjective] = {
-    o.name: o
-    for o in (
-        LinearLoadObjective("distance", {"c1": 1, "c2": 1}, 0, "Distance: c1 + c2"),
-        LinearLoadObjective(
-            "distance-utilization", {"c1": 1, "c2": 1}, 100, "Distance x Utilization: c1+c2+100c4"
-        ),
-        LinearLoadObjective(
-            "temporal-utilization", {"c3": 1}, 100, "Temporal x Utilization: c3 + 100 c4"
-        ),
-        LinearLoadObjective(
-            "default",
-            {"c1": 1, "c2": 1, "c3": 1},
-            100,
-            "Distance x Temporal x Utilization (the paper's default): c1 + c2 + c3 + 100 c4",
-        ),
-        LinearLoadObjective(
-            "first-job-wait",
-            {"first_job_wait": 1},
-            1e4,
-            "Not in the paper: each passenger's wait as its taxi's next job + 1e4 c4",
-        ),
-    )
+    o.name: LinearLoadObjective(o.name, dict(o.weights), o.load_weight, o.description)
+    for o in MANUAL_OBJECTIVE_SPECS
 }
 
 

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
 
 from modevolve.dispatch.assignment import AssignmentSettings
 from modevolve.dispatch.code_objective import CodeObjective, StepwiseObjective
@@ -74,10 +73,3 @@ def greedy_planner(request: PlannerRequest) -> Planner:
     """Factory of the `greedy` method (its options may only name the highs/gurobi backend)."""
     require_backend(str(request.options.get("backend", "highs")))
     return GreedyDispatcher()
-
-
-def make_dispatcher(method: str = "two-level", **options: Any) -> Planner:
-    """The planner of a dispatch-level method (`DISPATCHERS`) with its options."""
-    if method not in DISPATCHERS:
-        raise ModevolveError(f"unknown method {method!r}; choose one of {', '.join(DISPATCHERS)}")
-    return REGISTRY[method].planner(PlannerRequest(options=options))

@@ -1,7 +1,6 @@
 """Experiments: suites of runs (the paper's tables, ablations, studies beyond the paper), a
 resumable runner over local processes or Ray, and reports (tables, heat maps, curves)."""
 
-from modevolve.experiments.methods import METHOD_CATALOG, MethodInfo, MethodUnavailable
 from modevolve.experiments.report import load_bench, report_any, report_dir
 from modevolve.experiments.runner import (
     RunOptions,
@@ -21,12 +20,9 @@ from modevolve.experiments.suites import (
 )
 
 __all__ = [
-    "METHOD_CATALOG",
     "PAPER_SEARCH",
     "QUICK_SEARCH",
     "SUITES",
-    "MethodInfo",
-    "MethodUnavailable",
     "RunOptions",
     "RunSpec",
     "SearchBudget",

@@ -1,6 +1,6 @@
 """The paper's reported numbers, transcribed from its LaTeX tables (minutes unless noted).
 
-Keys are this package's method names (`modevolve.experiments.methods.METHOD_CATALOG`);
+Keys are this package's method names (`modevolve.registry.REGISTRY`);
 `TABLE1` / `TABLE2` give the mean passenger wait on S1..S9 (in order). Bold marks of the paper
 are not stored: the reports recompute the best per column.
 """

@@ -28,6 +28,7 @@ from modevolve.experiments.report_tables import md_table
 from modevolve.experiments.runner import SuiteOutcome, load_result, load_sessions, run_suite
 from modevolve.experiments.suites import SUITES, TABLE_METHODS, get_suite, unique_runs
 from modevolve.provenance import provenance, source_commit
+from modevolve.registry import method_info
 
 #: The suites of `results/`, in the order they run (the tables first: later suites reuse runs).
 RESULT_SUITES = (
@@ -280,10 +281,6 @@ def _simd_text(prov: dict[str, Any]) -> str:
 README_METHODS = tuple(m for m in TABLE_METHODS if m != "greedy")
 
 
-#: Methods shown for reference, never "best": the clairvoyant planner knows the future.
-REFERENCE_METHODS = ("clairvoyant",)
-
-
 def readme_table(csv_path: Path, methods: Sequence[str] = README_METHODS) -> list[str]:
     """The markdown table README shows for a `table*_main.csv`: per method and scenario
     `mean ± sd` over runs (sd only for repeated runs), the paper's value in parentheses and the
@@ -292,12 +289,14 @@ def readme_table(csv_path: Path, methods: Sequence[str] = README_METHODS) -> lis
         rows = list(csv.DictReader(fh))
     scenarios = list(dict.fromkeys(r["scenario"] for r in rows))
     by = {(r["method"], r["scenario"]): r for r in rows}
+    # a reference (`Method.reference`: the clairvoyant planner knows the future) is never "best"
+    ranked = [m for m in methods if not method_info(m).reference]
     best = {
         sc: min(
             (
                 float(by[m, sc]["mean_wait_min"])
-                for m in methods
-                if m not in REFERENCE_METHODS and by.get((m, sc), {}).get("status") == "ok"
+                for m in ranked
+                if by.get((m, sc), {}).get("status") == "ok"
             ),
             default=None,
         )
@@ -315,7 +314,7 @@ def readme_table(csv_path: Path, methods: Sequence[str] = README_METHODS) -> lis
             text = f"{float(r['mean_wait_min']):.2f}"
             if int(r["runs"]) > 1:
                 text += f" ± {float(r['std']):.2f}"
-            if m not in REFERENCE_METHODS and float(r["mean_wait_min"]) == best[sc]:
+            if m in ranked and float(r["mean_wait_min"]) == best[sc]:
                 text = f"**{text}**"
             if r["paper"]:
                 text += f" ({float(r['paper']):.2f})"

@@ -12,9 +12,9 @@ from modevolve.cities import load_city
 from modevolve.experiments import analysis as an
 from modevolve.experiments import figures as fg
 from modevolve.experiments.benchdir import Bench
-from modevolve.experiments.methods import method_info
 from modevolve.experiments.report_cells import SuiteCtx, first_ok
 from modevolve.experiments.suites import RunSpec
+from modevolve.registry import method_info
 
 #: Heat-map columns: later pickup slots are gathered into the last one ("11+").
 HEATMAP_MAX_SLOTS = 12

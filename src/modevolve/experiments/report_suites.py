@@ -11,7 +11,6 @@ import numpy as np
 from modevolve.experiments import analysis as an
 from modevolve.experiments import figures as fg
 from modevolve.experiments import paper_values as pv
-from modevolve.experiments.methods import method_info
 from modevolve.experiments.report_cells import (
     SuiteCtx,
     best_per_column,
@@ -44,6 +43,7 @@ from modevolve.experiments.report_tables import (
     write_csv,
 )
 from modevolve.experiments.suites import RunSpec
+from modevolve.registry import method_info
 
 
 def _search(field: str) -> Callable[[RunSpec], object]:

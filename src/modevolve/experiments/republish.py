@@ -22,12 +22,12 @@ from typing import Any
 
 from modevolve.atomic import write_json_atomic, write_text_atomic
 from modevolve.errors import DataError, ModevolveError
-from modevolve.experiments.methods import method_info
 from modevolve.experiments.publish import commands_md, write_readme_tables
 from modevolve.experiments.report import report_dir
 from modevolve.experiments.runner import load_sessions
 from modevolve.experiments.suites import get_suite, unique_runs
 from modevolve.provenance import provenance
+from modevolve.registry import method_info
 
 #: Suite kinds whose rows can be republished, and the table CSVs each writes.
 ROW_KINDS = {"table": ("main", "diff_vs_default"), "heatmap": ()}

@@ -4,9 +4,11 @@ The bench directory's layout is `modevolve.experiments.benchdir.BenchDir`; a run
 written there atomically (its JSON last: the "done" marker) and an evolution's run directory is
 resumed in place after a kill.
 
-A run's result has `status` ``ok``, ``missing`` (the method is not available, or the run it
-depends on has no result: retried on every resume, cheap), or ``error`` (kept; rerun with
-`retry_failed=True`). Runs are deterministic, so any executor gives the same `metrics`; only
+A method runs as its registry entry says (`Method.experiment`: the evolution, the transfer;
+otherwise one simulation of its planner through `run_method`, the code path of `modevolve
+simulate`). A run's result has `status` ``ok``, ``missing`` (the method is not available, or the
+run it depends on has no result: retried on every resume, cheap), or ``error`` (kept; rerun
+with `retry_failed=True`). Runs are deterministic, so any executor gives the same `metrics`; only
 `timing` differs.
 """
 
@@ -33,16 +35,11 @@ from modevolve.evolve import EvolveSettings, evolve
 from modevolve.evolve.executor import Executor, LocalExecutor, map_keeping
 from modevolve.evolve.rundir import SEARCH_KEYS, RunDir
 from modevolve.experiments.benchdir import STATUSES, BenchDir
-from modevolve.experiments.methods import (
-    MethodInfo,
-    MethodUnavailable,
-    method_info,
-    run_planner_method,
-)
-from modevolve.experiments.suites import METHOD_PRESETS, RunSpec, Suite, get_suite, unique_runs
+from modevolve.experiments.suites import RunSpec, SearchBudget, Suite, get_suite, unique_runs
 from modevolve.proposers.base import concurrency_of
 from modevolve.proposers.factory import make_proposer
 from modevolve.provenance import provenance
+from modevolve.registry import REGISTRY, Method, MethodUnavailable, method_info, run_method
 from modevolve.scenarios import Scenario, resolve_scenario
 from modevolve.sim import PassengerRecord, SimResult, simulate
 
@@ -109,7 +106,7 @@ def _needs_run(result: dict[str, Any] | None, retry_failed: bool) -> bool:
 # One run (executes in a worker: a process, a thread, or a Ray task)
 
 
-def execute_run(spec_data: dict[str, Any], out_dir: str, options: dict[str, Any]) -> dict:
+def execute_run(spec_data: dict[str, Any], out_dir: str, options: dict[str, Any]) -> dict[str, Any]:
     """Run one spec and return its result (the caller writes it). Never raises for a run's
     own failure: a missing method or any error becomes the result's status."""
     spec = RunSpec.from_dict(spec_data)
@@ -146,17 +143,48 @@ def scenario_of(spec: RunSpec) -> Scenario:
     return resolve_scenario(spec.city, spec.scenario, seed=seed)
 
 
-def _execute(spec: RunSpec, info: MethodInfo, out_dir: Path, opts: RunOptions) -> dict:
-    scenario = scenario_of(spec)
-    extra: dict[str, Any] = {}
-    if info.kind == "evolve":
-        res, extra = _run_evolve(spec, scenario, out_dir, opts)
-    elif info.kind == "transfer":
-        res, extra = _run_transfer(spec, scenario, out_dir)
-    else:
-        res = run_planner_method(
-            info, scenario, spec.run, spec.search, spec.semantics, spec.proposer
+def run_planner_method(
+    info: Method,
+    scenario: Scenario,
+    seed: int,
+    search: SearchBudget | None,
+    semantics: str,
+    proposer: str | None = None,
+) -> SimResult:
+    """One simulation of a planner method through `run_method` (the same code path as
+    `modevolve simulate`); a search method gets the run's search budget and proposer. An
+    unregistered method or missing package is `MethodUnavailable`."""
+    if info.name not in REGISTRY:
+        raise MethodUnavailable(
+            f"method {info.name!r} is not one of the registered methods "
+            f"(have: {', '.join(REGISTRY)})"
         )
+    options: dict[str, Any] = {}
+    if info.searches:
+        options.update(
+            population=search.population if search is not None else None,
+            iterations=search.iterations if search is not None else None,
+            proposer=proposer or "offline",
+        )
+    try:
+        return run_method(scenario, info.name, semantics=semantics, seed=seed, **options)
+    except ImportError as e:
+        raise MethodUnavailable(f"method {info.name!r} needs a missing package: {e}") from None
+
+
+def simulation(
+    spec: RunSpec, scenario: Scenario, out_dir: Path, opts: RunOptions
+) -> tuple[SimResult, dict[str, Any]]:
+    """How a method without an experiment of its own runs: one simulation of its planner."""
+    info = method_info(spec.method)
+    res = run_planner_method(info, scenario, spec.run, spec.search, spec.semantics, spec.proposer)
+    return res, {}
+
+
+def _execute(spec: RunSpec, info: Method, out_dir: Path, opts: RunOptions) -> dict[str, Any]:
+    scenario = scenario_of(spec)
+    run = info.run_experiment() or simulation
+    res, extra = run(spec, scenario, out_dir, opts)
     metrics = {k: v for k, v in res.metrics.items() if k not in TIMING_KEYS}
     timing = {k: float(res.metrics[k]) for k in TIMING_KEYS if k in res.metrics}
     timing.update(extra.pop("timing", {}))
@@ -170,17 +198,21 @@ def _execute(spec: RunSpec, info: MethodInfo, out_dir: Path, opts: RunOptions) -
     }
 
 
-def _run_evolve(
+def evolution(
     spec: RunSpec, scenario: Scenario, out_dir: Path, opts: RunOptions
 ) -> tuple[SimResult, dict[str, Any]]:
+    """The experiment of an evolving method (`ours`, `ours-best`): harmony search over prompts
+    with the method's preset (its `options["preset"]`) and the run's budget, then a replay of
+    the best objective."""
     b = spec.search
     if b is None:
-        raise ModevolveError(f"run {spec.run_id}: method ours needs a search budget")
+        raise ModevolveError(f"run {spec.run_id}: method {spec.method} needs a search budget")
+    preset = str(method_info(spec.method).options.get("preset", "paper"))
     settings = EvolveSettings(
         **{k: getattr(b, k) for k in _BUDGET_SETTINGS},
         seed=spec.run,
         semantics=spec.semantics,  # type: ignore[arg-type]
-        preset=METHOD_PRESETS.get(spec.method, "paper"),  # type: ignore[arg-type]
+        preset=preset,  # type: ignore[arg-type]
     )
     rd = BenchDir(Path(out_dir)).evolve_dir(spec.run_id)
     proposer = make_proposer(
@@ -232,9 +264,11 @@ def _run_evolve(
     return res, extra
 
 
-def _run_transfer(
-    spec: RunSpec, scenario: Scenario, out_dir: Path
+def transfer(
+    spec: RunSpec, scenario: Scenario, out_dir: Path, opts: RunOptions
 ) -> tuple[SimResult, dict[str, Any]]:
+    """The experiment of `transfer`: replay the best objective of the run's source run (an
+    evolution) on this run's scenario, with the source's level-1 mode."""
     assert spec.source is not None
     src = load_result(out_dir, spec.source.run_id)
     if src is None or src["status"] != "ok" or "evolve_dir" not in src:
@@ -243,7 +277,7 @@ def _run_transfer(
     steps = source_dir.best_objective()
     manifest = read_manifest(source_dir.best_steps_dir)  # the source's preset: its level-1 mode
     mode = manifest.level1_mode if manifest is not None else get_preset("paper").level1_mode
-    planner = TwoLevelDispatcher(steps, name="transfer", level1_mode=mode)
+    planner = TwoLevelDispatcher(steps, name=spec.method, level1_mode=mode)
     res = simulate(scenario, planner, spec.semantics)
     n_files = len(steps.by_step)
     return res, {

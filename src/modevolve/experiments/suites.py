@@ -6,9 +6,11 @@ run it depends on), never of the suite that names it: two suites that need the s
 result in a bench directory. `quick=True` gives each suite a reduced budget (documented per suite
 in `Suite.quick_note`) that finishes in minutes on a laptop.
 
-The LLM methods (FunSearch, EoH, ours) are repeated 3 times as in the paper (repetition `run` is
-the search seed), and so is Full RL (`run` r is its training seed, `simulate --method full-rl
---seed r`); the other methods run once.
+What a suite needs to know of a method is in its registry entry (`modevolve.registry.Method`):
+the search methods (FunSearch, EoH, ours: a `budget`) take a search budget and are repeated 3
+times as in the paper (repetition `run` is the search seed), and so is a `seeded` method (Full
+RL: `run` r is its training seed, `simulate --method full-rl --seed r`); the other methods run
+once.
 """
 
 from __future__ import annotations
@@ -21,14 +23,14 @@ from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 from modevolve.errors import ModevolveError
-from modevolve.experiments.methods import METHOD_CATALOG, method_info
 from modevolve.prompts import COMPOSITIONS, DEFAULT_COMPOSITION
+from modevolve.proposers.factory import PROPOSERS
+from modevolve.registry import method_info
 from modevolve.scenarios import SUITE
 
 #: Bumped when the meaning of a run's fields changes (it is part of every run id).
 SPEC_VERSION = 1
 CITIES = ("nyc", "chicago")
-PROPOSER_KINDS = ("offline", "llm", "auto")
 _SCENARIO = re.compile(r"^(S[1-9]|P\d+_C\d+_T\d+)$")
 
 
@@ -58,11 +60,10 @@ class SearchBudget:
         return self.population * (self.iterations + 1)
 
 
-#: The paper's budgets (Sec. 4.1): EoH and ours 10 iterations x population 5; FunSearch 20 samples.
+#: The paper's search settings (Sec. 4.1: EoH and ours 10 iterations x population 5); each
+#: method's population x iterations is its `Method.budget` (FunSearch 1 x 20 samples, the `best`
+#: preset 10 x 40).
 PAPER_SEARCH = SearchBudget()
-FUNSEARCH_SEARCH = SearchBudget(population=1, iterations=20)
-#: The `best` preset's budget (population 10 x 40 iterations).
-BEST_SEARCH = SearchBudget(population=10, iterations=40)
 #: `--quick`: population 3 x 2 iterations (9 evaluations) for every LLM method.
 QUICK_SEARCH = SearchBudget(population=3, iterations=2)
 
@@ -95,10 +96,10 @@ class RunSpec:
             raise ModevolveError(f"run spec: {self.scenario} is a fixed instance; drop the seed")
         if self.semantics not in ("paper", "online"):
             raise ModevolveError(f"run spec: semantics must be paper or online, got {self}")
-        if self.method == "transfer" and self.source is None:
-            raise ModevolveError("run spec: method transfer needs a source run")
-        if self.proposer is not None and self.proposer not in PROPOSER_KINDS:
-            raise ModevolveError(f"run spec: proposer must be one of {PROPOSER_KINDS}")
+        if method_info(self.method).needs_source and self.source is None:
+            raise ModevolveError(f"run spec: method {self.method} needs a source run")
+        if self.proposer is not None and self.proposer not in PROPOSERS.searching():
+            raise ModevolveError(f"run spec: proposer must be one of {PROPOSERS.searching()}")
 
     def identity(self) -> dict[str, Any]:
         """What the run id hashes: every field but the tags (a source by its own run id)."""
@@ -149,7 +150,7 @@ class RunSpec:
         """A rough relative cost (for the progress bar's ETA): passengers x steps x evaluations."""
         p, _, t = shape_of(self.scenario)
         evals = self.search.evaluations if self.search is not None else 1
-        factor = 4.0 if self.method == "clairvoyant" else 1.0
+        factor = method_info(self.method).cost
         return max(1.0, p * (t / 300 + 1) * evals * factor / 100)
 
     def to_dict(self) -> dict[str, Any]:
@@ -204,8 +205,9 @@ class Suite:
 
     def runs(self, quick: bool = False, proposer: str = "offline") -> tuple[RunSpec, ...]:
         """The runs in a deterministic order; a run named twice (other tags) is listed twice."""
-        if proposer not in PROPOSER_KINDS:
-            raise ModevolveError(f"proposer must be one of {PROPOSER_KINDS}, got {proposer!r}")
+        kinds = PROPOSERS.searching()
+        if proposer not in kinds:
+            raise ModevolveError(f"proposer must be one of {kinds}, got {proposer!r}")
         return tuple(self.build(quick, proposer))
 
     def manifest_name(self, quick: bool) -> str:
@@ -228,8 +230,7 @@ def _spec(
     source: RunSpec | None = None,
     **tags: str,
 ) -> RunSpec:
-    info = method_info(method)
-    uses_search = info.kind == "evolve" or (info.searches and info.kind == "planner")
+    uses_search = method_info(method).searches
     return RunSpec(
         method=method,
         city=city,
@@ -258,13 +259,8 @@ PAPER_TABLE_METHODS = (
 #: `ours-best` is the `best` preset (`modevolve.dispatch.presets`), beside the paper's `ours`.
 EXTRA_TABLE_METHODS = ("ours-best", "greedy", "insertion", "first-job-wait", "clairvoyant")
 TABLE_METHODS = PAPER_TABLE_METHODS + EXTRA_TABLE_METHODS
-#: The evolve preset of each evolving method (`modevolve.registry`).
-METHOD_PRESETS = {
-    name: str(m.options["preset"]) for name, m in METHOD_CATALOG.items() if m.kind != "planner"
-}
+#: A table repeats each search method and each seeded method (Full RL: training seeds 0, 1, 2).
 PAPER_RUNS = 3
-#: Learned baselines a table trains PAPER_RUNS times (training seeds 0, 1, 2), as the searches.
-SEEDED_METHODS = ("full-rl",)
 QUICK_TABLE_SCENARIOS = ("S1", "S5", "S9")
 #: The ablation scenarios of Table 3 / the error-rate table. P100_C80_T900 and P130_C80_T1200
 #: are the shapes of S5 and S8 (the paper's numbers for them equal Table 1's "Ours" on S5 / S8),
@@ -273,12 +269,14 @@ ABLATION_SCENARIOS = ("P50_C30_T300", "P70_C60_T600", "S5", "S8")
 HEATMAP_METHODS = ("default", "rl-seq", "full-rl", "funsearch", "eoh", "ours")
 
 
-def _search_for(method: str, quick: bool) -> SearchBudget:
+def _search_for(method: str, quick: bool) -> SearchBudget | None:
+    """The method's search budget in a suite (`Method.budget`; `--quick`: QUICK_SEARCH)."""
+    budget = method_info(method).budget
+    if budget is None:
+        return None
     if quick:
         return QUICK_SEARCH
-    if method == "ours-best":
-        return BEST_SEARCH
-    return FUNSEARCH_SEARCH if method == "funsearch" else PAPER_SEARCH
+    return replace(PAPER_SEARCH, population=budget.population, iterations=budget.iterations)
 
 
 def _gen_seed(scenario: str) -> int | None:
@@ -290,7 +288,7 @@ def _table(city: str) -> Callable[[bool, str], list[RunSpec]]:
         scenarios = QUICK_TABLE_SCENARIOS if quick else tuple(SUITE)
         out = []
         for method in TABLE_METHODS:
-            repeated = method_info(method).searches or method in SEEDED_METHODS
+            repeated = method_info(method).repeats
             runs = (1 if quick else PAPER_RUNS) if repeated else 1
             for sc in scenarios:
                 for r in range(runs):

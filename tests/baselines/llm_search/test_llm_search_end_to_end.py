@@ -7,7 +7,6 @@ import pytest
 from modevolve.baselines.llm_search import (
     OFFLINE_LABEL,
     PriorityPlanner,
-    make_search_planner,
     run_search,
 )
 from modevolve.baselines.llm_search.eoh import EoHSettings, eoh
@@ -22,12 +21,12 @@ from modevolve.sim import check_invariants, simulate
 @pytest.mark.parametrize("method", ["funsearch", "eoh"])
 def test_search_then_simulate(small_nyc: Scenario, method: str) -> None:
     kw = {"population": 3, "iterations": 2} if method == "eoh" else {}
-    planner = make_search_planner(method, small_nyc, "offline", seed=0, **kw)
+    search = run_search(method, small_nyc, "offline", seed=0, **kw)
+    planner = search.planner()
     assert isinstance(planner, PriorityPlanner) and planner.name == method
     result = simulate(small_nyc, planner)
     assert check_invariants(result) == []
     assert not planner.failures
-    search = planner.search
     assert search.proposer == OFFLINE_LABEL
     assert result.metrics["mean_wait_min"] == pytest.approx(search.best_fitness)
     summary = search.summary()
@@ -61,17 +60,17 @@ def test_eoh_paper_budget_on_a_tiny_scenario(hand_scenario: Scenario) -> None:
 
 
 def test_online_semantics(small_nyc: Scenario) -> None:
-    planner = make_search_planner("funsearch", small_nyc, samples=3, semantics="online")
-    result = simulate(small_nyc, planner, semantics="online")
+    search = run_search("funsearch", small_nyc, samples=3, semantics="online")
+    result = simulate(small_nyc, search.planner(), semantics="online")
     assert check_invariants(result) == []
-    assert result.metrics["mean_wait_min"] == pytest.approx(planner.search.best_fitness)
+    assert result.metrics["mean_wait_min"] == pytest.approx(search.best_fitness)
 
 
 def test_unknown_names() -> None:
     with pytest.raises(ModevolveError):
         run_search("alphaevolve", None)  # type: ignore[arg-type]
     with pytest.raises(ModevolveError):
-        make_search_planner("eoh", None, proposer="replay")  # type: ignore[arg-type]
+        run_search("eoh", None, proposer="replay")  # type: ignore[arg-type]
 
 
 def test_fitness_is_total_wait_in_seconds_minutes_only_in_reports(small_nyc: Scenario) -> None:

@@ -3,17 +3,20 @@
 An LLM (or the offline proposer, no LLM) writes `def priority(self, v, p):` scoring a
 (taxi, passenger) pair, lower is better; the untrusted text is checked and interpreted by
 `modevolve.objective_code` (never executed); `PriorityPlanner` matches greedily by score, no
-optimiser. `make_search_planner("funsearch" | "eoh", scenario, ...)` searches on the scenario and
-returns the best program's planner.
+optimiser. `run_search("funsearch" | "eoh", scenario, ...)` searches on the scenario and returns
+the `SearchResult` (its `planner()` is the best program's planner). A search is one
+`SearchMethod` object; `register_search` adds one (docs/howto.md).
 """
 
-from modevolve.baselines.llm_search.eoh import EoHSettings, eoh, eoh_prompt
+from modevolve.baselines.llm_search.eoh import EoH, EoHSettings, eoh, eoh_prompt
 from modevolve.baselines.llm_search.factory import (
-    make_search_planner,
     make_search_proposer,
+    register_search,
     run_search,
+    searched,
 )
 from modevolve.baselines.llm_search.funsearch import (
+    FunSearch,
     FunSearchSettings,
     ProgramsDatabase,
     best_shot_prompt,
@@ -34,21 +37,27 @@ from modevolve.baselines.llm_search.priority import (
     parse_priority_code,
 )
 from modevolve.baselines.llm_search.search import (
+    SEARCHES,
     LLMSearchProposer,
     SampleRecord,
+    SearchMethod,
     SearchProposer,
     SearchRequest,
     SearchResult,
     Shown,
+    get_search,
 )
 from modevolve.proposers.base import OFFLINE_LABEL
 
 __all__ = [
     "OFFLINE_LABEL",
     "PRIORITY_ENTRY",
+    "SEARCHES",
     "SEED_CODE",
+    "EoH",
     "EoHSettings",
     "Evaluation",
+    "FunSearch",
     "FunSearchSettings",
     "LLMSearchProposer",
     "MatchSettings",
@@ -57,6 +66,7 @@ __all__ = [
     "PriorityProgram",
     "ProgramsDatabase",
     "SampleRecord",
+    "SearchMethod",
     "SearchProposer",
     "SearchRequest",
     "SearchResult",
@@ -67,10 +77,12 @@ __all__ = [
     "eoh_prompt",
     "evaluate",
     "funsearch",
-    "make_search_planner",
+    "get_search",
     "make_search_proposer",
     "match",
     "parse_priority",
     "parse_priority_code",
+    "register_search",
     "run_search",
+    "searched",
 ]

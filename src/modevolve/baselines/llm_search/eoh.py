@@ -14,8 +14,10 @@ it out by default). Parents are drawn by rank: p_i proportional to 1 / (rank_i +
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass
-from typing import Unpack
+from types import MappingProxyType
+from typing import Literal, Unpack
 
 import numpy as np
 
@@ -25,6 +27,7 @@ from modevolve.baselines.llm_search.priority import (
     parse_priority_code,
 )
 from modevolve.baselines.llm_search.search import (
+    SEARCHES,
     Evaluator,
     Scored,
     SearchProposer,
@@ -234,3 +237,32 @@ def eoh(
         {**asdict(settings), "strategies": list(settings.strategies)},
         {"population_fitness": [evaluate.minutes(i.fitness) for i in population]},
     )
+
+
+class EoH:
+    """EoH as a `SearchMethod`: `population` (default 5) x `iterations` generations (default
+    10); a number of samples does not apply."""
+
+    name = "eoh"
+    salt = 0xE0
+    strategies: Mapping[str, int] = MappingProxyType(
+        {"I1": 1, "E1": 2, "E2": 3, "M1": 4, "M2": 5, "M3": 6}
+    )
+    answer: Literal["function", "thought"] = "thought"
+
+    def run(
+        self,
+        scenario: Scenario,
+        proposer: SearchProposer,
+        *,
+        seed: int,
+        population: int | None,
+        iterations: int | None,
+        samples: int | None,
+        sim: SimOptions,
+    ) -> SearchResult:
+        settings = EoHSettings(population=population or 5, generations=iterations or 10)
+        return eoh(scenario, proposer, seed=seed, settings=settings, **sim)
+
+
+SEARCHES.register(EoH())

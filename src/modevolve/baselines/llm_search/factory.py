@@ -1,24 +1,26 @@
-"""Make a search proposer, run a search on a scenario and hand back its best priority function
-as a planner."""
+"""Make a search proposer, run a registered search on a scenario, and the searcher and the
+registration of a search method (`register_search`: one line per new search)."""
 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any, TypedDict, Unpack
+from typing import Any
 
-from modevolve.baselines.llm_search.eoh import EoHSettings, eoh
-from modevolve.baselines.llm_search.funsearch import FunSearchSettings, funsearch
 from modevolve.baselines.llm_search.offline import OfflineSearchProposer
-from modevolve.baselines.llm_search.priority import MatchSettings, PriorityPlanner
+from modevolve.baselines.llm_search.priority import MatchSettings
 from modevolve.baselines.llm_search.search import (
-    METHODS,
+    SEARCHES,
     LLMSearchProposer,
+    SearchMethod,
     SearchProposer,
     SearchResult,
+    SimOptions,
+    get_search,
 )
 from modevolve.errors import ModevolveError
-from modevolve.proposers.factory import make_proposer
+from modevolve.proposers.factory import PROPOSERS, ProposerOptions, llm_proposer
 from modevolve.proposers.llm import LLMProposer
+from modevolve.registry import Budget, Method, PlannerRequest, Searched, register
 from modevolve.scenarios import Scenario
 
 
@@ -30,24 +32,40 @@ def make_search_proposer(
     llm_overrides: Mapping[str, Any] | None = None,
     cache_dir: str | None = None,
 ) -> SearchProposer:
-    """`offline` (no LLM), `llm` (needs an endpoint) or `auto` (`llm` when configured)."""
-    if kind == "offline":
-        return OfflineSearchProposer(seed)
-    if kind not in ("llm", "auto"):
+    """The registered proposer `kind` (`modevolve.proposers.factory.PROPOSERS`) for FunSearch /
+    EoH: `offline` (no LLM), `llm` (needs an endpoint) or `auto` (`llm` when configured)."""
+    registered = PROPOSERS.get(kind)
+    build = registered.search_builder() if registered is not None else None
+    if build is None:
+        hint = f" ({registered.search_hint})" if registered and registered.search_hint else ""
         raise ModevolveError(
-            f"unknown proposer {kind!r} for FunSearch/EoH; choose offline, llm or auto "
-            "(to replay, point the LLM cache at recorded answers)"
+            f"unknown proposer {kind!r} for FunSearch/EoH; choose "
+            f"{', '.join(PROPOSERS.searching())}{hint}"
         )
-    base = make_proposer(
-        kind,
-        seed=seed,
-        llm_config=llm_config,
-        llm_overrides=dict(llm_overrides or {}),
-        cache_dir=cache_dir,
+    options = ProposerOptions(
+        seed, llm_config=llm_config, llm_overrides=dict(llm_overrides or {}), cache_dir=cache_dir
     )
+    proposer: SearchProposer = build(options)
+    return proposer
+
+
+def offline_search_proposer(options: ProposerOptions) -> OfflineSearchProposer:
+    """The `offline` proposer's FunSearch / EoH side."""
+    return OfflineSearchProposer(options.seed)
+
+
+def llm_search_proposer(options: ProposerOptions) -> LLMSearchProposer:
+    """The `llm` proposer's FunSearch / EoH side (an error when no endpoint is configured)."""
+    base = llm_proposer(options)
+    return LLMSearchProposer(base.client, label=base.label)
+
+
+def auto_search_proposer(options: ProposerOptions) -> SearchProposer:
+    """The `auto` proposer's FunSearch / EoH side: `llm` when configured, else `offline`."""
+    base = PROPOSERS["auto"].objective(options)
     if isinstance(base, LLMProposer):
         return LLMSearchProposer(base.client, label=base.label)
-    return OfflineSearchProposer(seed)
+    return OfflineSearchProposer(options.seed)
 
 
 def run_search(
@@ -64,62 +82,71 @@ def run_search(
     temperature: float | None = None,
     match: MatchSettings | None = None,
 ) -> SearchResult:
-    """FunSearch (`samples`, default population x iterations when both are given, else the
-    paper's 20) or EoH (`population`, default 5, and `iterations` generations, default 10) on
-    `scenario`. `proposer`: `offline`, `llm`, `auto` or a `SearchProposer`; `temperature`
-    overrides the LLM's sampling temperature (the paper: 0.9, the LLM settings' default)."""
-    if method not in METHODS:
-        raise ModevolveError(f"unknown LLM search {method!r}; choose one of {', '.join(METHODS)}")
+    """The registered search `method` (`SEARCHES`: FunSearch takes `samples`, default
+    population x iterations when both are given, else the paper's 20; EoH `population`, default
+    5, and `iterations` generations, default 10) on `scenario`. `proposer`: `offline`, `llm`,
+    `auto` or a `SearchProposer`; `temperature` overrides the LLM's sampling temperature (the
+    paper: 0.9, the LLM settings' default)."""
+    search = get_search(method)
     if isinstance(proposer, str):
         overrides = {} if temperature is None else {"temperature": temperature}
         prop = make_search_proposer(proposer, seed=seed, llm_overrides=overrides)
     else:
         prop = proposer
-    if method == "funsearch":
-        if samples is None:
-            samples = population * iterations if population and iterations else 20
-        return funsearch(
-            scenario,
-            prop,
-            seed=seed,
-            settings=FunSearchSettings(samples=samples),
-            semantics=semantics,
-            match=match,
-            interval=interval,
-        )
-    return eoh(
+    sim: SimOptions = {"semantics": semantics, "match": match, "interval": interval}
+    return search.run(
         scenario,
         prop,
         seed=seed,
-        settings=EoHSettings(population=population or 5, generations=iterations or 10),
-        semantics=semantics,
-        match=match,
-        interval=interval,
+        population=population,
+        iterations=iterations,
+        samples=samples,
+        sim=sim,
     )
 
 
-class SearchOptions(TypedDict, total=False):
-    """The keyword options of `run_search` (and so of `make_search_planner`)."""
+def searched(request: PlannerRequest) -> Searched:
+    """The searcher of a search method (`modevolve.registry.Method.searcher`): run the search
+    `request.options["search"]` on the request's scenario (its proposer, seed and budget); the
+    best program's planner and the `SearchResult`."""
+    if request.scenario is None:
+        raise ModevolveError("a search needs the scenario to search on")
+    result = run_search(
+        str(request.options["search"]),
+        request.scenario,
+        request.proposer,
+        seed=request.seed,
+        population=request.population,
+        iterations=request.iterations,
+        semantics=request.semantics,
+    )
+    return Searched(result.planner(), result)
 
-    population: int | None
-    iterations: int | None
-    semantics: str
-    interval: int | None
-    temperature: float | None
-    match: MatchSettings | None
 
-
-def make_search_planner(
-    method: str,
-    scenario: Scenario,
-    proposer: str | SearchProposer = "offline",
-    seed: int = 0,
-    samples: int | None = None,
-    **options: Unpack[SearchOptions],
-) -> PriorityPlanner:
-    """Search on `scenario` first (see `run_search`), then return the best program's planner
-    (named `method`; the search result is its `search` attribute)."""
-    result = run_search(method, scenario, proposer, seed, samples, **options)
-    planner = result.planner(options.get("match"))
-    planner.search = result
-    return planner
+def register_search(
+    search: SearchMethod,
+    label: str = "",
+    description: str = "",
+    *,
+    category: str = "LLM methods",
+    budget: Budget | None = None,
+) -> SearchMethod:
+    """Add `search` to `SEARCHES` and register it as a method of the same name (searching on the
+    scenario it is simulated on; listed by `modevolve simulate`; in a suite with `budget`,
+    default population 5 x 10 iterations). The package's own searches are listed in
+    `modevolve.registry` instead, so that listing them imports nothing heavy."""
+    SEARCHES.register(search)
+    register(
+        Method(
+            search.name,
+            label,
+            category,
+            description,
+            searcher=searched,
+            options={"search": search.name},
+            budget=budget or Budget(),
+            needs_scenario=True,
+            cli=True,
+        )
+    )
+    return search

@@ -13,8 +13,10 @@ samples 20 programs per scenario; the result is the best program found.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass
-from typing import Unpack
+from types import MappingProxyType
+from typing import Literal, Unpack
 
 import numpy as np
 
@@ -24,6 +26,7 @@ from modevolve.baselines.llm_search.priority import (
     parse_priority_code,
 )
 from modevolve.baselines.llm_search.search import (
+    SEARCHES,
     Evaluator,
     Scored,
     SearchProposer,
@@ -204,3 +207,32 @@ def funsearch(
     if program.function_name != "priority":
         program = parse_priority_code(canonical(program.code), program.thought)
     return run.result(program, best.fitness, asdict(settings), {"resets": db.resets})
+
+
+class FunSearch:
+    """FunSearch as a `SearchMethod`: `samples` programs (default population x iterations when
+    both are given, else the paper's 20)."""
+
+    name = "funsearch"
+    salt = 0xF5
+    strategies: Mapping[str, int] = MappingProxyType({"best-shot": 0})
+    answer: Literal["function", "thought"] = "function"
+
+    def run(
+        self,
+        scenario: Scenario,
+        proposer: SearchProposer,
+        *,
+        seed: int,
+        population: int | None,
+        iterations: int | None,
+        samples: int | None,
+        sim: SimOptions,
+    ) -> SearchResult:
+        if samples is None:
+            samples = population * iterations if population and iterations else 20
+        settings = FunSearchSettings(samples=samples)
+        return funsearch(scenario, proposer, seed=seed, settings=settings, **sim)
+
+
+SEARCHES.register(FunSearch())

@@ -24,7 +24,7 @@ import re
 
 import numpy as np
 
-from modevolve.baselines.llm_search.search import SearchRequest, Shown
+from modevolve.baselines.llm_search.search import SearchRequest, Shown, get_search
 from modevolve.proposers import components
 from modevolve.proposers.base import OFFLINE_LABEL, Concurrency, Proposal
 from modevolve.proposers.components import Component
@@ -339,7 +339,7 @@ class OfflineSearchProposer:
         rng = self.rng(req)
         terms, how, notes = self.draw(req.strategy, req.parents, rng)
         thought = f"{how}: score = {describe(terms)}; lower is better."
-        if req.method == "funsearch":
+        if get_search(req.method).answer == "function":
             doc = f"[{OFFLINE_LABEL}] {how}."
             code = render(terms, req.target, doc)
             text = f"```python\n{code}```\n"

@@ -359,8 +359,6 @@ class PriorityPlanner:
         self.name = name
         self.tally = ErrorTally()
         self.failures: list[tuple[int, Verdict]] = []
-        #: The search that found the program (a `SearchResult`), when it came from one.
-        self.search: Any = None
         self._fallback = GreedyDispatcher()
 
     def __repr__(self) -> str:

@@ -1,14 +1,15 @@
-"""What FunSearch and EoH share: the query a proposer answers, the LLM proposer for it, the
-problem text of the prompts, sample records, the evaluation cache and the search result."""
+"""What FunSearch, EoH and the next search share: the `SearchMethod` protocol and its registry
+(`SEARCHES`), the query a proposer answers, the LLM proposer for it, the problem text of the
+prompts, sample records, the evaluation cache and the search result."""
 
 from __future__ import annotations
 
 import re
 import time
 import zlib
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
-from typing import Any, TypedDict
+from typing import Any, Literal, Protocol, TypedDict
 
 import numpy as np
 
@@ -21,6 +22,7 @@ from modevolve.baselines.llm_search.priority import (
     evaluate,
     parse_priority,
 )
+from modevolve.errors import ModevolveError
 from modevolve.llm import LLMBudgetExceeded, LLMCacheMiss
 from modevolve.objective_code import ErrorTally, ObjectiveCodeError, Verdict
 from modevolve.proposers.base import Proposal, Proposer, check_counters
@@ -28,11 +30,6 @@ from modevolve.proposers.llm import LLMAdapter
 from modevolve.scenarios import Scenario
 from modevolve.sim import SimSettings
 
-METHODS = ("funsearch", "eoh")
-#: Each method's salt of its generator's seed (`SearchRun.rng`).
-_RNG_SALT = {"funsearch": 0xF5, "eoh": 0xE0}
-#: FunSearch's one strategy, EoH's initialisation and its five evolution strategies.
-STRATEGIES = ("best-shot", "I1", "E1", "E2", "M1", "M2", "M3")
 _DEF_LINE = re.compile(r"^([ \t]*def[ \t]+)priority(?:_v\d{1,3})?([ \t]*\()", re.MULTILINE)
 
 
@@ -63,6 +60,85 @@ class Scored:
         return Shown(self.program.code, self.program.thought, self.fitness)
 
 
+class SimOptions(TypedDict, total=False):
+    """How a search simulates its programs: the semantics, the matching and the step length."""
+
+    semantics: str
+    match: MatchSettings | None
+    interval: int | None
+
+
+class SearchMethod(Protocol):
+    """A search over priority functions (FunSearch, EoH, the next one): one object, registered
+    with `register_search` (`modevolve.baselines.llm_search.factory`), which also makes it a
+    method of `modevolve simulate` and of the suites.
+
+    `name` names it in queries, records and the method registry; `salt` salts its generator's
+    seed (`SearchRun.rng`); `strategies` are the strategies its queries use, each with its
+    number in a query's key (it seeds a proposer's generator: keep the numbers unique across
+    searches); `answer` is the format its prompts ask for (``function``: a `priority_vN`
+    function in a code block, as FunSearch; ``thought``: the idea in braces, then the code, as
+    EoH), which the offline proposer writes. `run` searches on `scenario` with `proposer` and a
+    budget (population x iterations, or a number of samples; None: its own default)."""
+
+    name: str
+    salt: int
+    strategies: Mapping[str, int]
+    answer: Literal["function", "thought"]
+
+    def run(
+        self,
+        scenario: Scenario,
+        proposer: SearchProposer,
+        *,
+        seed: int,
+        population: int | None,
+        iterations: int | None,
+        samples: int | None,
+        sim: SimOptions,
+    ) -> SearchResult: ...
+
+
+class SearchRegistry(Mapping[str, SearchMethod]):
+    """The searches by name, in registration order."""
+
+    def __init__(self) -> None:
+        self._searches: dict[str, SearchMethod] = {}
+
+    def register(self, search: SearchMethod, *, replace: bool = False) -> SearchMethod:
+        """Add `search` (an existing name only with `replace`); returns it."""
+        if search.name in self._searches and not replace:
+            raise ValueError(f"search {search.name!r} is already registered")
+        self._searches[search.name] = search
+        return search
+
+    def unregister(self, name: str) -> None:
+        self._searches.pop(name, None)
+
+    def __getitem__(self, name: str) -> SearchMethod:
+        return self._searches[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._searches)
+
+    def __len__(self) -> int:
+        return len(self._searches)
+
+    def get_search(self, name: str) -> SearchMethod:
+        """The search `name`, or `ModevolveError` listing the registered ones."""
+        try:
+            return self._searches[name]
+        except KeyError:
+            raise ModevolveError(
+                f"unknown LLM search {name!r}; choose one of {', '.join(self._searches)}"
+            ) from None
+
+
+#: Every search (the package's register themselves in funsearch.py and eoh.py).
+SEARCHES = SearchRegistry()
+get_search = SEARCHES.get_search
+
+
 @dataclass(frozen=True, eq=False)
 class SearchRequest:
     """One query of a search: the chat `messages`, the `strategy` that wrote them, the programs
@@ -79,10 +155,11 @@ class SearchRequest:
     target: str = PRIORITY_NAME
 
     def __post_init__(self) -> None:
-        if self.method not in METHODS:
-            raise ValueError(f"method must be one of {METHODS}, got {self.method!r}")
-        if self.strategy not in STRATEGIES:
-            raise ValueError(f"strategy must be one of {STRATEGIES}, got {self.strategy!r}")
+        if self.method not in SEARCHES:
+            raise ValueError(f"method must be one of {tuple(SEARCHES)}, got {self.method!r}")
+        strategies = SEARCHES[self.method].strategies
+        if self.strategy not in strategies:
+            raise ValueError(f"strategy must be one of {tuple(strategies)}, got {self.strategy!r}")
         check_counters(self, "sample", "rng_seed")
 
     @property
@@ -93,7 +170,8 @@ class SearchRequest:
     def key(self) -> list[int]:
         """Integers identifying the query (for seeding a proposer's generator)."""
         parents = zlib.crc32("\n\0".join(p.code for p in self.parents).encode())
-        return [self.rng_seed, self.sample, STRATEGIES.index(self.strategy), parents]
+        strategy = SEARCHES[self.method].strategies[self.strategy]
+        return [self.rng_seed, self.sample, strategy, parents]
 
 
 #: A FunSearch/EoH proposer: the one `Proposer` protocol, asked with `SearchRequest`s.
@@ -277,14 +355,6 @@ class SearchResult:
         }
 
 
-class SimOptions(TypedDict, total=False):
-    """How a search simulates its programs: the semantics, the matching and the step length."""
-
-    semantics: str
-    match: MatchSettings | None
-    interval: int | None
-
-
 class Evaluator:
     """Simulates programs on the search scenario, once per distinct code (a cache by text)."""
 
@@ -416,9 +486,9 @@ def run_query(
 
 
 class SearchRun:
-    """One search in progress (FunSearch or EoH): its generator (from the seed and the method),
-    evaluator, verdict tally, sample records, best fitness after each step (`history`, total wait
-    in s) and wall clock; `result` ends it."""
+    """One search in progress (FunSearch, EoH...): its generator (from the seed and the search's
+    salt), evaluator, verdict tally, sample records, best fitness after each step (`history`,
+    total wait in s) and wall clock; `result` ends it."""
 
     def __init__(
         self, method: str, proposer: SearchProposer, seed: int, evaluate: Evaluator
@@ -426,7 +496,8 @@ class SearchRun:
         self.method = method
         self.proposer = proposer
         self.seed = seed
-        self.rng = np.random.default_rng(np.random.SeedSequence([seed, _RNG_SALT[method]]))
+        salt = SEARCHES[method].salt
+        self.rng = np.random.default_rng(np.random.SeedSequence([seed, salt]))
         self.evaluate = evaluate
         self.tally = ErrorTally()
         self.records: list[SampleRecord] = []
