@@ -30,13 +30,15 @@ def snap(x: torch.Tensor) -> torch.Tensor:
     return torch.round(x * 2**GRID_BITS) / 2**GRID_BITS
 
 
-def static_features(tt: torch.Tensor, o, d, r_rel) -> torch.Tensor:
+def static_features(
+    tt: torch.Tensor, o: torch.Tensor, d: torch.Tensor, r_rel: torch.Tensor
+) -> torch.Tensor:
     """(B, n, 4Z + 1): travel times from and to all zones of origin and destination, and the
     request time relative to the taxi's free time, all in units of TIME_SCALE_S."""
     return torch.cat([tt[o], tt.T[o], tt[d], tt.T[d], r_rel.unsqueeze(-1)], dim=-1) / TIME_SCALE_S
 
 
-def taxi_features(tt: torch.Tensor, start) -> torch.Tensor:
+def taxi_features(tt: torch.Tensor, start: torch.Tensor) -> torch.Tensor:
     """(B, 2Z): travel times from and to all zones of the taxi's start, scaled."""
     return torch.cat([tt[start], tt.T[start]], dim=-1) / TIME_SCALE_S
 

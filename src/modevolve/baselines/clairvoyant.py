@@ -30,7 +30,7 @@ from modevolve.dispatch.sequencing import DEFAULT_EXACT_LIMIT, evaluate_order, s
 from modevolve.errors import PlanError
 from modevolve.registry import PlannerRequest, make_planner
 from modevolve.scenarios import Scenario
-from modevolve.sim import Plan, PlanningState, SimResult, VehicleView, simulate
+from modevolve.sim import PassengerRecord, Plan, PlanningState, SimResult, VehicleView, simulate
 
 __all__ = [
     "ClairvoyantPlan",
@@ -97,7 +97,7 @@ def full_state(scenario: Scenario) -> PlanningState:
 
 def _driven_routes(res: SimResult) -> dict[int, list[int]]:
     """Per taxi id the passenger ids in the order a finished run served them."""
-    by_v: dict[int, list] = defaultdict(list)
+    by_v: dict[int, list[PassengerRecord]] = defaultdict(list)
     for rec in res.records:
         if rec.served:
             by_v[rec.vehicle].append(rec)

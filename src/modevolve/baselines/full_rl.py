@@ -60,7 +60,7 @@ from modevolve.dispatch.problem import AssignmentProblem
 from modevolve.errors import DataError
 from modevolve.registry import PlannerRequest
 from modevolve.scenarios import SUITE, make_scenario
-from modevolve.sim import Plan, PlanningState, SimResult, simulate
+from modevolve.sim import PassengerRecord, Plan, PlanningState, SimResult, simulate
 
 __all__ = [
     "TRAINING_VERSION",
@@ -95,7 +95,7 @@ LIBRARIES = ("numpy", "scipy")
 def snap(x: float) -> float:
     """`x` rounded to the nearest multiple of 2^-VALUE_GRID_BITS (exact: scaling by a power of
     two and rounding to an integer lose nothing else)."""
-    return round(x * 2**VALUE_GRID_BITS) / 2**VALUE_GRID_BITS
+    return float(round(x * 2**VALUE_GRID_BITS) / 2**VALUE_GRID_BITS)
 
 
 @functools.cache
@@ -264,7 +264,7 @@ def transitions_of(result: SimResult, wait_scale_s: float) -> list[Transition]:
     """Each taxi's driven trajectory as transitions, latest first (ties by taxi id)."""
     sc = result.scenario
     idx, tt = sc.city.index, sc.city.tt
-    by_v: dict[int, list] = defaultdict(list)
+    by_v: dict[int, list[PassengerRecord]] = defaultdict(list)
     for rec in result.records:
         if rec.served:
             by_v[rec.vehicle].append(rec)

@@ -164,11 +164,11 @@ class SeqPolicy:
             str(vals["city"]),
             zone_ids,
             settings,
-            vals["seed"],  # type: ignore[arg-type]
+            vals["seed"],
             str(vals["fingerprint"] or ""),
             float(vals["train_s"] or 0.0),
             meta,
-            dict(vals["versions"] or {}),  # type: ignore[call-overload]
+            dict(vals["versions"] or {}),
         )
 
     def order_many(
@@ -242,12 +242,15 @@ def train_rl_seq(
     threads = torch.get_num_threads()
     torch.set_num_threads(s.threads)
     try:
-        return _train(torch, city, s, rng, seed)
+        policy: SeqPolicy = _train(torch, city, s, rng, seed)
+        return policy
     finally:
         torch.set_num_threads(threads)
 
 
-def _train(torch: Any, city: City, s: RLSeqSettings, rng: np.random.Generator, seed: int | None):
+def _train(
+    torch: Any, city: City, s: RLSeqSettings, rng: np.random.Generator, seed: int | None
+) -> SeqPolicy:
     from modevolve.baselines._pointer import PointerNet  # optional extra (torch)
 
     t0 = time.perf_counter()

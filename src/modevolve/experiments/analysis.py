@@ -64,7 +64,7 @@ def t_interval(diffs: Sequence[float], level: float = 0.95) -> Interval:
 
 
 def bootstrap_interval(
-    diffs: Sequence[float],
+    diffs: Sequence[float] | np.ndarray,
     level: float = 0.95,
     resamples: int = BOOTSTRAP_RESAMPLES,
     seed: int = BOOTSTRAP_SEED,
@@ -163,7 +163,7 @@ def slots_to_finish(rec: Records, slot_s: int) -> int:
     return int(rec["pickup"][rec["served"]].max()) // slot_s + 1
 
 
-def task_intervals(rec: Records, events: Sequence[Event]) -> list[tuple[int, int, int, int]]:
+def task_intervals(rec: Records, events: Sequence[Event]) -> list[tuple[int, int, int, int, int]]:
     """(vehicle, departure, pickup arrival, pickup, drop-off) of every served task.
 
     A task departs when it becomes its taxi's head: at its final assignment or at the previous

@@ -71,7 +71,9 @@ class Cell:
         return f"**{t}**" if bold else t
 
 
-def cell(b: Bench, specs: Sequence[RunSpec], value: Callable[[dict], float] = mean_wait) -> Cell:
+def cell(
+    b: Bench, specs: Sequence[RunSpec], value: Callable[[dict[str, Any]], float] = mean_wait
+) -> Cell:
     """The cell of `specs`: `value` of each successful run; without one, the worst status."""
     if not specs:
         return Cell([], "-")

@@ -42,7 +42,7 @@ from modevolve.experiments.report_tables import (
     search_label,
     write_csv,
 )
-from modevolve.experiments.suites import RunSpec
+from modevolve.experiments.suites import RunSpec, SearchBudget
 from modevolve.registry import method_info
 
 
@@ -161,6 +161,12 @@ def _diff_section(
     ]
 
 
+def _budget(spec: RunSpec) -> SearchBudget:
+    """The search budget of a run of a search method (an ablation suite's runs all have one)."""
+    assert spec.search is not None, spec.run_id
+    return spec.search
+
+
 def _render_composition(ctx: SuiteCtx) -> list[str]:
     b, specs = ctx.bench, ctx.specs
     comps = unique(s.search.composition for s in specs if s.search)
@@ -181,8 +187,8 @@ def _render_composition(ctx: SuiteCtx) -> list[str]:
             cells_p = (f"_{p[0]:.2f} +- {p[1]:.2f}_" if p else "-" for p in paper)
             rows.append(["_paper (Table 3)_", *cells_p])
         for sc in scenarios:
-            m, s, n = an.mean_std(cells[c, sc].values)
-            csv_rows.append([c, shape[sc], sc, n, m, s, cells[c, sc].status])
+            m, sd, n = an.mean_std(cells[c, sc].values)
+            csv_rows.append([c, shape[sc], sc, n, m, sd, cells[c, sc].status])
     path = write_csv(
         ctx.table("composition"),
         ["composition", "shape", "scenario", "runs", "mean_wait_min", "std", "status"],
@@ -219,7 +225,7 @@ def _render_composition(ctx: SuiteCtx) -> list[str]:
             overall = cell(b, group[c, sc], lambda r: 100 * r["search"]["error_rate"])
             vals = [v for v in per_run if v is not None]
             avg = float(np.mean(vals)) if vals else None
-            paper = pv.ERROR_RATES.get(shape[sc], {}).get(c)
+            paper_rates = pv.ERROR_RATES.get(shape[sc], {}).get(c)
             err_rows.append(
                 [
                     shape[sc],
@@ -227,10 +233,10 @@ def _render_composition(ctx: SuiteCtx) -> list[str]:
                     *(pct(v) for v in per_run),
                     pct(avg),
                     pct(overall.mean if overall.values else None),
-                    pct(paper[3]) if paper else "-",
+                    pct(paper_rates[3]) if paper_rates else "-",
                 ]
             )
-            err_csv.append([shape[sc], c, *per_run, avg, paper[3] if paper else None])
+            err_csv.append([shape[sc], c, *per_run, avg, paper_rates[3] if paper_rates else None])
     epath = write_csv(
         ctx.table("error_rates"),
         ["shape", "composition", *(f"run{r + 1}_pct" for r in runs), "avg_pct", "paper_avg_pct"],
@@ -244,7 +250,7 @@ def _render_composition(ctx: SuiteCtx) -> list[str]:
         *md_table(err_header, err_rows),
     ]
     conv = convergence_panels(
-        b, specs, scenarios, lambda sc: f"{shape[sc]}", lambda s: comp_label(s.search.composition)
+        b, specs, scenarios, lambda sc: f"{shape[sc]}", lambda s: comp_label(_budget(s).composition)
     )
     lines += [*problems(ctx), ""]
     title = "prompt composition: convergence"
@@ -312,7 +318,7 @@ def _render_query(ctx: SuiteCtx) -> list[str]:
             ),
         ]
     lines += [*problems(ctx), ""]
-    conv = convergence_lines(b, specs, lambda s: f"{s.search.loop} loop")
+    conv = convergence_lines(b, specs, lambda s: f"{_budget(s).loop} loop")
     if conv:
         p = fg.plot_curves(
             [(specs[0].scenario_label, conv)],
@@ -366,7 +372,7 @@ def _render_grid(ctx: SuiteCtx) -> list[str]:
                 convergence_lines(
                     b,
                     [s for s in specs if s.search and s.search.par == p],
-                    lambda s: f"HMCR {s.search.hmcr}",
+                    lambda s: f"HMCR {_budget(s).hmcr}",
                 ),
             )
             for p in ps

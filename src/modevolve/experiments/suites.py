@@ -427,11 +427,21 @@ def _transfer(quick: bool, proposer: str) -> list[RunSpec]:
         ]
         out += sources
         for group, tcity, tsc, seed in targets:
-            target = dict(group=group, train=train)
-            out.append(_spec("default", tcity, tsc, seed=seed, role="reference", **target))
+            out.append(
+                _spec("default", tcity, tsc, seed=seed, role="reference", group=group, train=train)
+            )
             out += [
                 replace(
-                    _spec("transfer", tcity, tsc, seed=seed, source=src, role="transfer", **target),
+                    _spec(
+                        "transfer",
+                        tcity,
+                        tsc,
+                        seed=seed,
+                        source=src,
+                        role="transfer",
+                        group=group,
+                        train=train,
+                    ),
                     run=src.run,
                 )
                 for src in sources
