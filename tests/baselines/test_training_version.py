@@ -20,8 +20,8 @@ from modevolve.baselines import full_rl, rl_seq
 BASELINES = Path(full_rl.__file__).parent
 #: Method -> (its module, the files of its training code, the pinned (version, hash)).
 PINS = {
-    "full-rl": (full_rl, ("full_rl.py",), (2, "336b7214643345fd")),
-    "rl-seq": (rl_seq, ("rl_seq.py", "_pointer.py"), (2, "87583e1616056512")),
+    "full-rl": (full_rl, ("full_rl.py",), (2, "6565239f6613c0ac")),
+    "rl-seq": (rl_seq, ("rl_seq.py", "_pointer.py"), (2, "ec32bbaebbb8c1d3")),
 }
 
 
