@@ -26,7 +26,7 @@ from modevolve.evolve.executor import Executor
 from modevolve.experiments.report import report_dir
 from modevolve.experiments.report_tables import md_table
 from modevolve.experiments.runner import SuiteOutcome, load_result, load_sessions, run_suite
-from modevolve.experiments.suites import SUITES, TABLE_METHODS, get_suite, unique_runs
+from modevolve.experiments.suites import PAPER_TABLE_METHODS, SUITES, get_suite, unique_runs
 from modevolve.provenance import provenance, source_commit
 from modevolve.registry import method_info
 
@@ -278,7 +278,7 @@ def _simd_text(prov: dict[str, Any]) -> str:
 
 #: README's Tables 1 and 2: the paper's rows, then ours beyond the paper (greedy only in
 #: results/report.md).
-README_METHODS = tuple(m for m in TABLE_METHODS if m != "greedy")
+README_METHODS = (*PAPER_TABLE_METHODS, "ours-best", "insertion", "first-job-wait", "clairvoyant")
 
 
 def readme_table(csv_path: Path, methods: Sequence[str] = README_METHODS) -> list[str]:

@@ -42,7 +42,7 @@ from modevolve.experiments.report_tables import (
     search_label,
     write_csv,
 )
-from modevolve.experiments.suites import RunSpec, SearchBudget
+from modevolve.experiments.suites import DIFF_REFERENCE, RunSpec, SearchBudget
 from modevolve.registry import method_info
 
 
@@ -116,9 +116,9 @@ def _diff_section(
     group: dict[tuple[str, str], list[RunSpec]],
 ) -> list[str]:
     b = ctx.bench
-    if "default" not in methods:
+    if DIFF_REFERENCE not in methods:
         return []
-    ref = {s.scenario_key: s for s in ctx.specs if s.method == "default"}
+    ref = {s.scenario_key: s for s in ctx.specs if s.method == DIFF_REFERENCE}
 
     def paired(s: RunSpec) -> np.ndarray | None:
         r = ref.get(s.scenario_key)
@@ -128,7 +128,7 @@ def _diff_section(
     header = ["Method", *scenarios, "all (t)"]
     rows, csv_rows = [], []
     for m in methods:
-        if m == "default":
+        if m == DIFF_REFERENCE:
             continue
         cells, per_scenario = [], []
         for sc in scenarios:
@@ -524,10 +524,10 @@ def _render_seeds(ctx: SuiteCtx) -> list[str]:
             *md_table(["Method", *shapes], rows),
             "",
         ]
-        if "default" in methods:
+        if DIFF_REFERENCE in methods:
             drows = []
             for m in methods:
-                if m == "default":
+                if m == DIFF_REFERENCE:
                     continue
                 row = [method_info(m).label]
                 for sh in shapes:
@@ -539,7 +539,7 @@ def _render_seeds(ctx: SuiteCtx) -> list[str]:
                             (
                                 x
                                 for x in here
-                                if x.method == "default" and x.scenario_key == s.scenario_key
+                                if x.method == DIFF_REFERENCE and x.scenario_key == s.scenario_key
                             ),
                             None,
                         )

@@ -25,14 +25,12 @@ from modevolve.errors import DataError, ModevolveError
 from modevolve.experiments.publish import commands_md, write_readme_tables
 from modevolve.experiments.report import report_dir
 from modevolve.experiments.runner import load_sessions
-from modevolve.experiments.suites import get_suite, unique_runs
+from modevolve.experiments.suites import DIFF_REFERENCE, get_suite, unique_runs
 from modevolve.provenance import provenance
 from modevolve.registry import method_info
 
 #: Suite kinds whose rows can be republished, and the table CSVs each writes.
 ROW_KINDS = {"table": ("main", "diff_vs_default"), "heatmap": ()}
-#: The method every paired difference is taken against (its runs are made too).
-REFERENCE = "default"
 
 
 def check_rows(suites: Sequence[str], methods: Sequence[str], quick: bool = False) -> None:
@@ -57,7 +55,7 @@ def check_rows(suites: Sequence[str], methods: Sequence[str], quick: bool = Fals
 def selected(methods: Sequence[str]) -> set[str]:
     """The methods whose runs a partial rerun of `methods` makes: they and the reference (none:
     no partial rerun, every run)."""
-    return {*methods, REFERENCE} if methods else set()
+    return {*methods, DIFF_REFERENCE} if methods else set()
 
 
 def _read_csv(path: Path) -> tuple[list[str], list[dict[str, str]]]:

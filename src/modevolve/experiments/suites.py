@@ -259,6 +259,9 @@ PAPER_TABLE_METHODS = (
 #: `ours-best` is the `best` preset (`modevolve.dispatch.presets`), beside the paper's `ours`.
 EXTRA_TABLE_METHODS = ("ours-best", "greedy", "insertion", "first-job-wait", "clairvoyant")
 TABLE_METHODS = PAPER_TABLE_METHODS + EXTRA_TABLE_METHODS
+#: The method every paired difference of a report is taken against (the paper's default
+#: objective; a suite with such differences runs it too).
+DIFF_REFERENCE = "default"
 #: A table repeats each search method and each seeded method (Full RL: training seeds 0, 1, 2).
 PAPER_RUNS = 3
 QUICK_TABLE_SCENARIOS = ("S1", "S5", "S9")
