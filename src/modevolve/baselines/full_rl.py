@@ -41,7 +41,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from modevolve.atomic import atomic_open
-from modevolve.baselines._cache import (
+from modevolve.baselines.cache import (
     artifact_path,
     as_city,
     cache_dir_of,
@@ -60,7 +60,7 @@ from modevolve.dispatch.problem import AssignmentProblem
 from modevolve.errors import DataError
 from modevolve.registry import PlannerRequest
 from modevolve.scenarios import SUITE, make_scenario
-from modevolve.sim import Plan, PlanningState, SimResult, simulate
+from modevolve.sim import PassengerRecord, Plan, PlanningState, SimResult, simulate
 
 __all__ = [
     "TRAINING_VERSION",
@@ -95,7 +95,7 @@ LIBRARIES = ("numpy", "scipy")
 def snap(x: float) -> float:
     """`x` rounded to the nearest multiple of 2^-VALUE_GRID_BITS (exact: scaling by a power of
     two and rounding to an integer lose nothing else)."""
-    return round(x * 2**VALUE_GRID_BITS) / 2**VALUE_GRID_BITS
+    return float(round(x * 2**VALUE_GRID_BITS) / 2**VALUE_GRID_BITS)
 
 
 @functools.cache
@@ -264,7 +264,7 @@ def transitions_of(result: SimResult, wait_scale_s: float) -> list[Transition]:
     """Each taxi's driven trajectory as transitions, latest first (ties by taxi id)."""
     sc = result.scenario
     idx, tt = sc.city.index, sc.city.tt
-    by_v: dict[int, list] = defaultdict(list)
+    by_v: dict[int, list[PassengerRecord]] = defaultdict(list)
     for rec in result.records:
         if rec.served:
             by_v[rec.vehicle].append(rec)
@@ -337,7 +337,7 @@ class FullRLPlanner:
 
     With `table=None` the table is trained on first use for the city of the first state
     (`FullRLSettings`, `seed`), read from / written to `cache_dir` (default `cache_root()`,
-    `None`: no cache) keyed by city, settings, seed and versions (`_cache`).
+    `None`: no cache) keyed by city, settings, seed and versions (`baselines.cache`).
     """
 
     name = "full-rl"
