@@ -57,6 +57,7 @@ from modevolve.userfiles import read_csv, sniff_text, whole_number
 
 if TYPE_CHECKING:
     import polars as pl
+    from polars.expr.whenthen import ChainedThen, Then
 
 SOURCES: dict[str, dict[str, str]] = {
     "nyc-tlc": {
@@ -333,8 +334,8 @@ def parse_peak(text: str) -> tuple[int, int]:
 def resolve_zones(spec: str | Path | Sequence[int]) -> tuple[list[int], list[str]]:
     """Zone ids and names from a zones file, a shipped city name, or a list / text of zone ids."""
     if not isinstance(spec, str | Path):
-        ids = [int(z) for z in spec]
-        return _check_zone_ids(ids, "zones"), [str(z) for z in ids]
+        given = [int(z) for z in spec]
+        return _check_zone_ids(given, "zones"), [str(z) for z in given]
     text = str(spec).strip()
     path = Path(text).expanduser()
     if path.is_file():
@@ -641,10 +642,10 @@ def _tag(
         "too_long": col("seconds") > max_s,
         "too_fast": (col("km") > 0) & (col("km") * 3600.0 / col("seconds") > max_kmh),
     }
-    reason = pl.when(checks[DROP_REASONS[0]]).then(pl.lit(1, dtype=pl.UInt8))
+    chain: Then | ChainedThen = pl.when(checks[DROP_REASONS[0]]).then(pl.lit(1, dtype=pl.UInt8))
     for i, name in enumerate(DROP_REASONS[1:], start=2):
-        reason = reason.when(checks[name]).then(pl.lit(i, dtype=pl.UInt8))
-    reason = reason.otherwise(pl.lit(0, dtype=pl.UInt8))
+        chain = chain.when(checks[name]).then(pl.lit(i, dtype=pl.UInt8))
+    reason = chain.otherwise(pl.lit(0, dtype=pl.UInt8))
     return lf.with_columns(reason.alias("reason"))
 
 

@@ -84,7 +84,7 @@ class City:
         """Integer travel time in seconds between two zone ids."""
         return int(self.tt[self.index[origin_id], self.index[destination_id]])
 
-    def stats(self) -> dict[str, float]:
+    def stats(self) -> dict[str, float | str]:
         """Summary statistics of the off-diagonal travel times and of the OD frequency."""
         off = ~np.eye(self.n_zones, dtype=bool)
         t = self.travel_time[off]
@@ -229,4 +229,5 @@ def _check_od(file: Path, od: np.ndarray, zone_ids: list[int]) -> np.ndarray:
     total = float(od.sum())
     if not total > 0 or not math.isfinite(total):
         raise DataError(f"{file}: OD frequencies sum to {plain(total)}; need a positive total")
-    return od / total
+    normalised: np.ndarray = od / total
+    return normalised

@@ -139,7 +139,7 @@ def _top(p: np.ndarray, q: np.ndarray, ids: list[int], k: int) -> list[dict[str,
     return out
 
 
-def _nan_none(x: float) -> float | None:
+def _nan_none(x: float | np.floating[Any]) -> float | None:
     return float(x) if np.isfinite(x) else None
 
 

@@ -69,8 +69,8 @@ def quiet_stdout() -> int:
     return EXIT_BROKEN_PIPE
 
 
-def _on_broken_pipe(console: Console) -> None:
-    console.quiet = True
+def _on_broken_pipe(self: Console) -> None:
+    self.quiet = True
     raise SystemExit(quiet_stdout())
 
 

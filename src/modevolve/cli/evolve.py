@@ -49,7 +49,7 @@ from modevolve.evolve.rundir import RunDir
 from modevolve.experiments.report import report_any
 from modevolve.llm import LLMClient, LLMEndpointDown, LLMSettings
 from modevolve.llm.settings import env_name
-from modevolve.proposers import Proposer
+from modevolve.proposers import ObjectiveProposer
 from modevolve.proposers.factory import make_proposer
 from modevolve.scenarios import Scenario
 
@@ -76,14 +76,14 @@ def _status(state: dict[str, Any]) -> Table:
     return t
 
 
-def llm_client(prop: Proposer) -> LLMClient | None:
+def llm_client(prop: ObjectiveProposer) -> LLMClient | None:
     """The `LLMClient` an LLM proposer calls, else None."""
 
     client = getattr(prop, "client", None)
     return client if isinstance(client, LLMClient) else None
 
 
-def preflight_proposer(prop: Proposer) -> None:
+def preflight_proposer(prop: ObjectiveProposer) -> None:
     """Before the first generation: an LLM proposer's endpoint must answer (as `llm ping`)."""
 
     client = llm_client(prop)
@@ -248,7 +248,7 @@ def evolve_cmd(
 
 def run_with_progress(
     sc: Scenario,
-    prop: Proposer,
+    prop: ObjectiveProposer,
     settings: EvolveSettings,
     run_dir: Path,
     resume: bool,

@@ -10,7 +10,8 @@ import typer
 from modevolve.cli.errors import GuardedGroup
 from modevolve.cli.options import BaseUrlOpt, ConfigOpt, LLMModelOpt, finite
 from modevolve.llm.cache import LLMCache
-from modevolve.llm.client import PROBE_UPDATE, LLMClient, LLMModelNotFound, LLMResponseError
+from modevolve.llm.client import PROBE_UPDATE, LLMClient
+from modevolve.llm.errors import LLMModelNotFound, LLMResponseError
 from modevolve.llm.settings import (
     CONFIG_ENV,
     LLMError,

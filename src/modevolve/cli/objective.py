@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, cast
 
 import typer
 from rich.console import Console
@@ -23,6 +23,7 @@ from modevolve.cli.options import CityOpt, JsonFlagOpt, ScenarioOpt
 from modevolve.errors import ModevolveError
 from modevolve.objective_code import (
     DEFAULT_M,
+    Algebra,
     ObjectiveCodeError,
     ObjectiveContext,
     SolverAlgebra,
@@ -78,7 +79,9 @@ def check_file_text(text: str, context: ObjectiveContext) -> tuple[Verdict, dict
     report["format"] = program.format
     report["description"] = program.description
     model, y = solver_variables(context)
-    verdict, built = program.verdict_and_build(context.with_y(y), SolverAlgebra())
+    # `SolverAlgebra.leaf_types` is inferred as frozenset[type[Var]]; it is an `Algebra`.
+    algebra = cast("Algebra", SolverAlgebra())
+    verdict, built = program.verdict_and_build(context.with_y(y), algebra)
     if built is not None:
         try:
             model.set_objective(built.expr, "max" if built.sense == "maximize" else "min")

@@ -37,11 +37,12 @@ class LazyCommand:
     def load(self, name: str) -> Any:
         obj = getattr(importlib.import_module(self.module), self.attr)
         if isinstance(obj, typer.Typer):
-            cmd = typer.main.get_group(obj)
-        else:
-            one = typer.Typer()
-            one.command(name)(obj)
-            cmd = typer.main.get_command(one)
+            group = typer.main.get_group(obj)
+            group.name = name
+            return group
+        one = typer.Typer()
+        one.command(name)(obj)
+        cmd = typer.main.get_command(one)
         cmd.name = name
         return cmd
 

@@ -31,7 +31,7 @@ from modevolve.evolve.individual import Individual
 from modevolve.evolve.rundir import RunConfig, RunDir, RunSummary
 from modevolve.evolve.settings import EvolveSettings
 from modevolve.llm import LLMEndpointDown
-from modevolve.proposers import OFFLINE_LABEL, Proposer
+from modevolve.proposers import OFFLINE_LABEL, ObjectiveProposer
 from modevolve.proposers.base import concurrency_of
 from modevolve.provenance import provenance
 from modevolve.scenarios import Scenario, save_instance
@@ -51,7 +51,9 @@ class EvolveResult:
     summary: RunSummary
 
 
-def _evaluate_task(scenario: Scenario, task: Task, proposer: Proposer, settings: EvolveSettings):
+def _evaluate_task(
+    scenario: Scenario, task: Task, proposer: ObjectiveProposer, settings: EvolveSettings
+) -> Individual:
     return evaluate(scenario, task, proposer, settings)
 
 
@@ -123,7 +125,7 @@ def _check_config(rd: RunDir, config: RunConfig, resume: bool) -> float:
 
 def evolve(
     scenario: Scenario,
-    proposer: Proposer,
+    proposer: ObjectiveProposer,
     settings: EvolveSettings | None = None,
     run_dir: str | Path = "runs/evolve",
     *,
@@ -149,7 +151,7 @@ def evolve(
 
 def _evolve(
     scenario: Scenario,
-    proposer: Proposer,
+    proposer: ObjectiveProposer,
     settings: EvolveSettings,
     rd: RunDir,
     resume: bool,
@@ -282,7 +284,9 @@ def _brief(ind: Individual) -> dict[str, Any]:
     }
 
 
-def _generation_row(gen: int, population: list[Individual], new: list[Individual]) -> dict:
+def _generation_row(
+    gen: int, population: list[Individual], new: list[Individual]
+) -> dict[str, Any]:
     fits = [p.fitness for p in population if p.fitness is not None]
     queries = sum(i.n_queries for i in new)
     return {

@@ -29,20 +29,24 @@ class EvolveSettings(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
 
     # Numbers are strict (a boolean is not an integer, "5" is not a number) and finite.
-    population: int = Field(5, ge=1, le=1000, strict=True)
-    iterations: int = Field(10, ge=0, le=10_000, strict=True)
-    hmcr: float = Field(0.9, ge=0.0, le=1.0, strict=True, allow_inf_nan=False)
-    par: float = Field(0.5, ge=0.0, le=1.0, strict=True, allow_inf_nan=False)
+    population: int = Field(default=5, ge=1, le=1000, strict=True)
+    iterations: int = Field(default=10, ge=0, le=10_000, strict=True)
+    hmcr: float = Field(default=0.9, ge=0.0, le=1.0, strict=True, allow_inf_nan=False)
+    par: float = Field(default=0.5, ge=0.0, le=1.0, strict=True, allow_inf_nan=False)
     par_selects: Literal["W2", "W3"] = "W2"
-    temperature: float = Field(0.9, ge=0.0, le=2.0, strict=True, allow_inf_nan=False)
-    composition: str = Field(DEFAULT_COMPOSITION, strict=True)
+    temperature: float = Field(default=0.9, ge=0.0, le=2.0, strict=True, allow_inf_nan=False)
+    composition: str = Field(default=DEFAULT_COMPOSITION, strict=True)
     loop: Literal["closed", "open"] = "closed"
-    query_interval: int = Field(300, ge=1, le=86_400, strict=True)
-    seed: int = Field(0, ge=0, le=MAX_SEED, strict=True)
+    query_interval: int = Field(default=300, ge=1, le=86_400, strict=True)
+    seed: int = Field(default=0, ge=0, le=MAX_SEED, strict=True)
     semantics: Literal["paper", "online"] = "paper"
-    interval: int | None = Field(None, ge=1, le=86_400, strict=True)
+    interval: int | None = Field(default=None, ge=1, le=86_400, strict=True)
     workers: int = Field(
-        0, ge=0, le=1024, strict=True, description="0: one per CPU core (threads for an LLM)"
+        default=0,
+        ge=0,
+        le=1024,
+        strict=True,
+        description="0: one per CPU core (threads for an LLM)",
     )
     selection: Literal["rank", "tournament"] = "rank"
     preset: Literal["paper", "best"] = "paper"

@@ -564,7 +564,8 @@ def _parse_completion(text: str, requested_model: str) -> _Parsed:
     if content is not None and not isinstance(content, str):
         raise LLMResponseError(f"the reply's content is not text: {_snippet(text)!r}")
     reasoning = message.get("reasoning_content") or message.get("reasoning")
-    usage = data.get("usage") if isinstance(data.get("usage"), dict) else {}
+    raw_usage = data.get("usage")
+    usage = raw_usage if isinstance(raw_usage, dict) else {}
     model = data.get("model")
     finish = choice.get("finish_reason")
     return CacheEntry(
