@@ -251,7 +251,7 @@ def _group_excl_cummin(vals: np.ndarray, gid: np.ndarray) -> np.ndarray:
     """Minimum of `vals` over the strictly earlier rows of the same (sorted, non-decreasing) gid."""
     shifted = vals - gid * _BIG
     cm = np.minimum.accumulate(shifted) + gid * _BIG
-    out = np.empty_like(cm)
+    out: np.ndarray = np.empty_like(cm)
     out[0] = _BIG
     out[1:] = np.where(gid[1:] == gid[:-1], cm[:-1], _BIG)
     return out
