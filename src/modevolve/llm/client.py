@@ -30,17 +30,17 @@ from typing import TYPE_CHECKING, Any, TypeVar
 
 from modevolve.llm.cache import CacheEntry, LLMCache, LLMCacheError, LLMCacheMiss, request_key
 from modevolve.llm.errors import (
+    Failure,
     LLMBudgetExceeded,
     LLMEndpointDown,
     LLMInterrupted,
     LLMModelNotFound,
     LLMResponseError,
-    _classify,
-    _detail,
-    _Failure,
-    _sdk,
-    _snippet,
-    _with_suffix,
+    classify,
+    openai_sdk,
+    server_detail,
+    snippet,
+    with_suffix,
 )
 from modevolve.llm.settings import ENV_PREFIX, LLMConfigError, LLMError, LLMSettings, redact_url
 
@@ -385,7 +385,7 @@ class LLMClient:
     def _openai(self) -> openai.OpenAI:
         with self._lock:
             if self._sdk is None:
-                self._sdk = _sdk().OpenAI(
+                self._sdk = openai_sdk().OpenAI(
                     base_url=self.settings.effective_base_url,
                     api_key=self.settings.api_key_value() or _NO_KEY,
                     timeout=self.settings.timeout_s,
@@ -451,16 +451,16 @@ class LLMClient:
                         with self._lock:
                             self._in_flight -= 1
             except LLMResponseError as e:
-                failure = _Failure(e, retryable=True)
-            except _sdk().APIError as e:
-                failure = _classify(e, s, self._model)
+                failure = Failure(e, retryable=True)
+            except openai_sdk().APIError as e:
+                failure = classify(e, s, self._model)
             failing = self._failing()
             if not failure.retryable or attempt >= attempts or failing:
                 err = failure.error
                 if failure.retryable and attempts > 1:
                     why = "; the calls before failed too" if attempt < attempts else ""
                     plural = "s" if attempt > 1 else ""
-                    err = _with_suffix(err, f" (gave up after {attempt} attempt{plural}{why})")
+                    err = with_suffix(err, f" (gave up after {attempt} attempt{plural}{why})")
                 raise err from failure.error.__cause__
             delay = _backoff(s, key, attempt, failure.retry_after)
             logger.warning(
@@ -538,11 +538,11 @@ def _parse_json_body(text: str) -> dict[str, Any]:
     except ValueError:
         hint = " (an HTML page: is base_url the API root, often ending in /v1?)"
         raise LLMResponseError(
-            f"the server's reply is not JSON ({len(text)} chars: {_snippet(text)!r})"
+            f"the server's reply is not JSON ({len(text)} chars: {snippet(text)!r})"
             + (hint if text.lstrip().startswith("<") else "")
         ) from None
     if not isinstance(data, dict):
-        raise LLMResponseError(f"the server's reply is JSON but not an object: {_snippet(text)!r}")
+        raise LLMResponseError(f"the server's reply is JSON but not an object: {snippet(text)!r}")
     return data
 
 
@@ -552,17 +552,17 @@ def _parse_completion(text: str, requested_model: str) -> _Parsed:
     choices = data.get("choices")
     if not isinstance(choices, list) or not choices:
         if "error" in data:
-            raise LLMResponseError(f"the server returned an error: {_detail(data['error'])}")
-        raise LLMResponseError(f"the reply has no choices: {_snippet(text)!r}")
+            raise LLMResponseError(f"the server returned an error: {server_detail(data['error'])}")
+        raise LLMResponseError(f"the reply has no choices: {snippet(text)!r}")
     choice = choices[0] if isinstance(choices[0], dict) else {}
     message = choice.get("message")
     if not isinstance(message, dict):
-        raise LLMResponseError(f"the reply's first choice has no message: {_snippet(text)!r}")
+        raise LLMResponseError(f"the reply's first choice has no message: {snippet(text)!r}")
     content = message.get("content")
     if isinstance(content, list):  # content parts
         content = "".join(p.get("text", "") for p in content if isinstance(p, dict))
     if content is not None and not isinstance(content, str):
-        raise LLMResponseError(f"the reply's content is not text: {_snippet(text)!r}")
+        raise LLMResponseError(f"the reply's content is not text: {snippet(text)!r}")
     reasoning = message.get("reasoning_content") or message.get("reasoning")
     raw_usage = data.get("usage")
     usage = raw_usage if isinstance(raw_usage, dict) else {}
@@ -585,7 +585,7 @@ def _parse_models(text: str) -> list[str]:
     data = _parse_json_body(text)
     items = data.get("data")
     if not isinstance(items, list):
-        raise LLMResponseError(f"the models list has no 'data' array: {_snippet(text)!r}")
+        raise LLMResponseError(f"the models list has no 'data' array: {snippet(text)!r}")
     return [i["id"] for i in items if isinstance(i, dict) and isinstance(i.get("id"), str)]
 
 

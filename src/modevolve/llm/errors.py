@@ -1,7 +1,7 @@
 """The errors of the LLM client and how `openai`'s exceptions map onto them.
 
 Every failure is an `LLMError` subclass whose message says what went wrong and how to fix it, and
-whose `kind` is a short tag to record; `_classify` decides which ones the client retries.
+whose `kind` is a short tag to record; `classify` decides which ones the client retries.
 """
 
 from __future__ import annotations
@@ -109,13 +109,16 @@ class LLMBudgetExceeded(LLMError):
 
 
 @dataclass(frozen=True)
-class _Failure:
+class Failure:
+    """A failed call as the client sees it: the error, whether to retry, and how long to wait
+    when the server said so."""
+
     error: LLMError
     retryable: bool
     retry_after: float | None = None
 
 
-def _with_suffix(err: LLMError, suffix: str) -> LLMError:
+def with_suffix(err: LLMError, suffix: str) -> LLMError:
     """A copy of `err` (same class and fields) with `suffix` appended to its message."""
     msg = str(err) + suffix
     if isinstance(err, LLMHTTPError):
@@ -125,24 +128,24 @@ def _with_suffix(err: LLMError, suffix: str) -> LLMError:
     return type(err)(msg)
 
 
-def _snippet(text: str, n: int = 120) -> str:
+def snippet(text: str, n: int = 120) -> str:
     flat = " ".join(text.split())
     return flat if len(flat) <= n else flat[:n] + "…"
 
 
-def _detail(body: object) -> str:
+def server_detail(body: object) -> str:
     """The server's own error message out of an error body."""
     if isinstance(body, dict):
         inner = body.get("error", body)
         if isinstance(inner, dict):
             for k in ("message", "detail", "msg"):
                 if isinstance(inner.get(k), str):
-                    return _snippet(inner[k], 200)
+                    return snippet(inner[k], 200)
         elif isinstance(inner, str):
-            return _snippet(inner, 200)
-        return _snippet(json.dumps(body), 200)
+            return snippet(inner, 200)
+        return snippet(json.dumps(body), 200)
     if isinstance(body, str) and body.strip():
-        return _snippet(body, 200)
+        return snippet(body, 200)
     return "no details"
 
 
@@ -203,16 +206,16 @@ def describe_connection_error(exc: BaseException, url: str) -> str:
     return f"cannot connect to {redact_url(url)}: {inner}"
 
 
-def _sdk() -> Any:
+def openai_sdk() -> Any:
     """The `openai` package, imported on first use (it costs a third of a second)."""
     import openai  # loaded by the first LLM call only: commands without an LLM never import it
 
     return openai
 
 
-def _classify(e: openai.APIError, s: LLMSettings, model: str | None) -> _Failure:
+def classify(e: openai.APIError, s: LLMSettings, model: str | None) -> Failure:
     """Map an `openai` exception to an `LLMError` and whether to retry it."""
-    openai = _sdk()
+    openai = openai_sdk()
     url = redact_url(s.effective_base_url)
     if isinstance(e, openai.APITimeoutError):
         err: LLMError = LLMTimeoutError(
@@ -220,17 +223,17 @@ def _classify(e: openai.APIError, s: LLMSettings, model: str | None) -> _Failure
             f"or still loading the model (raise timeout_s: --timeout / {ENV_PREFIX}TIMEOUT_S)"
         )
         err.__cause__ = e
-        return _Failure(err, retryable=True)
+        return Failure(err, retryable=True)
     if isinstance(e, openai.APIConnectionError):
         err = LLMConnectionError(describe_connection_error(e, s.effective_base_url))
         err.__cause__ = e
-        return _Failure(err, retryable=True)
+        return Failure(err, retryable=True)
     if not isinstance(e, openai.APIStatusError):
         err = LLMResponseError(f"unusable reply from {url}: {e}")
         err.__cause__ = e
-        return _Failure(err, retryable=True)
+        return Failure(err, retryable=True)
     status = e.status_code
-    detail = _detail(e.body if e.body is not None else e.message)
+    detail = server_detail(e.body if e.body is not None else e.message)
     retry_after = None
     if status in (401, 403):
         what = "authentication failed" if status == 401 else "permission denied"
@@ -259,6 +262,4 @@ def _classify(e: openai.APIError, s: LLMSettings, model: str | None) -> _Failure
             status=status,
         )
     err.__cause__ = e
-    return _Failure(
-        err, retryable=status in _RETRY_STATUS or status >= 500, retry_after=retry_after
-    )
+    return Failure(err, retryable=status in _RETRY_STATUS or status >= 500, retry_after=retry_after)
