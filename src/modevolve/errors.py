@@ -2,9 +2,26 @@
 
 from __future__ import annotations
 
+from typing import Literal, get_args
+
 
 class ModevolveError(Exception):
     """Base of every error the package raises on purpose; the CLI prints it as one line."""
+
+
+#: Why a run stops: the LLM endpoint is lost (`endpoint_down`), the budget of paid calls or tokens
+#: is spent (`budget`), a replay-only run asked for a reply its cache does not hold
+#: (`cache_miss`), or recorded answers have none for a request (`replay`).
+StopKind = Literal["endpoint_down", "budget", "cache_miss", "replay"]
+STOP_KINDS: frozenset[StopKind] = frozenset(get_args(StopKind))
+
+
+class RunStopped(ModevolveError):
+    """Base of the errors that stop a whole run instead of failing one answer or one individual:
+    the run ends cleanly and a resume continues from the last finished individual. `kind` says
+    why; callers decide by it (or by the class), never by the message."""
+
+    kind: StopKind
 
 
 class DataError(ModevolveError, ValueError):

@@ -8,15 +8,18 @@ from typing import Any
 
 import pytest
 
+from modevolve.baselines.llm_search.search import LLMSearchProposer
+from modevolve.errors import STOP_KINDS, RunStopped
 from modevolve.llm import (
     LLMBudgetExceeded,
     LLMCacheMiss,
     LLMConnectionError,
+    LLMEndpointDown,
     LLMError,
     LLMResponseError,
 )
 from modevolve.prompts import DEFAULT_OBJECTIVE_CODE, ParentInfo
-from modevolve.proposers import LLMProposer, ProposalRequest, Proposer
+from modevolve.proposers import LLMProposer, ProposalRequest, Proposer, ReplayError
 
 MakeRequest = Callable[..., ProposalRequest]
 
@@ -83,6 +86,25 @@ def test_ordinary_failures_become_error_proposals(
 def test_budget_and_cache_miss_stop_the_run(make_request: MakeRequest, error: LLMError) -> None:
     with pytest.raises(type(error)):
         LLMProposer(FakeClient(error=error)).propose(make_request())
+
+
+def test_every_stop_kind_is_one_error_class() -> None:
+    stops = (LLMEndpointDown, LLMBudgetExceeded, LLMCacheMiss, ReplayError)
+    assert all(issubclass(c, RunStopped) for c in stops)
+    assert sorted(c.kind for c in stops) == sorted(STOP_KINDS)
+
+
+def test_a_lost_endpoint_stops_the_hybrid_not_a_search(make_request: MakeRequest) -> None:
+    down = LLMEndpointDown("3 calls in a row failed")
+    with pytest.raises(LLMEndpointDown):
+        LLMProposer(FakeClient(error=down)).propose(make_request())
+    assert LLMSearchProposer.stops_on == STOP_KINDS - {"endpoint_down"}
+
+    class GoesOn(LLMProposer):
+        stops_on = LLMSearchProposer.stops_on
+
+    answer = GoesOn(FakeClient(error=down), label="m").propose(make_request())
+    assert answer.error == f"endpoint_down: {down}"
 
 
 def test_empty_answer_is_an_error(make_request: MakeRequest) -> None:

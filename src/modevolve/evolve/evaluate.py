@@ -34,11 +34,10 @@ from modevolve.dispatch.objectives import manual_objective
 from modevolve.dispatch.presets import ROUNDS_MODEL_NOTE, get_preset
 from modevolve.dispatch.problem import AssignmentProblem
 from modevolve.dispatch.two_level import TwoLevelDispatcher
-from modevolve.errors import ModevolveError
+from modevolve.errors import ModevolveError, RunStopped
 from modevolve.evolve.harmony import StepPlan
-from modevolve.evolve.individual import Individual, StepRecord
+from modevolve.evolve.individual import NO_ANSWER, Individual, StepRecord
 from modevolve.evolve.settings import EvolveSettings
-from modevolve.llm import LLMBudgetExceeded, LLMCacheMiss, LLMEndpointDown
 from modevolve.objective_code import (
     ObjectiveCodeError,
     ObjectiveProgram,
@@ -59,7 +58,6 @@ from modevolve.proposers import (
     ObjectiveProposer,
     Proposal,
     ProposalRequest,
-    ReplayError,
 )
 from modevolve.scenarios import Scenario
 from modevolve.sim import Plan, PlanningState, simulate
@@ -253,7 +251,7 @@ class StepPlanner:
         )
         if proposal.error:
             msg = f"no answer: {proposal.error}"
-            return Decision(None, replace(base, error_kind="llm", message=msg), None)
+            return Decision(None, replace(base, error_kind=NO_ANSWER, message=msg), None)
         try:
             program = parse_answer(proposal.text)
         except ObjectiveCodeError as e:
@@ -312,7 +310,7 @@ def evaluate(
     )
     try:
         result = simulate(scenario, planner, settings.semantics, settings.interval)
-    except (LLMBudgetExceeded, LLMCacheMiss, LLMEndpointDown, ReplayError):
+    except RunStopped:
         raise  # the run stops cleanly; resume continues from the last finished individual
     except ModevolveError as e:
         return Individual(

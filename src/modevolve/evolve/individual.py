@@ -8,6 +8,10 @@ from typing import Any
 
 from modevolve.atomic import write_json_atomic  # noqa: F401 (re-exported)
 
+#: The `StepRecord.error_kind` of a query the proposer gave no answer to (no connection, an HTTP
+#: error, a malformed or empty reply); the other kinds are the checker's (`Verdict.error_kind`).
+NO_ANSWER = "llm"
+
 
 @dataclass(frozen=True)
 class StepRecord:

@@ -23,14 +23,13 @@ from modevolve.dispatch.objectives import manual_objective
 from modevolve.dispatch.presets import get_preset
 from modevolve.dispatch.replay_manifest import ReplayManifest, scenario_spec
 from modevolve.dispatch.two_level import TwoLevelDispatcher
-from modevolve.errors import ModevolveError
+from modevolve.errors import ModevolveError, RunStopped
 from modevolve.evolve.evaluate import Task, evaluate
 from modevolve.evolve.executor import Executor, LocalExecutor, map_keeping
 from modevolve.evolve.harmony import plan_individual, ranked, rng_for, survivors
-from modevolve.evolve.individual import Individual
+from modevolve.evolve.individual import NO_ANSWER, Individual
 from modevolve.evolve.rundir import RunConfig, RunDir, RunSummary
 from modevolve.evolve.settings import EvolveSettings
-from modevolve.llm import LLMEndpointDown
 from modevolve.proposers import OFFLINE_LABEL, ObjectiveProposer
 from modevolve.proposers.base import concurrency_of
 from modevolve.provenance import provenance
@@ -238,8 +237,9 @@ def _evolve(
             history.append(row)
             rd.write_generation(gen, {**row, "population": [_brief(p) for p in population]})
             emit({"kind": "generation_done", **row})
-    except LLMEndpointDown:
-        _drop_unanswered(rd, evaluated)
+    except RunStopped as e:
+        if e.kind == "endpoint_down":
+            _drop_unanswered(rd, evaluated)
         raise
     finally:
         if own_executor:
@@ -259,7 +259,7 @@ def _unanswered(ind: Individual) -> bool:
     """Every query of `ind` got no answer from the endpoint (no connection, an HTTP error, a
     malformed reply: its fitness says nothing)."""
     queried = [s for s in ind.steps if s.queried]
-    return bool(queried) and all(not s.ok and s.message.startswith("no answer: ") for s in queried)
+    return bool(queried) and all(not s.ok and s.error_kind == NO_ANSWER for s in queried)
 
 
 def _drop_unanswered(rd: RunDir, evaluated: list[Individual]) -> None:

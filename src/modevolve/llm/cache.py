@@ -26,6 +26,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
+from modevolve.errors import RunStopped
 from modevolve.llm.settings import LLMError
 
 logger = logging.getLogger(__name__)
@@ -34,7 +35,7 @@ SCHEMA = "modevolve.llm-cache/1"
 TMP_SUFFIX = ".tmp"
 
 
-class LLMCacheMiss(LLMError, LookupError):
+class LLMCacheMiss(RunStopped, LLMError, LookupError):
     """`replay_only` is on and the cache holds no usable reply for a request."""
 
     kind = "cache_miss"

@@ -17,6 +17,7 @@ from datetime import UTC, datetime
 from typing import TYPE_CHECKING, Any
 from urllib.parse import urlsplit
 
+from modevolve.errors import RunStopped
 from modevolve.llm.settings import ENV_PREFIX, LLMError, LLMSettings, redact_url
 
 if TYPE_CHECKING:
@@ -37,7 +38,7 @@ class LLMTimeoutError(LLMConnectionError, TimeoutError):
     kind = "timeout"
 
 
-class LLMEndpointDown(LLMConnectionError):
+class LLMEndpointDown(RunStopped, LLMConnectionError):
     """`max_consecutive_failures` calls in a row could not reach the endpoint: the run stops
     (resumably) instead of recording every further answer as a failure."""
 
@@ -102,7 +103,7 @@ class LLMInterrupted(KeyboardInterrupt):
     kind = "interrupted"
 
 
-class LLMBudgetExceeded(LLMError):
+class LLMBudgetExceeded(RunStopped, LLMError):
     """The run's budget of paid calls or tokens is used up; nothing was sent."""
 
     kind = "budget"

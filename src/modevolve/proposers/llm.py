@@ -7,7 +7,8 @@ from __future__ import annotations
 import logging
 from typing import Any, Generic, Protocol, TypeVar
 
-from modevolve.llm import LLMBudgetExceeded, LLMCacheMiss, LLMEndpointDown, LLMError
+from modevolve.errors import STOP_KINDS, RunStopped, StopKind
+from modevolve.llm import LLMError
 from modevolve.proposers.base import Concurrency, Proposal, ProposalRequest, Request
 
 logger = logging.getLogger(__name__)
@@ -31,13 +32,13 @@ class LLMAdapter(Generic[R]):
     """Asks `client` (an `LLMClient`, or anything with its `complete`) for each request.
 
     An ordinary `LLMError` (connection, HTTP, empty answer, ...) becomes a `Proposal` with empty
-    text and `error` set, so that the caller falls back and records why; the errors in `fatal`
-    are re-raised so that the caller stops cleanly.
+    text and `error` set, so that the caller falls back and records why; a `RunStopped` whose
+    kind is in `stops_on` is re-raised so that the caller stops cleanly.
     """
 
     name = "llm"
     concurrency: Concurrency = "thread"
-    fatal: tuple[type[LLMError], ...] = (LLMBudgetExceeded, LLMCacheMiss, LLMEndpointDown)
+    stops_on: frozenset[StopKind] = STOP_KINDS
 
     def __init__(self, client: _Completes, *, label: str | None = None) -> None:
         self.client = client
@@ -49,9 +50,9 @@ class LLMAdapter(Generic[R]):
     def propose(self, req: R) -> Proposal:
         try:
             reply = self.client.complete(req.messages, sample=req.sample)
-        except self.fatal:
-            raise
         except LLMError as e:
+            if isinstance(e, RunStopped) and e.kind in self.stops_on:
+                raise
             kind = getattr(e, "kind", "llm")
             logger.warning("LLM call failed (%s): %s", req.where, e)
             return Proposal(text="", proposer=self.label, error=f"{kind}: {e}")
@@ -70,4 +71,4 @@ class LLMAdapter(Generic[R]):
 
 class LLMProposer(LLMAdapter[ProposalRequest]):
     """The hybrid's LLM proposer: objective code for one decision step of one individual.
-    `LLMBudgetExceeded`, `LLMCacheMiss` and `LLMEndpointDown` stop the run."""
+    Every `RunStopped` kind (budget, cache miss, endpoint down) stops the run."""

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from modevolve.errors import ModevolveError
+from modevolve.errors import RunStopped
 from modevolve.proposers.base import Concurrency, Proposal, ProposalRequest
 from modevolve.userfiles import read_text
 
@@ -40,8 +40,10 @@ _KEY_IN_NAME = re.compile(
 Key = tuple[int, int, int | None]
 
 
-class ReplayError(ModevolveError, LookupError):
+class ReplayError(RunStopped, LookupError):
     """No recorded answer for a request (exhausted, or no answer under that key)."""
+
+    kind = "replay"
 
 
 @dataclass(frozen=True, slots=True)

@@ -21,7 +21,7 @@ from modevolve.baselines.llm_search.priority import (
     evaluate,
     parse_priority,
 )
-from modevolve.llm import LLMBudgetExceeded, LLMCacheMiss
+from modevolve.errors import STOP_KINDS
 from modevolve.objective_code import ErrorTally, ObjectiveCodeError, Verdict
 from modevolve.proposers.base import Proposal, Proposer, check_counters
 from modevolve.proposers.llm import LLMAdapter
@@ -104,11 +104,11 @@ class LLMSearchProposer(LLMAdapter[SearchRequest]):
     """Sends a query's messages to an `LLMClient` (`complete(messages, sample=...)`).
 
     An ordinary `LLMError` (an endpoint that went down included) becomes a `Proposal` with
-    `error` set (the sample is lost, the search goes on); `LLMBudgetExceeded` and `LLMCacheMiss`
-    are re-raised so the caller stops cleanly.
+    `error` set (the sample is lost, the search goes on); the other `RunStopped` kinds (budget,
+    cache miss) are re-raised so the caller stops cleanly.
     """
 
-    fatal = (LLMBudgetExceeded, LLMCacheMiss)
+    stops_on = STOP_KINDS - {"endpoint_down"}
 
 
 # ------------------------------------------------------------------------------------------------
