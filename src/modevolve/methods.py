@@ -11,7 +11,7 @@ from modevolve.registry import REGISTRY, Method, MethodUnavailable, PlannerReque
 
 if TYPE_CHECKING:
     from modevolve.scenarios import Scenario
-    from modevolve.sim import Planner, SimResult
+    from modevolve.sim import Planner, Semantics, SimResult
 
 __all__ = [
     "DISPATCH_METHODS",
@@ -49,7 +49,7 @@ def make_planner(
     proposer: str = "auto",
     population: int | None = None,
     iterations: int | None = None,
-    semantics: str = "paper",
+    semantics: Semantics = "paper",
     **options: Any,
 ) -> Planner:
     """The planner of a registered method; `options` go to its factory (the two-level
@@ -69,7 +69,7 @@ def run_method(
     scenario: Scenario,
     method: str = "two-level",
     *,
-    semantics: str = "paper",
+    semantics: Semantics = "paper",
     interval: int | None = None,
     seed: int = 0,
     model: str | None = None,

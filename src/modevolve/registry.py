@@ -20,7 +20,7 @@ from modevolve.errors import ModevolveError
 
 if TYPE_CHECKING:
     from modevolve.scenarios import Scenario
-    from modevolve.sim import Planner, SimResult
+    from modevolve.sim import Planner, Semantics, SimResult
 
 __all__ = [
     "REGISTRY",
@@ -75,7 +75,7 @@ class PlannerRequest:
     proposer: str = "auto"
     population: int | None = None
     iterations: int | None = None
-    semantics: str = "paper"
+    semantics: Semantics = "paper"
     options: Mapping[str, Any] = field(default_factory=dict)
 
 

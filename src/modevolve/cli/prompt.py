@@ -36,6 +36,7 @@ from modevolve.prompts import (
     state_at_step,
 )
 from modevolve.proposers import OfflineProposer, ProposalRequest
+from modevolve.sim import check_semantics
 from modevolve.userfiles import read_text
 
 
@@ -99,7 +100,7 @@ def prompt_show(
     """Print the prompt of a decision step (for W2/W3 the parent defaults to the default
     objective, its fitness unknown), then the estimated tokens of each block."""
     sc = resolve_city_scenario(city, scenario, seed=seed)
-    state = state_at_step(sc, step, semantics=semantics)
+    state = state_at_step(sc, step, semantics=check_semantics(semantics))
     par: ParentInfo | None = None
     if operator in ("W2", "W3"):
         if parent is None:

@@ -43,7 +43,7 @@ from modevolve.objective_code import ObjectiveCodeError, parse_answer
 from modevolve.provenance import provenance
 from modevolve.registry import REGISTRY
 from modevolve.scenarios import check_seed
-from modevolve.sim import check_invariants, simulate
+from modevolve.sim import Semantics, check_invariants, is_semantics, simulate
 from modevolve.solvers import require_backend
 from modevolve.userfiles import read_text
 
@@ -96,8 +96,11 @@ def simulate_cmd(
         check_seed(tie_seed, "--tie-seed")
     if ties and method != "two-level":
         raise ModevolveError("--ties applies to --method two-level only")
-    if semantics is not None and semantics not in ("paper", "online"):
-        raise ModevolveError(f"--semantics must be paper or online, got {semantics!r}")
+    given: Semantics | None = None
+    if semantics is not None:
+        if not is_semantics(semantics):
+            raise ModevolveError(f"--semantics must be paper or online, got {semantics!r}")
+        given = semantics
     if preset is not None and preset not in PRESETS:
         raise ModevolveError(f"--preset must be {' or '.join(PRESETS)}, got {preset!r}")
     if method == "two-level":
@@ -112,19 +115,20 @@ def simulate_cmd(
         if llm.configured():
             preflight_llm(llm)
     manifest = _manifest_of(objective) if method == "two-level" else None
+    how: Semantics
     if manifest is None:
-        semantics = semantics or "paper"
+        how = given or "paper"
         sc = resolve_city_scenario(city, scenario or "S2", seed=seed or 0, horizon=horizon)
     else:
-        agree(manifest, "--semantics", semantics, manifest.semantics)
+        agree(manifest, "--semantics", given, manifest.semantics)
         agree(manifest, "--preset", preset, manifest.preset)
         agree(manifest, "--interval", interval, manifest.interval)
-        semantics, preset, interval = manifest.semantics, manifest.preset, manifest.interval
+        how, preset, interval = manifest.semantics, manifest.preset, manifest.interval
         sc = replay_scenario(manifest, city=city, scenario=scenario, seed=seed, horizon=horizon)
         console.print(
             escape(
                 f"replaying {objective} as its run did ({manifest.origin}): {sc.city.name} "
-                f"{sc.label}, {semantics} semantics, preset {preset}, decisions every "
+                f"{sc.label}, {how} semantics, preset {preset}, decisions every "
                 f"{interval} s"
             ),
             soft_wrap=True,
@@ -137,7 +141,7 @@ def simulate_cmd(
         "preset": preset,
         "fallbacks": fallback_policy(objective),
     }
-    run = (sc, method, semantics, interval, seed, model, proposer)
+    run = (sc, method, how, interval, seed, model, proposer)
     with sim_progress(err):  # a long run shows its progress on stderr
         result, extra = _simulate_once(*run, tie_seed, two_level, check)
     summary = dict(result.metrics)
@@ -271,7 +275,7 @@ def _compare_with_run(manifest: ReplayManifest, total_wait_s: float) -> None:
 def _simulate_once(
     sc: Any,
     method: str,
-    semantics: str,
+    semantics: Semantics,
     interval: int | None,
     seed: int,
     model: str | None,

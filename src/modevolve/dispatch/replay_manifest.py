@@ -21,7 +21,8 @@ from typing import Any
 from modevolve.atomic import write_json_atomic
 from modevolve.dispatch.presets import PRESETS, get_preset
 from modevolve.errors import ModevolveError
-from modevolve.sim.engine import SEMANTICS, SimSettings
+from modevolve.sim.engine import SimSettings
+from modevolve.sim.state import SEMANTICS, Semantics
 
 #: The manifest's file name inside a steps folder.
 MANIFEST_NAME = "replay.json"
@@ -40,7 +41,7 @@ class ReplayManifest:
     `seed`, or an instance folder; None when unknown); `scenario_hash` is
     `evolve.scenario_fingerprint` of the scenario. `origin` is the file it was read from."""
 
-    semantics: str
+    semantics: Semantics
     preset: str
     interval: int
     query_interval: int

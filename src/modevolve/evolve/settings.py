@@ -11,6 +11,7 @@ from modevolve.dispatch.presets import PRESETS
 from modevolve.errors import ModevolveError
 from modevolve.prompts import COMPOSITIONS, DEFAULT_COMPOSITION
 from modevolve.scenarios import MAX_SEED
+from modevolve.sim import Semantics
 from modevolve.userfiles import plain, read_toml, toml_table, validation_message
 
 
@@ -39,7 +40,7 @@ class EvolveSettings(BaseModel):
     loop: Literal["closed", "open"] = "closed"
     query_interval: int = Field(default=300, ge=1, le=86_400, strict=True)
     seed: int = Field(default=0, ge=0, le=MAX_SEED, strict=True)
-    semantics: Literal["paper", "online"] = "paper"
+    semantics: Semantics = "paper"
     interval: int | None = Field(default=None, ge=1, le=86_400, strict=True)
     workers: int = Field(
         default=0,

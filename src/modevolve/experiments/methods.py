@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, Any
 from modevolve import methods
 from modevolve.registry import REGISTRY, Method, MethodUnavailable
 from modevolve.scenarios import Scenario
-from modevolve.sim import SimResult
+from modevolve.sim import Semantics, SimResult
 
 if TYPE_CHECKING:
     from modevolve.experiments.suites import SearchBudget
@@ -38,7 +38,7 @@ def run_planner_method(
     scenario: Scenario,
     seed: int,
     search: SearchBudget | None,
-    semantics: str,
+    semantics: Semantics,
     proposer: str | None = None,
 ) -> SimResult:
     """One simulation of a planner method through `modevolve.methods.run_method` (the same code

@@ -24,6 +24,7 @@ from modevolve.errors import ModevolveError
 from modevolve.experiments.methods import METHOD_CATALOG, method_info
 from modevolve.prompts import COMPOSITIONS, DEFAULT_COMPOSITION
 from modevolve.scenarios import SUITE
+from modevolve.sim import Semantics
 
 #: Bumped when the meaning of a run's fields changes (it is part of every run id).
 SPEC_VERSION = 1
@@ -82,7 +83,7 @@ class RunSpec:
     scenario: str
     scenario_seed: int | None = None
     run: int = 0
-    semantics: str = "paper"
+    semantics: Semantics = "paper"
     search: SearchBudget | None = None
     proposer: str | None = None
     source: RunSpec | None = None

@@ -8,7 +8,7 @@ from modevolve.dispatch import GreedyDispatcher
 from modevolve.errors import DataError
 from modevolve.scenarios import Scenario
 from modevolve.sim import simulate
-from modevolve.sim.state import Plan, Planner, PlanningState
+from modevolve.sim.state import Plan, Planner, PlanningState, Semantics
 
 
 class _Reached(Exception):
@@ -38,7 +38,7 @@ def state_at_step(
     step: int,
     *,
     planner: Planner | None = None,
-    semantics: str = "paper",
+    semantics: Semantics = "paper",
     interval: int | None = None,
 ) -> PlanningState:
     """The state handed to the planner at decision step `step`, earlier steps planned by

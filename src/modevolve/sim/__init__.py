@@ -1,7 +1,6 @@
 """The simulator: state, planner interface, the paper's transition, metrics and invariants."""
 
 from modevolve.sim.engine import (
-    SEMANTICS,
     SimSettings,
     StepWatcher,
     decision_times,
@@ -11,7 +10,16 @@ from modevolve.sim.engine import (
 )
 from modevolve.sim.invariants import check_invariants
 from modevolve.sim.metrics import Event, PassengerRecord, SimResult
-from modevolve.sim.state import Plan, Planner, PlanningState, VehicleView
+from modevolve.sim.state import (
+    SEMANTICS,
+    Plan,
+    Planner,
+    PlanningState,
+    Semantics,
+    VehicleView,
+    check_semantics,
+    is_semantics,
+)
 
 __all__ = [
     "SEMANTICS",
@@ -20,12 +28,15 @@ __all__ = [
     "Plan",
     "Planner",
     "PlanningState",
+    "Semantics",
     "SimResult",
     "SimSettings",
     "StepWatcher",
     "VehicleView",
     "check_invariants",
+    "check_semantics",
     "decision_times",
+    "is_semantics",
     "n_decisions",
     "simulate",
     "watching",

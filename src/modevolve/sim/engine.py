@@ -24,9 +24,15 @@ import numpy as np
 from modevolve.errors import DataError, PlanError
 from modevolve.scenarios import DECISION_INTERVAL_S, Request, Scenario
 from modevolve.sim.metrics import Event, PassengerRecord, SimResult, summarise
-from modevolve.sim.state import Plan, Planner, PlanningState, VehicleView
+from modevolve.sim.state import (
+    Plan,
+    Planner,
+    PlanningState,
+    Semantics,
+    VehicleView,
+    check_semantics,
+)
 
-SEMANTICS = ("paper", "online")
 ONLINE_INTERVAL_S = 30
 
 
@@ -62,12 +68,11 @@ class SimSettings:
     `online`: a request is known only from its request time; decisions every `interval` (30 s).
     """
 
-    semantics: str = "paper"
+    semantics: Semantics = "paper"
     interval: int | None = None
 
     def __post_init__(self) -> None:
-        if self.semantics not in SEMANTICS:
-            raise DataError(f"semantics must be one of {SEMANTICS}, got {self.semantics!r}")
+        check_semantics(self.semantics)
         if self.interval is not None and self.interval <= 0:
             raise DataError(f"interval must be a positive number of seconds, got {self.interval}")
 
@@ -159,7 +164,7 @@ class _Run:
 def simulate(
     scenario: Scenario,
     planner: Planner,
-    semantics: str = "paper",
+    semantics: Semantics = "paper",
     interval: int | None = None,
     *,
     skip_idle: bool = True,

@@ -13,6 +13,7 @@ import numpy as np
 
 from modevolve.atomic import atomic_open, write_text_atomic
 from modevolve.scenarios import Scenario
+from modevolve.sim.state import Semantics
 
 EVENT_ORDER = {"assigned": 0, "reached_pickup": 1, "picked_up": 2, "dropped_off": 3}
 
@@ -108,7 +109,7 @@ def summarise(
     *,
     scenario: Scenario,
     planner_name: str,
-    semantics: str,
+    semantics: Semantics,
     interval: int,
     records: tuple[PassengerRecord, ...],
     events: tuple[Event, ...],

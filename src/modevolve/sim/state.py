@@ -4,10 +4,28 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Protocol, runtime_checkable
+from typing import Any, Literal, Protocol, TypeGuard, get_args, runtime_checkable
 
 from modevolve.cities import City
+from modevolve.errors import DataError
 from modevolve.scenarios import Request
+
+#: How a run is simulated (`SimSettings`): the released code's clairvoyant batching (`paper`) or
+#: requests known only from their request time (`online`); `docs/paper-semantics.md`.
+Semantics = Literal["paper", "online"]
+SEMANTICS: tuple[Semantics, ...] = get_args(Semantics)
+
+
+def is_semantics(value: object) -> TypeGuard[Semantics]:
+    """Whether `value` (a flag, a file's entry) names one of the `SEMANTICS`."""
+    return value in SEMANTICS
+
+
+def check_semantics(value: object) -> Semantics:
+    """`value` as a `Semantics`; a `DataError` naming the allowed ones otherwise."""
+    if not is_semantics(value):
+        raise DataError(f"semantics must be one of {SEMANTICS}, got {value!r}")
+    return value
 
 
 @dataclass(frozen=True, slots=True)
@@ -41,7 +59,7 @@ class PlanningState:
     requests: tuple[Request, ...]
     new_ids: frozenset[int]
     replan_ids: frozenset[int]
-    semantics: str
+    semantics: Semantics
     horizon: int
 
 

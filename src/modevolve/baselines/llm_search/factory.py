@@ -20,6 +20,7 @@ from modevolve.errors import ModevolveError
 from modevolve.proposers.factory import make_proposer
 from modevolve.proposers.llm import LLMProposer
 from modevolve.scenarios import Scenario
+from modevolve.sim import Semantics
 
 
 def make_search_proposer(
@@ -59,7 +60,7 @@ def run_search(
     *,
     population: int | None = None,
     iterations: int | None = None,
-    semantics: str = "paper",
+    semantics: Semantics = "paper",
     interval: int | None = None,
     temperature: float | None = None,
     match: MatchSettings | None = None,
@@ -103,7 +104,7 @@ class SearchOptions(TypedDict, total=False):
 
     population: int | None
     iterations: int | None
-    semantics: str
+    semantics: Semantics
     interval: int | None
     temperature: float | None
     match: MatchSettings | None

@@ -45,7 +45,7 @@ from modevolve.objective_code import (
     probe_context,
 )
 from modevolve.scenarios import Scenario
-from modevolve.sim import Plan, PlanningState, SimResult, simulate
+from modevolve.sim import Plan, PlanningState, Semantics, SimResult, simulate
 
 PRIORITY_NAME = "priority"
 #: The entry point LLM answers must define (FunSearch's `priority_vN` names are accepted too).
@@ -400,7 +400,7 @@ class Evaluation:
 def evaluate(
     program: PriorityProgram,
     scenario: Scenario,
-    semantics: str = "paper",
+    semantics: Semantics = "paper",
     settings: MatchSettings | None = None,
     interval: int | None = None,
 ) -> Evaluation:

@@ -26,7 +26,7 @@ from modevolve.objective_code import ErrorTally, ObjectiveCodeError, Verdict
 from modevolve.proposers.base import Proposal, Proposer, check_counters
 from modevolve.proposers.llm import LLMAdapter
 from modevolve.scenarios import Scenario
-from modevolve.sim import SimSettings
+from modevolve.sim import Semantics, SimSettings
 
 METHODS = ("funsearch", "eoh")
 #: Each method's salt of its generator's seed (`SearchRun.rng`).
@@ -280,7 +280,7 @@ class SearchResult:
 class SimOptions(TypedDict, total=False):
     """How a search simulates its programs: the semantics, the matching and the step length."""
 
-    semantics: str
+    semantics: Semantics
     match: MatchSettings | None
     interval: int | None
 
@@ -291,7 +291,7 @@ class Evaluator:
     def __init__(
         self,
         scenario: Scenario,
-        semantics: str = "paper",
+        semantics: Semantics = "paper",
         match: MatchSettings | None = None,
         interval: int | None = None,
     ) -> None:
