@@ -23,7 +23,7 @@ from modevolve.errors import ModevolveError
 
 if TYPE_CHECKING:
     from modevolve.scenarios import Scenario
-    from modevolve.sim import Planner, SimResult
+    from modevolve.sim import Planner, Semantics, SimResult
 
 __all__ = [
     "MANUAL_OBJECTIVE_NAMES",
@@ -96,7 +96,7 @@ class PlannerRequest:
     proposer: str = "auto"
     population: int | None = None
     iterations: int | None = None
-    semantics: str = "paper"
+    semantics: Semantics = "paper"
     options: Mapping[str, Any] = field(default_factory=dict)
 
 
@@ -364,7 +364,7 @@ def _request(
     proposer: str,
     population: int | None,
     iterations: int | None,
-    semantics: str,
+    semantics: Semantics,
     options: Mapping[str, Any],
 ) -> PlannerRequest:
     return PlannerRequest(
@@ -381,7 +381,7 @@ def make_planner(
     proposer: str = "auto",
     population: int | None = None,
     iterations: int | None = None,
-    semantics: str = "paper",
+    semantics: Semantics = "paper",
     **options: Any,
 ) -> Planner:
     """The planner of a registered method; `options` go to its factory (the two-level
@@ -404,7 +404,7 @@ def search_planner(
     proposer: str = "auto",
     population: int | None = None,
     iterations: int | None = None,
-    semantics: str = "paper",
+    semantics: Semantics = "paper",
     **options: Any,
 ) -> Searched:
     """Search with a search method (FunSearch, EoH) on `scenario`: the best's planner and what
@@ -421,7 +421,7 @@ def run_method(
     scenario: Scenario,
     method: str = "two-level",
     *,
-    semantics: str = "paper",
+    semantics: Semantics = "paper",
     interval: int | None = None,
     seed: int = 0,
     model: str | None = None,

@@ -23,15 +23,14 @@ from modevolve.dispatch.objectives import manual_objective
 from modevolve.dispatch.presets import get_preset
 from modevolve.dispatch.replay_manifest import ReplayManifest, scenario_spec
 from modevolve.dispatch.two_level import TwoLevelDispatcher
-from modevolve.errors import ModevolveError
+from modevolve.errors import ModevolveError, RunStopped
 from modevolve.evolve.evaluate import Task, evaluate
 from modevolve.evolve.executor import Executor, LocalExecutor, map_keeping
 from modevolve.evolve.harmony import plan_individual, ranked, rng_for, survivors
-from modevolve.evolve.individual import Individual
+from modevolve.evolve.individual import NO_ANSWER, Individual
 from modevolve.evolve.rundir import RunConfig, RunDir, RunSummary
 from modevolve.evolve.settings import EvolveSettings
-from modevolve.llm import LLMEndpointDown
-from modevolve.proposers import OFFLINE_LABEL, Proposer
+from modevolve.proposers import OFFLINE_LABEL, ObjectiveProposer
 from modevolve.proposers.base import concurrency_of
 from modevolve.provenance import provenance
 from modevolve.scenarios import Scenario, save_instance
@@ -51,7 +50,9 @@ class EvolveResult:
     summary: RunSummary
 
 
-def _evaluate_task(scenario: Scenario, task: Task, proposer: Proposer, settings: EvolveSettings):
+def _evaluate_task(
+    scenario: Scenario, task: Task, proposer: ObjectiveProposer, settings: EvolveSettings
+) -> Individual:
     return evaluate(scenario, task, proposer, settings)
 
 
@@ -123,7 +124,7 @@ def _check_config(rd: RunDir, config: RunConfig, resume: bool) -> float:
 
 def evolve(
     scenario: Scenario,
-    proposer: Proposer,
+    proposer: ObjectiveProposer,
     settings: EvolveSettings | None = None,
     run_dir: str | Path = "runs/evolve",
     *,
@@ -149,7 +150,7 @@ def evolve(
 
 def _evolve(
     scenario: Scenario,
-    proposer: Proposer,
+    proposer: ObjectiveProposer,
     settings: EvolveSettings,
     rd: RunDir,
     resume: bool,
@@ -236,8 +237,9 @@ def _evolve(
             history.append(row)
             rd.write_generation(gen, {**row, "population": [_brief(p) for p in population]})
             emit({"kind": "generation_done", **row})
-    except LLMEndpointDown:
-        _drop_unanswered(rd, evaluated)
+    except RunStopped as e:
+        if e.kind == "endpoint_down":
+            _drop_unanswered(rd, evaluated)
         raise
     finally:
         if own_executor:
@@ -257,7 +259,7 @@ def _unanswered(ind: Individual) -> bool:
     """Every query of `ind` got no answer from the endpoint (no connection, an HTTP error, a
     malformed reply: its fitness says nothing)."""
     queried = [s for s in ind.steps if s.queried]
-    return bool(queried) and all(not s.ok and s.message.startswith("no answer: ") for s in queried)
+    return bool(queried) and all(not s.ok and s.error_kind == NO_ANSWER for s in queried)
 
 
 def _drop_unanswered(rd: RunDir, evaluated: list[Individual]) -> None:
@@ -282,7 +284,9 @@ def _brief(ind: Individual) -> dict[str, Any]:
     }
 
 
-def _generation_row(gen: int, population: list[Individual], new: list[Individual]) -> dict:
+def _generation_row(
+    gen: int, population: list[Individual], new: list[Individual]
+) -> dict[str, Any]:
     fits = [p.fitness for p in population if p.fitness is not None]
     queries = sum(i.n_queries for i in new)
     return {

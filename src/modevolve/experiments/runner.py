@@ -41,7 +41,7 @@ from modevolve.proposers.factory import make_proposer
 from modevolve.provenance import provenance
 from modevolve.registry import REGISTRY, Method, MethodUnavailable, method_info, run_method
 from modevolve.scenarios import Scenario, resolve_scenario
-from modevolve.sim import PassengerRecord, SimResult, simulate
+from modevolve.sim import PassengerRecord, Semantics, SimResult, simulate
 
 log = logging.getLogger(__name__)
 
@@ -148,7 +148,7 @@ def run_planner_method(
     scenario: Scenario,
     seed: int,
     search: SearchBudget | None,
-    semantics: str,
+    semantics: Semantics,
     proposer: str | None = None,
 ) -> SimResult:
     """One simulation of a planner method through `run_method` (the same code path as
@@ -211,7 +211,7 @@ def evolution(
     settings = EvolveSettings(
         **{k: getattr(b, k) for k in _BUDGET_SETTINGS},
         seed=spec.run,
-        semantics=spec.semantics,  # type: ignore[arg-type]
+        semantics=spec.semantics,
         preset=preset,  # type: ignore[arg-type]
     )
     rd = BenchDir(Path(out_dir)).evolve_dir(spec.run_id)

@@ -27,6 +27,7 @@ from modevolve.prompts import COMPOSITIONS, DEFAULT_COMPOSITION
 from modevolve.proposers.factory import PROPOSERS
 from modevolve.registry import method_info
 from modevolve.scenarios import SUITE
+from modevolve.sim import Semantics
 
 #: Bumped when the meaning of a run's fields changes (it is part of every run id).
 SPEC_VERSION = 1
@@ -83,7 +84,7 @@ class RunSpec:
     scenario: str
     scenario_seed: int | None = None
     run: int = 0
-    semantics: str = "paper"
+    semantics: Semantics = "paper"
     search: SearchBudget | None = None
     proposer: str | None = None
     source: RunSpec | None = None

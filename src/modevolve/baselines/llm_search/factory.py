@@ -22,6 +22,7 @@ from modevolve.proposers.factory import PROPOSERS, ProposerOptions, llm_proposer
 from modevolve.proposers.llm import LLMProposer
 from modevolve.registry import Budget, Method, PlannerRequest, Searched, register
 from modevolve.scenarios import Scenario
+from modevolve.sim import Semantics
 
 
 def make_search_proposer(
@@ -77,7 +78,7 @@ def run_search(
     *,
     population: int | None = None,
     iterations: int | None = None,
-    semantics: str = "paper",
+    semantics: Semantics = "paper",
     interval: int | None = None,
     temperature: float | None = None,
     match: MatchSettings | None = None,

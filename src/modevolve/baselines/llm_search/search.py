@@ -22,13 +22,12 @@ from modevolve.baselines.llm_search.priority import (
     evaluate,
     parse_priority,
 )
-from modevolve.errors import ModevolveError
-from modevolve.llm import LLMBudgetExceeded, LLMCacheMiss
+from modevolve.errors import STOP_KINDS, ModevolveError
 from modevolve.objective_code import ErrorTally, ObjectiveCodeError, Verdict
 from modevolve.proposers.base import Proposal, Proposer, check_counters
 from modevolve.proposers.llm import LLMAdapter
 from modevolve.scenarios import Scenario
-from modevolve.sim import SimSettings
+from modevolve.sim import Semantics, SimSettings
 
 _DEF_LINE = re.compile(r"^([ \t]*def[ \t]+)priority(?:_v\d{1,3})?([ \t]*\()", re.MULTILINE)
 
@@ -63,7 +62,7 @@ class Scored:
 class SimOptions(TypedDict, total=False):
     """How a search simulates its programs: the semantics, the matching and the step length."""
 
-    semantics: str
+    semantics: Semantics
     match: MatchSettings | None
     interval: int | None
 
@@ -182,11 +181,11 @@ class LLMSearchProposer(LLMAdapter[SearchRequest]):
     """Sends a query's messages to an `LLMClient` (`complete(messages, sample=...)`).
 
     An ordinary `LLMError` (an endpoint that went down included) becomes a `Proposal` with
-    `error` set (the sample is lost, the search goes on); `LLMBudgetExceeded` and `LLMCacheMiss`
-    are re-raised so the caller stops cleanly.
+    `error` set (the sample is lost, the search goes on); the other `RunStopped` kinds (budget,
+    cache miss) are re-raised so the caller stops cleanly.
     """
 
-    fatal = (LLMBudgetExceeded, LLMCacheMiss)
+    stops_on = STOP_KINDS - {"endpoint_down"}
 
 
 # ------------------------------------------------------------------------------------------------
@@ -361,7 +360,7 @@ class Evaluator:
     def __init__(
         self,
         scenario: Scenario,
-        semantics: str = "paper",
+        semantics: Semantics = "paper",
         match: MatchSettings | None = None,
         interval: int | None = None,
     ) -> None:
