@@ -1,5 +1,5 @@
-"""Dicts and calls of the vectorising compiler (builtins, gurobipy, math, methods), as a mixin
-of `vectorize._Vectorizer`."""
+"""Calls of the vectorising compiler: methods of the objects `self` gives (self.model, tables,
+self.y, local dicts and lists), builtins, gurobipy functions and math."""
 
 from __future__ import annotations
 
@@ -11,7 +11,10 @@ import numpy as np
 
 from modevolve.objective_code import vectorize_objects as vo
 from modevolve.objective_code.allowlist import objective_sense
-from modevolve.objective_code.vectorize_step import Index
+from modevolve.objective_code.vectorize_conds import and_mask, both, either, masked_by, truth
+from modevolve.objective_code.vectorize_context import VectorizeContext
+from modevolve.objective_code.vectorize_dicts import Dicts, Item
+from modevolve.objective_code.vectorize_ops import Ops, py_arith, relabel
 from modevolve.objective_code.vectorize_values import (
     Arr,
     Atom,
@@ -25,165 +28,22 @@ from modevolve.objective_code.vectorize_values import (
     make,
     reduce_sum,
     unop,
+    where,
 )
 
 
 class Calls:
-    """Dict writes and lookups, and calls (needs the state of `_Vectorizer`)."""
+    """Calls with evaluated arguments, over `ctx`, the value operations and the containers."""
 
-    # dicts ----------------------------------------------------------------------------------
-    def set_item(self, obj: Any, key: Any, value: Any, node: ast.AST) -> None:
-        if type(obj) is list:
-            if type(key) not in (int, bool) or not -len(obj) <= key < len(obj):
-                raise vo.refuse("list assignment", node)
-            if self.loops or self.mask is not True:
-                raise vo.refuse("list assignment inside a loop", node)
-            obj[key] = value
-            return
-        if type(obj) is not vo.LocalDict:
-            raise vo.refuse(f"assignment into {type(obj).__name__}", node)
-        parts = key if type(key) is tuple else (key,)
-        symbolic = any(type(k) is Arr for k in parts)
-        if not symbolic and not obj.blocks:
-            if type(key) not in (int, float, bool, str, type(None), tuple) or any(
-                type(k) not in (int, float, bool, str, type(None)) for k in parts
-            ):
-                raise vo.refuse("a dict key", node)
-            if self.mask is not True or set(vo.dims_in(value)) - set(obj.owner):
-                raise vo.refuse("a dict item written with a fixed key inside a loop", node)
-            obj.items[key] = value
-            return
-        if obj.items or not all(type(k) is Arr and len(k.dims) == 1 for k in parts):
-            raise vo.refuse("dict keys that are not loop variables", node)
-        if not vo.simple(value):
-            raise vo.refuse("a dict of collections written in a loop", node)
-        kdims = [k.dims[0] for k in parts]
-        if len(set(kdims)) != len(kdims) or set(kdims) & set(obj.owner):
-            raise vo.refuse("a dict key with repeated loop variables", node)
-        m = self.mask
-        free = set(kdims) | set(obj.owner)
-        if set(vo.dims_in(value)) - free or (m is not True and set(m.dims) - free):
-            raise vo.refuse("a dict item overwritten across loop iterations", node)
-        index = []
-        for k in parts:
-            idx = self.cache.get(("index", id(k.a)))
-            if idx is None:
-                idx = Index(k.a)
-                self.cache[("index", id(k.a))] = idx
-                self.keep.append(k.a)
-            if not idx.unique:
-                raise vo.refuse("a dict written with repeated keys", node)
-            index.append(idx)
-        obj.blocks.append(vo.Block(tuple(parts), tuple(index), value, m))
-
-    def dict_lookup(self, obj: vo.LocalDict, key: Any, node: ast.AST) -> tuple[Any, Any]:
-        """(value, found) of a lookup in a dict with blocks (a later write wins)."""
-        parts = key if type(key) is tuple else (key,)
-        value: Any = None
-        found_all: Any = False
-        for block in obj.blocks:
-            if len(parts) != len(block.keys):
-                raise vo.refuse("a dict key of another shape", node)
-            v, bm, found = block.value, block.mask, True
-            for k, bk, idx in zip(parts, block.keys, block.index, strict=True):
-                if type(k) is Arr:
-                    p, f0 = idx.find(k.a)
-                    pos, f = Arr(p, k.dims), Arr(f0, k.dims)
-                elif type(k) in (int, float, bool):
-                    p, f0 = idx.find(np.array([k]))
-                    pos, f = int(p[0]), bool(f0[0])
-                else:
-                    raise vo.refuse("a dict key", node)
-                d = bk.dims[0]
-                v = self.take(v, d, pos)
-                if bm is not True:
-                    bm = self.take(bm, d, pos)
-                found = self.both(found, f)
-            if bm is not True:
-                found = self.both(found, self.truth(bm, node))
-            if value is None:
-                value, found_all = v, found
-                continue
-            if type(found) is bool:
-                value = v if found else value
-            else:
-                value = self.where_value(found, v, value, None)
-                if type(value) is vo.Poison:
-                    raise vo.refuse(value.reason, node)
-            found_all = self.either(found_all, found)
-        return value, found_all
-
-    def dict_get(self, obj: vo.LocalDict, key: Any, node: ast.AST, default: Any) -> Any:
-        if not obj.blocks:
-            if type(key) is Arr or (type(key) is tuple and any(type(k) is Arr for k in key)):
-                raise vo.refuse("a fixed-key dict looked up by a loop value", node)
-            try:
-                if key in obj.items:
-                    return obj.items[key]
-            except TypeError:
-                raise vo.refuse("an unhashable dict key", node) from None
-            if default is vo.MISSING:
-                raise vo.refuse("a missing dict key", node)
-            return default
-        value, found = self.dict_lookup(obj, key, node)
-        if type(found) is bool:
-            if found:
-                return value
-            if default is vo.MISSING:
-                raise vo.refuse("a missing dict key", node)
-            return default
-        if default is vo.MISSING:
-            missing = (
-                self.and_mask(self.mask, self.not_mask(found))
-                if self.mask is not True
-                else self.not_mask(found)
-            )
-            if np.any(missing.a):
-                raise vo.refuse("a missing dict key", node)
-            return value
-        v = self.where_value(found, value, default, None)
-        if type(v) is vo.Poison:
-            raise vo.refuse(v.reason, node)
-        return v
-
-    def dict_view(self, obj: vo.LocalDict, view: str, node: ast.AST) -> Any:
-        if not obj.blocks:
-            items = obj.items
-            return list({"keys": items.keys, "values": items.values, "items": items.items}[view]())
-        if len(obj.blocks) != 1:
-            raise vo.refuse("iterating over a dict written in several loops", node)
-        b = obj.blocks[0]
-        key = b.keys[0] if len(b.keys) == 1 else tuple(b.keys)
-        elem = {"keys": key, "values": b.value, "items": (key, b.value)}[view]
-        dims = tuple(sorted(k.dims[0] for k in b.keys))  # creation order = insertion order
-        if len(dims) == 1 and b.mask is True:
-            d = dims[0]
-            h = self.space.new(self.space.sizes[d])
-            return vo.Seq(h, self.relabel(elem, {d: h}), self.space.sizes[d], False)
-        seq = self.flatten(elem, b.mask, dims)
-        return vo.Seq(seq.dim, seq.elem, seq.n, False)
+    def __init__(self, ctx: VectorizeContext, ops: Ops, dicts: Dicts) -> None:
+        self.ctx = ctx
+        self.frame = ctx.frame
+        self.space = ctx.space
+        self.ops = ops
+        self.dicts = dicts
 
     # calls ----------------------------------------------------------------------------------
-    def e_Call(self, node: ast.Call) -> Any:
-        func = node.func
-        if (
-            isinstance(func, ast.Name)
-            and func.id not in self.assigned
-            and self.globals.get(func.id) == "builtin.print"
-        ):
-            return None
-        fn = self.expr(func)
-        if any(isinstance(a, ast.Starred) for a in node.args):
-            raise vo.refuse("starred arguments", node)
-        args = [self.expr(a) for a in node.args]
-        kwargs = {kw.arg: self.expr(kw.value) for kw in node.keywords if kw.arg is not None}
-        if type(fn) is vo.Method:
-            return self.method(fn, args, kwargs, node)
-        if type(fn) is not vo.Fn:
-            raise vo.refuse(f"calling a {type(fn).__name__}", node)
-        return self.call(fn.name, args, kwargs, node)
-
-    def method(self, fn: vo.Method, args: list, kwargs: dict, node: ast.AST) -> Any:
+    def method(self, fn: vo.Method, args: list[Any], kwargs: dict[str, Any], node: ast.AST) -> Any:
         obj, name = fn.obj, fn.name
         if obj is vo.MODEL:
             if name == "update":
@@ -192,62 +52,67 @@ class Calls:
         if type(obj) is vo.Table:
             if name == "get":
                 raise vo.refuse("self.taxi.get", node)
-            return self.table_seq(obj.kind, name)
+            return self.ops.table_seq(obj.kind, name)
         if type(obj) is vo.LocalDict:
             if name == "get":
-                return self.dict_get(obj, args[0], node, args[1] if len(args) > 1 else None)
-            return self.dict_view(obj, name, node)
+                return self.dicts.dict_get(obj, args[0], node, args[1] if len(args) > 1 else None)
+            return self.dicts.dict_view(obj, name, node)
         if obj is vo.YTAB and name == "sum":
             return self.y_sum(args, node)
         if obj is vo.YTAB and name in ("keys", "values", "items") and not args:
-            return self.y_seq(name)
+            return self.ops.y_seq(name)
         if type(obj) is list and name == "append" and len(args) == 1:
-            owner = self.list_owner.get(id(obj), ())
-            dims = tuple(d for d in self.loops if d not in owner)
-            if dims or self.mask is not True:
-                obj.append(vo.Chunk(args[0], dims, self.mask))
+            owner = self.ctx.list_owner.get(id(obj), ())
+            dims = tuple(d for d in self.frame.loops if d not in owner)
+            if dims or self.frame.mask is not True:
+                obj.append(vo.Chunk(args[0], dims, self.frame.mask))
             else:
                 obj.append(args[0])
             return None
-        if type(obj) is list and name == "extend" and not self.loops and self.mask is True:
-            items = self.items_of(args[0], node)
+        if (
+            type(obj) is list
+            and name == "extend"
+            and not self.frame.loops
+            and self.frame.mask is True
+        ):
+            items = self.dicts.items_of(args[0], node)
             for v, m, dims in items:
                 obj.append(vo.Chunk(v, dims, m) if dims or m is not True else v)
             return None
         raise vo.refuse(f"method .{name}", node)
 
-    def set_objective(self, args: list, kwargs: dict, node: ast.AST) -> None:
-        if self.loops or self.mask is not True:
+    def set_objective(self, args: list[Any], kwargs: dict[str, Any], node: ast.AST) -> None:
+        if self.frame.loops or self.frame.mask is not True:
             raise vo.refuse("setObjective inside a loop or a condition", node)
         if "expr" in kwargs:
             args = [kwargs["expr"], *args]
         if not args or len(args) > 2:
             raise vo.refuse("setObjective arguments", node)
-        sense = objective_sense(args, kwargs, node.lineno, self.notes)
+        sense = objective_sense(args, kwargs, node.lineno, self.ctx.notes)
         if sense is None:
             raise vo.refuse("setObjective sense", node)
-        self.calls.append((args[0], sense, node.lineno))  # type: ignore[attr-defined]
+        self.ctx.objectives.append((args[0], sense, node.lineno))
 
-    def y_sum(self, args: list, node: ast.AST) -> Any:
+    def y_sum(self, args: list[Any], node: ast.AST) -> Any:
         pattern = list(args) + ["*"] * (2 - len(args))
         if len(pattern) != 2:
             raise vo.refuse("self.y.sum arguments", node)
         sp = self.space
         tv, pv = pattern
         if pv == "*" and tv != "*":
-            return Lin(0.0, (load_lin(sp, self.position("taxi", tv, node), 1.0),))
+            return Lin(0.0, (load_lin(sp, self.ops.position("taxi", tv, node), 1.0),))
         if tv == "*" and pv != "*":
             q = sp.new(sp.n_taxis)
-            pp = self.position("passenger", pv, node)
+            pp = self.ops.position("passenger", pv, node)
             return Lin(0.0, (Atom(1.0, Arr(sp.taxi_range, (q,)), pp, (q,)),))
         if tv == "*" and pv == "*":
             a, b = sp.new(sp.n_taxis), sp.new(sp.n_passengers)
             return Lin(
                 0.0, (Atom(1.0, Arr(sp.taxi_range, (a,)), Arr(sp.passenger_range, (b,)), (a, b)),)
             )
-        return self.get_item(vo.YTAB, (tv, pv), node)
+        return self.dicts.get_item(vo.YTAB, (tv, pv), node)
 
-    def call(self, name: str, args: list, kwargs: dict, node: ast.AST) -> Any:
+    def call(self, name: str, args: list[Any], kwargs: dict[str, Any], node: ast.AST) -> Any:
         space, _, f = name.partition(".")
         if space == "math":
             return self.math_call(f, args, node)
@@ -255,11 +120,11 @@ class Calls:
             return self.gurobi_call(f, args, kwargs, node)
         return self.builtin(f, args, kwargs, node)
 
-    def gurobi_call(self, f: str, args: list, kwargs: dict, node: ast.AST) -> Any:
+    def gurobi_call(self, f: str, args: list[Any], kwargs: dict[str, Any], node: ast.AST) -> Any:
         if f == "quicksum":
             if len(args) != 1:
                 raise vo.refuse("quicksum arguments", node)
-            return self.sum_items(self.items_of(args[0], node), 0, node)
+            return self.sum_items(self.dicts.items_of(args[0], node), 0, node)
         if f in ("LinExpr", "QuadExpr"):
             if not args:
                 return Lin(0.0)
@@ -269,7 +134,7 @@ class Calls:
         items: list[Any] = []
         for a in args:
             if type(a) in (list, tuple) or type(a) is vo.Gen:
-                for v, m, dims in self.items_of(a, node):
+                for v, m, dims in self.dicts.items_of(a, node):
                     if dims or m is not True:
                         raise vo.refuse(f"gb.{f} over a generator with loop dimensions", node)
                     items.append(v)
@@ -296,21 +161,21 @@ class Calls:
                 raise vo.refuse(f"gb.{f} of a {type(x).__name__}", node)
         return load_op(self.space, op, items, None if constant is None else float(constant))
 
-    def sum_items(self, items: list, start: Any, node: ast.AST) -> Any:
+    def sum_items(self, items: list[Item], start: Any, node: ast.AST) -> Any:
         total: Any = start
         for v, m, dims in items:
             if type(v) not in vo.FORMS and type(v) is not Arr and type(v) not in vo.NUMS:
                 raise vo.refuse(f"summing a {type(v).__name__}", node)
-            v = self.reduce(self.masked_by(m, v, 0.0), dims)
-            total = self.add(total, v)
+            v = self.ops.reduce(masked_by(self.space, m, v, 0.0), dims)
+            total = self.ops.add(total, v)
         return total
 
-    def builtin(self, f: str, args: list, kwargs: dict, node: ast.AST) -> Any:
+    def builtin(self, f: str, args: list[Any], kwargs: dict[str, Any], node: ast.AST) -> Any:
         if f == "sum":
             if not 1 <= len(args) <= 2:
                 raise vo.refuse("sum arguments", node)
             start = args[1] if len(args) == 2 else kwargs.get("start", 0)
-            items = self.items_of(args[0], node)
+            items = self.dicts.items_of(args[0], node)
             if (
                 all(type(v) in vo.NUMS and m is True and not d for v, m, d in items)
                 and type(start) in vo.NUMS
@@ -346,61 +211,62 @@ class Calls:
             if type(x) is vo.Seq:
                 return vo.Seq(x.dim, x.elem, x.n, True)
             if type(x) is vo.Table:
-                t = self.table_seq(x.kind, "keys")
+                t = self.ops.table_seq(x.kind, "keys")
                 return vo.Seq(t.dim, t.elem, t.n, True)
             if type(x) is vo.SymRange:
-                return x.seq(self)
+                return x.seq(self.space)
             if type(x) is vo.Gen:
-                return self.collect(vo.Once.once(x, self.env, node), node)
-            it = self.iterable(x, node)
+                return self.ops.collect(vo.Once.once(x, self.frame.env, node), node)
+            it = self.dicts.iterable(x, node)
             if type(it) is vo.Seq:
                 return vo.Seq(it.dim, it.elem, it.n, True)
             return list(it) if f == "list" else tuple(it)
         if f == "enumerate":
             start = args[1] if len(args) > 1 else kwargs.get("start", 0)
             x = args[0] if args else None
-            x = x.seq(self) if type(x) is vo.SymRange else x
-            it = self.iterable(x, node)
+            x = x.seq(self.space) if type(x) is vo.SymRange else x
+            it = self.dicts.iterable(x, node)
             if type(it) is list:
                 return vo.Once(list(enumerate(it, start)))
             return vo.Once(vo.Seq(it.dim, (Arr(np.arange(it.n) + start, (it.dim,)), it.elem), it.n))
         if f == "zip":
-            its = [self.iterable(a.seq(self) if type(a) is vo.SymRange else a, node) for a in args]
+            its = [
+                self.dicts.iterable(a.seq(self.space) if type(a) is vo.SymRange else a, node)
+                for a in args
+            ]
             if all(type(i) is list for i in its):
                 return vo.Once(list(zip(*its, strict=False)))
             if not all(type(i) is vo.Seq for i in its) or len({i.n for i in its}) != 1:
                 raise vo.refuse("zip of sequences of different kinds or lengths", node)
             h = self.space.new(its[0].n)
-            return vo.Once(
-                vo.Seq(h, tuple(self.relabel(i.elem, {i.dim: h}) for i in its), its[0].n)
-            )
+            return vo.Once(vo.Seq(h, tuple(relabel(i.elem, {i.dim: h}) for i in its), its[0].n))
         if f in ("float", "int", "round", "bool"):
             return self.convert(f, args, kwargs, node)
         if f == "pow":
             if len(args) != 2:
                 raise vo.refuse("pow arguments", node)
-            return self.arith("**", args[0], args[1], node)
+            return self.ops.arith("**", args[0], args[1], node)
         if f in ("any", "all"):
             if len(args) != 1:
                 raise vo.refuse(f"{f} arguments", node)
             is_all = f == "all"
             acc: Any = is_all
-            for v, m, dims in self.items_of(args[0], node):
-                t = self.truth(v, node)
+            for v, m, dims in self.dicts.items_of(args[0], node):
+                t = truth(v, node)
                 if m is not True:
-                    t = self.truth(self.where(m, t, is_all), node)
+                    t = truth(where(self.space, m, t, is_all), node)
                 if dims:
                     t = self.reduce_bool(t, dims, is_all)
-                acc = self.both(acc, t) if is_all else self.either(acc, t)
+                acc = both(acc, t) if is_all else either(acc, t)
             return acc
         if f == "sorted":
             x = args[0] if args else None
             if type(x) in (list, tuple) and all(type(v) in (int, float, bool) for v in x):
                 return sorted(x, reverse=bool(kwargs.get("reverse", False)))
-            it = self.iterable(
-                x.seq(self)
+            it = self.dicts.iterable(
+                x.seq(self.space)
                 if type(x) is vo.SymRange
-                else (self.table_seq(x.kind, "keys") if type(x) is vo.Table else x),
+                else (self.ops.table_seq(x.kind, "keys") if type(x) is vo.Table else x),
                 node,
             )
             if type(it) is vo.Seq and type(it.elem) is Arr and it.elem.dims == (it.dim,):
@@ -413,16 +279,16 @@ class Calls:
                 return vo.Once(list(reversed(x)))
             raise vo.refuse("reversed", node)
         if f == "dict" and not args:
-            return vo.LocalDict(owner=tuple(self.scope))
+            return vo.LocalDict(owner=tuple(self.frame.scope))
         raise vo.refuse(f"{f}()", node)
 
-    def py_sum(self, items: list, start: Any, node: ast.AST) -> Any:
+    def py_sum(self, items: list[Any], start: Any, node: ast.AST) -> Any:
         total = start
         for v in items:
-            total = self.py_arith("+", total, v, node)
+            total = py_arith("+", total, v, node)
         return total
 
-    def length(self, args: list, node: ast.AST) -> Any:
+    def length(self, args: list[Any], node: ast.AST) -> Any:
         x = args[0] if len(args) == 1 else None
         t = type(x)
         if t is vo.Table:
@@ -437,7 +303,7 @@ class Calls:
             n = 0
             for v in x:
                 if type(v) is vo.Chunk:
-                    if set(v.dims) & set(self.loops) or (
+                    if set(v.dims) & set(self.frame.loops) or (
                         v.mask is not True and set(v.mask.dims) - set(v.dims)
                     ):
                         raise vo.refuse("len of a list inside the loop that builds it", node)
@@ -462,10 +328,12 @@ class Calls:
                 return int(np.broadcast_to(expand(b.mask, dims), self.space.shape(dims)).sum())
         raise vo.refuse("len", node)
 
-    def minmax(self, f: str, args: list, kwargs: dict, node: ast.AST) -> Any:
+    def minmax(self, f: str, args: list[Any], kwargs: dict[str, Any], node: ast.AST) -> Any:
         if not args:
             raise vo.refuse(f"{f}()", node)
-        items = self.items_of(args[0], node) if len(args) == 1 else [(a, True, ()) for a in args]
+        items = (
+            self.dicts.items_of(args[0], node) if len(args) == 1 else [(a, True, ()) for a in args]
+        )
         for v, _, _ in items:
             if type(v) not in vo.NUMS and type(v) is not Arr:
                 raise vo.refuse(f"Python {f}() of a {type(v).__name__}", node)
@@ -481,7 +349,7 @@ class Calls:
         count: Any = 0.0
         for v, m, dims in items:
             if m is not True:
-                v = self.where(m, v, fill)
+                v = where(self.space, m, v, fill)
             if dims:
                 v = self.reduce_ext(v, dims, f, fill)
             cnt = 1.0 if m is True else Arr(m.a.astype(np.float64), m.dims)
@@ -493,8 +361,8 @@ class Calls:
         if empty is not False:
             live = (
                 empty
-                if self.mask is True or type(empty) is bool
-                else self.and_mask(self.mask, empty)
+                if self.frame.mask is True or type(empty) is bool
+                else and_mask(self.frame.mask, empty)
             )
             hit = live is True or (type(live) is Arr and np.any(live.a))
             if hit and "default" not in kwargs:
@@ -502,7 +370,7 @@ class Calls:
             default = kwargs.get("default", 0.0)
             if type(default) not in vo.NUMS and type(default) is not Arr:
                 raise vo.refuse(f"a {f}() default that is not a number", node)
-            result = self.where(empty, default, result) if type(empty) is Arr else default
+            result = where(self.space, empty, default, result) if type(empty) is Arr else default
         if type(result) is Arr and np.isnan(result.a).any():
             raise vo.refuse(f"{f}() of nan", node)
         return result
@@ -531,12 +399,12 @@ class Calls:
         rest = tuple(d for d in t.dims if d not in dims)
         return Arr(r, rest) if rest else bool(r)
 
-    def convert(self, f: str, args: list, kwargs: dict, node: ast.AST) -> Any:
+    def convert(self, f: str, args: list[Any], kwargs: dict[str, Any], node: ast.AST) -> Any:
         if not args:
             return {"float": 0.0, "int": 0, "round": None, "bool": False}[f]
         x = args[0]
         if f == "bool":
-            t = self.truth(x, node)
+            t = truth(x, node)
             return t
         if f == "round" and (len(args) > 1 or kwargs.get("ndigits") is not None):
             if type(x) in vo.NUMS and len(args) <= 2:
@@ -558,7 +426,7 @@ class Calls:
             return Arr(a, x.dims)
         return Arr(np.trunc(a) if f == "int" else np.rint(a), x.dims)
 
-    def math_call(self, f: str, args: list, node: ast.AST) -> Any:
+    def math_call(self, f: str, args: list[Any], node: ast.AST) -> Any:
         for a in args:
             if type(a) not in vo.NUMS and type(a) is not Arr:
                 raise vo.refuse(f"math.{f} of a {type(a).__name__}", node)
@@ -580,4 +448,4 @@ class Calls:
             r = unop(fn, args[0]) if len(args) == 1 else binop(self.space, fn, args[0], args[1])
         else:
             raise vo.refuse(f"math.{f} over arrays", node)
-        return self.finite(r, node)
+        return self.ops.finite(r, node)

@@ -17,6 +17,7 @@ from modevolve.objective_code.vectorize_values import (
     Lin,
     NotVectorizable,
     Quad,
+    Space,
     dims_of,
     free_dims,
     union,
@@ -242,8 +243,8 @@ class SymRange:
 
     r: range
 
-    def seq(self, v: Any) -> Seq:
-        h = v.space.new(len(self.r))
+    def seq(self, space: Space) -> Seq:
+        h = space.new(len(self.r))
         return Seq(h, Arr(np.arange(self.r.start, self.r.stop, self.r.step), (h,)), len(self.r))
 
 
