@@ -42,7 +42,6 @@ from modevolve.objective_code.vectorize_objects import (
     NUMS,
     Acc,
     Poison,
-    Seq,
     assigned_names,
     dims_in,
     refuse,
@@ -252,9 +251,8 @@ class Statements:
             self.frame.mask = and_mask(prior, Arr(np.zeros_like(c.a), c.dims))
         eb, ee = envs
         if eb is None or ee is None:
-            self.frame.env = eb if ee is None else ee
-            if self.frame.env is None:
-                self.frame.env = env0
+            picked = eb if ee is None else ee
+            self.frame.env = env0 if picked is None else picked
         else:
             self.frame.env = self.merge(c, eb, ee, env0)
         return None
@@ -276,10 +274,10 @@ class Statements:
     def for_(self, node: ast.For) -> str | None:
         if node.orelse:
             raise refuse("for ... else", node)
-        it = self.dicts.iterable(self.exprs.expr(node.iter), node)
-        if type(it) is list:
+        seq = self.dicts.iterable(self.exprs.expr(node.iter), node)
+        if isinstance(seq, list):
             prior = self.frame.mask  # a `continue` under a condition narrows it for one iteration
-            for item in it:
+            for item in seq:
                 self.frame.mask = prior
                 self.exprs.store(node.target, item)
                 sig = self.block(node.body)
@@ -289,7 +287,6 @@ class Statements:
                     return sig
             self.frame.mask = prior
             return None
-        seq: Seq = it
         if seq.n == 0:
             return None
         d = self.space.new(seq.n)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import ast
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -31,6 +32,9 @@ from modevolve.objective_code.vectorize_values import (
     where,
 )
 
+#: The conversions of Python numbers.
+CONVERSIONS: dict[str, Callable[[Any], Any]] = {"float": float, "int": int, "round": round}
+
 
 class Calls:
     """Calls with evaluated arguments, over `ctx`, the value operations and the containers."""
@@ -43,7 +47,7 @@ class Calls:
         self.dicts = dicts
 
     # calls ----------------------------------------------------------------------------------
-    def method(self, fn: vo.Method, args: list[Any], kwargs: dict[str, Any], node: ast.AST) -> Any:
+    def method(self, fn: vo.Method, args: list[Any], kwargs: dict[str, Any], node: ast.Call) -> Any:
         obj, name = fn.obj, fn.name
         if obj is vo.MODEL:
             if name == "update":
@@ -81,7 +85,7 @@ class Calls:
             return None
         raise vo.refuse(f"method .{name}", node)
 
-    def set_objective(self, args: list[Any], kwargs: dict[str, Any], node: ast.AST) -> None:
+    def set_objective(self, args: list[Any], kwargs: dict[str, Any], node: ast.Call) -> None:
         if self.frame.loops or self.frame.mask is not True:
             raise vo.refuse("setObjective inside a loop or a condition", node)
         if "expr" in kwargs:
@@ -171,6 +175,9 @@ class Calls:
         return total
 
     def builtin(self, f: str, args: list[Any], kwargs: dict[str, Any], node: ast.AST) -> Any:
+        x: Any  # the first argument, and what is iterated over
+        it: Any
+        t: Any
         if f == "sum":
             if not 1 <= len(args) <= 2:
                 raise vo.refuse("sum arguments", node)
@@ -230,7 +237,7 @@ class Calls:
                 return vo.Once(list(enumerate(it, start)))
             return vo.Once(vo.Seq(it.dim, (Arr(np.arange(it.n) + start, (it.dim,)), it.elem), it.n))
         if f == "zip":
-            its = [
+            its: list[Any] = [
                 self.dicts.iterable(a.seq(self.space) if type(a) is vo.SymRange else a, node)
                 for a in args
             ]
@@ -289,7 +296,7 @@ class Calls:
         return total
 
     def length(self, args: list[Any], node: ast.AST) -> Any:
-        x = args[0] if len(args) == 1 else None
+        x: Any = args[0] if len(args) == 1 else None
         t = type(x)
         if t is vo.Table:
             return vo.TableLen(self.space.n_taxis if x.kind == "taxi" else self.space.n_passengers)
@@ -331,7 +338,7 @@ class Calls:
     def minmax(self, f: str, args: list[Any], kwargs: dict[str, Any], node: ast.AST) -> Any:
         if not args:
             raise vo.refuse(f"{f}()", node)
-        items = (
+        items: list[Item] = (
             self.dicts.items_of(args[0], node) if len(args) == 1 else [(a, True, ()) for a in args]
         )
         for v, _, _ in items:
@@ -357,7 +364,7 @@ class Calls:
             result = v if result is None else binop(self.space, pair, result, v)
         if result is None:
             raise vo.refuse(f"{f}() of nothing", node)
-        empty = (count == 0) if type(count) is not Arr else Arr(count.a == 0, count.dims)
+        empty: Any = (count == 0) if type(count) is not Arr else Arr(count.a == 0, count.dims)
         if empty is not False:
             live = (
                 empty
@@ -408,13 +415,13 @@ class Calls:
             return t
         if f == "round" and (len(args) > 1 or kwargs.get("ndigits") is not None):
             if type(x) in vo.NUMS and len(args) <= 2:
-                nd = args[1] if len(args) > 1 else kwargs.get("ndigits")
+                nd: Any = args[1] if len(args) > 1 else kwargs.get("ndigits")
                 if type(nd) in (int, bool) and abs(nd) <= 30:
                     return round(x, nd)
             raise vo.refuse("round(x, ndigits)", node)
         if type(x) in vo.NUMS:
             try:
-                return {"float": float, "int": int, "round": round}[f](x)
+                return CONVERSIONS[f](x)
             except (ValueError, OverflowError):
                 raise vo.refuse(f"{f}() of a non-finite number", node) from None
         if type(x) is str and f in ("float", "int"):

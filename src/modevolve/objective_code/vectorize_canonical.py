@@ -3,7 +3,7 @@ as the step's `CanonicalObjective`: dense linear coefficients, load terms and sp
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -46,7 +46,7 @@ def to_canonical(
     nv, npas = space.n_taxis, space.n_passengers
     linear = np.zeros((nv, npas))
     if type(value) not in (Lin, Quad):
-        const = float(value)
+        const = float(cast(Val, value))
         return _finish(nv, npas, const * sign, linear, (), None, notes)
     q = quad(scale_form(space, value, sign) if sign != 1.0 else value)
     if free_dims(q):

@@ -4,7 +4,8 @@ keys, `in`, and what a `for` loop or a reduction iterates over."""
 from __future__ import annotations
 
 import ast
-from typing import Any
+from collections.abc import Callable, Iterable
+from typing import Any, cast
 
 import numpy as np
 
@@ -185,10 +186,15 @@ class Dicts:
             raise vo.refuse(v.reason, node)
         return v
 
-    def dict_view(self, obj: vo.LocalDict, view: str, node: ast.AST) -> Any:
+    def dict_view(self, obj: vo.LocalDict, view: str, node: ast.AST) -> list[Any] | vo.Seq:
         if not obj.blocks:
             items = obj.items
-            return list({"keys": items.keys, "values": items.values, "items": items.items}[view]())
+            views: dict[str, Callable[[], Iterable[Any]]] = {
+                "keys": items.keys,
+                "values": items.values,
+                "items": items.items,
+            }
+            return list(views[view]())
         if len(obj.blocks) != 1:
             raise vo.refuse("iterating over a dict written in several loops", node)
         b = obj.blocks[0]
@@ -231,13 +237,13 @@ class Dicts:
         if t is vo.Seq:
             if set(vo.dims_in(obj.elem)) - {obj.dim}:
                 raise vo.refuse("a loop over a sequence that depends on another loop", node)
-            return obj
+            return cast(vo.Seq, obj)
         if t is vo.Table:
             return self.ops.table_seq(obj.kind, "keys")
         if obj is vo.YTAB:
             return self.ops.y_seq("keys")
         if t is vo.SymRange:
-            return obj.seq(self.space)
+            return cast(vo.SymRange, obj).seq(self.space)
         if t is range:
             return list(obj)
         if t in (list, tuple):
@@ -269,6 +275,6 @@ class Dicts:
                     out.append((v, True, ()))
             return out
         it = self.iterable(obj, node)
-        if type(it) is list:
+        if isinstance(it, list):
             return [(v, True, ()) for v in it]
         return [(it.elem, True, (it.dim,))]

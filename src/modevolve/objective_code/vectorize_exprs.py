@@ -160,7 +160,7 @@ class Exprs:
         v = self.expr(node.operand)
         if isinstance(node.op, ast.Not):
             t = truth(v, node)
-            return (not t) if type(t) is bool else not_mask(t)  # type: ignore[arg-type]
+            return (not t) if type(t) is bool else not_mask(t)
         if isinstance(node.op, ast.UAdd):
             if type(v) in NUMS or type(v) in FORMS or type(v) is Arr:
                 return +v if type(v) in NUMS else v
@@ -185,7 +185,7 @@ class Exprs:
             return self.boolop(values[1:], is_and, node)
         frame = self.frame
         saved = frame.mask
-        frame.mask = and_mask(saved, t if is_and else not_mask(t))  # type: ignore[arg-type]
+        frame.mask = and_mask(saved, t if is_and else not_mask(t))
         try:
             rest = self.boolop(values[1:], is_and, node)
         finally:
@@ -244,11 +244,11 @@ class Exprs:
         try:
             frame.mask = and_mask(saved, c)
             a = self.expr(node.body)
-            frame.mask = and_mask(saved, not_mask(c))  # type: ignore[arg-type]
+            frame.mask = and_mask(saved, not_mask(c))
             b = self.expr(node.orelse)
         finally:
             frame.mask = saved
-        v = where_value(self.space, c, a, b, None)  # type: ignore[arg-type]
+        v = where_value(self.space, c, a, b, None)
         if type(v) is Poison:
             raise refuse(v.reason, node)
         return v
@@ -322,11 +322,11 @@ class Exprs:
             it = self.dicts.iterable(self.expr(g.iter), g.iter)
             out = []
             items: list[tuple[Any, tuple[int, ...]]]
-            if type(it) is list:
+            if isinstance(it, list):
                 items = [(item, ()) for item in it]
             else:
-                d = self.space.new(it.n)  # type: ignore[union-attr]
-                items = [(relabel(it.elem, {it.dim: d}), (d,))] if it.n else []  # type: ignore[union-attr]
+                d = self.space.new(it.n)
+                items = [(relabel(it.elem, {it.dim: d}), (d,))] if it.n else []
             for item, new in items:
                 frame.env, frame.mask = dict(env), mask
                 frame.scope = [*base, *dims, *new]

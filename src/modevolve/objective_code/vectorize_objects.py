@@ -6,7 +6,7 @@ from __future__ import annotations
 import ast
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -182,7 +182,7 @@ def dims_in(v: Any) -> tuple[int, ...]:
     """The free dimensions a value depends on."""
     t = type(v)
     if t is Arr:
-        return v.dims
+        return cast(tuple[int, ...], v.dims)
     if t in FORMS:
         return free_dims(v)
     if t is Rec or t is Row:
@@ -190,7 +190,7 @@ def dims_in(v: Any) -> tuple[int, ...]:
     if t is tuple:
         return union(*(dims_in(x) for x in v))
     if t is LocalDict:
-        return v.owner
+        return cast(tuple[int, ...], v.owner)
     return ()
 
 

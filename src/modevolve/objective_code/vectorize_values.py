@@ -381,9 +381,9 @@ def free_dims(f: Form) -> tuple[int, ...]:
 def _rebuild(q: Quad, const: Val, atoms: list[AnyAtom]) -> Form:
     return simplify(
         Quad(
-            Lin(const, tuple(a for a in atoms if type(a) is Atom)),  # type: ignore[misc]
-            tuple(a for a in atoms if type(a) is LoadAtom),  # type: ignore[misc]
-            tuple(a for a in atoms if type(a) is PairAtom),  # type: ignore[misc]
+            Lin(const, tuple(a for a in atoms if type(a) is Atom)),
+            tuple(a for a in atoms if type(a) is LoadAtom),
+            tuple(a for a in atoms if type(a) is PairAtom),
         )
     )
 
@@ -394,7 +394,8 @@ def add_forms(space: Space, x: Val | Form, y: Val | Form, sign: float = 1.0) -> 
     if type(y) in (Lin, Quad):
         qy = quad(scale_form(space, y, -1.0) if sign < 0 else y)
     else:
-        qy = Quad(Lin(-y if sign < 0 else y))
+        yv: Val = y
+        qy = Quad(Lin(-yv if sign < 0 else yv))
     const = binop(space, np.add, qx.lin.const, qy.lin.const)
     return _rebuild(qx, const, [*form_atoms(qx), *form_atoms(qy)])
 
@@ -498,7 +499,7 @@ def mul_forms(space: Space, x: Val | Form, y: Val | Form) -> Val | Form:
             return square_load(space, lx[0], lx[1], lx[2])
         return square_load(space, lx[0], lx[1], lx[2], ly[1], ly[2])
     if set(b for a in x.atoms for b in a.bound) & set(b for a in y.atoms for b in a.bound):
-        y = fresh_bound(space, y)  # type: ignore[assignment]
+        y = fresh_bound(space, y)
         assert type(y) is Lin
     out: Form = add_forms(
         space, scale_form(space, Lin(0.0, x.atoms), y.const), scale_form(space, y, x.const)
