@@ -11,6 +11,12 @@ loop variables and the paper's `weights`/`costs` lists are followed. The result 
 It never executes anything and never decides a verdict: whatever it does not cover exactly
 (while loops, conditions on y, a division by zero that the scalar interpreter would refuse, ...)
 raises `NotVectorizable`, and the caller falls back to the scalar interpreter.
+
+Each file builds on the ones before it: `vectorize_values` (arrays and y-forms),
+`vectorize_objects` (what `self` and local collections are), `vectorize_context` (the shared
+state), `vectorize_conds` (masks), `vectorize_ops` (value operations), `vectorize_dicts`
+(subscripts, dicts, iteration), `vectorize_calls` (calls), `vectorize_exprs` (expressions),
+and here the statements; `vectorize_canonical` turns the result into the canonical form.
 """
 
 from __future__ import annotations

@@ -3,8 +3,10 @@
 `VectorizeContext` holds what is fixed for one program over one step (the checked program, the
 step's arrays, the dimensions, the lookups, the caches and what the run collects); its `frame`
 is what the evaluation moves through (the names bound, the mask of the iterations that run, the
-loops and generators being evaluated). Every translator (`Conds`, `Ops`, `Dicts`, `Calls`,
-`Exprs`, `Statements`) takes the context and the translators below it explicitly.
+loops and generators being evaluated). Each translator (`vectorize_ops.Ops`,
+`vectorize_dicts.Dicts`, `vectorize_calls.Calls`, `vectorize_exprs.Exprs`,
+`vectorize.Statements`) takes the context and the translators below it explicitly; the mask
+algebra (`vectorize_conds`) is plain functions.
 """
 
 from __future__ import annotations
