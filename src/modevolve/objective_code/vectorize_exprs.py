@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import ast
 from typing import Any
+from weakref import WeakKeyDictionary
 
 from modevolve.objective_code.allowlist import (
     GRB_VALUES,
@@ -49,6 +50,27 @@ _NAMESPACES = {"self": SELF, "gurobi": GB, "GRB": GRB, "math": MATH}
 
 #: Branches of nested generators: (names bound, mask, new dimensions).
 Branch = tuple[dict[str, Any], Any, tuple[int, ...]]
+
+
+#: The names a generator expression reads that its own loops do not bind, by node (a program is
+#: vectorised at every decision step: walking its generators each time was a fifth of the time).
+_FREE_NAMES: WeakKeyDictionary[ast.GeneratorExp, frozenset[str]] = WeakKeyDictionary()
+
+
+def free_names(node: ast.GeneratorExp) -> frozenset[str]:
+    """The names `node` reads that its own `for` targets do not bind."""
+    names = _FREE_NAMES.get(node)
+    if names is None:
+        bound = {
+            n.id for g in node.generators for n in ast.walk(g.target) if isinstance(n, ast.Name)
+        }
+        names = frozenset(
+            n.id
+            for n in ast.walk(node)
+            if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Load) and n.id not in bound
+        )
+        _FREE_NAMES[node] = names
+    return names
 
 
 def _member(space: str, name: str) -> Any:
@@ -272,14 +294,7 @@ class Exprs:
         return LocalDict(items, tuple(self.frame.scope))
 
     def e_GeneratorExp(self, node: ast.GeneratorExp) -> Any:
-        bound = {
-            n.id for g in node.generators for n in ast.walk(g.target) if isinstance(n, ast.Name)
-        }
-        names = {
-            n.id
-            for n in ast.walk(node)
-            if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Load) and n.id not in bound
-        }
+        names = free_names(node)
         env = self.frame.env
         free = {k: env[k] for k in names if k in env}
         return Gen(self.each(node), free)
