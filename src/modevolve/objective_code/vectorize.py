@@ -28,7 +28,6 @@ import numpy as np
 
 from modevolve.objective_code.allowlist import GRB_MAXIMIZE
 from modevolve.objective_code.canonical import CanonicalObjective, CanonicalTooLarge
-from modevolve.objective_code.check import CheckedProgram
 from modevolve.objective_code.context import ObjectiveContext
 from modevolve.objective_code.vectorize_calls import Calls
 from modevolve.objective_code.vectorize_canonical import to_canonical
@@ -72,7 +71,7 @@ def vectorize(program: Any, context: Any) -> CanonicalObjective:
         arrays = StepArrays.from_problem(context)
     else:
         raise TypeError(f"vectorize needs a step, not {type(context).__name__}")
-    checked: CheckedProgram = program.compiled.checked
+    checked = program.compiled.checked
     if checked.entry.returns or checked.params:
         raise NotVectorizable("not a dynamic_obj_func objective")
     with np.errstate(all="ignore"):
