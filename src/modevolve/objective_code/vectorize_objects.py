@@ -6,7 +6,7 @@ from __future__ import annotations
 import ast
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -17,6 +17,7 @@ from modevolve.objective_code.vectorize_values import (
     Lin,
     NotVectorizable,
     Quad,
+    Space,
     dims_of,
     free_dims,
     union,
@@ -181,7 +182,7 @@ def dims_in(v: Any) -> tuple[int, ...]:
     """The free dimensions a value depends on."""
     t = type(v)
     if t is Arr:
-        return v.dims
+        return cast(tuple[int, ...], v.dims)
     if t in FORMS:
         return free_dims(v)
     if t is Rec or t is Row:
@@ -189,7 +190,7 @@ def dims_in(v: Any) -> tuple[int, ...]:
     if t is tuple:
         return union(*(dims_in(x) for x in v))
     if t is LocalDict:
-        return v.owner
+        return cast(tuple[int, ...], v.owner)
     return ()
 
 
@@ -242,8 +243,8 @@ class SymRange:
 
     r: range
 
-    def seq(self, v: Any) -> Seq:
-        h = v.space.new(len(self.r))
+    def seq(self, space: Space) -> Seq:
+        h = space.new(len(self.r))
         return Seq(h, Arr(np.arange(self.r.start, self.r.stop, self.r.step), (h,)), len(self.r))
 
 
