@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sys
+
 import modevolve as mv
 
 
@@ -19,3 +21,20 @@ def test_library_round_trip(tmp_path) -> None:
         sc, mv.OfflineProposer(0), mv.EvolveSettings(population=1, iterations=1), tmp_path / "r"
     )
     assert out.summary["evaluations"] == 2
+
+
+def test_evolve_is_the_package_and_the_function() -> None:
+    import modevolve.evolve.run as r
+    from modevolve.evolve import evolve, run
+
+    assert run is r and evolve is r.evolve
+    assert mv.evolve is sys.modules["modevolve.evolve"] and callable(mv.evolve)
+
+
+def test_calling_the_package_calls_the_function(monkeypatch) -> None:
+    import modevolve.evolve as package
+
+    seen = []
+    monkeypatch.setattr(package, "evolve", lambda *a, **k: seen.append((a, k)) or "result")
+    assert mv.evolve(1, 2, run_dir="x") == "result"
+    assert seen == [((1, 2), {"run_dir": "x"})]

@@ -8,14 +8,12 @@ plotting stack load only when a program uses them.
 from __future__ import annotations
 
 import importlib
-import sys
-import types
 from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
 
-#: Public name -> (module, attribute in that module).
-_LAZY: dict[str, tuple[str, str]] = {
+#: Public name -> (module, attribute in that module; None: the module itself).
+_LAZY: dict[str, tuple[str, str | None]] = {
     "City": ("modevolve.cities", "City"),
     "load_city": ("modevolve.cities", "load_city"),
     "GreedyDispatcher": ("modevolve.dispatch", "GreedyDispatcher"),
@@ -29,7 +27,7 @@ _LAZY: dict[str, tuple[str, str]] = {
     "PlanError": ("modevolve.errors", "PlanError"),
     "EvolveResult": ("modevolve.evolve", "EvolveResult"),
     "EvolveSettings": ("modevolve.evolve", "EvolveSettings"),
-    "evolve": ("modevolve.evolve", "evolve"),
+    "evolve": ("modevolve.evolve", None),  # the package: calling it calls `evolve.run.evolve`
     "METHODS": ("modevolve.methods", "METHODS"),
     "make_planner": ("modevolve.methods", "make_planner"),
     "run_method": ("modevolve.methods", "run_method"),
@@ -100,25 +98,15 @@ def __getattr__(name: str) -> Any:
         module, attr = _LAZY[name]
     except KeyError:
         raise AttributeError(f"module 'modevolve' has no attribute {name!r}") from None
-    value = getattr(importlib.import_module(module), attr)
+    value = importlib.import_module(module)
+    if attr is not None:
+        value = getattr(value, attr)
     globals()[name] = value
     return value
 
 
 def __dir__() -> list[str]:
     return sorted({*globals(), *_LAZY})
-
-
-class _Package(types.ModuleType):
-    """`modevolve.evolve` is the function: importing the subpackage must not rebind the name."""
-
-    def __setattr__(self, name: str, value: Any) -> None:
-        if name in _LAZY and isinstance(value, types.ModuleType):
-            return
-        super().__setattr__(name, value)
-
-
-sys.modules[__name__].__class__ = _Package
 
 
 if TYPE_CHECKING:

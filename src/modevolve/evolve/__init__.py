@@ -1,4 +1,13 @@
-"""Harmony search over prompts: individuals, operators, parallel evaluation, run directories."""
+"""Harmony search over prompts: individuals, operators, parallel evaluation, run directories.
+
+The package is callable: `modevolve.evolve(scenario, proposer, ...)` is `evolve.run.evolve`, so
+the public function and the package share the name without one hiding the other (both
+`import modevolve.evolve.run` and `from modevolve.evolve import evolve` work).
+"""
+
+import sys
+import types
+from typing import Any
 
 from modevolve.evolve.executor import Executor, LocalExecutor
 from modevolve.evolve.harmony import StepPlan, plan_individual, ranked, select_parent, survivors
@@ -23,3 +32,13 @@ __all__ = [
     "survivors",
     "write_best",
 ]
+
+
+class _CallablePackage(types.ModuleType):
+    """This package, callable as its `evolve` function."""
+
+    def __call__(self, *args: Any, **kwargs: Any) -> EvolveResult:
+        return evolve(*args, **kwargs)
+
+
+sys.modules[__name__].__class__ = _CallablePackage
