@@ -19,15 +19,16 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from types import FrameType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from modevolve.atomic import output_target, write_text_atomic
 from modevolve.cities import load_city
 from modevolve.cli.errors import EXIT_INTERRUPTED, print_error
 from modevolve.errors import ModevolveError
-from modevolve.llm import LLMClient, LLMError, LLMSettings, check_endpoint
-from modevolve.llm.settings import redact_url
 from modevolve.scenarios import Scenario, check_seed, read_scenario_meta, resolve_scenario
+
+if TYPE_CHECKING:
+    from modevolve.llm import LLMClient, LLMSettings
 
 
 def _existing_ancestor(path: Path) -> Path:
@@ -99,6 +100,9 @@ def resolve_city_scenario(
 def preflight_llm(settings: LLMSettings) -> None:
     """Before any work: the endpoint must answer a test chat request (`check_endpoint`), else
     one line naming the endpoint and what was wrong."""
+    from modevolve.llm import LLMError, check_endpoint  # commands without an LLM never load it
+    from modevolve.llm.settings import redact_url
+
     if settings.replay_only:
         return
     try:

@@ -37,9 +37,7 @@ from modevolve.cli.progress import sim_progress
 from modevolve.dispatch.presets import PRESETS
 from modevolve.dispatch.replay_manifest import ReplayManifest, agree, read_manifest
 from modevolve.errors import ModevolveError
-from modevolve.llm import load_settings
 from modevolve.methods import MANUAL_OBJECTIVE_NAMES, METHODS, make_planner, run_method
-from modevolve.objective_code import ObjectiveCodeError, parse_answer
 from modevolve.provenance import provenance
 from modevolve.registry import REGISTRY
 from modevolve.scenarios import check_seed
@@ -108,6 +106,8 @@ def simulate_cmd(
         used = "--preset" if preset is not None else used
         raise ModevolveError(f"{used} applies to --method two-level only, not {method!r}")
     if REGISTRY[method].searches and proposer != "offline":
+        from modevolve.llm import load_settings  # only a search method may call an LLM
+
         llm = load_settings()
         if llm.configured():
             preflight_llm(llm)
@@ -169,6 +169,8 @@ def _precheck_objective_file(spec: str) -> None:
     path = Path(spec)
     if spec in MANUAL_OBJECTIVE_NAMES or spec == "-" or not path.is_file():
         return
+    from modevolve.objective_code import ObjectiveCodeError, parse_answer
+
     text = read_text(path)
     kinds = f"a manual objective ({', '.join(MANUAL_OBJECTIVE_NAMES)}) or a file of objective code"
     if not text.strip():

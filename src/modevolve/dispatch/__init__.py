@@ -1,6 +1,18 @@
-"""Dispatchers: level 1 (assignment), level 2 (sequencing), manual objectives, baselines."""
+"""Dispatchers: level 1 (assignment), level 2 (sequencing), manual objectives, baselines.
 
-from modevolve.dispatch.greedy import GreedyDispatcher
-from modevolve.dispatch.registry import DISPATCHERS, make_dispatcher
+Importing the package loads none of them (`modevolve.lazy`): `dispatch.presets` stays cheap."""
+
+from typing import TYPE_CHECKING
+
+from modevolve.lazy import lazy_exports
+
+__getattr__, __dir__ = lazy_exports(
+    __name__,
+    {"GreedyDispatcher": "greedy", "DISPATCHERS": "registry", "make_dispatcher": "registry"},
+)
+
+if TYPE_CHECKING:
+    from modevolve.dispatch.greedy import GreedyDispatcher
+    from modevolve.dispatch.registry import DISPATCHERS, make_dispatcher
 
 __all__ = ["DISPATCHERS", "GreedyDispatcher", "make_dispatcher"]

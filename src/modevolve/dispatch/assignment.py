@@ -26,9 +26,6 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment, linprog
-from scipy.sparse import coo_matrix, csr_matrix
-from scipy.sparse.csgraph import min_weight_full_bipartite_matching
 
 from modevolve.dispatch.objectives import LinearLoadObjective
 from modevolve.dispatch.problem import AssignmentProblem
@@ -392,6 +389,8 @@ def load_assignment(canon: CanonicalObjective) -> np.ndarray:
     if npas * nv * k > DENSE_LIMIT and npas < nv:
         return _sparse_slot_assignment(cost, np.ascontiguousarray(slots))
     check_level1_size(npas, nv, k)
+    from scipy.optimize import linear_sum_assignment  # at first use: scipy.optimize is 0.3 s
+
     big = (cost.T[:, :, None] + slots[None, :, :]).reshape(npas, nv * k)
     rows, cols = linear_sum_assignment(big)
     taxi_of = np.empty(npas, dtype=np.int64)
@@ -431,6 +430,9 @@ def _block_transportation(
     limit = bound if np.isfinite(bound).all() else np.full(npas, np.inf)
     tol = 1e-9 * max(1.0, float(np.abs(full).max()))
     p_idx, b_idx = np.nonzero(full <= limit[:, None] + tol)
+    from scipy.optimize import linprog  # at first use (as `load_assignment`'s solver)
+    from scipy.sparse import coo_matrix
+
     n = len(p_idx)
     cols = np.arange(n)
     a_eq = coo_matrix((np.ones(n), (p_idx, cols)), shape=(npas, n))
@@ -476,6 +478,9 @@ def _sparse_slot_assignment(cost: np.ndarray, slots: np.ndarray) -> np.ndarray:
     r, c = p_idx, v_idx * k + j
     w = cost[v_idx, p_idx] + slots[v_idx, j]
     w = w - w.min() + 1.0  # a constant shift keeps the argmin; zeros would be dropped
+    from scipy.sparse import csr_matrix  # at first use (as `load_assignment`'s solver)
+    from scipy.sparse.csgraph import min_weight_full_bipartite_matching
+
     graph = csr_matrix((w, (r, c)), shape=(npas, nv * k))
     prow, pcol = min_weight_full_bipartite_matching(graph)
     taxi_of = np.empty(npas, dtype=np.int64)

@@ -23,13 +23,10 @@ from __future__ import annotations
 import itertools
 import os
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-
-from modevolve.dispatch.sequencing_milp import solve_sequencing_milp
 
 __all__ = [
     "DEFAULT_EXACT_LIMIT",
@@ -547,6 +544,8 @@ def sequence_milp(
     time_limit: float = 60.0,
 ) -> SequenceResult:
     """Optimal order from the paper's big-M MILP (eq:2nd) solved with HiGHS (for testing)."""
+    from modevolve.dispatch.sequencing_milp import solve_sequencing_milp  # (loads highspy)
+
     inst = _Inst(start, t0, origins, dests, requests, tt)
     order = solve_sequencing_milp(
         inst.t0, inst.r_l, inst.serve_l, inst.trans_l, time_limit=time_limit
@@ -614,6 +613,8 @@ def sequence_many(
         bins[b].append(k)
         loads[b] += est[k]
     out: list[SequenceResult | None] = [None] * len(jobs)
+    from concurrent.futures import ProcessPoolExecutor  # only with workers > 1
+
     with ProcessPoolExecutor(workers, initializer=_init_worker, initargs=(tt,)) as pool:
         futures = [pool.submit(_run_batch, [jobs[k] for k in b], exact_limit) for b in bins if b]
         for group, fut in zip([b for b in bins if b], futures, strict=True):

@@ -11,13 +11,30 @@ Typical use::
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from modevolve.errors import SolverError
-from modevolve.solvers import gurobi, highs
-from modevolve.solvers.expr import Expr, LinExpr, NonlinearExpr, NonlinearExpressionError, Var
-from modevolve.solvers.expr_eval import ExprSummary, describe, evaluate
-from modevolve.solvers.expr_functions import abs_, max_, min_, quicksum
-from modevolve.solvers.model import CompiledModel, Model
-from modevolve.solvers.result import Backend, SolveResult, SolveStatus
+from modevolve.lazy import lazy_exports
+
+#: Public name -> the module that defines it (imported on first access: `modevolve.lazy`).
+_EXPORTS = {
+    **dict.fromkeys(
+        ("Expr", "LinExpr", "NonlinearExpr", "NonlinearExpressionError", "Var"), "expr"
+    ),
+    **dict.fromkeys(("ExprSummary", "describe", "evaluate"), "expr_eval"),
+    **dict.fromkeys(("abs_", "max_", "min_", "quicksum"), "expr_functions"),
+    **dict.fromkeys(("CompiledModel", "Model"), "model"),
+    **dict.fromkeys(("Backend", "SolveResult", "SolveStatus"), "result"),
+}
+
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
+
+if TYPE_CHECKING:
+    from modevolve.solvers.expr import Expr, LinExpr, NonlinearExpr, NonlinearExpressionError, Var
+    from modevolve.solvers.expr_eval import ExprSummary, describe, evaluate
+    from modevolve.solvers.expr_functions import abs_, max_, min_, quicksum
+    from modevolve.solvers.model import CompiledModel, Model
+    from modevolve.solvers.result import Backend, SolveResult, SolveStatus
 
 __all__ = [
     "Backend",
@@ -48,6 +65,8 @@ _NAMES = ("highs", "gurobi")
 
 def get_backend(name: str = "highs") -> Backend:
     """The backend called `name` ('highs' or 'gurobi'); SolverError if it cannot be used."""
+    from modevolve.solvers import gurobi, highs  # highspy loads with its module
+
     key = name.strip().lower()
     if key == "highs":
         return highs.HighsBackend()
@@ -66,6 +85,8 @@ def require_backend(name: str) -> None:
     if key == "highs":
         return
     if key == "gurobi":
+        from modevolve.solvers import gurobi
+
         if gurobi.available():
             return
         try:
@@ -84,6 +105,8 @@ def require_backend(name: str) -> None:
 
 def available_backends() -> list[str]:
     """Names of the backends usable in this environment."""
+    from modevolve.solvers import gurobi, highs  # highspy loads with its module
+
     out = ["highs"] if highs.HighsBackend.available() else []
     if gurobi.available():
         out.append("gurobi")
