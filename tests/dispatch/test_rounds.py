@@ -109,10 +109,16 @@ def test_preset_budget_defaults() -> None:
 
 
 def test_rounds_prompt_block_documents_the_route_end() -> None:
-    from modevolve.evolve.evaluate import _with_rounds_note
     from modevolve.prompts import build_prompt, state_at_step
+    from modevolve.prompts.blocks import ROUNDS_MODEL_NOTE
 
-    prompt = _with_rounds_note(build_prompt(state_at_step(suite_scenario("nyc", "S2"), 0)))
+    state = state_at_step(suite_scenario("nyc", "S2"), 0)
+    prompt = build_prompt(state, level1_mode="rounds")
     assert prompt.blocks.index("rounds") == prompt.blocks.index("dyn") - 1
     assert prompt.user == "\n\n".join(prompt.texts[1:])
     assert "planned route end" in prompt.user
+    batch = build_prompt(state)
+    assert "rounds" not in batch.blocks
+    at = batch.blocks.index("dyn")  # the batch prompt, the rounds note spliced in before P_dyn
+    assert prompt.texts == (*batch.texts[:at], ROUNDS_MODEL_NOTE, *batch.texts[at:])
+    assert prompt.messages[0] == batch.messages[0]

@@ -34,7 +34,7 @@ from modevolve.cli.options import (
     ProposerOpt,
 )
 from modevolve.cli.progress import sim_progress
-from modevolve.dispatch.presets import PRESETS
+from modevolve.dispatch.presets import PRESETS, Preset
 from modevolve.dispatch.replay_manifest import ReplayManifest, agree, read_manifest
 from modevolve.errors import ModevolveError
 from modevolve.methods import MANUAL_OBJECTIVE_NAMES, METHODS, make_planner, run_method
@@ -98,6 +98,7 @@ def simulate_cmd(
         raise ModevolveError(f"--semantics must be paper or online, got {semantics!r}")
     if preset is not None and preset not in PRESETS:
         raise ModevolveError(f"--preset must be {' or '.join(PRESETS)}, got {preset!r}")
+    chosen: Preset | None = PRESETS[preset] if preset is not None else None
     if method == "two-level":
         require_backend(backend)
         _precheck_objective_file(objective)
@@ -117,14 +118,14 @@ def simulate_cmd(
         sc = resolve_city_scenario(city, scenario or "S2", seed=seed or 0, horizon=horizon)
     else:
         agree(manifest, "--semantics", semantics, manifest.semantics)
-        agree(manifest, "--preset", preset, manifest.preset)
+        agree(manifest, "--preset", preset, manifest.preset.name)
         agree(manifest, "--interval", interval, manifest.interval)
-        semantics, preset, interval = manifest.semantics, manifest.preset, manifest.interval
+        semantics, chosen, interval = manifest.semantics, manifest.preset, manifest.interval
         sc = replay_scenario(manifest, city=city, scenario=scenario, seed=seed, horizon=horizon)
         console.print(
             escape(
                 f"replaying {objective} as its run did ({manifest.origin}): {sc.city.name} "
-                f"{sc.label}, {semantics} semantics, preset {preset}, decisions every "
+                f"{sc.label}, {semantics} semantics, preset {chosen.name}, decisions every "
                 f"{interval} s"
             ),
             soft_wrap=True,
@@ -134,7 +135,7 @@ def simulate_cmd(
         "objective": objective,
         "backend": backend,
         "level1": level1,
-        "preset": preset,
+        "preset": chosen,
         "fallbacks": fallback_policy(objective),
     }
     run = (sc, method, semantics, interval, seed, model, proposer)

@@ -19,6 +19,7 @@ import numpy as np
 
 from modevolve.dispatch.assignment import Objective
 from modevolve.dispatch.objectives import manual_objective
+from modevolve.dispatch.presets import Preset
 from modevolve.dispatch.problem import AssignmentProblem
 from modevolve.dispatch.replay_manifest import read_manifest
 from modevolve.errors import DataError, ModevolveError
@@ -200,7 +201,7 @@ class StepwiseObjective:
         self.name = f"stepwise:{self.folder.name}"
         self.manifest = read_manifest(self.folder)
         #: The preset of the evolution that wrote the folder (`dispatch.presets`), if recorded.
-        self.preset = self.manifest.preset if self.manifest is not None else None
+        self.preset: Preset | None = self.manifest.preset if self.manifest is not None else None
 
     def __call__(self, state: PlanningState, problem: AssignmentProblem) -> Objective:
         earlier = [k for k in self.by_step if k <= state.step]

@@ -20,14 +20,20 @@ RUN_DIR/best/steps` reads it back so that the best objective replays exactly.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
+
+#: A preset's name, as the settings, `config.json` and `replay.json` record it.
+PresetName = Literal["paper", "best"]
 
 
 @dataclass(frozen=True)
 class Preset:
-    """How the dispatcher and the evolution are configured (see the module docstring)."""
+    """How the dispatcher and the evolution are configured (see the module docstring). A preset
+    is resolved from its name once, where the name enters (a flag, the settings, a manifest),
+    and this object is passed down."""
 
-    name: str
-    level1_mode: str
+    name: PresetName
+    level1_mode: Literal["batch", "rounds"]
     library: str
     population: int
     iterations: int
@@ -49,22 +55,8 @@ PRESETS: dict[str, Preset] = {
 }
 
 
-#: The model block's addendum under level 1 in rounds (shown to an LLM after P_model).
-ROUNDS_MODEL_NOTE = """How this objective is solved (level 1 in rounds):
-- The solver minimises your objective exactly, then gives every taxi the one passenger of its
-  assignment with the lowest linear cost, moves that taxi to the passenger's destination, and
-  solves your objective again for the passengers left, until every passenger has a taxi.
-- So `self.taxi[v].start_pos` and `self.taxi[v].arrival_time` are where and when taxi v really
-  is free: after the passengers it already took in this decision step (its planned route end).
-  `self.taxi[v].arrival_time + self.distMatrix[self.taxi[v].start_pos][self.passenger[p].origin]`
-  is when it would reach p, and `max(that, self.passenger[p].arrTime) + self.distMatrix[
-  self.passenger[p].origin][self.passenger[p].destination]` is when it would be free again:
-  terms in these times price a taxi's chain of passengers.
-- A term that compares passengers (costs that differ between passengers of the same taxi)
-  decides which passenger a taxi takes first; a load term only spreads one round's passengers."""
-
-
 def get_preset(name: str) -> Preset:
+    """The preset called `name` (a ValueError naming the presets for any other)."""
     try:
         return PRESETS[name]
     except KeyError:

@@ -7,10 +7,9 @@ from pathlib import Path
 from typing import Any
 
 from modevolve.dispatch.assignment import AssignmentSettings
-from modevolve.dispatch.code_objective import CodeObjective, StepwiseObjective
 from modevolve.dispatch.greedy import GreedyDispatcher
 from modevolve.dispatch.objectives import MANUAL_OBJECTIVES, manual_objective
-from modevolve.dispatch.presets import get_preset
+from modevolve.dispatch.presets import Preset, get_preset
 from modevolve.dispatch.two_level import ObjectiveSource, SequencingSettings, TwoLevelDispatcher
 from modevolve.errors import ModevolveError
 from modevolve.registry import REGISTRY, PlannerRequest
@@ -26,6 +25,8 @@ def resolve_objective(spec: str) -> ObjectiveSource:
     per-step files (`step_000.txt`, ...) such as an evolution's best individual."""
     if spec in MANUAL_OBJECTIVES:
         return manual_objective(spec)
+    from modevolve.dispatch.code_objective import CodeObjective, StepwiseObjective  # (0.1 s)
+
     path = Path(spec)
     if path.is_dir():
         return StepwiseObjective(path)
@@ -44,16 +45,17 @@ def two_level(
     level1: str = "auto",
     time_limit: float | None = None,
     workers: int = 1,
-    preset: str | None = None,
+    preset: Preset | str | None = None,
     fallbacks: str = "default",
 ) -> TwoLevelDispatcher:
-    """The two-level dispatcher. `preset` (`dispatch.presets`) sets the level-1 mode; by
-    default an evolution's best steps replay with the preset their run recorded. `fallbacks`:
-    what a failing objective does (`two_level.FALLBACK_POLICIES`)."""
+    """The two-level dispatcher. `preset` (`dispatch.presets`; a name is resolved here) sets
+    the level-1 mode; by default an evolution's best steps replay with the preset their run
+    recorded. `fallbacks`: what a failing objective does (`two_level.FALLBACK_POLICIES`)."""
     require_backend(backend)
     obj = resolve_objective(objective) if isinstance(objective, str) else objective
-    recorded = obj.preset if isinstance(obj, StepwiseObjective) else None
-    chosen = get_preset(preset or recorded or "paper")
+    given = get_preset(preset) if isinstance(preset, str) and preset else preset or None
+    recorded: Preset | None = getattr(obj, "preset", None)  # a steps folder's (`replay.json`)
+    chosen = given or recorded or get_preset("paper")
     return TwoLevelDispatcher(
         obj,
         assignment=AssignmentSettings(

@@ -14,12 +14,12 @@ from __future__ import annotations
 
 import json
 import re
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
 from modevolve.atomic import write_json_atomic
-from modevolve.dispatch.presets import PRESETS, get_preset
+from modevolve.dispatch.presets import PRESETS, Preset
 from modevolve.errors import ModevolveError
 from modevolve.sim.engine import SEMANTICS, SimSettings
 
@@ -38,10 +38,11 @@ class ReplayManifest:
     `interval` is the decision interval in force (s; the semantics' default made explicit).
     `scenario_spec` is what `--scenario` rebuilds it from (a suite key, a generated name with
     `seed`, or an instance folder; None when unknown); `scenario_hash` is
-    `evolve.scenario_fingerprint` of the scenario. `origin` is the file it was read from."""
+    `evolve.scenario_fingerprint` of the scenario. `origin` is the file it was read from.
+    `preset` is the preset object (the file records its name)."""
 
     semantics: str
-    preset: str
+    preset: Preset
     interval: int
     query_interval: int
     loop: str
@@ -57,12 +58,11 @@ class ReplayManifest:
 
     @property
     def level1_mode(self) -> str:
-        return get_preset(self.preset).level1_mode
+        return self.preset.level1_mode
 
     def to_dict(self) -> dict[str, Any]:
-        doc = asdict(self)
-        doc.pop("origin")
-        return {"format": 1, **doc}
+        doc = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "origin"}
+        return {"format": 1, **doc, "preset": self.preset.name}
 
     def describe_scenario(self) -> str:
         """`nyc S2 P65_C80_T600 (fingerprint 1a2b...)`, for messages."""
@@ -177,6 +177,7 @@ def _checked(path: Path, v: dict[str, Any]) -> ReplayManifest:
         v["interval"] = SimSettings(v["semantics"]).step_s
     if v["preset"] not in PRESETS:
         raise bad("preset", " or ".join(PRESETS))
+    v["preset"] = PRESETS[v["preset"]]
     if v["loop"] not in ("closed", "open"):
         raise bad("loop", "closed or open")
     for key in ("interval", "query_interval", "horizon"):

@@ -31,7 +31,6 @@ import numpy as np
 from modevolve.dispatch.assignment import Objective
 from modevolve.dispatch.code_objective import CodeObjective
 from modevolve.dispatch.objectives import manual_objective
-from modevolve.dispatch.presets import ROUNDS_MODEL_NOTE, get_preset
 from modevolve.dispatch.problem import AssignmentProblem
 from modevolve.dispatch.two_level import TwoLevelDispatcher
 from modevolve.errors import ModevolveError
@@ -51,7 +50,6 @@ from modevolve.prompts import (
     Feedback,
     ParentInfo,
     ParentStep,
-    Prompt,
     build_prompt,
 )
 from modevolve.proposers import (
@@ -217,9 +215,8 @@ class StepPlanner:
             operator=operator,
             parent=parent_info,
             feedback=self.feedback,
+            level1_mode=self.settings.preset_spec.level1_mode,
         )
-        if get_preset(self.settings.preset).level1_mode == "rounds":
-            prompt = _with_rounds_note(prompt)
         req = ProposalRequest(
             prompt=prompt,
             state=state,
@@ -266,18 +263,6 @@ class StepPlanner:
         return Decision(program, rec, None)
 
 
-def _with_rounds_note(prompt: Prompt) -> Prompt:
-    """The prompt with the rounds addendum of the model block (`presets.ROUNDS_MODEL_NOTE`),
-    placed before the dynamic state block."""
-    names, texts = list(prompt.blocks), list(prompt.texts)
-    at = names.index("dyn") if "dyn" in names else len(names)
-    names.insert(at, "rounds")
-    texts.insert(at, ROUNDS_MODEL_NOTE)
-    messages = [dict(m) for m in prompt.messages]
-    messages[1]["content"] = "\n\n".join(texts[1:])
-    return replace(prompt, messages=messages, blocks=tuple(names), texts=tuple(texts))
-
-
 def _parent_steps(parent: Individual) -> tuple[ParentStep, ...]:
     """The parent's objective and verdict at every step it queried (shown in the parent block)."""
     return tuple(
@@ -300,7 +285,7 @@ def evaluate(
 ) -> Individual:
     """Simulate one individual; a run that breaks has no fitness (it ranks last, never first)."""
     t0 = time.perf_counter()
-    preset = get_preset(settings.preset)
+    preset = settings.preset_spec
     if preset.name != "paper" and isinstance(proposer, LibraryProposer):
         proposer = proposer.with_library(preset.library)  # type: ignore[assignment]
     planner = StepPlanner(

@@ -20,7 +20,6 @@ from typing import Any
 
 from modevolve.dispatch.code_objective import FALLBACK_MARKER
 from modevolve.dispatch.objectives import manual_objective
-from modevolve.dispatch.presets import get_preset
 from modevolve.dispatch.replay_manifest import ReplayManifest, scenario_spec
 from modevolve.dispatch.two_level import TwoLevelDispatcher
 from modevolve.errors import ModevolveError
@@ -370,7 +369,7 @@ def replay_manifest(
     """What `best/steps/` needs to be replayed exactly anywhere (`dispatch.replay_manifest`)."""
     return ReplayManifest(
         semantics=settings.semantics,
-        preset=settings.preset,
+        preset=settings.preset_spec,
         interval=SimSettings(settings.semantics, settings.interval).step_s,
         query_interval=settings.query_interval,
         loop=settings.loop,
@@ -388,7 +387,7 @@ def replay_manifest(
 def replay_best(run_dir: str | Path, scenario: Scenario, settings: EvolveSettings) -> float:
     """Re-simulate the best individual from its step files; returns its total wait (seconds)."""
     steps = RunDir(Path(run_dir)).best_objective()
-    planner = TwoLevelDispatcher(steps, level1_mode=get_preset(settings.preset).level1_mode)
+    planner = TwoLevelDispatcher(steps, level1_mode=settings.preset_spec.level1_mode)
     res = simulate(scenario, planner, settings.semantics, settings.interval)
     return float(res.total_wait_s)
 

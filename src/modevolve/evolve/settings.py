@@ -7,7 +7,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from modevolve.dispatch.presets import PRESETS
+from modevolve.dispatch.presets import PRESETS, Preset, PresetName
 from modevolve.errors import ModevolveError
 from modevolve.prompts import COMPOSITIONS, DEFAULT_COMPOSITION
 from modevolve.scenarios import MAX_SEED
@@ -45,7 +45,7 @@ class EvolveSettings(BaseModel):
         0, ge=0, le=1024, strict=True, description="0: one per CPU core (threads for an LLM)"
     )
     selection: Literal["rank", "tournament"] = "rank"
-    preset: Literal["paper", "best"] = "paper"
+    preset: PresetName = "paper"
 
     @model_validator(mode="before")
     @classmethod
@@ -61,6 +61,12 @@ class EvolveSettings(BaseModel):
             raise ValueError(
                 f"composition must be one of {', '.join(COMPOSITIONS)}, got {self.composition!r}"
             )
+
+    @property
+    def preset_spec(self) -> Preset:
+        """The preset object `preset` names (the one place settings turn the name into it; a
+        copy with another `preset` gets its own)."""
+        return PRESETS[self.preset]
 
 
 def load_evolve_settings(path: str | Path | None = None, **overrides: Any) -> EvolveSettings:

@@ -207,7 +207,7 @@ def _run_evolve(
     finally:
         inner.close()
     s = evo.summary
-    mode = get_preset(settings.preset).level1_mode
+    mode = settings.preset_spec.level1_mode
     planner = TwoLevelDispatcher(rd.best_objective(), name=spec.method, level1_mode=mode)
     res = simulate(scenario, planner, spec.semantics)
     conv = rd.read_convergence()

@@ -366,6 +366,27 @@ Generation protocol. Use this template for a valid objective:
 ```"""
 
 
+#: The model block's addendum under level 1 in rounds (`dispatch.rounds`; the `best` preset):
+#: shown to an LLM just before P_dyn.
+ROUNDS_MODEL_NOTE = """How this objective is solved (level 1 in rounds):
+- The solver minimises your objective exactly, then gives every taxi the one passenger of its
+  assignment with the lowest linear cost, moves that taxi to the passenger's destination, and
+  solves your objective again for the passengers left, until every passenger has a taxi.
+- So `self.taxi[v].start_pos` and `self.taxi[v].arrival_time` are where and when taxi v really
+  is free: after the passengers it already took in this decision step (its planned route end).
+  `self.taxi[v].arrival_time + self.distMatrix[self.taxi[v].start_pos][self.passenger[p].origin]`
+  is when it would reach p, and `max(that, self.passenger[p].arrTime) + self.distMatrix[
+  self.passenger[p].origin][self.passenger[p].destination]` is when it would be free again:
+  terms in these times price a taxi's chain of passengers.
+- A term that compares passengers (costs that differ between passengers of the same taxi)
+  decides which passenger a taxi takes first; a load term only spreads one round's passengers."""
+
+
+def rounds_block() -> str:
+    """How a level-1 objective is solved in rounds (`ROUNDS_MODEL_NOTE`)."""
+    return ROUNDS_MODEL_NOTE
+
+
 def dyn_block(state: PlanningState) -> str:
     """P_dyn: the live state at this step: taxis (position, availability), passengers (OD, time)."""
     vehicles = sorted(state.vehicles, key=lambda v: v.id)

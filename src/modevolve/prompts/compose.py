@@ -1,8 +1,9 @@
 """Compose the blocks into the chat messages of one decision step (system + user).
 
 The system message is P_sys. The user message holds, in order: P_geo, P_data or P_model,
-P_restriction (when the composition has it), P_dyn, the parent (W2/W3), the checker's feedback
-(when the previous answer failed), the operator block and the answer format.
+P_restriction (when the composition has it), the rounds note (level 1 in rounds only), P_dyn,
+the parent (W2/W3), the checker's feedback (when the previous answer failed), the operator block
+and the answer format.
 """
 
 from __future__ import annotations
@@ -62,8 +63,12 @@ def build_prompt(
     operator: str = "W1",
     parent: ParentInfo | None = None,
     feedback: str | Feedback | None = None,
+    level1_mode: str = "batch",
 ) -> Prompt:
     """The prompt of decision step `state.step` for `operator` under `composition`.
+
+    Under `level1_mode="rounds"` (`dispatch.rounds`, the `best` preset) the user message says
+    how the objective is then solved (the `rounds` block, before P_dyn).
 
     W2 and W3 need a `parent`; W1 never shows one (a parent passed with W1 is ignored).
     `feedback` is the checker's verdict on the previous step's answer when it was refused (a
@@ -86,6 +91,8 @@ def build_prompt(
             parts.append((name, b.model_block()))
         elif name == "restriction":
             parts.append((name, b.restriction_block()))
+    if level1_mode == "rounds":
+        parts.append(("rounds", b.rounds_block()))
     parts.append(("dyn", b.dyn_block(state)))
     if operator != "W1" and parent is not None:
         parts.append(("parent", b.parent_block(parent)))
