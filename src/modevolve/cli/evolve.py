@@ -113,8 +113,7 @@ def sent_temperature(
 
 
 def _count_individuals(run_dir: Path) -> int:
-    folder = run_dir / "individuals"
-    return len(list(folder.glob("ind_*.json"))) if folder.is_dir() else 0
+    return len(RunDir(run_dir).individual_files())
 
 
 def evolve_cmd(
@@ -193,7 +192,7 @@ def evolve_cmd(
         llm_config=config,
         llm_overrides=llm_overrides,
         llm_defaults={"temperature": table_temperature},
-        cache_dir=run_dir / "llm_cache",
+        cache_dir=RunDir(run_dir).llm_cache_dir,
     )
     client = llm_client(prop)
     if client is not None and client.cache is not None and not client.settings.replay_only:
@@ -242,7 +241,7 @@ def evolve_cmd(
         raise fail(
             f"every one of the {s['queries']} answers failed ({kinds}), so the 'best evolved' "
             "objective is the default objective; see the messages in "
-            f"{run_dir / 'individuals'}"
+            f"{RunDir(run_dir).individuals_dir}"
         )
 
 
@@ -322,9 +321,9 @@ def demo(
     """The main job on the built-in defaults: the paper's evolution (population 5, 10 iterations)
     with the offline proposer (no LLM) on NYC S2, then its comparison table."""
     check_output_dir(run_dir, "--run-dir")
-    if (run_dir / "config.json").exists():
+    if RunDir(run_dir).config_file.exists():
         with RunDir(run_dir).lock():  # never delete a run another process writes
             shutil.rmtree(run_dir)
     evolve_cmd(proposer="offline", run_dir=run_dir, json_out=run_dir / "summary_cli.json")
     report_cmd(run_dir)
-    console.print(escape(DEMO_NEXT.format(steps=run_dir / "best" / "steps")))
+    console.print(escape(DEMO_NEXT.format(steps=RunDir(run_dir).best_steps_dir)))

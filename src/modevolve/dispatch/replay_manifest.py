@@ -7,7 +7,7 @@ the fingerprint of what the simulation sees). `simulate --objective STEPS` uses 
 folder was copied; an explicit option that contradicts it is an error naming both values.
 
 A steps folder written before manifests existed has none: `read_manifest` then builds the same
-record from its run's `config.json` (the folder, or up to three levels above it), as before.
+record from the `config.json` of the run holding it (`runlayout.run_holding`), as before.
 """
 
 from __future__ import annotations
@@ -21,10 +21,9 @@ from typing import Any
 from modevolve.atomic import write_json_atomic
 from modevolve.dispatch.presets import PRESETS, Preset
 from modevolve.errors import ModevolveError
+from modevolve.runlayout import MANIFEST_NAME, RunLayout, run_holding
 from modevolve.sim.engine import SEMANTICS, SimSettings
 
-#: The manifest's file name inside a steps folder.
-MANIFEST_NAME = "replay.json"
 #: A generated scenario's name (`P65_C80_T600`), rebuilt from its seed.
 _GENERATED = re.compile(r"^P\d+_C\d+_T\d+$")
 #: A suite scenario's label (`S2 P65_C80_T600`), rebuilt from its key.
@@ -91,16 +90,11 @@ def read_manifest(folder: str | Path) -> ReplayManifest | None:
     """The manifest of a steps folder: its `replay.json`, else one built from the `config.json`
     of the run it lies in (old folders); None when there is neither. A manifest that cannot be
     read is an error naming it (a replay without it would silently differ)."""
-    p = Path(folder)
-    own = p / MANIFEST_NAME
+    own = Path(folder) / MANIFEST_NAME
     if own.exists():
         return _from_file(own)
-    resolved = p.resolve()
-    for cand in (resolved, *resolved.parents[:3]):
-        cfg = cand / "config.json"
-        if cfg.is_file():
-            return _from_run_config(cfg)
-    return None
+    run = run_holding(folder)
+    return _from_run_config(run) if run is not None else None
 
 
 def _load_json(path: Path) -> dict[str, Any]:
@@ -125,9 +119,10 @@ def _from_file(path: Path) -> ReplayManifest:
 _OPTIONAL = ("best_fitness", "best_mean_wait_min", "scenario_spec", "seed")
 
 
-def _from_run_config(cfg: Path) -> ReplayManifest | None:
+def _from_run_config(run: RunLayout) -> ReplayManifest | None:
     """The manifest of an old run's steps folder, from its `config.json` (None: not an
     evolution's config, or unreadable: as before manifests, it is then not a run's)."""
+    cfg = run.config_file
     try:
         doc = _load_json(cfg)
     except ModevolveError:
@@ -136,12 +131,11 @@ def _from_run_config(cfg: Path) -> ReplayManifest | None:
     if not isinstance(settings, dict) or not isinstance(sc, dict):
         return None  # not an evolution's config
     semantics = str(settings.get("semantics", "paper"))
-    run_dir = cfg.parent
     spec = scenario_spec(str(sc.get("name", "")), str(sc.get("source", "")), None)
-    if spec is None and (run_dir / "scenario").is_dir():
-        spec = str((run_dir / "scenario").resolve())
+    if spec is None and run.scenario_dir.is_dir():
+        spec = str(run.scenario_dir.resolve())
     fitness: Any = None
-    summary = run_dir / "summary.json"
+    summary = run.summary_file
     if summary.is_file():
         try:
             fitness = json.loads(summary.read_text(encoding="utf-8")).get("best_fitness")

@@ -115,7 +115,7 @@ def _check_config(rd: RunDir, config: RunConfig, resume: bool) -> float:
             )
         spent = rd.read_spent()
     elif resume:
-        raise ModevolveError(f"{run_dir}: nothing to resume (no config.json)")
+        raise ModevolveError(f"{run_dir}: nothing to resume (no {RunDir.config_file})")
     rd.write_config(config)
     return spent
 
@@ -340,7 +340,7 @@ def _finish(
         "default_mean_wait_min": refs["default"],
         "first_job_wait_mean_wait_min": refs["first-job-wait"],
         "best_objective_file": str(best_file),
-        "best_steps_dir": str(best_file.parent / "steps"),
+        "best_steps_dir": str(rd.best_steps_dir),
         "evaluations": len(inds),
         "llm_calls": sum(
             1

@@ -1,20 +1,8 @@
-"""The layout of an evolution's run directory, and typed reading and writing of its files.
+"""Typed reading and writing of an evolution's run directory.
 
-Layout::
-
-    config.json                  what the run is (settings, scenario, proposer): `RunConfig`
-    progress.json                wall time spent so far (a resumed run counts every session)
-    scenario/                    the scenario's instance files
-    individuals/ind_00000.json   every evaluated individual, written as soon as it is done
-    generations/gen_000.json     each generation's convergence row and surviving population
-    convergence.csv              one row per generation (written when the run finishes)
-    best/objective.txt           the best individual's first valid objective
-    best/steps/step_000.txt      its objective per decision step (`simulate --objective`)
-    best/steps/replay.json       how to replay them exactly (`dispatch.replay_manifest`)
-    best/individual.json         the best individual
-    summary.json                 the finished run's summary: `RunSummary`
-    llm_cache/                   the LLM answers of a bench run (`--proposer llm`)
-    report.md, convergence.png   written by `modevolve report RUN_DIR`
+The layout (every file name) is `modevolve.runlayout`; `RunDir` is that layout plus the files'
+types: `RunConfig` (`config.json`), `RunSummary` (`summary.json`), individuals, generations,
+convergence and the best individual.
 """
 
 from __future__ import annotations
@@ -23,7 +11,6 @@ import csv
 import logging
 from collections.abc import Mapping, Sequence
 from contextlib import AbstractContextManager
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, cast
 
@@ -37,6 +24,7 @@ from modevolve.dispatch.replay_manifest import ReplayManifest, write_manifest
 from modevolve.errors import DataError
 from modevolve.evolve.individual import Individual
 from modevolve.prompts import DEFAULT_OBJECTIVE_CODE
+from modevolve.runlayout import RunLayout, Subpath
 from modevolve.userfiles import plain, read_csv, read_json
 
 log = logging.getLogger(__name__)
@@ -124,42 +112,9 @@ def _validated(kind: Any, file: Path) -> Any:
         ) from None
 
 
-class Subpath:
-    """A path under a directory object's `root`, read as an attribute: ``rd.config_file`` is
-    the file in that run directory, ``RunDir.config_file`` the path relative to any."""
-
-    def __init__(self, *parts: str) -> None:
-        self.parts = parts
-
-    def __get__(self, obj: Any, owner: type | None = None) -> Path:
-        return Path(*self.parts) if obj is None else Path(obj.root).joinpath(*self.parts)
-
-
-@dataclass(frozen=True)
-class RunDir:
-    """An evolution's run directory (the folder need not exist yet)."""
-
-    root: Path
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "root", Path(self.root))  # a str is welcome too
-
-    # -- paths
-
-    config_file = Subpath("config.json")
-    progress_file = Subpath("progress.json")
-    summary_file = Subpath("summary.json")
-    convergence_csv = Subpath("convergence.csv")
-    convergence_png = Subpath("convergence.png")
-    report_md = Subpath("report.md")
-    scenario_dir = Subpath("scenario")
-    individuals_dir = Subpath("individuals")
-    generations_dir = Subpath("generations")
-    best_dir = Subpath("best")
-    best_steps_dir = Subpath("best", "steps")
-    best_objective_file = Subpath("best", "objective.txt")
-    best_individual_file = Subpath("best", "individual.json")
-    llm_cache_dir = Subpath("llm_cache")
+class RunDir(RunLayout):
+    """An evolution's run directory (the folder need not exist yet): its layout
+    (`runlayout.RunLayout`) and the typed reading and writing of its files."""
 
     # -- state
 
@@ -167,9 +122,6 @@ class RunDir:
         """Hold the run directory while writing it: a second writer is refused, naming this
         process (`modevolve.dirlock`)."""
         return locked(self.root, "run directory")
-
-    def has_config(self) -> bool:
-        return self.config_file.is_file()
 
     def has_scenario(self) -> bool:
         return (self.scenario_dir / "passengers.csv").exists()
@@ -208,10 +160,6 @@ class RunDir:
 
     # -- individuals and generations
 
-    def individual_file(self, ind_id: int) -> Path:
-        """`individuals/ind_00042.json`."""
-        return self.individuals_dir / f"ind_{ind_id:05d}.json"
-
     def read_individual(self, ind_id: int) -> Individual | None:
         """An evaluated individual; None when absent or unreadable (it is evaluated again)."""
         path = self.individual_file(ind_id)
@@ -228,9 +176,6 @@ class RunDir:
 
     def forget_individual(self, ind_id: int) -> None:
         self.individual_file(ind_id).unlink(missing_ok=True)
-
-    def generation_file(self, generation: int) -> Path:
-        return self.generations_dir / f"gen_{generation:03d}.json"
 
     def write_generation(self, generation: int, doc: Mapping[str, Any]) -> None:
         write_json_atomic(self.generation_file(generation), dict(doc))
@@ -267,9 +212,6 @@ class RunDir:
         return out
 
     # -- best individual and summary
-
-    def step_file(self, step: int) -> Path:
-        return self.best_steps_dir / f"step_{step:03d}.txt"
 
     def write_best(self, best: Individual, manifest: ReplayManifest | None = None) -> Path:
         """`best/objective.txt` (the first valid objective), one file per step that `simulate

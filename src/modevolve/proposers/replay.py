@@ -28,6 +28,7 @@ from typing import Any
 
 from modevolve.errors import ModevolveError
 from modevolve.proposers.base import Concurrency, Proposal, ProposalRequest
+from modevolve.runlayout import RunLayout
 from modevolve.userfiles import read_text
 
 SUFFIXES = (".txt", ".md", ".json", ".jsonl")
@@ -80,17 +81,16 @@ def load_recorded(sources: str | Path | Iterable[str | Path]) -> tuple[Recorded,
 
 
 def is_run_dir(path: Path) -> bool:
-    """An evolution's run directory (`evolve.rundir`): its config or its individuals."""
-    return path.is_dir() and ((path / "config.json").is_file() or (path / "individuals").is_dir())
+    """An evolution's run directory (`runlayout`): its config or its individuals."""
+    return RunLayout(path).looks_like_run()
 
 
 def _run_answer_files(run_dir: Path) -> list[Path]:
     """The individual files of a run directory; none is one line saying so."""
-    folder = run_dir / "individuals"
-    found = sorted(folder.glob("ind_*.json")) if folder.is_dir() else []
+    found = RunLayout(run_dir).individual_files()
     if not found:
         cache = " (its llm_cache replays with --proposer llm --replay-only)"
-        has_cache = (run_dir / "llm_cache").is_dir()
+        has_cache = RunLayout(run_dir).llm_cache_dir.is_dir()
         raise ReplayError(
             f"{run_dir}: an evolution's run directory with no recorded answers (no "
             f"individuals/ind_*.json){cache if has_cache else ''}"
