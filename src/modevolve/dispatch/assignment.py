@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Any, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -31,7 +31,9 @@ from modevolve.dispatch.objectives import LinearLoadObjective
 from modevolve.dispatch.problem import AssignmentProblem
 from modevolve.errors import ModevolveError, SettingsError
 from modevolve.objective_code.canonical import CanonicalObjective, linear_load
-from modevolve.solvers import Expr, Model, SolveStatus, get_backend, quicksum
+
+if TYPE_CHECKING:
+    from modevolve.solvers import Model
 
 #: Level-1 routes, in order of preference.
 ROUTES = ("linear", "load-assignment", "milp")
@@ -200,6 +202,8 @@ def _solve_milp(
     info: dict[str, Any],
     t0: float,
 ) -> AssignmentResult:
+    from modevolve.solvers import SolveStatus, get_backend  # the MILP route only
+
     nv, npas = problem.n_taxis, problem.n_passengers
     start = assignment_matrix(load_assignment(canon.separable_part()), nv).ravel()
     model = build_milp(canon)
@@ -255,6 +259,8 @@ def build_milp(canon: CanonicalObjective) -> Model:
     z[v,k] >= z[v,k+1] where f_v is not convex); pairwise products and the residual are lowered
     exactly by the solver layer. A residual's variables belong to the model it was built on,
     which is then reused (its first V*P variables are y)."""
+    from modevolve.solvers import Expr, Model, quicksum  # the MILP route only
+
     nv, npas = canon.n_taxis, canon.n_passengers
     n = nv * npas
     residual = canon.residual
