@@ -72,10 +72,10 @@ def _ind_files(run_dir: Path) -> list[Path]:
 HEAVY = ("openai", "matplotlib", "torch", "polars", "scipy", "modevolve.dispatch")
 
 
-def _imported_by(code: str, cwd: Path) -> list[str]:
+def _imported_by(code: str, cwd: Path, heavy: tuple[str, ...] = HEAVY) -> list[str]:
     probe = (
         "import atexit, sys\n"
-        f"heavy = {HEAVY!r}\n"
+        f"heavy = {heavy!r}\n"
         "atexit.register(lambda: sys.stderr.write('LOADED ' + ' '.join("
         "m for m in heavy if m in sys.modules) + '\\n'))\n" + code
     )
@@ -97,6 +97,24 @@ def test_simulate_loads_no_llm_plot_rl_or_data_stack(tmp_path: Path) -> None:
     cli += "from modevolve.cli import main\nmain()\n"
     loaded = _imported_by(cli, tmp_path)
     assert not {"openai", "matplotlib", "torch", "polars"} & set(loaded)
+
+
+#: What a simulation loads only where its route needs it (docs/architecture.md).
+ROUTE_ONLY = (
+    "scipy.optimize",
+    "highspy",
+    "modevolve.llm",
+    "modevolve.objective_code.interpret",
+    "modevolve.solvers.model",
+)
+
+
+def test_simulate_loads_only_what_its_route_needs(tmp_path: Path) -> None:
+    run = "from modevolve.cli import main\nmain()\n"
+    greedy = "sys.argv = ['modevolve', 'simulate', '--scenario', 'S2', '--method', 'greedy']\n"
+    assert _imported_by(greedy + run, tmp_path, ROUTE_ONLY) == []
+    two_level = "sys.argv = ['modevolve', 'simulate', '--scenario', 'S2']\n"
+    assert _imported_by(two_level + run, tmp_path, ROUTE_ONLY) == ["scipy.optimize"]
 
 
 def test_public_names_still_resolve_lazily() -> None:
