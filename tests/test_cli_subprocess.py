@@ -99,7 +99,8 @@ def test_simulate_loads_no_llm_plot_rl_or_data_stack(tmp_path: Path) -> None:
     assert not {"openai", "matplotlib", "torch", "polars"} & set(loaded)
 
 
-#: What a simulation loads only where its route needs it (docs/architecture.md).
+#: What a simulation loads only where its route needs it (docs/architecture.md; the two-level
+#: planner loads the slot assignment's `scipy.optimize` when it is made).
 ROUTE_ONLY = (
     "scipy.optimize",
     "highspy",

@@ -22,6 +22,7 @@ how much the choice among equal optima moves the result (`docs/paper-semantics.m
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
@@ -395,13 +396,25 @@ def load_assignment(canon: CanonicalObjective) -> np.ndarray:
     if npas * nv * k > DENSE_LIMIT and npas < nv:
         return _sparse_slot_assignment(cost, np.ascontiguousarray(slots))
     check_level1_size(npas, nv, k)
-    from scipy.optimize import linear_sum_assignment  # at first use: scipy.optimize is 0.3 s
-
     big = (cost.T[:, :, None] + slots[None, :, :]).reshape(npas, nv * k)
-    rows, cols = linear_sum_assignment(big)
+    rows, cols = slot_solver()(big)
     taxi_of = np.empty(npas, dtype=np.int64)
     taxi_of[rows] = cols // k
     return taxi_of
+
+
+#: A linear assignment solver: cost matrix -> (rows, columns) of an optimal matching.
+SlotSolver = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
+
+
+def slot_solver() -> SlotSolver:
+    """scipy's `linear_sum_assignment`, imported on the first call: `scipy.optimize` takes ~0.3 s
+    to import, which a command that assigns no slots never pays. A planner that may assign slots
+    calls this when it is made, so that no simulation's timings include the import."""
+    from scipy.optimize import linear_sum_assignment
+
+    solver: SlotSolver = linear_sum_assignment
+    return solver
 
 
 #: Above this many (passenger, taxi, slot) entries, load functions whose marginal slot costs

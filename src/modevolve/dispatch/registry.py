@@ -53,9 +53,10 @@ def two_level(
     recorded. `fallbacks`: what a failing objective does (`two_level.FALLBACK_POLICIES`)."""
     require_backend(backend)
     obj = resolve_objective(objective) if isinstance(objective, str) else objective
-    given = get_preset(preset) if isinstance(preset, str) and preset else preset or None
+    if isinstance(preset, str):
+        preset = get_preset(preset) if preset else None
     recorded: Preset | None = getattr(obj, "preset", None)  # a steps folder's (`replay.json`)
-    chosen = given or recorded or get_preset("paper")
+    chosen = preset or recorded or get_preset("paper")
     return TwoLevelDispatcher(
         obj,
         assignment=AssignmentSettings(

@@ -26,6 +26,7 @@ from modevolve.dispatch.assignment import (
     ObjectiveBuilder,
     RouteError,
     canonical_objective,
+    slot_solver,
     solve_assignment,
 )
 from modevolve.dispatch.objectives import LinearLoadObjective, manual_objective
@@ -136,6 +137,7 @@ class TwoLevelDispatcher:
         self.sequencing = sequencing or SequencingSettings()
         self.fallback = fallback if fallback is not None else manual_objective("default")
         self.name = name or f"two-level[{getattr(self.objective, 'name', 'dynamic')}]"
+        slot_solver()  # imported now, not inside the first decision step's timing
 
     def _objective_for(self, state: PlanningState, problem: AssignmentProblem) -> Objective:
         obj = self.objective

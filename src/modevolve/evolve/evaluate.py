@@ -28,7 +28,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from modevolve.dispatch.assignment import Objective
+from modevolve.dispatch.assignment import Objective, slot_solver
 from modevolve.dispatch.code_objective import CodeObjective
 from modevolve.dispatch.objectives import manual_objective
 from modevolve.dispatch.problem import AssignmentProblem
@@ -151,6 +151,7 @@ class StepPlanner:
         self.current: Decision | None = None
         self.last_query_time: int | None = None
         self.feedback: Feedback | None = None
+        slot_solver()  # level 1's solver is imported now, not inside the first step's timing
 
     def plan(self, state: PlanningState) -> Plan:
         objective, compiled = self.objective(state)  # ask, check
