@@ -12,6 +12,7 @@ import math
 from dataclasses import dataclass
 
 from modevolve.objective_code import allowlist as al
+from modevolve.objective_code.context import DEFAULT_M
 from modevolve.sim.state import PlanningState
 
 #: Block name -> the marker its text starts with.
@@ -233,7 +234,7 @@ class FirstLevelAssignment:
         self.taxi = taxi  # dict: taxi id -> Taxi
         self.passenger = passenger  # dict: passenger id -> Passenger
         self.distMatrix = distMatrix  # distMatrix[o][d]: travel time (s) from zone o to zone d
-        self.M = {al.DEFAULT_M}  # big-M constant (no constraint of yours can use it)
+        self.M = {DEFAULT_M}  # big-M constant (no constraint of yours can use it)
         # fixed: the only variables; your code cannot add variables or constraints
         self.y = self.model.addVars(
             self.taxi.keys(), self.passenger.keys(), vtype=gb.GRB.BINARY, name="y"
