@@ -34,10 +34,9 @@ from modevolve.cli.options import (
     ProposerOpt,
 )
 from modevolve.cli.progress import sim_progress
-from modevolve.dispatch.presets import PRESETS
+from modevolve.dispatch.presets import PRESETS, Preset
 from modevolve.dispatch.replay_manifest import ReplayManifest, agree, read_manifest
 from modevolve.errors import ModevolveError
-from modevolve.llm import load_settings
 from modevolve.objective_code import ObjectiveCodeError, parse_answer
 from modevolve.provenance import provenance
 from modevolve.registry import (
@@ -108,6 +107,7 @@ def simulate_cmd(
         given = semantics
     if preset is not None and preset not in PRESETS:
         raise ModevolveError(f"--preset must be {' or '.join(PRESETS)}, got {preset!r}")
+    chosen: Preset | None = PRESETS[preset] if preset is not None else None
     if method == "two-level":
         require_backend(backend)
         _precheck_objective_file(objective)
@@ -116,6 +116,8 @@ def simulate_cmd(
         used = "--preset" if preset is not None else used
         raise ModevolveError(f"{used} applies to --method two-level only, not {method!r}")
     if REGISTRY[method].searches and proposer != "offline":
+        from modevolve.llm import load_settings  # only a search method may call an LLM
+
         llm = load_settings()
         if llm.configured():
             preflight_llm(llm)
@@ -126,14 +128,14 @@ def simulate_cmd(
         sc = resolve_city_scenario(city, scenario or "S2", seed=seed or 0, horizon=horizon)
     else:
         agree(manifest, "--semantics", given, manifest.semantics)
-        agree(manifest, "--preset", preset, manifest.preset)
+        agree(manifest, "--preset", preset, manifest.preset.name)
         agree(manifest, "--interval", interval, manifest.interval)
-        how, preset, interval = manifest.semantics, manifest.preset, manifest.interval
+        how, chosen, interval = manifest.semantics, manifest.preset, manifest.interval
         sc = replay_scenario(manifest, city=city, scenario=scenario, seed=seed, horizon=horizon)
         console.print(
             escape(
                 f"replaying {objective} as its run did ({manifest.origin}): {sc.city.name} "
-                f"{sc.label}, {how} semantics, preset {preset}, decisions every "
+                f"{sc.label}, {how} semantics, preset {chosen.name}, decisions every "
                 f"{interval} s"
             ),
             soft_wrap=True,
@@ -143,7 +145,7 @@ def simulate_cmd(
         "objective": objective,
         "backend": backend,
         "level1": level1,
-        "preset": preset,
+        "preset": chosen,
         "fallbacks": fallback_policy(objective),
     }
     run = (sc, method, how, interval, seed, model, proposer)
@@ -178,6 +180,7 @@ def _precheck_objective_file(spec: str) -> None:
     path = Path(spec)
     if spec in MANUAL_OBJECTIVE_NAMES or spec == "-" or not path.is_file():
         return
+
     text = read_text(path)
     kinds = f"a manual objective ({', '.join(MANUAL_OBJECTIVE_NAMES)}) or a file of objective code"
     if not text.strip():

@@ -22,19 +22,19 @@ how much the choice among equal optima moves the result (`docs/paper-semantics.m
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment, linprog
-from scipy.sparse import coo_matrix, csr_matrix
-from scipy.sparse.csgraph import min_weight_full_bipartite_matching
 
 from modevolve.dispatch.objectives import LinearLoadObjective
 from modevolve.dispatch.problem import AssignmentProblem
 from modevolve.errors import ModevolveError, SettingsError
 from modevolve.objective_code.canonical import CanonicalObjective, linear_load
-from modevolve.solvers import Expr, Model, SolveStatus, get_backend, quicksum
+
+if TYPE_CHECKING:
+    from modevolve.solvers import Model
 
 #: Level-1 routes, in order of preference.
 ROUTES = ("linear", "load-assignment", "milp")
@@ -203,6 +203,8 @@ def _solve_milp(
     info: dict[str, Any],
     t0: float,
 ) -> AssignmentResult:
+    from modevolve.solvers import SolveStatus, get_backend  # the MILP route only
+
     nv, npas = problem.n_taxis, problem.n_passengers
     start = assignment_matrix(load_assignment(canon.separable_part()), nv).ravel()
     model = build_milp(canon)
@@ -258,6 +260,8 @@ def build_milp(canon: CanonicalObjective) -> Model:
     z[v,k] >= z[v,k+1] where f_v is not convex); pairwise products and the residual are lowered
     exactly by the solver layer. A residual's variables belong to the model it was built on,
     which is then reused (its first V*P variables are y)."""
+    from modevolve.solvers import Expr, Model, quicksum  # the MILP route only
+
     nv, npas = canon.n_taxis, canon.n_passengers
     n = nv * npas
     residual = canon.residual
@@ -393,10 +397,24 @@ def load_assignment(canon: CanonicalObjective) -> np.ndarray:
         return _sparse_slot_assignment(cost, np.ascontiguousarray(slots))
     check_level1_size(npas, nv, k)
     big = (cost.T[:, :, None] + slots[None, :, :]).reshape(npas, nv * k)
-    rows, cols = linear_sum_assignment(big)
+    rows, cols = slot_solver()(big)
     taxi_of = np.empty(npas, dtype=np.int64)
     taxi_of[rows] = cols // k
     return taxi_of
+
+
+#: A linear assignment solver: cost matrix -> (rows, columns) of an optimal matching.
+SlotSolver = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
+
+
+def slot_solver() -> SlotSolver:
+    """scipy's `linear_sum_assignment`, imported on the first call: `scipy.optimize` takes ~0.3 s
+    to import, which a command that assigns no slots never pays. A planner that may assign slots
+    calls this when it is made, so that no simulation's timings include the import."""
+    from scipy.optimize import linear_sum_assignment
+
+    solver: SlotSolver = linear_sum_assignment
+    return solver
 
 
 #: Above this many (passenger, taxi, slot) entries, load functions whose marginal slot costs
@@ -431,6 +449,9 @@ def _block_transportation(
     limit = bound if np.isfinite(bound).all() else np.full(npas, np.inf)
     tol = 1e-9 * max(1.0, float(np.abs(full).max()))
     p_idx, b_idx = np.nonzero(full <= limit[:, None] + tol)
+    from scipy.optimize import linprog  # at first use (as `load_assignment`'s solver)
+    from scipy.sparse import coo_matrix
+
     n = len(p_idx)
     cols = np.arange(n)
     a_eq = coo_matrix((np.ones(n), (p_idx, cols)), shape=(npas, n))
@@ -476,6 +497,9 @@ def _sparse_slot_assignment(cost: np.ndarray, slots: np.ndarray) -> np.ndarray:
     r, c = p_idx, v_idx * k + j
     w = cost[v_idx, p_idx] + slots[v_idx, j]
     w = w - w.min() + 1.0  # a constant shift keeps the argmin; zeros would be dropped
+    from scipy.sparse import csr_matrix  # at first use (as `load_assignment`'s solver)
+    from scipy.sparse.csgraph import min_weight_full_bipartite_matching
+
     graph = csr_matrix((w, (r, c)), shape=(npas, nv * k))
     prow, pcol = min_weight_full_bipartite_matching(graph)
     taxi_of = np.empty(npas, dtype=np.int64)

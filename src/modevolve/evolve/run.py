@@ -20,7 +20,6 @@ from typing import Any
 
 from modevolve.dispatch.code_objective import FALLBACK_MARKER
 from modevolve.dispatch.objectives import manual_objective
-from modevolve.dispatch.presets import get_preset
 from modevolve.dispatch.replay_manifest import ReplayManifest, scenario_spec
 from modevolve.dispatch.two_level import TwoLevelDispatcher
 from modevolve.errors import ModevolveError, RunStopped
@@ -117,7 +116,7 @@ def _check_config(rd: RunDir, config: RunConfig, resume: bool) -> float:
             )
         spent = rd.read_spent()
     elif resume:
-        raise ModevolveError(f"{run_dir}: nothing to resume (no config.json)")
+        raise ModevolveError(f"{run_dir}: nothing to resume (no {RunDir.config_file})")
     rd.write_config(config)
     return spent
 
@@ -345,7 +344,7 @@ def _finish(
         "default_mean_wait_min": refs["default"],
         "first_job_wait_mean_wait_min": refs["first-job-wait"],
         "best_objective_file": str(best_file),
-        "best_steps_dir": str(best_file.parent / "steps"),
+        "best_steps_dir": str(rd.best_steps_dir),
         "evaluations": len(inds),
         "llm_calls": sum(
             1
@@ -374,7 +373,7 @@ def replay_manifest(
     """What `best/steps/` needs to be replayed exactly anywhere (`dispatch.replay_manifest`)."""
     return ReplayManifest(
         semantics=settings.semantics,
-        preset=settings.preset,
+        preset=settings.preset_spec,
         interval=SimSettings(settings.semantics, settings.interval).step_s,
         query_interval=settings.query_interval,
         loop=settings.loop,
@@ -392,7 +391,7 @@ def replay_manifest(
 def replay_best(run_dir: str | Path, scenario: Scenario, settings: EvolveSettings) -> float:
     """Re-simulate the best individual from its step files; returns its total wait (seconds)."""
     steps = RunDir(Path(run_dir)).best_objective()
-    planner = TwoLevelDispatcher(steps, level1_mode=get_preset(settings.preset).level1_mode)
+    planner = TwoLevelDispatcher(steps, level1_mode=settings.preset_spec.level1_mode)
     res = simulate(scenario, planner, settings.semantics, settings.interval)
     return float(res.total_wait_s)
 

@@ -239,7 +239,7 @@ def evolution(
     finally:
         inner.close()
     s = evo.summary
-    mode = get_preset(settings.preset).level1_mode
+    mode = settings.preset_spec.level1_mode
     planner = TwoLevelDispatcher(rd.best_objective(), name=spec.method, level1_mode=mode)
     res = simulate(scenario, planner, spec.semantics)
     conv = rd.read_convergence()
