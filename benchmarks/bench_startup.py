@@ -2,9 +2,10 @@
 
 Each command runs as a fresh process `--repeat` times (default 7) and the fastest run is kept
 (the least disturbed by other load). Targets: `modevolve --help` and `import modevolve` within
-2.5x of the numpy import, `modevolve simulate` of NYC S2 (whole process, scipy.optimize included)
-within 6x. `import scipy.optimize` (level 1's linear assignment) is shown as a reference: it
-is most of `simulate`'s start-up. Run by hand: `python benchmarks/bench_startup.py [--repeat N]`.
+2.5x of the numpy import, `modevolve simulate` of NYC S2 (whole process) within 6x.
+`import scipy.optimize` is shown as a reference: level 1's linear assignment loads only its
+compiled solver (`dispatch.assignment.slot_solver`), not the ~0.4 s of the whole package.
+Run by hand: `python benchmarks/bench_startup.py [--repeat N]`.
 """
 
 from __future__ import annotations
@@ -65,8 +66,6 @@ def main() -> None:
         mark = "" if target is None else ("yes" if ratio <= target else "NO")
         shown = "-" if target is None else f"{target:.1f}x"
         print(f"{name:32} {sec:8.3f} {ratio:8.2f} {shown:>8}  {mark}")
-    rest = times["simulate S2"] - times['python -c "import scipy.optimize"']
-    print(f"simulate S2 beyond the scipy.optimize import: {rest:.3f} s ({rest / base:.2f}x numpy)")
 
 
 if __name__ == "__main__":

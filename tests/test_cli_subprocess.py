@@ -100,9 +100,11 @@ def test_simulate_loads_no_llm_plot_rl_or_data_stack(tmp_path: Path) -> None:
 
 
 #: What a simulation loads only where its route needs it (docs/architecture.md; the two-level
-#: planner loads the slot assignment's `scipy.optimize` when it is made).
+#: planner loads the slot assignment's compiled solver, `scipy.optimize._lsap`, when it is made,
+#: without the rest of `scipy.optimize`).
 ROUTE_ONLY = (
     "scipy.optimize",
+    "scipy.optimize._lsap",
     "highspy",
     "modevolve.llm",
     "modevolve.objective_code.interpret",
@@ -115,7 +117,7 @@ def test_simulate_loads_only_what_its_route_needs(tmp_path: Path) -> None:
     greedy = "sys.argv = ['modevolve', 'simulate', '--scenario', 'S2', '--method', 'greedy']\n"
     assert _imported_by(greedy + run, tmp_path, ROUTE_ONLY) == []
     two_level = "sys.argv = ['modevolve', 'simulate', '--scenario', 'S2']\n"
-    assert _imported_by(two_level + run, tmp_path, ROUTE_ONLY) == ["scipy.optimize"]
+    assert _imported_by(two_level + run, tmp_path, ROUTE_ONLY) == ["scipy.optimize._lsap"]
 
 
 def test_public_names_still_resolve_lazily() -> None:

@@ -37,7 +37,6 @@ from modevolve.cli.progress import sim_progress
 from modevolve.dispatch.presets import PRESETS, Preset
 from modevolve.dispatch.replay_manifest import ReplayManifest, agree, read_manifest
 from modevolve.errors import ModevolveError
-from modevolve.objective_code import ObjectiveCodeError, parse_answer
 from modevolve.provenance import provenance
 from modevolve.registry import (
     MANUAL_OBJECTIVE_NAMES,
@@ -180,6 +179,7 @@ def _precheck_objective_file(spec: str) -> None:
     path = Path(spec)
     if spec in MANUAL_OBJECTIVE_NAMES or spec == "-" or not path.is_file():
         return
+    from modevolve.objective_code import ObjectiveCodeError, parse_answer
 
     text = read_text(path)
     kinds = f"a manual objective ({', '.join(MANUAL_OBJECTIVE_NAMES)}) or a file of objective code"

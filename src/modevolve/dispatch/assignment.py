@@ -24,6 +24,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -408,13 +409,61 @@ SlotSolver = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
 
 
 def slot_solver() -> SlotSolver:
-    """scipy's `linear_sum_assignment`, imported on the first call: `scipy.optimize` takes ~0.3 s
-    to import, which a command that assigns no slots never pays. A planner that may assign slots
-    calls this when it is made, so that no simulation's timings include the import."""
+    """scipy's `linear_sum_assignment`, loaded on the first call. `import scipy.optimize` costs
+    ~0.4 s (linprog, linalg, fft...), most of a small simulation's whole process, so the solver's
+    own compiled module (`scipy.optimize._lsap`) is loaded by itself when scipy ships it that way;
+    otherwise (another scipy layout) the public import. Either is the same C solver. A planner
+    that may assign slots calls this when it is made, so that no simulation's timings include it."""
+    global _SLOT_SOLVER
+    if _SLOT_SOLVER is None:
+        _SLOT_SOLVER = _load_lsap() or _public_lsap()
+    return _SLOT_SOLVER
+
+
+_SLOT_SOLVER: SlotSolver | None = None
+_LSAP = "scipy.optimize._lsap"
+
+
+def _public_lsap() -> SlotSolver:
     from scipy.optimize import linear_sum_assignment
 
     solver: SlotSolver = linear_sum_assignment
     return solver
+
+
+def _load_lsap() -> SlotSolver | None:
+    """`linear_sum_assignment` from scipy's compiled `_lsap` module alone, without running
+    `scipy/optimize/__init__.py`; None where scipy has no such extension module. It is entered in
+    `sys.modules` under its own name, so a later `import scipy.optimize` reuses it."""
+    import importlib.machinery
+    import importlib.util
+    import sys
+
+    loaded = sys.modules.get(_LSAP)
+    if loaded is None:
+        scipy_spec = importlib.util.find_spec("scipy")
+        if scipy_spec is None or not scipy_spec.submodule_search_locations:
+            return None
+        folder = Path(next(iter(scipy_spec.submodule_search_locations))) / "optimize"
+        files = [
+            folder / f"_lsap{suffix}"
+            for suffix in importlib.machinery.EXTENSION_SUFFIXES
+            if (folder / f"_lsap{suffix}").is_file()
+        ]
+        if not files:
+            return None
+        loader = importlib.machinery.ExtensionFileLoader(_LSAP, str(files[0]))
+        spec = importlib.util.spec_from_file_location(_LSAP, files[0], loader=loader)
+        if spec is None:
+            return None
+        try:
+            loaded = importlib.util.module_from_spec(spec)
+            loader.exec_module(loaded)
+        except ImportError:
+            return None
+        sys.modules[_LSAP] = loaded
+    solver = getattr(loaded, "linear_sum_assignment", None)
+    return solver if callable(solver) else None
 
 
 #: Above this many (passenger, taxi, slot) entries, load functions whose marginal slot costs
