@@ -20,6 +20,7 @@ from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any, Protocol
 
 from modevolve.errors import ModevolveError
+from modevolve.named_registry import NamedRegistry
 
 if TYPE_CHECKING:
     from modevolve.scenarios import Scenario
@@ -273,44 +274,23 @@ class Method:
         }
 
 
-class MethodRegistry(Mapping[str, Method]):
+class MethodRegistry(NamedRegistry[Method]):
     """Methods by name, in registration order."""
 
     def __init__(self) -> None:
-        self._methods: dict[str, Method] = {}
-
-    def register(self, method: Method, *, replace: bool = False) -> Method:
-        """Add `method` (an existing name only with `replace`); returns it."""
-        if method.name in self._methods and not replace:
-            raise ValueError(f"method {method.name!r} is already registered")
-        self._methods[method.name] = method
-        return method
-
-    def unregister(self, name: str) -> None:
-        self._methods.pop(name, None)
-
-    def __getitem__(self, name: str) -> Method:
-        return self._methods[name]
-
-    def __iter__(self) -> Iterator[str]:
-        return iter(self._methods)
-
-    def __len__(self) -> int:
-        return len(self._methods)
+        super().__init__("method")
 
     def get_method(self, name: str) -> Method:
         """The method `name`, or `MethodUnavailable` listing the registered ones."""
         try:
-            return self._methods[name]
+            return self._entries[name]
         except KeyError:
-            raise MethodUnavailable(
-                f"unknown method {name!r}; choose one of {', '.join(self.simulated())}"
-            ) from None
+            raise MethodUnavailable(self.unknown(name, self.simulated())) from None
 
     def info(self, name: str) -> Method:
         """The method `name` for reports: an unknown name is an unregistered planner of that
         name (its label is its name)."""
-        return self._methods.get(name) or Method(name)
+        return self._entries.get(name) or Method(name)
 
     def simulated(self) -> Mapping[str, str]:
         """The methods of `modevolve simulate --method`, name -> description (a live view)."""
@@ -323,7 +303,7 @@ class MethodRegistry(Mapping[str, Method]):
         )
 
     def variants_of(self, base: str) -> tuple[Method, ...]:
-        return tuple(m for m in self._methods.values() if m.base == base)
+        return tuple(m for m in self._entries.values() if m.base == base)
 
 
 class _Descriptions(Mapping[str, str]):

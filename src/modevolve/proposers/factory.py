@@ -7,13 +7,14 @@
 from __future__ import annotations
 
 import importlib
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from modevolve.errors import ModevolveError
 from modevolve.llm import LLMCache, LLMClient, load_settings
+from modevolve.named_registry import NamedRegistry
 from modevolve.proposers.base import ObjectiveProposer, Proposer
 from modevolve.proposers.llm import LLMProposer
 from modevolve.proposers.offline import OfflineProposer
@@ -82,42 +83,21 @@ class ProposerKind:
         return fn
 
 
-class ProposerRegistry(Mapping[str, ProposerKind]):
+class ProposerRegistry(NamedRegistry[ProposerKind]):
     """The named proposers, in registration order."""
 
     def __init__(self) -> None:
-        self._kinds: dict[str, ProposerKind] = {}
-
-    def register(self, kind: ProposerKind, *, replace: bool = False) -> ProposerKind:
-        """Add `kind` (an existing name only with `replace`); returns it."""
-        if kind.name in self._kinds and not replace:
-            raise ValueError(f"proposer {kind.name!r} is already registered")
-        self._kinds[kind.name] = kind
-        return kind
-
-    def unregister(self, name: str) -> None:
-        self._kinds.pop(name, None)
-
-    def __getitem__(self, name: str) -> ProposerKind:
-        return self._kinds[name]
-
-    def __iter__(self) -> Iterator[str]:
-        return iter(self._kinds)
-
-    def __len__(self) -> int:
-        return len(self._kinds)
+        super().__init__("proposer")
 
     def get_kind(self, name: str) -> ProposerKind:
         try:
-            return self._kinds[name]
+            return self._entries[name]
         except KeyError:
-            raise ModevolveError(
-                f"unknown proposer {name!r}; choose one of {', '.join(self._kinds)}"
-            ) from None
+            raise ModevolveError(self.unknown(name)) from None
 
     def searching(self) -> tuple[str, ...]:
         """The names that can answer FunSearch / EoH (and so can run every suite)."""
-        return tuple(n for n, k in self._kinds.items() if k.search is not None)
+        return tuple(n for n, k in self._entries.items() if k.search is not None)
 
 
 PROPOSERS = ProposerRegistry()

@@ -7,7 +7,7 @@ from __future__ import annotations
 import re
 import time
 import zlib
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal, Protocol, TypedDict
 
@@ -23,6 +23,7 @@ from modevolve.baselines.llm_search.priority import (
     parse_priority,
 )
 from modevolve.errors import STOP_KINDS, ModevolveError
+from modevolve.named_registry import NamedRegistry
 from modevolve.objective_code import ErrorTally, ObjectiveCodeError, Verdict
 from modevolve.proposers.base import Proposal, Proposer, check_counters
 from modevolve.proposers.llm import LLMAdapter
@@ -98,39 +99,18 @@ class SearchMethod(Protocol):
     ) -> SearchResult: ...
 
 
-class SearchRegistry(Mapping[str, SearchMethod]):
+class SearchRegistry(NamedRegistry[SearchMethod]):
     """The searches by name, in registration order."""
 
     def __init__(self) -> None:
-        self._searches: dict[str, SearchMethod] = {}
-
-    def register(self, search: SearchMethod, *, replace: bool = False) -> SearchMethod:
-        """Add `search` (an existing name only with `replace`); returns it."""
-        if search.name in self._searches and not replace:
-            raise ValueError(f"search {search.name!r} is already registered")
-        self._searches[search.name] = search
-        return search
-
-    def unregister(self, name: str) -> None:
-        self._searches.pop(name, None)
-
-    def __getitem__(self, name: str) -> SearchMethod:
-        return self._searches[name]
-
-    def __iter__(self) -> Iterator[str]:
-        return iter(self._searches)
-
-    def __len__(self) -> int:
-        return len(self._searches)
+        super().__init__("LLM search")
 
     def get_search(self, name: str) -> SearchMethod:
         """The search `name`, or `ModevolveError` listing the registered ones."""
         try:
-            return self._searches[name]
+            return self._entries[name]
         except KeyError:
-            raise ModevolveError(
-                f"unknown LLM search {name!r}; choose one of {', '.join(self._searches)}"
-            ) from None
+            raise ModevolveError(self.unknown(name)) from None
 
 
 #: Every search (the package's register themselves in funsearch.py and eoh.py).
