@@ -3,6 +3,10 @@
 Generation follows the paper's appendix ("Dataset Description and Testing Scenario Generation"):
 each request samples an OD pair from the city's OD frequency and a request time uniform in [0, T)
 (whole seconds); each taxi starts at a uniformly random zone, available at time 0.
+
+A day (`DAY_P200000_C4000`, not in the paper): the same OD draw, over T = 86400 s, with each
+request's hour drawn by the city's time-of-day profile (`modevolve.cities.profile`) and its
+second uniform within that hour.
 """
 
 from __future__ import annotations
@@ -19,6 +23,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from modevolve.atomic import atomic_open, write_text_atomic
 from modevolve.cities import City, load_city
 from modevolve.cities.city import MAX_ID, builtin_instance_dir
+from modevolve.cities.profile import demand_profile
 from modevolve.errors import DataError
 from modevolve.userfiles import read_csv, read_json, validation_message, whole_number
 
@@ -48,6 +53,9 @@ SUITE: dict[str, tuple[int, int, int]] = {
 #: Seed of each generated suite scenario: S{i} uses SUITE_SEED_BASE + i (S2 is the released one).
 SUITE_SEED_BASE = 2025
 _NAME = re.compile(r"^P(\d+)_C(\d+)_T(\d+)$")
+#: A day scenario's name: `DAY_P<requests>_C<taxis>` (the horizon is always DAY_S).
+DAY_NAME = re.compile(r"^DAY_P(\d+)_C(\d+)$")
+DAY_S = 24 * 3600
 
 
 @dataclass(frozen=True, slots=True)
@@ -185,6 +193,34 @@ def make_scenario(
     )
 
 
+def make_day_scenario(
+    city: City | str, passengers: int, taxis: int, seed: int = 0, name: str = ""
+) -> Scenario:
+    """A generated day, fully determined by `seed`: OD pairs as `make_scenario` draws them, each
+    request's hour by the city's demand profile, then its second uniform within the hour."""
+    if isinstance(city, str):
+        city = load_city(city)
+    label = name or f"DAY_P{passengers}_C{taxis}"
+    check_sizes(passengers, taxis, DAY_S, label)
+    shares = np.array(demand_profile(city))
+    rng = np.random.default_rng(check_seed(seed))
+    n = city.n_zones
+    probs = city.od_frequency.ravel()
+    pairs = rng.choice(n * n, size=passengers, p=probs / probs.sum())
+    hours = rng.choice(len(shares), size=passengers, p=shares / shares.sum())
+    times = hours * 3600 + rng.integers(0, 3600, size=passengers)
+    starts = rng.integers(0, n, size=taxis)
+    z = city.zone_ids
+    requests = tuple(
+        Request(i, z[int(k) // n], z[int(k) % n], int(t))
+        for i, (k, t) in enumerate(zip(pairs, times, strict=True))
+    )
+    vehicles = tuple(Vehicle(i, z[int(s)], 0) for i, s in enumerate(starts))
+    return Scenario(
+        city, requests, vehicles, DAY_S, label, seed, source=f"generated-day(seed={seed})"
+    )
+
+
 def suite_scenario(city: City | str, key: str) -> Scenario:
     """The paper's scenario S1..S9 of a city: S2 is the released instance, others generated."""
     key = key.upper()
@@ -203,7 +239,8 @@ def suite_scenario(city: City | str, key: str) -> Scenario:
 def resolve_scenario(
     city: City | str, spec: str, seed: int = 0, horizon: int | None = None
 ) -> Scenario:
-    """Turn a CLI `--scenario` value into a Scenario: S1..S9, `P65_C80_T600`, or a directory."""
+    """Turn a CLI `--scenario` value into a Scenario: S1..S9, `P65_C80_T600`, a day
+    `DAY_P200000_C4000`, or a directory."""
     if horizon is not None and not 0 < horizon <= MAX_HORIZON_S:
         raise DataError(f"--horizon must be 1 to {MAX_HORIZON_S} s (one week), got {horizon}")
     if isinstance(city, str):
@@ -214,11 +251,22 @@ def resolve_scenario(
     if m:
         p, c, t = (int(x) for x in m.groups())
         return make_scenario(city, p, c, horizon or t, seed=seed)
+    day = DAY_NAME.match(spec)
+    if day:
+        if horizon is not None and horizon != DAY_S:
+            raise DataError(f"--horizon {horizon}: a DAY_P.._C.. scenario lasts {DAY_S} s")
+        p, c = (int(x) for x in day.groups())
+        return make_day_scenario(city, p, c, seed=seed)
     path = Path(spec)
     if path.is_dir():
         return load_instance(path, city, horizon=horizon)
+    if spec.upper().startswith("DAY"):
+        raise DataError(
+            f"--scenario {spec!r}: a day is named DAY_P<requests>_C<taxis>, like DAY_P200000_C4000"
+        )
     raise DataError(
-        f"--scenario {spec!r} is neither S1..S9, a name like P65_C80_T600, nor an instance folder"
+        f"--scenario {spec!r} is neither S1..S9, a name like P65_C80_T600 or DAY_P200000_C4000, "
+        "nor an instance folder"
     )
 
 

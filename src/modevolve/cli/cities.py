@@ -71,7 +71,9 @@ def scenario_list() -> None:
     console.print(table)
     console.print(
         "A name P{passengers}_C{taxis}_T{seconds} (e.g. P65_C80_T600: 65 passengers, 80 taxis, "
-        "requests within 600 s) is generated with --seed."
+        "requests within 600 s) is generated with --seed; DAY_P{passengers}_C{taxis} (e.g. "
+        "DAY_P200000_C4000) is a 24-hour day whose request times follow the city's "
+        "time-of-day profile."
     )
 
 

@@ -35,14 +35,19 @@ CityOpt = Annotated[
 ]
 ScenarioOpt = Annotated[
     str,
-    typer.Option("--scenario", "-s", help="S1..S9, a name like P65_C80_T600, or an instance dir."),
+    typer.Option(
+        "--scenario",
+        "-s",
+        help="S1..S9, a name like P65_C80_T600 or DAY_P20000_C400, or an instance dir.",
+    ),
 ]
 MaybeScenarioOpt = Annotated[
     str | None,
     typer.Option(
         "--scenario",
         "-s",
-        help="S1..S9, a name like P65_C80_T600, or an instance dir (default S2; a steps "
+        help="S1..S9, a name like P65_C80_T600 or DAY_P20000_C400, or an instance dir "
+        "(default S2; a steps "
         "folder's own scenario).",
     ),
 ]
