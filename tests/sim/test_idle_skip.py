@@ -15,6 +15,7 @@ from modevolve.cities import City
 from modevolve.dispatch import GreedyDispatcher
 from modevolve.scenarios import MAX_HORIZON_S, Request, Scenario, Vehicle
 from modevolve.sim import (
+    TIMING_KEYS,
     Plan,
     PlanningState,
     SimResult,
@@ -63,7 +64,7 @@ class Recording(RandomPlanner):
 
 
 def _same(a: SimResult, b: SimResult) -> None:
-    timing = ("planner_s", "wall_s", "level1_s", "level2_s")
+    timing = TIMING_KEYS
     assert a.records == b.records
     assert a.events == b.events
     strip = [{k: v for k, v in s.items() if k not in timing} for s in (*a.steps, *b.steps)]

@@ -43,7 +43,7 @@ from modevolve.objective_code import ObjectiveCodeError, parse_answer
 from modevolve.provenance import provenance
 from modevolve.registry import REGISTRY
 from modevolve.scenarios import check_seed
-from modevolve.sim import check_invariants, simulate
+from modevolve.sim import check_invariants, peak_rss_mb, simulate
 from modevolve.solvers import require_backend
 from modevolve.userfiles import read_text
 
@@ -142,6 +142,7 @@ def simulate_cmd(
         result, extra = _simulate_once(*run, tie_seed, two_level, check)
     summary = dict(result.metrics)
     summary.update(extra)
+    summary["peak_rss_mb"] = peak_rss_mb()  # the whole process, so far (a machine fact)
     print_result(summary)
     if manifest is not None and tie_seed is None:
         _compare_with_run(manifest, float(result.total_wait_s))
@@ -340,6 +341,12 @@ def print_result(m: dict[str, Any], title: str | None = None) -> None:
         ("completion (s)", str(m["completion_time_s"])),
         ("decisions", str(m["n_decisions"])),
         ("level-1 fallbacks", str(m.get("fallbacks", 0))),
+        (
+            "decision p50 / p99 / max (ms)",
+            " / ".join(
+                f"{1000 * m.get(f'decision_{q}_s', 0.0):.0f}" for q in ("p50", "p99", "max")
+            ),
+        ),
         ("wall (s)", f"{m['wall_s']:.3f}"),
     ]
     if "search_wall_s" in m:

@@ -44,12 +44,10 @@ from modevolve.proposers.base import concurrency_of
 from modevolve.proposers.factory import make_proposer
 from modevolve.provenance import provenance
 from modevolve.scenarios import Scenario, resolve_scenario
-from modevolve.sim import PassengerRecord, SimResult, simulate
+from modevolve.sim import TIMING_KEYS, PassengerRecord, SimResult, simulate
 
 log = logging.getLogger(__name__)
 
-#: Metrics that measure the machine, not the run (kept apart so results compare exactly).
-TIMING_KEYS = ("wall_s", "planner_s", "level1_s", "level2_s")
 #: The search budget's fields that are evolution settings of the same name.
 _BUDGET_SETTINGS = ("population", "iterations", "hmcr", "par", "temperature", "composition", "loop")
 

@@ -10,11 +10,12 @@ from modevolve.sim.engine import (
     watching,
 )
 from modevolve.sim.invariants import check_invariants
-from modevolve.sim.metrics import Event, PassengerRecord, SimResult
+from modevolve.sim.metrics import TIMING_KEYS, Event, PassengerRecord, SimResult, peak_rss_mb
 from modevolve.sim.state import Plan, Planner, PlanningState, VehicleView
 
 __all__ = [
     "SEMANTICS",
+    "TIMING_KEYS",
     "Event",
     "PassengerRecord",
     "Plan",
@@ -27,6 +28,7 @@ __all__ = [
     "check_invariants",
     "decision_times",
     "n_decisions",
+    "peak_rss_mb",
     "simulate",
     "watching",
 ]

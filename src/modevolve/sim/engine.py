@@ -185,6 +185,7 @@ def simulate(
     released = 0  # requests in `order[:released]` have been handed to a planner
     n_steps = n_decisions(scenario, settings)
     steps: list[dict[str, Any]] = []
+    decision_s: list[float] = []  # wall time of each decision step, from its start to its plan
     planner_s = 0.0
     watcher = _watcher.get()
     if watcher is not None:
@@ -193,6 +194,7 @@ def simulate(
     while step + 1 < n_steps:
         step += 1
         t = step * settings.step_s
+        t_step = _time.perf_counter()
         if watcher is not None:
             watcher.step(step, t)
         for taxi in taxis:
@@ -255,6 +257,7 @@ def simulate(
                 **dict(plan.stats),
             }
         )
+        decision_s.append(_time.perf_counter() - t_step)
     for taxi in taxis:
         run.advance(taxi, math.inf)
     records = tuple(_record(reqs[k], run, k) for k in range(len(reqs)))
@@ -270,6 +273,7 @@ def simulate(
         driven_empty=run.driven_empty,
         wall_s=wall,
         planner_s=planner_s,
+        decision_s=tuple(decision_s),
     )
 
 

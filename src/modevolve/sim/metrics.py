@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import sys
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, is_dataclass
 from pathlib import Path
@@ -15,6 +16,18 @@ from modevolve.atomic import atomic_open, write_text_atomic
 from modevolve.scenarios import Scenario
 
 EVENT_ORDER = {"assigned": 0, "reached_pickup": 1, "picked_up": 2, "dropped_off": 3}
+#: Metrics that measure the machine, not the run: wall-clock facts that never feed a result and
+#: that a comparison of two runs' summaries (determinism, resumption) leaves out.
+TIMING_KEYS = (
+    "wall_s",
+    "planner_s",
+    "level1_s",
+    "level2_s",
+    "decision_p50_s",
+    "decision_p99_s",
+    "decision_max_s",
+    "peak_rss_mb",
+)
 
 
 @dataclass(frozen=True, slots=True)
@@ -116,8 +129,10 @@ def summarise(
     driven_empty: dict[int, int],
     wall_s: float,
     planner_s: float,
+    decision_s: tuple[float, ...] = (),
 ) -> SimResult:
-    """Compute the summary statistics of a run (waits, completion, vehicle time split)."""
+    """Compute the summary statistics of a run (waits, completion, vehicle time split, and the
+    wall time of its decisions: `decision_s` holds each decision step's, planner included)."""
     served = [r for r in records if r.served]
     waits = np.array([r.wait for r in served], dtype=np.float64)
     n = len(records)
@@ -153,6 +168,7 @@ def summarise(
         "n_decisions": len(steps),
         "planner_s": planner_s,
         "wall_s": wall_s,
+        **decision_percentiles(decision_s),
     }
     for key in ("level1_s", "level2_s", "fallbacks"):
         vals = [s[key] for s in steps if key in s]
@@ -163,3 +179,25 @@ def summarise(
         routes = [s["level1_route"] for s in steps if s.get("level1_route")]
         metrics["level1_routes"] = {r: routes.count(r) for r in dict.fromkeys(routes)}
     return SimResult(scenario, records, events, steps, metrics)
+
+
+def decision_percentiles(decision_s: tuple[float, ...]) -> dict[str, float]:
+    """p50, p99 and max of the decision wall times (0 for a run without decisions)."""
+    d = np.array(decision_s, dtype=np.float64)
+    if not len(d):
+        return {"decision_p50_s": 0.0, "decision_p99_s": 0.0, "decision_max_s": 0.0}
+    return {
+        "decision_p50_s": float(np.percentile(d, 50)),
+        "decision_p99_s": float(np.percentile(d, 99)),
+        "decision_max_s": float(d.max()),
+    }
+
+
+def peak_rss_mb() -> float:
+    """The peak resident memory of this process so far, in MB (`getrusage`; 0 where absent)."""
+    try:
+        import resource  # Unix only
+    except ImportError:
+        return 0.0
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return peak / 2**20 if sys.platform == "darwin" else peak / 1024  # bytes on macOS, else KiB
