@@ -145,7 +145,7 @@ class _Counter:
         self.n_steps = 0
         self.steps: list[int] = []
 
-    def start(self, n_steps: int) -> None:
+    def start(self, n_steps: int, step_s: int) -> None:
         self.n_steps = n_steps
 
     def step(self, step: int, time_s: int) -> None:

@@ -31,10 +31,11 @@ ONLINE_INTERVAL_S = 30
 
 
 class StepWatcher(Protocol):
-    """Follows a run's progress (the CLI's progress display): `start` once per run, then
-    `step` as each decision step begins (idle stretches are skipped)."""
+    """Follows a run's progress (the CLI's progress display): `start` once per run (its number
+    of decision steps, `step_s` apart), then `step` as each decision step begins (idle
+    stretches are skipped)."""
 
-    def start(self, n_steps: int) -> None: ...
+    def start(self, n_steps: int, step_s: int) -> None: ...
 
     def step(self, step: int, time_s: int) -> None: ...
 
@@ -189,7 +190,7 @@ def simulate(
     planner_s = 0.0
     watcher = _watcher.get()
     if watcher is not None:
-        watcher.start(n_steps)
+        watcher.start(n_steps, settings.step_s)
     step = -1
     while step + 1 < n_steps:
         step += 1
