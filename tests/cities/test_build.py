@@ -22,8 +22,10 @@ from modevolve.cities.build import (
     resolve_zones,
 )
 from modevolve.cities.compare import compare_cities, comparison_tables
+from modevolve.cities.profile import read_profile
 from modevolve.cli.data import data_app
 from modevolve.errors import DataError
+from modevolve.scenarios import resolve_scenario
 
 pl = pytest.importorskip("polars")
 
@@ -227,6 +229,25 @@ def test_peak_window_wraps_midnight(tmp_path: Path) -> None:
     for bad in ("12", "5-5", "0-25", "a-b"):
         with pytest.raises(DataError, match="peak"):
             parse_peak(bad)
+
+
+def test_demand_profile_counts_every_hour(tmp_path: Path) -> None:
+    """`demand_profile.csv`: pickups per hour over the whole day (the peak and duration filters
+    do not apply), records missing a zone or outside the zones not counted; a DAY scenario of
+    the built city draws its hours from it."""
+    rows = [_trip(TUE, h, 30, 1, 2, 600) for h in range(24)] + [_trip(TUE, 5, 0, 1, 2, 10)]
+    rows += [_trip(TUE, 6, 10, 2, 1, 600), _trip(TUE, 7, 0, 1, 99, 600)]
+    rows.append(_trip(TUE, 7, 0, None, 2, 600))
+    write_tlc(tmp_path, rows, parts=1)
+    rep = build_city("nyc-tlc", [tmp_path], "1,2", tmp_path / "c", peak="0-24", min_trips=1)
+    expected = [2 if h in (5, 6) else 1 for h in range(24)]
+    assert rep.trips_by_hour == expected
+    meta = json.loads((tmp_path / "c" / "build.json").read_text())
+    assert meta["demand_profile"]["trips_by_hour"] == expected
+    shares = read_profile(tmp_path / "c" / "demand_profile.csv")
+    assert shares == pytest.approx([n / 26 for n in expected])
+    sc = resolve_scenario(str(tmp_path / "c"), "DAY_P50_C2", seed=3)
+    assert sc.horizon == 86400 and len(sc.requests) == 50
 
 
 def test_zone_names_from_zones_file(tmp_path: Path, tlc_files: list[Path]) -> None:

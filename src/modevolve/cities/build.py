@@ -10,7 +10,8 @@ whole-second duration), so months of trips (tens of millions of rows) never sit 
 Medians are exact: they are read off the per-pair duration histogram.
 
 Output folder: `zones.csv`, `travel_time_peak.csv`, `od_frequency.csv` (the files of a shipped
-city, so `load_city(folder)` works), `trip_counts.csv` (kept trips per pair) and `build.json`
+city, so `load_city(folder)` works), `demand_profile.csv` (the share of pickups in each hour of
+the day, for `DAY_P.._C..` scenarios), `trip_counts.csv` (kept trips per pair) and `build.json`
 (inputs with sizes, column mapping, filters, counts read / kept / dropped per reason, observed and
 filled pairs, these rules).
 
@@ -27,6 +28,10 @@ Rules (also written into `build.json`):
   ``Trip Seconds`` (its timestamps are rounded to 15 minutes); NYC uses dropoff - pickup.
 * The peak window ``"a-b"`` keeps pickup hours ``a <= h < b`` (``"22-6"`` wraps past midnight).
 * ``od_frequency.csv``: kept trips of each pair / all kept trips (diagonal 0).
+* ``demand_profile.csv``: ``hour,share,trips``: the trips picked up in each hour of the day / all
+  of them, over every hour (not only the peak window), counting each record not dropped as
+  ``missing`` or ``outside_zones`` (weekdays only with ``weekdays=True``; the later filters, peak
+  and duration and speed, do not apply: such a trip was still a request at that hour).
 * ``travel_time_peak.csv``: the median duration of the pair's kept trips when it has at least
   ``min_trips`` of them (an *observed* pair). Other pairs are *filled* with the shortest path over
   observed pairs (Floyd-Warshall on the matrix of observed medians); observed medians stay as
@@ -52,6 +57,7 @@ import numpy as np
 
 from modevolve.atomic import atomic_open, write_text_atomic
 from modevolve.cities.city import BUILTIN_CITIES, MAX_ID, City, load_city
+from modevolve.cities.profile import HOURS, PROFILE_FILE, profile_rows
 from modevolve.errors import DataError
 from modevolve.userfiles import read_csv, sniff_text, whole_number
 
@@ -141,6 +147,7 @@ class BuildReport:
     first_pickup: str | None
     last_pickup: str | None
     elapsed_s: float = 0.0
+    trips_by_hour: list[int] = field(default_factory=list)
     city: City | None = field(default=None, repr=False, compare=False)
 
     @property
@@ -178,6 +185,7 @@ class BuildReport:
                 "filled": self.pairs_filled,
                 "filled_pairs": [f"{o}->{d}" for o, d in self.filled_pairs],
             },
+            "demand_profile": {"trips_by_hour": self.trips_by_hour},
             "elapsed_s": round(self.elapsed_s, 3),
         }
 
@@ -189,6 +197,8 @@ RULES: dict[str, str] = {
     "peak": "pickup hour h kept when start <= h < end (wrapping past midnight if start > end)",
     "od_frequency": "kept trips of the pair / all kept trips; intrazonal trips are dropped, "
     "so the diagonal is 0",
+    "demand_profile": "pickups per hour of the day / all pickups, every hour, of the records "
+    "not dropped as missing or outside_zones (weekdays only if asked)",
     "travel_time_peak": "median duration of the pair's kept trips if it has >= min_trips trips "
     "(observed); else shortest path over observed pairs (Floyd-Warshall on observed medians); "
     "diagonal 0; no path -> error",
@@ -250,9 +260,13 @@ def build_city(
     period_q = kept.select(
         pl.col("pickup").min().alias("first"), pl.col("pickup").max().alias("last")
     )
+    unknown = [1 + DROP_REASONS.index(r) for r in ("missing", "outside_zones")]
+    counted = ~pl.col("reason").is_in(unknown) & ~(pl.col("weekend") & pl.lit(weekdays))
+    requests = tagged.filter(counted)  # not missing nor outside the zones
+    hours_q = requests.group_by("hour").agg(pl.len().alias("trips"))
     try:
-        reasons_df, hist_df, period_df = pl.collect_all(
-            [reasons_q, hist_q, period_q], engine="streaming"
+        reasons_df, hist_df, period_df, hours_df = pl.collect_all(
+            [reasons_q, hist_q, period_q, hours_q], engine="streaming"
         )
     except pl.exceptions.PolarsError as exc:
         raise DataError(f"reading trip files failed: {_first_line(exc)}") from None
@@ -282,6 +296,9 @@ def build_city(
     _write_matrix(out_dir / "travel_time_peak.csv", zone_ids, travel)
     _write_matrix(out_dir / "od_frequency.csv", zone_ids, od)
     _write_matrix(out_dir / "trip_counts.csv", zone_ids, counts, as_int=True)
+    by_hour = dict(zip(hours_df["hour"].to_list(), hours_df["trips"].to_list(), strict=True))
+    trips_by_hour = [int(by_hour.get(h, 0)) for h in range(HOURS)]
+    _write_profile(out_dir / PROFILE_FILE, trips_by_hour)
 
     first, last = period_df["first"][0], period_df["last"][0]
     n = len(zone_ids)
@@ -309,6 +326,7 @@ def build_city(
         filled_pairs=[(zone_ids[i], zone_ids[j]) for i, j in zip(*np.nonzero(filled), strict=True)],
         first_pickup=None if first is None else first.isoformat(sep=" "),
         last_pickup=None if last is None else last.isoformat(sep=" "),
+        trips_by_hour=trips_by_hour,
     )
     report.elapsed_s = time.perf_counter() - started
     write_text_atomic(out_dir / "build.json", json.dumps(report.to_dict(), indent=2) + "\n")
@@ -619,7 +637,8 @@ def _tag(
     max_s: float,
     max_kmh: float,
 ) -> pl.LazyFrame:
-    """Add `reason`: 0 for a kept trip, else 1 + the index of its first failing `DROP_REASONS`."""
+    """Add `reason`: 0 for a kept trip, else 1 + the index of its first failing `DROP_REASONS`;
+    and the pickup's `hour` of the day and whether it is on a `weekend` (the demand profile)."""
     import polars as pl  # optional extra
 
     col = pl.col
@@ -645,7 +664,9 @@ def _tag(
     for i, name in enumerate(DROP_REASONS[1:], start=2):
         reason = reason.when(checks[name]).then(pl.lit(i, dtype=pl.UInt8))
     reason = reason.otherwise(pl.lit(0, dtype=pl.UInt8))
-    return lf.with_columns(reason.alias("reason"))
+    return lf.with_columns(
+        reason.alias("reason"), hour.alias("hour"), (weekday >= 5).alias("weekend")
+    )
 
 
 def _fmt(value: float) -> str:
@@ -657,6 +678,14 @@ def _write_zones(path: Path, zone_ids: Sequence[int], names: Sequence[str]) -> N
         writer = csv.writer(fh, lineterminator="\n")
         writer.writerow(["zone_id", "name"])
         writer.writerows(zip(zone_ids, names, strict=True))
+
+
+def _write_profile(path: Path, trips_by_hour: list[int]) -> None:
+    with atomic_open(path, newline="") as fh:
+        writer = csv.writer(fh, lineterminator="\n")
+        writer.writerow(["hour", "share", "trips"])
+        for hour, share, trips in profile_rows(trips_by_hour):
+            writer.writerow([hour, _fmt(share), trips])
 
 
 def _write_matrix(
