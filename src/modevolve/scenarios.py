@@ -6,7 +6,7 @@ each request samples an OD pair from the city's OD frequency and a request time 
 
 A day (`DAY_P200000_C4000`, not in the paper): the same OD draw, over T = 86400 s, with each
 request's hour drawn by the city's time-of-day profile (`modevolve.cities.profile`) and its
-second uniform within that hour.
+second uniform within that hour; `--horizon H` keeps the window [0, H) of that same day.
 """
 
 from __future__ import annotations
@@ -194,14 +194,22 @@ def make_scenario(
 
 
 def make_day_scenario(
-    city: City | str, passengers: int, taxis: int, seed: int = 0, name: str = ""
+    city: City | str,
+    passengers: int,
+    taxis: int,
+    seed: int = 0,
+    name: str = "",
+    horizon: int = DAY_S,
 ) -> Scenario:
     """A generated day, fully determined by `seed`: OD pairs as `make_scenario` draws them, each
-    request's hour by the city's demand profile, then its second uniform within the hour."""
+    request's hour by the city's demand profile, then its second uniform within the hour.
+    `horizon` < DAY_S keeps the window [0, horizon) of that same day (its requests only)."""
     if isinstance(city, str):
         city = load_city(city)
     label = name or f"DAY_P{passengers}_C{taxis}"
     check_sizes(passengers, taxis, DAY_S, label)
+    if not 0 < horizon <= DAY_S:
+        raise DataError(f"{label}: a window of the day is 1 to {DAY_S} s, got {horizon}")
     shares = np.array(demand_profile(city))
     rng = np.random.default_rng(check_seed(seed))
     n = city.n_zones
@@ -214,10 +222,11 @@ def make_day_scenario(
     requests = tuple(
         Request(i, z[int(k) // n], z[int(k) % n], int(t))
         for i, (k, t) in enumerate(zip(pairs, times, strict=True))
+        if t < horizon
     )
     vehicles = tuple(Vehicle(i, z[int(s)], 0) for i, s in enumerate(starts))
     return Scenario(
-        city, requests, vehicles, DAY_S, label, seed, source=f"generated-day(seed={seed})"
+        city, requests, vehicles, horizon, label, seed, source=f"generated-day(seed={seed})"
     )
 
 
@@ -253,10 +262,13 @@ def resolve_scenario(
         return make_scenario(city, p, c, horizon or t, seed=seed)
     day = DAY_NAME.match(spec)
     if day:
-        if horizon is not None and horizon != DAY_S:
-            raise DataError(f"--horizon {horizon}: a DAY_P.._C.. scenario lasts {DAY_S} s")
+        if horizon is not None and horizon > DAY_S:
+            raise DataError(
+                f"--horizon {horizon}: a DAY_P.._C.. scenario lasts {DAY_S} s (a smaller "
+                "--horizon keeps the first seconds of the day)"
+            )
         p, c = (int(x) for x in day.groups())
-        return make_day_scenario(city, p, c, seed=seed)
+        return make_day_scenario(city, p, c, seed=seed, horizon=horizon or DAY_S)
     path = Path(spec)
     if path.is_dir():
         return load_instance(path, city, horizon=horizon)

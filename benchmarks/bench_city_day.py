@@ -1,0 +1,121 @@
+"""A city's day at scale: NYC and Chicago `DAY_P150000_C4000`, online, decisions every 30 s.
+
+Each run is a fresh `modevolve simulate --json` process (the installed console script), so its
+wall time is the whole process: start-up, generating the day, every decision, the invariant check
+and writing the summary. Printed per city and objective: wall time, decisions per second of it,
+p50 / p99 / max wall time of one decision (planner included, from the summary), the process's
+peak resident memory, mean and p90 wait, against the goals of issue 23 (a day within 60 s, p99
+decision within 100 ms, max within 1 s, peak memory within 1 GB; they are for the full day on a
+2-core machine). `--requests/--taxis` make the day smaller; `--hours H` simulates only the
+first H hours of that day (its requests in them, `--horizon`). Run by hand:
+`python benchmarks/bench_city_day.py [--requests 20000 --taxis 400] [--hours 6]`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+#: Goals of issue 23 for a full day (whole process, this machine).
+GOALS = {"wall_s": 60.0, "decision_p99_s": 0.1, "decision_max_s": 1.0, "peak_rss_mb": 1024.0}
+
+
+def _script() -> str:
+    """The `modevolve` console script of this interpreter's environment."""
+    cand = Path(sys.executable).with_name("modevolve")
+    if not cand.exists():
+        raise SystemExit(f"no console script at {cand}; pip install -e . first")
+    return str(cand)
+
+
+def run_day(
+    city: str, objective: str, args: argparse.Namespace, cwd: str, mv: str
+) -> dict[str, Any]:
+    """One day as a fresh process; its summary plus the measured whole-process wall time."""
+    out = Path(cwd) / f"{city}-{objective}.json"
+    cmd = [
+        mv, "simulate", "--city", city, "--scenario", f"DAY_P{args.requests}_C{args.taxis}",
+        "--semantics", "online", "--interval", str(args.interval), "--objective", objective,
+        "--seed", str(args.seed), "--json", str(out),
+    ]  # fmt: skip
+    if args.hours < 24:
+        cmd += ["--horizon", str(args.hours * 3600)]
+    env = {**os.environ, "COLUMNS": "100"}
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=cwd, env=env, check=False)
+    wall = time.perf_counter() - t0
+    if proc.returncode != 0:
+        raise SystemExit(f"{' '.join(cmd)} failed:\n{proc.stderr[-2000:]}")
+    summary: dict[str, Any] = json.loads(out.read_text())
+    return {"city": city, "objective": objective, "process_wall_s": wall, **summary}
+
+
+def _mark(value: float, key: str) -> str:
+    return "" if value <= GOALS[key] else " (over)"
+
+
+def report(row: dict[str, Any]) -> str:
+    """One line of the table."""
+    wall, n = row["process_wall_s"], row["n_decisions"]
+    cells = [
+        f"{row['city']:8} {row['objective']:15} {row['n_requests']:>7} {row['n_vehicles']:>5}",
+        f"{wall:7.1f}{_mark(wall, 'wall_s')}",
+        f"{n:>5} {n / wall:7.1f}",
+        f"{1000 * row['decision_p50_s']:6.1f} {1000 * row['decision_p99_s']:6.1f}"
+        f"{_mark(row['decision_p99_s'], 'decision_p99_s')}",
+        f"{1000 * row['decision_max_s']:7.1f}{_mark(row['decision_max_s'], 'decision_max_s')}",
+        f"{row['peak_rss_mb']:6.0f}{_mark(row['peak_rss_mb'], 'peak_rss_mb')}",
+        f"{row['mean_wait_min']:6.2f} {row['p90_wait_s'] / 60:6.2f}",
+        f"{1000 * wall / max(row['n_requests'], 1):6.3f}",
+    ]
+    return " ".join(cells)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--requests", type=int, default=150_000, help="requests in the day")
+    parser.add_argument("--taxis", type=int, default=4_000, help="taxis")
+    parser.add_argument("--hours", type=int, default=24, help="simulate the first H hours only")
+    parser.add_argument("--interval", type=int, default=30, help="decision interval (s)")
+    parser.add_argument("--seed", type=int, default=0, help="scenario seed")
+    parser.add_argument("--cities", default="nyc,chicago", help="comma-separated cities")
+    parser.add_argument(
+        "--objectives", default="default,first-job-wait", help="comma-separated objectives"
+    )
+    parser.add_argument("--out", type=Path, help="also write the rows as JSON here")
+    args = parser.parse_args()
+    if not 1 <= args.hours <= 24:
+        raise SystemExit("--hours must be 1 to 24")
+    mv = _script()
+    print(
+        f"DAY_P{args.requests}_C{args.taxis}, first {args.hours} h, online, decisions every "
+        f"{args.interval} s; each run a fresh `modevolve simulate` process"
+    )
+    print(
+        f"{'city':8} {'objective':15} {'reqs':>7} {'taxis':>5} {'wall_s':>7} {'decs':>5} "
+        f"{'decs/s':>7} {'p50_ms':>6} {'p99_ms':>6} {'max_ms':>7} {'RSS_MB':>6} "
+        f"{'mean_m':>6} {'p90_m':>6} {'ms/req':>6}"
+    )
+    rows = []
+    with tempfile.TemporaryDirectory() as cwd:
+        for city in args.cities.split(","):
+            for objective in args.objectives.split(","):
+                rows.append(run_day(city, objective, args, cwd, mv))
+                print(report(rows[-1]), flush=True)
+    print(
+        "goals (issue 23, a full day of >= 150,000 requests and 4,000 taxis): wall <= 60 s, "
+        "p99 decision <= 100 ms, max <= 1 s, peak memory <= 1 GB; (over) marks a miss"
+    )
+    if args.out:
+        args.out.write_text(json.dumps(rows, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()
