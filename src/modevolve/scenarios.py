@@ -351,7 +351,9 @@ def _cell_int(file: Path, r: int, row: dict[str, str], col: str, high: int | Non
     return whole_number(row[col], where, low, top if high is None else high, noun)
 
 
-def load_instance(path: str | Path, city: City | str | None = None, horizon: int | None = None):
+def load_instance(
+    path: str | Path, city: City | str | None = None, horizon: int | None = None
+) -> Scenario:
     """Read an instance directory (`passengers.csv`, `taxis.csv`, optional `scenario.json`)."""
     path = Path(path)
     meta = read_scenario_meta(path)

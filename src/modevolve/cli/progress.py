@@ -89,7 +89,8 @@ class SimProgress:
             if not self._visible:
                 return
             if self._bar is not None and self._task is not None:
-                self._bar.update(self._task, completed=time_s, **self._fields())
+                done, rate = self._fields()
+                self._bar.update(self._task, completed=time_s, done=done, rate=rate)
             elif (self._hourly and time_s >= self._next_hour_s) or (
                 not self._hourly and step >= self._next_line
             ):
@@ -99,11 +100,10 @@ class SimProgress:
         """Decision steps begun per second of wall time so far."""
         return self._begun / max(time.perf_counter() - self._t0, 1e-9)
 
-    def _fields(self) -> dict[str, str]:
-        return {
-            "done": f"{_hours(self._time_s)} of {_hours(self._total_s)} simulated",
-            "rate": f"{self._rate():,.0f} decisions/s",
-        }
+    def _fields(self) -> tuple[str, str]:
+        """The bar's texts: simulated hours done, decisions per second."""
+        done = f"{_hours(self._time_s)} of {_hours(self._total_s)} simulated"
+        return done, f"{self._rate():,.0f} decisions/s"
 
     def _watch(self) -> None:
         if self._stop.wait(self.delay_s):
@@ -120,11 +120,13 @@ class SimProgress:
                     transient=True,
                 )
                 self._bar.start()
+                done, rate = self._fields()
                 self._task = self._bar.add_task(
                     "simulate",
                     total=max(self._total_s, 1),
                     completed=self._time_s,
-                    **self._fields(),
+                    done=done,
+                    rate=rate,
                 )
                 return
             self._line()
