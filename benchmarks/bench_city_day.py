@@ -7,8 +7,9 @@ p50 / p99 / max wall time of one decision (planner included, from the summary), 
 peak resident memory, mean and p90 wait, against the goals of issue 23 (a day within 60 s, p99
 decision within 100 ms, max within 1 s, peak memory within 1 GB; they are for the full day on a
 2-core machine). `--requests/--taxis` make the day smaller; `--hours H` simulates only the
-first H hours of that day (its requests in them, `--horizon`). Run by hand:
-`python benchmarks/bench_city_day.py [--requests 20000 --taxis 400] [--hours 6]`.
+first H hours of that day (its requests in them, `--horizon`); `--timeout S` stops a run after S
+seconds (reported as such). Run by hand:
+`python benchmarks/bench_city_day.py [--requests 20000 --taxis 400] [--hours 6] [--timeout 600]`.
 """
 
 from __future__ import annotations
@@ -37,8 +38,9 @@ def _script() -> str:
 
 def run_day(
     city: str, objective: str, args: argparse.Namespace, cwd: str, mv: str
-) -> dict[str, Any]:
-    """One day as a fresh process; its summary plus the measured whole-process wall time."""
+) -> dict[str, Any] | None:
+    """One day as a fresh process; its summary plus the measured whole-process wall time (None:
+    it ran past `--timeout` and was stopped)."""
     out = Path(cwd) / f"{city}-{objective}.json"
     cmd = [
         mv, "simulate", "--city", city, "--scenario", f"DAY_P{args.requests}_C{args.taxis}",
@@ -49,7 +51,12 @@ def run_day(
         cmd += ["--horizon", str(args.hours * 3600)]
     env = {**os.environ, "COLUMNS": "100"}
     t0 = time.perf_counter()
-    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=cwd, env=env, check=False)
+    try:
+        proc = subprocess.run(
+            cmd, capture_output=True, text=True, cwd=cwd, env=env, check=False, timeout=args.timeout
+        )
+    except subprocess.TimeoutExpired:
+        return None
     wall = time.perf_counter() - t0
     if proc.returncode != 0:
         raise SystemExit(f"{' '.join(cmd)} failed:\n{proc.stderr[-2000:]}")
@@ -89,6 +96,7 @@ def main() -> None:
     parser.add_argument(
         "--objectives", default="default,first-job-wait", help="comma-separated objectives"
     )
+    parser.add_argument("--timeout", type=float, help="stop a run after this many seconds")
     parser.add_argument("--out", type=Path, help="also write the rows as JSON here")
     args = parser.parse_args()
     if not 1 <= args.hours <= 24:
@@ -107,8 +115,12 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as cwd:
         for city in args.cities.split(","):
             for objective in args.objectives.split(","):
-                rows.append(run_day(city, objective, args, cwd, mv))
-                print(report(rows[-1]), flush=True)
+                row = run_day(city, objective, args, cwd, mv)
+                if row is None:
+                    print(f"{city:8} {objective:15} did not finish in {args.timeout:.0f} s")
+                    continue
+                rows.append(row)
+                print(report(row), flush=True)
     print(
         "goals (issue 23, a full day of >= 150,000 requests and 4,000 taxis): wall <= 60 s, "
         "p99 decision <= 100 ms, max <= 1 s, peak memory <= 1 GB; (over) marks a miss"
