@@ -39,8 +39,9 @@ def _script() -> str:
 def run_day(
     city: str, objective: str, args: argparse.Namespace, cwd: str, mv: str
 ) -> dict[str, Any] | None:
-    """One day as a fresh process; its summary plus the measured whole-process wall time (None:
-    it ran past `--timeout` and was stopped)."""
+    """One day as a fresh process; its summary plus the measured whole-process wall time, or
+    `failed` (the last line of its error, the wall time until then); None: it ran past
+    `--timeout` and was stopped."""
     out = Path(cwd) / f"{city}-{objective}.json"
     cmd = [
         mv, "simulate", "--city", city, "--scenario", f"DAY_P{args.requests}_C{args.taxis}",
@@ -59,7 +60,9 @@ def run_day(
         return None
     wall = time.perf_counter() - t0
     if proc.returncode != 0:
-        raise SystemExit(f"{' '.join(cmd)} failed:\n{proc.stderr[-2000:]}")
+        lines = [s for s in proc.stderr.splitlines() if s and not s.startswith("simulating: ")]
+        why = lines[-1] if lines else f"exit {proc.returncode}"
+        return {"city": city, "objective": objective, "process_wall_s": wall, "failed": why}
     summary: dict[str, Any] = json.loads(out.read_text())
     return {"city": city, "objective": objective, "process_wall_s": wall, **summary}
 
@@ -120,6 +123,10 @@ def main() -> None:
                     print(f"{city:8} {objective:15} did not finish in {args.timeout:.0f} s")
                     continue
                 rows.append(row)
+                if "failed" in row:
+                    wall = row["process_wall_s"]
+                    print(f"{city:8} {objective:15} failed after {wall:.0f} s: {row['failed']}")
+                    continue
                 print(report(row), flush=True)
     print(
         "goals (issue 23, a full day of >= 150,000 requests and 4,000 taxis): wall <= 60 s, "
