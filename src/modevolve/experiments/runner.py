@@ -41,12 +41,10 @@ from modevolve.proposers.factory import make_proposer
 from modevolve.provenance import provenance
 from modevolve.registry import REGISTRY, Method, MethodUnavailable, method_info, run_method
 from modevolve.scenarios import Scenario, resolve_scenario
-from modevolve.sim import PassengerRecord, Semantics, SimResult, simulate
+from modevolve.sim import TIMING_KEYS, PassengerRecord, Semantics, SimResult, simulate
 
 log = logging.getLogger(__name__)
 
-#: Metrics that measure the machine, not the run (kept apart so results compare exactly).
-TIMING_KEYS = ("wall_s", "planner_s", "level1_s", "level2_s")
 #: The search budget's fields that are evolution settings of the same name.
 _BUDGET_SETTINGS = ("population", "iterations", "hmcr", "par", "temperature", "composition", "loop")
 

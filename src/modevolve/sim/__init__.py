@@ -9,7 +9,7 @@ from modevolve.sim.engine import (
     watching,
 )
 from modevolve.sim.invariants import check_invariants
-from modevolve.sim.metrics import Event, PassengerRecord, SimResult
+from modevolve.sim.metrics import TIMING_KEYS, Event, PassengerRecord, SimResult, peak_rss_mb
 from modevolve.sim.state import (
     SEMANTICS,
     Plan,
@@ -23,6 +23,7 @@ from modevolve.sim.state import (
 
 __all__ = [
     "SEMANTICS",
+    "TIMING_KEYS",
     "Event",
     "PassengerRecord",
     "Plan",
@@ -38,6 +39,7 @@ __all__ = [
     "decision_times",
     "is_semantics",
     "n_decisions",
+    "peak_rss_mb",
     "simulate",
     "watching",
 ]

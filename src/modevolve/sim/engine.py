@@ -37,10 +37,11 @@ ONLINE_INTERVAL_S = 30
 
 
 class StepWatcher(Protocol):
-    """Follows a run's progress (the CLI's progress display): `start` once per run, then
-    `step` as each decision step begins (idle stretches are skipped)."""
+    """Follows a run's progress (the CLI's progress display): `start` once per run (its number
+    of decision steps, `step_s` apart), then `step` as each decision step begins (idle
+    stretches are skipped)."""
 
-    def start(self, n_steps: int) -> None: ...
+    def start(self, n_steps: int, step_s: int) -> None: ...
 
     def step(self, step: int, time_s: int) -> None: ...
 
@@ -190,14 +191,16 @@ def simulate(
     released = 0  # requests in `order[:released]` have been handed to a planner
     n_steps = n_decisions(scenario, settings)
     steps: list[dict[str, Any]] = []
+    decision_s: list[float] = []  # wall time of each decision step, from its start to its plan
     planner_s = 0.0
     watcher = _watcher.get()
     if watcher is not None:
-        watcher.start(n_steps)
+        watcher.start(n_steps, settings.step_s)
     step = -1
     while step + 1 < n_steps:
         step += 1
         t = step * settings.step_s
+        t_step = _time.perf_counter()
         if watcher is not None:
             watcher.step(step, t)
         for taxi in taxis:
@@ -260,6 +263,7 @@ def simulate(
                 **dict(plan.stats),
             }
         )
+        decision_s.append(_time.perf_counter() - t_step)
     for taxi in taxis:
         run.advance(taxi, math.inf)
     records = tuple(_record(reqs[k], run, k) for k in range(len(reqs)))
@@ -275,6 +279,7 @@ def simulate(
         driven_empty=run.driven_empty,
         wall_s=wall,
         planner_s=planner_s,
+        decision_s=tuple(decision_s),
     )
 
 
