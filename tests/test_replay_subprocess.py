@@ -207,7 +207,8 @@ def test_objective_that_is_accepted_still_simulates(tmp_path: Path) -> None:
     )
     proc = run("simulate", "--scenario", "S1", "--objective", str(f), cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
-    assert "level-1 fallbacks" in proc.stdout and "│       0 │" in proc.stdout.split("fallbacks")[1]
+    row = next(line for line in proc.stdout.splitlines() if "level-1 fallbacks" in line)
+    assert row.strip("│ ").split("│")[-1].strip() == "0"
 
 
 # -- --replay RUN_DIR -----------------------------------------------------------------------------
