@@ -13,6 +13,7 @@ from rich.live import Live
 from rich.markup import escape
 from rich.table import Table
 
+from modevolve.cli.bench import make_executor
 from modevolve.cli.common import (
     check_output_dir,
     check_output_file,
@@ -27,6 +28,8 @@ from modevolve.cli.options import (
     BaseUrlOpt,
     CityOpt,
     ConfigOpt,
+    ExecutorOpt,
+    HorizonOpt,
     JsonFileOpt,
     LLMModelOpt,
     MaybeCompositionOpt,
@@ -40,11 +43,18 @@ from modevolve.cli.options import (
     MaybeTemperatureOpt,
     MaybeWorkersOpt,
     ProposerOpt,
+    RayAddressOpt,
     RunDirOpt,
     ScenarioOpt,
 )
 from modevolve.errors import ModevolveError
-from modevolve.evolve import EvolveResult, EvolveSettings, evolve, load_evolve_settings
+from modevolve.evolve import (
+    EvolveResult,
+    EvolveSettings,
+    Executor,
+    evolve,
+    load_evolve_settings,
+)
 from modevolve.evolve.rundir import RunDir
 from modevolve.experiments.report import report_any
 from modevolve.llm import LLMClient, LLMEndpointDown, LLMSettings
@@ -119,6 +129,7 @@ def _count_individuals(run_dir: Path) -> int:
 def evolve_cmd(
     city: CityOpt = None,
     scenario: ScenarioOpt = "S2",
+    horizon: HorizonOpt = None,
     seed: MaybeSeedOpt = None,
     proposer: ProposerOpt = "auto",
     replay: Annotated[
@@ -140,6 +151,8 @@ def evolve_cmd(
     temperature: MaybeTemperatureOpt = None,
     semantics: MaybeSemanticsOpt = None,
     workers: MaybeWorkersOpt = None,
+    executor: ExecutorOpt = "local",
+    ray_address: RayAddressOpt = None,
     config: ConfigOpt = None,
     base_url: BaseUrlOpt = None,
     model: LLMModelOpt = None,
@@ -176,7 +189,9 @@ def evolve_cmd(
         seed=seed,
         workers=workers,
     )
-    sc = resolve_city_scenario(city, scenario, seed=settings.seed)
+    if ray_address is not None and executor != "ray":
+        raise ModevolveError("--ray-address needs --executor ray")
+    sc = resolve_city_scenario(city, scenario, seed=settings.seed, horizon=horizon)
     llm_overrides = {
         "base_url": base_url,
         "model": model,
@@ -200,15 +215,18 @@ def evolve_cmd(
     llm = client.settings if client else None
     settings = sent_temperature(settings, llm, table_temperature, config)
     preflight_proposer(prop)
+    # local: processes, or threads for an LLM proposer (evolve's choice)
+    ex = None if executor == "local" else make_executor(executor, settings.workers, ray_address)
     total = settings.population * (settings.iterations + 1)
     console.print(
         escape(f"{sc.city.name} {sc.label} with {prop.label}; run dir {run_dir}"), style="bold"
     )
+    meta: dict[str, Any] = {"city": city, "scenario": scenario}
+    if horizon is not None:
+        meta["horizon"] = horizon
     try:
         with interruptible(client):
-            result = run_with_progress(
-                sc, prop, settings, run_dir, resume, {"city": city, "scenario": scenario}
-            )
+            result = run_with_progress(sc, prop, settings, run_dir, resume, meta, ex)
     except KeyboardInterrupt:
         raise KeyboardInterrupt(
             f"interrupted after {_count_individuals(run_dir)} of {total} individuals; "
@@ -219,6 +237,9 @@ def evolve_cmd(
             f"{e}; the run stopped after {_count_individuals(run_dir)} of {total} individuals; "
             f"once the endpoint answers, continue with: {rerun_command()}"
         ) from None
+    finally:
+        if ex is not None:
+            ex.close()
     s = result.summary
     table = Table(title=escape(f"{s['city']} {s['scenario']}: best evolved vs manual objectives"))
     table.add_column("objective")
@@ -252,9 +273,11 @@ def run_with_progress(
     run_dir: Path,
     resume: bool,
     meta: dict[str, Any],
+    executor: Executor | None = None,
 ) -> EvolveResult:
-    """Run `evolve` with a live status line (generation, individuals, best, queries, tokens) on
-    a terminal, and one plain line per generation otherwise (logs, CI, pipes)."""
+    """Run `evolve` (on `executor`, default local) with a live status line (generation,
+    individuals, best, queries, tokens) on a terminal, and one plain line per generation
+    otherwise (logs, CI, pipes)."""
 
     state: dict[str, Any] = {
         "gen": 0,
@@ -286,10 +309,11 @@ def run_with_progress(
         if live:
             display.update(_status(state))
 
+    kw: dict[str, Any] = {"resume": resume, "executor": executor, "meta": meta}
     if not live:
-        return evolve(sc, prop, settings, run_dir, resume=resume, meta=meta, on_event=on_event)
+        return evolve(sc, prop, settings, run_dir, on_event=on_event, **kw)
     with Live(_status(state), console=console, refresh_per_second=4, transient=False) as display:
-        return evolve(sc, prop, settings, run_dir, resume=resume, meta=meta, on_event=on_event)
+        return evolve(sc, prop, settings, run_dir, on_event=on_event, **kw)
 
 
 def report_cmd(run_dir: Annotated[Path, typer.Argument(help="A run directory.")]) -> None:
