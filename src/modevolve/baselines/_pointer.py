@@ -27,7 +27,8 @@ GRID_BITS = 16
 
 def snap(x: torch.Tensor) -> torch.Tensor:
     """`x` rounded to the nearest multiple of 2^-GRID_BITS."""
-    return torch.round(x * 2**GRID_BITS) / 2**GRID_BITS
+    snapped: torch.Tensor = torch.round(x * 2**GRID_BITS) / 2**GRID_BITS
+    return snapped
 
 
 def static_features(

@@ -279,7 +279,7 @@ def _train(
             base = torch.full_like(cost, avg)
         loss = ((cost - base).detach() * logp).mean()
         opt.zero_grad()
-        loss.backward()
+        loss.backward()  # type: ignore[no-untyped-call, unused-ignore]
         torch.nn.utils.clip_grad_norm_(net.parameters(), 1.0)
         opt.step()
         net.snap_weights()
