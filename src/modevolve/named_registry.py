@@ -19,10 +19,12 @@ T = TypeVar("T", bound=Named)
 
 
 class NamedRegistry(Mapping[str, T]):
-    """Entries by name, in registration order; `what` names them in messages."""
+    """Entries by name, in registration order; `what` names them in messages and `error` is what
+    `lookup` raises for an unknown name."""
 
-    def __init__(self, what: str) -> None:
+    def __init__(self, what: str, error: type[Exception] = KeyError) -> None:
         self.what = what
+        self.error = error
         self._entries: dict[str, T] = {}
 
     def register(self, entry: T, *, replace: bool = False) -> T:
@@ -44,7 +46,14 @@ class NamedRegistry(Mapping[str, T]):
     def __len__(self) -> int:
         return len(self._entries)
 
-    def unknown(self, name: str, choices: Iterable[str] | None = None) -> str:
-        """The message for a name that is not registered, listing `choices` (default: all)."""
-        listed = ", ".join(self._entries if choices is None else choices)
-        return f"unknown {self.what} {name!r}; choose one of {listed}"
+    def choices(self) -> Iterable[str]:
+        """The names an unknown-name message lists (default: all)."""
+        return self._entries
+
+    def lookup(self, name: str) -> T:
+        """The entry `name`, or `error` listing the `choices`."""
+        try:
+            return self._entries[name]
+        except KeyError:
+            listed = ", ".join(self.choices())
+            raise self.error(f"unknown {self.what} {name!r}; choose one of {listed}") from None

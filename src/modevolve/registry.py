@@ -15,7 +15,7 @@ the experiment runner through that function instead of one simulation of a plann
 from __future__ import annotations
 
 import importlib
-from collections.abc import Callable, Iterator, Mapping, Sized
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sized
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any, Protocol
 
@@ -278,14 +278,14 @@ class MethodRegistry(NamedRegistry[Method]):
     """Methods by name, in registration order."""
 
     def __init__(self) -> None:
-        super().__init__("method")
+        super().__init__("method", MethodUnavailable)
+
+    def choices(self) -> Iterable[str]:
+        return self.simulated()
 
     def get_method(self, name: str) -> Method:
         """The method `name`, or `MethodUnavailable` listing the registered ones."""
-        try:
-            return self._entries[name]
-        except KeyError:
-            raise MethodUnavailable(self.unknown(name, self.simulated())) from None
+        return self.lookup(name)
 
     def info(self, name: str) -> Method:
         """The method `name` for reports: an unknown name is an unregistered planner of that

@@ -1,6 +1,7 @@
 """`modevolve results --method M`: M's rows of results/ (CSV tables, report rows, README tables)
 are recomputed from M's runs alone; every other row stays as committed, and meta.json and
-COMMANDS.md record which rows were recomputed, by which command, at which commit, on what."""
+results/COMMANDS.md record which rows were recomputed, by which command, at which commit, on
+what."""
 
 from __future__ import annotations
 

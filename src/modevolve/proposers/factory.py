@@ -87,13 +87,10 @@ class ProposerRegistry(NamedRegistry[ProposerKind]):
     """The named proposers, in registration order."""
 
     def __init__(self) -> None:
-        super().__init__("proposer")
+        super().__init__("proposer", ModevolveError)
 
     def get_kind(self, name: str) -> ProposerKind:
-        try:
-            return self._entries[name]
-        except KeyError:
-            raise ModevolveError(self.unknown(name)) from None
+        return self.lookup(name)
 
     def searching(self) -> tuple[str, ...]:
         """The names that can answer FunSearch / EoH (and so can run every suite)."""

@@ -103,14 +103,11 @@ class SearchRegistry(NamedRegistry[SearchMethod]):
     """The searches by name, in registration order."""
 
     def __init__(self) -> None:
-        super().__init__("LLM search")
+        super().__init__("LLM search", ModevolveError)
 
     def get_search(self, name: str) -> SearchMethod:
         """The search `name`, or `ModevolveError` listing the registered ones."""
-        try:
-            return self._entries[name]
-        except KeyError:
-            raise ModevolveError(self.unknown(name)) from None
+        return self.lookup(name)
 
 
 #: Every search (the package's register themselves in funsearch.py and eoh.py).
