@@ -9,7 +9,14 @@ from modevolve.sim.engine import (
     watching,
 )
 from modevolve.sim.invariants import check_invariants
-from modevolve.sim.metrics import TIMING_KEYS, Event, PassengerRecord, SimResult, peak_rss_mb
+from modevolve.sim.metrics import (
+    TIMING_KEYS,
+    Event,
+    Move,
+    PassengerRecord,
+    SimResult,
+    peak_rss_mb,
+)
 from modevolve.sim.state import (
     SEMANTICS,
     Plan,
@@ -19,12 +26,14 @@ from modevolve.sim.state import (
     VehicleView,
     check_semantics,
     is_semantics,
+    plans_every_step,
 )
 
 __all__ = [
     "SEMANTICS",
     "TIMING_KEYS",
     "Event",
+    "Move",
     "PassengerRecord",
     "Plan",
     "Planner",
@@ -40,6 +49,7 @@ __all__ = [
     "is_semantics",
     "n_decisions",
     "peak_rss_mb",
+    "plans_every_step",
     "simulate",
     "watching",
 ]

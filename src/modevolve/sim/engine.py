@@ -6,6 +6,10 @@ becoming head a task departs at once to the pickup (a = dep + TR[zone][o]), the 
 pickup at max(a, request) and drops off TR[o][d] later; then the next task becomes head at that
 time. A taxi with no task stays at its last destination. Events at time t are processed before a
 decision at t, as in the release's one-second stepping.
+
+A repositioning move (`Plan.moves`, `docs/repositioning.md`) sends an idle taxi empty from its zone
+to another: it departs at the decision time and arrives TR[zone][target] later; a task assigned
+meanwhile departs from the target at that arrival.
 """
 
 from __future__ import annotations
@@ -23,7 +27,7 @@ import numpy as np
 
 from modevolve.errors import DataError, PlanError
 from modevolve.scenarios import DECISION_INTERVAL_S, Request, Scenario
-from modevolve.sim.metrics import Event, PassengerRecord, SimResult, summarise
+from modevolve.sim.metrics import Event, Move, PassengerRecord, SimResult, summarise
 from modevolve.sim.state import (
     Plan,
     Planner,
@@ -31,6 +35,7 @@ from modevolve.sim.state import (
     Semantics,
     VehicleView,
     check_semantics,
+    plans_every_step,
 )
 
 ONLINE_INTERVAL_S = 30
@@ -111,14 +116,15 @@ def _first_step_seeing(request_time: int, settings: SimSettings) -> int:
 class _Taxi:
     """Mutable run-time state of one taxi (kept inside the engine)."""
 
-    __slots__ = ("free_at", "head", "id", "queue", "zone")
+    __slots__ = ("free_at", "head", "id", "moving", "queue", "zone")
 
     def __init__(self, vid: int, zone: int, free_at: int) -> None:
         self.id = vid
-        self.zone = zone  # zone index where it is, or the destination of its head task
-        self.free_at = free_at  # when the head (or the last task) ends
+        self.zone = zone  # zone index where it is, or the destination of its head task or move
+        self.free_at = free_at  # when the head (or the last task, or the move) ends
         self.queue: deque[int] = deque()  # request indices behind the head
         self.head: tuple[int, int, int, int, int] | None = None  # (req, dep, arr, pick, drop)
+        self.moving = False  # driving empty to `zone` (a repositioning move), until `free_at`
 
 
 @dataclass
@@ -133,6 +139,15 @@ class _Run:
     times: dict[int, tuple[int, int, int]] = field(default_factory=dict)
     assigned_at: dict[int, int] = field(default_factory=dict)
     driven_empty: dict[int, int] = field(default_factory=dict)
+    moves: list[Move] = field(default_factory=list)
+
+    def start_move(self, taxi: _Taxi, target: int, at: int) -> None:
+        """Send the idle `taxi` empty to zone index `target` at time `at`."""
+        arr = at + int(self.tt[taxi.zone, target])
+        z = self.scenario.city.zone_ids
+        self.moves.append(Move(taxi.id, z[taxi.zone], z[target], at, arr))
+        self.driven_empty[taxi.id] = self.driven_empty.get(taxi.id, 0) + (arr - at)
+        taxi.zone, taxi.free_at, taxi.moving = target, arr, True
 
     def start_head(self, taxi: _Taxi, k: int, at: int) -> None:
         """Task k becomes the head of `taxi` at time `at`: compute its whole timeline."""
@@ -140,6 +155,7 @@ class _Run:
         pick = max(arr, int(self.r[k]))
         drop = pick + int(self.tt[self.o[k], self.d[k]])
         taxi.head = (k, at, arr, pick, drop)
+        taxi.moving = False
         taxi.zone = int(self.d[k])
         taxi.free_at = drop
         self.driven_empty[taxi.id] = self.driven_empty.get(taxi.id, 0) + (arr - at)
@@ -147,6 +163,8 @@ class _Run:
     def advance(self, taxi: _Taxi, until: float) -> None:
         """Finish every head task whose drop-off is at or before `until`."""
         reqs = self.scenario.requests
+        if taxi.moving and taxi.head is None and taxi.free_at <= until:
+            taxi.moving = False
         while taxi.head is not None and taxi.head[4] <= until:
             k, _dep, arr, pick, drop = taxi.head
             pid = reqs[k].id
@@ -193,6 +211,7 @@ def simulate(
     steps: list[dict[str, Any]] = []
     decision_s: list[float] = []  # wall time of each decision step, from its start to its plan
     planner_s = 0.0
+    every_step = plans_every_step(planner)
     watcher = _watcher.get()
     if watcher is not None:
         watcher.start(n_steps, settings.step_s)
@@ -214,7 +233,7 @@ def simulate(
             if taxi.queue:
                 replan.extend(taxi.queue)
                 taxi.queue.clear()
-        if not new and not replan:  # every queue is empty: nothing happens before a request
+        if not new and not replan and not every_step:  # nothing happens before a request
             if skip_idle:
                 rest = released < len(order)
                 nxt = _first_step_seeing(reqs[order[released]].time, settings) if rest else n_steps
@@ -238,6 +257,7 @@ def simulate(
         plan = planner.plan(state)
         planner_s += _time.perf_counter() - t0
         _check_plan(plan, state, by_vid)
+        _check_moves(plan, state, by_vid, idx)
         for vid in sorted(plan.routes):
             route = plan.routes[vid]
             if not route:
@@ -253,6 +273,8 @@ def simulate(
                 taxi.queue.extend(ks[1:])
             else:
                 taxi.queue.extend(ks)
+        for vid in sorted(plan.moves):
+            run.start_move(by_vid[vid], idx[plan.moves[vid]], t)
         steps.append(
             {
                 "step": step,
@@ -277,6 +299,7 @@ def simulate(
         events=tuple(sorted(run.events, key=Event.sort_key)),
         steps=tuple(steps),
         driven_empty=run.driven_empty,
+        moves=tuple(run.moves),
         wall_s=wall,
         planner_s=planner_s,
         decision_s=tuple(decision_s),
@@ -286,6 +309,8 @@ def simulate(
 def _view(taxi: _Taxi, t: int, zone_ids: tuple[int, ...]) -> VehicleView:
     if taxi.head is not None:
         return VehicleView(taxi.id, zone_ids[taxi.zone], taxi.head[4], True, None)
+    if taxi.moving:
+        return VehicleView(taxi.id, zone_ids[taxi.zone], taxi.free_at, False, None, True)
     return VehicleView(taxi.id, zone_ids[taxi.zone], max(t, taxi.free_at), False, None)
 
 
@@ -307,6 +332,24 @@ def _check_plan(plan: Plan, state: PlanningState, by_vid: dict[int, _Taxi]) -> N
         raise PlanError(
             f"step {state.step}: plan leaves passenger(s) {sorted(missing)[:10]} unassigned"
         )
+
+
+def _check_moves(
+    plan: Plan, state: PlanningState, by_vid: dict[int, _Taxi], idx: dict[int, int]
+) -> None:
+    """Only a taxi idle at the decision (no passenger, no move, available) and routed nowhere in
+    this plan may be moved, to a known zone other than its own."""
+    for vid, target in plan.moves.items():
+        taxi = by_vid.get(vid)
+        if taxi is None:
+            raise PlanError(f"step {state.step}: plan moves unknown taxi {vid}")
+        idle = taxi.head is None and not taxi.queue and not taxi.moving
+        if not idle or taxi.free_at > state.time or plan.routes.get(vid):
+            raise PlanError(f"step {state.step}: plan moves taxi {vid}, which is not idle")
+        if target not in idx:
+            raise PlanError(f"step {state.step}: plan moves taxi {vid} to unknown zone {target}")
+        if idx[target] == taxi.zone:
+            raise PlanError(f"step {state.step}: plan moves taxi {vid} to its own zone {target}")
 
 
 def _record(q: Request, run: _Run, k: int) -> PassengerRecord:

@@ -46,6 +46,18 @@ class Event:
 
 
 @dataclass(frozen=True, slots=True)
+class Move:
+    """A repositioning move: `vehicle` drove empty from zone `origin` (departing at `depart`) to
+    zone `destination` (arriving at `arrive` = depart + the travel time)."""
+
+    vehicle: int
+    origin: int
+    destination: int
+    depart: int
+    arrive: int
+
+
+@dataclass(frozen=True, slots=True)
 class PassengerRecord:
     """A passenger's outcome; times in seconds; `wait` = max(pickup - request, 0)."""
 
@@ -64,13 +76,15 @@ class PassengerRecord:
 
 @dataclass(frozen=True, eq=False)
 class SimResult:
-    """Everything a run measured. `metrics` is the machine-readable summary (JSON)."""
+    """Everything a run measured. `metrics` is the machine-readable summary (JSON); `moves` the
+    repositioning moves in the order they were made."""
 
     scenario: Scenario
     records: tuple[PassengerRecord, ...]
     events: tuple[Event, ...]
     steps: tuple[dict[str, Any], ...]
     metrics: dict[str, Any]
+    moves: tuple[Move, ...] = ()
 
     @property
     def mean_wait_min(self) -> float:
@@ -131,16 +145,21 @@ def summarise(
     wall_s: float,
     planner_s: float,
     decision_s: tuple[float, ...] = (),
+    moves: tuple[Move, ...] = (),
 ) -> SimResult:
     """Compute the summary statistics of a run (waits, completion, vehicle time split, and the
-    wall time of its decisions: `decision_s` holds each decision step's, planner included)."""
+    wall time of its decisions: `decision_s` holds each decision step's, planner included).
+
+    `driven_empty` holds each taxi's empty driving, to pickups and on repositioning `moves`
+    alike; the fleet's span for the idle time runs to the last drop-off or move arrival."""
     served = [r for r in records if r.served]
     waits = np.array([r.wait for r in served], dtype=np.float64)
     n = len(records)
     completion = max((r.dropoff for r in served), default=0)
     occupied = sum(r.dropoff - r.pickup for r in served)
     empty = sum(driven_empty.values())
-    fleet_s = completion * len(scenario.vehicles)
+    span = max([completion, *(m.arrive for m in moves)])
+    fleet_s = span * len(scenario.vehicles)
 
     def stat(f: Callable[[np.ndarray], Any]) -> float:
         return float(f(waits)) if len(waits) else 0.0
@@ -166,6 +185,10 @@ def summarise(
         "vehicle_occupied_s": int(occupied),
         "vehicle_empty_s": int(empty),
         "vehicle_idle_s": int(fleet_s - occupied - empty),
+        "empty_share": empty / (empty + occupied) if empty + occupied else 0.0,
+        "empty_per_served_s": empty / len(served) if served else 0.0,
+        "reposition_moves": len(moves),
+        "reposition_s": sum(m.arrive - m.depart for m in moves),
         "n_decisions": len(steps),
         "planner_s": planner_s,
         "wall_s": wall_s,
@@ -179,7 +202,7 @@ def summarise(
         metrics["level1_limited_steps"] = sum(int(s.get("level1_limited", 0)) for s in steps)
         routes = [s["level1_route"] for s in steps if s.get("level1_route")]
         metrics["level1_routes"] = {r: routes.count(r) for r in dict.fromkeys(routes)}
-    return SimResult(scenario, records, events, steps, metrics)
+    return SimResult(scenario, records, events, steps, metrics, moves)
 
 
 def decision_percentiles(decision_s: tuple[float, ...]) -> dict[str, float]:

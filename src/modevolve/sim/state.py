@@ -34,6 +34,8 @@ class VehicleView:
 
     An idle taxi is at its zone, available now; a busy taxi is at the destination of its task in
     execution, available at that task's planned drop-off (`docs/paper-semantics.md`, "The loop").
+    A `repositioning` taxi (no passenger, driving empty to another zone) is at its move's target,
+    available at its arrival there (`docs/repositioning.md`).
     """
 
     id: int
@@ -41,6 +43,11 @@ class VehicleView:
     available: int
     busy: bool
     executing: int | None = None
+    repositioning: bool = False
+
+    def idle_at(self, time: int) -> bool:
+        """Free to be sent elsewhere at `time`: no passenger, no move, available."""
+        return not self.busy and not self.repositioning and self.available <= time
 
 
 @dataclass(frozen=True, eq=False)
@@ -68,11 +75,13 @@ class Plan:
     """A planner's answer: for each taxi id, the ordered passenger ids to append to its queue.
 
     `stats` carries timings and diagnostics (level-1/level-2 seconds, solver status, fallbacks,
-    verdicts) that the simulator records per step.
+    verdicts) that the simulator records per step. `moves` sends idle taxis empty to another
+    zone: taxi id -> target zone id (a repositioning planner's; `docs/repositioning.md`).
     """
 
     routes: Mapping[int, tuple[int, ...]]
     stats: Mapping[str, Any] = field(default_factory=dict)
+    moves: Mapping[int, int] = field(default_factory=dict)
 
 
 @runtime_checkable
@@ -82,3 +91,10 @@ class Planner(Protocol):
     name: str
 
     def plan(self, state: PlanningState) -> Plan: ...
+
+
+def plans_every_step(planner: Planner) -> bool:
+    """Whether the loop calls `planner` at steps with no passenger to plan too (a repositioning
+    planner's `plans_every_step` is True: it may move idle taxis then); other planners are
+    called only when there is a passenger to plan."""
+    return bool(getattr(planner, "plans_every_step", False))
