@@ -31,6 +31,7 @@ __all__ = [
     "MANUAL_OBJECTIVE_SPECS",
     "METHODS",
     "REGISTRY",
+    "REPOSITIONS",
     "Budget",
     "Extra",
     "Found",
@@ -46,6 +47,7 @@ __all__ = [
     "register",
     "run_method",
     "search_planner",
+    "with_reposition",
 ]
 
 
@@ -89,7 +91,9 @@ class Budget:
 @dataclass(frozen=True, slots=True)
 class PlannerRequest:
     """What a factory may use: the scenario (searches and the clairvoyant need it), the seed, a
-    saved `model`, the search's `proposer` / budget, the semantics and the method's `options`."""
+    saved `model`, the search's `proposer` / budget, the semantics and the method's `options`.
+    `reposition` (one of `REPOSITIONS`) wraps the method's planner in that repositioning policy
+    (`docs/repositioning.md`); `none` leaves it as it is."""
 
     scenario: Scenario | None = None
     seed: int = 0
@@ -99,6 +103,24 @@ class PlannerRequest:
     iterations: int | None = None
     semantics: Semantics = "paper"
     options: Mapping[str, Any] = field(default_factory=dict)
+    reposition: str = "none"
+
+
+#: The repositioning policies of `--reposition`, name -> description; any other than `none`
+#: wraps a method's planner (`_REPOSITIONING`, imported when a planner is made).
+REPOSITIONS: Mapping[str, str] = {
+    "none": "idle taxis stay where they dropped their last passenger (the paper)",
+    "lp": "rebalancing LP: move idle taxis to match forecast demand at minimum empty travel",
+    "lookahead": "the LP counting taxis freed within the window at their drop-off zones",
+}
+_REPOSITIONING = "modevolve.reposition.planner:repositioning_planner"
+
+
+def _check_reposition(name: str) -> None:
+    if name not in REPOSITIONS:
+        raise ModevolveError(
+            f"unknown repositioning {name!r}; choose one of {', '.join(REPOSITIONS)}"
+        )
 
 
 class Found(Protocol):
@@ -233,12 +255,12 @@ class Method:
         search: the planner of the best it found)."""
         method, request = self._resolved(request)
         if method.searcher is not None:
-            return method.searched(request).planner
+            return with_reposition(method.searched(request).planner, request)
         method._check(request)
         if method.factory is None:
             raise MethodUnavailable(f"method {method.name!r} has no planner")
         planner: Planner = _resolve(method.factory)(request)
-        return planner
+        return with_reposition(planner, request)
 
     def searched(self, request: PlannerRequest) -> Searched:
         """Search (a search method), then its planner and what it found."""
@@ -253,6 +275,11 @@ class Method:
         """Simulate the method on `scenario` (its own simulation where it has one)."""
         method, request = self._resolved(replace(request, scenario=scenario))
         if method.simulation is not None:
+            if request.reposition != "none":
+                raise MethodUnavailable(
+                    f"method {method.name!r} plans once with every request known; "
+                    "--reposition applies to the methods that plan step by step"
+                )
             method._check(request)
             result: SimResult = _resolve(method.simulation)(scenario, request)
             return result
@@ -328,6 +355,15 @@ class _Descriptions(Mapping[str, str]):
         return repr(self._selected())
 
 
+def with_reposition(planner: Planner, request: PlannerRequest) -> Planner:
+    """`planner` composed with `request.reposition` (itself for `none`)."""
+    _check_reposition(request.reposition)
+    if request.reposition == "none":
+        return planner
+    wrapped: Planner = _resolve(_REPOSITIONING)(planner, request)
+    return wrapped
+
+
 REGISTRY = MethodRegistry()
 register = REGISTRY.register
 get_method = REGISTRY.get_method
@@ -362,10 +398,11 @@ def make_planner(
     population: int | None = None,
     iterations: int | None = None,
     semantics: Semantics = "paper",
+    reposition: str = "none",
     **options: Any,
 ) -> Planner:
     """The planner of a registered method; `options` go to its factory (the two-level
-    dispatcher's objective, tie_seed...).
+    dispatcher's objective, tie_seed...); `reposition` composes it with a repositioning policy.
 
     `model` is a saved Full RL table or RL-Seq policy; without it they train on first use.
     FunSearch and EoH search on `scenario` first (with `proposer`: offline, llm or auto) and
@@ -373,7 +410,7 @@ def make_planner(
     search found too).
     """
     request = _request(scenario, seed, model, proposer, population, iterations, semantics, options)
-    return REGISTRY.get_method(method).planner(request)
+    return REGISTRY.get_method(method).planner(replace(request, reposition=reposition))
 
 
 def search_planner(
@@ -405,14 +442,17 @@ def run_method(
     interval: int | None = None,
     seed: int = 0,
     model: str | None = None,
+    reposition: str = "none",
     **options: Any,
 ) -> SimResult:
     """Simulate `method` on `scenario`; `options` as for `make_planner` (proposer, population,
-    iterations of a search, the rest to the factory). The clairvoyant reference plans once with
-    every request known at t=0 (its own simulation); every other method goes through
-    `simulate`."""
+    iterations of a search, the rest to the factory; `reposition` a repositioning policy). The
+    clairvoyant reference plans once with every request known at t=0 (its own simulation);
+    every other method goes through `simulate`."""
     search = {k: options.pop(k) for k in _SEARCH_KEYS if k in options}
-    request = PlannerRequest(scenario, seed, model, semantics=semantics, options=options, **search)
+    request = PlannerRequest(
+        scenario, seed, model, semantics=semantics, options=options, reposition=reposition, **search
+    )
     return REGISTRY.get_method(method).run(scenario, request, interval)
 
 
