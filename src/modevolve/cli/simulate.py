@@ -42,8 +42,11 @@ from modevolve.registry import (
     MANUAL_OBJECTIVE_NAMES,
     METHODS,
     REGISTRY,
+    REPOSITIONS,
+    PlannerRequest,
     run_method,
     search_planner,
+    with_reposition,
 )
 from modevolve.scenarios import check_seed
 from modevolve.sim import Semantics, check_invariants, is_semantics, peak_rss_mb, simulate
@@ -82,6 +85,10 @@ def simulate_cmd(
         Path | None, typer.Option(help="Write per-passenger records as CSV.")
     ] = None,
     check: Annotated[bool, typer.Option(help="Verify the run's invariants.")] = True,
+    reposition: Annotated[
+        str,
+        typer.Option(help=f"Move idle taxis: {', '.join(REPOSITIONS)} (docs/repositioning.md)."),
+    ] = "none",
 ) -> None:
     """Simulate one scenario with one method and report the passengers' waiting times.
 
@@ -95,6 +102,10 @@ def simulate_cmd(
         raise ModevolveError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
     if ties < 0:
         raise ModevolveError(f"--ties must be >= 0, got {ties}")
+    if reposition not in REPOSITIONS:
+        raise ModevolveError(
+            f"--reposition must be one of {', '.join(REPOSITIONS)}, got {reposition!r}"
+        )
     if tie_seed is not None:
         check_seed(tie_seed, "--tie-seed")
     if ties and method != "two-level":
@@ -149,9 +160,11 @@ def simulate_cmd(
     }
     run = (sc, method, how, interval, seed, model, proposer)
     with sim_progress(err):  # a long run shows its progress on stderr
-        result, extra = _simulate_once(*run, tie_seed, two_level, check)
+        result, extra = _simulate_once(*run, tie_seed, two_level, check, reposition=reposition)
     summary = dict(result.metrics)
     summary.update(extra)
+    if reposition != "none":
+        summary["reposition"] = reposition
     summary["peak_rss_mb"] = peak_rss_mb()  # the whole process, so far (a machine fact)
     print_result(summary)
     if manifest is not None and tie_seed is None:
@@ -159,7 +172,8 @@ def simulate_cmd(
     if ties > 0:
         with sim_progress(err):
             waits = [
-                _simulate_once(*run, k, two_level, check)[0].mean_wait_min for k in range(ties)
+                _simulate_once(*run, k, two_level, check, reposition=reposition)[0].mean_wait_min
+                for k in range(ties)
             ]
         spread = tie_spread(waits)
         summary["ties"] = spread
@@ -292,6 +306,8 @@ def _simulate_once(
     tie_seed: int | None,
     two_level: dict[str, Any],
     check: bool,
+    *,
+    reposition: str = "none",
 ) -> tuple[Any, dict[str, Any]]:
     """One run of `method`; FunSearch/EoH search first and say so (their wall_s includes it)."""
 
@@ -310,12 +326,21 @@ def _simulate_once(
                 "simulating the best"
             )
         )
-        result = simulate(sc, searched.planner, semantics=semantics, interval=interval)
+        request = PlannerRequest(sc, semantics=semantics, reposition=reposition)
+        planner = with_reposition(searched.planner, request)
+        result = simulate(sc, planner, semantics=semantics, interval=interval)
         extra = {"search_wall_s": search_s, "wall_s": result.metrics["wall_s"] + search_s}
     else:
         opts = {**two_level, "tie_seed": tie_seed} if method == "two-level" else {}
         result = run_method(
-            sc, method, semantics=semantics, interval=interval, seed=seed, model=model, **opts
+            sc,
+            method,
+            semantics=semantics,
+            interval=interval,
+            seed=seed,
+            model=model,
+            reposition=reposition,
+            **opts,
         )
     if check:
         problems = check_invariants(result)
@@ -362,6 +387,9 @@ def print_result(m: dict[str, Any], title: str | None = None) -> None:
     ]
     if "search_wall_s" in m:
         rows.append(("of which search (s)", f"{m['search_wall_s']:.3f}"))
+    if "reposition" in m:
+        rows.append(("repositioning moves", str(m["reposition_moves"])))
+        rows.append(("empty driving per served (s)", f"{m['empty_per_served_s']:.0f}"))
     for k, v in rows:
         table.add_row(k, v)
     console.print(table)
