@@ -1,8 +1,9 @@
 """The rebalancing policies (`--reposition lp|lookahead`): per zone a target of idle taxis from
 the forecast, then the transportation problem (`reposition.lp`) moves the surplus.
 
-Target: over the window [t, t + window_s) a zone expects N ~ Poisson(d) requests (`forecast`); the
-k-th taxi standing there serves one with probability P(N >= k). The fleet's counted supply is
+Target: over the window of `window_s` from the first request time not yet visible (online:
+t + 1; paper: t + the interval), a zone expects N ~ Poisson(d) requests (`forecast`); the k-th
+taxi standing there serves one with probability P(N >= k). The fleet's counted supply is
 handed out unit by unit to the highest such probabilities, down to `threshold`, so targets track
 demand and never exceed the supply. The defaults (a 300 s window, threshold 0.3) were chosen on
 generated seeds 100-103 of the S2/S6/S9 shapes, not on the seeds the README's table reports.
@@ -87,7 +88,8 @@ class Rebalancing:
         self, state: PlanningState, forecast: DemandForecast, routed: Collection[int]
     ) -> tuple[Supply, Transport]:
         supply = self.supply(state, routed)
-        demand = forecast.expected(state.time, state.time + self.window_s)
+        start = state.time + state.lookahead  # the first request time not yet visible
+        demand = forecast.expected(start, start + self.window_s)
         goal = self.targets(demand, supply.total)
         have = np.array([len(m) for m in supply.movable], dtype=np.int64) + supply.fixed
         movable = np.array([len(m) for m in supply.movable], dtype=np.int64)

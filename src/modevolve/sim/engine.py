@@ -252,6 +252,7 @@ def simulate(
             replan_ids=frozenset(reqs[k].id for k in replan),
             semantics=settings.semantics,
             horizon=scenario.horizon,
+            lookahead=settings.lookahead_s,
         )
         t0 = _time.perf_counter()
         plan = planner.plan(state)

@@ -55,7 +55,8 @@ class PlanningState:
     """The state handed to a planner at decision step `step` (simulation time `time`).
 
     `requests` are the passengers to plan now: the new ones (`new_ids`) and the assigned ones whose
-    pickup has not started (`replan_ids`), re-planned as in the authors' code.
+    pickup has not started (`replan_ids`), re-planned as in the authors' code. A request is
+    visible once its time is below `time + lookahead` (paper: the decision interval; online: 1).
     """
 
     time: int
@@ -68,6 +69,7 @@ class PlanningState:
     replan_ids: frozenset[int]
     semantics: Semantics
     horizon: int
+    lookahead: int = 1
 
 
 @dataclass(frozen=True, eq=False)
