@@ -25,6 +25,7 @@ from modevolve.atomic import output_target, write_text_atomic
 from modevolve.cities import load_city
 from modevolve.cli.errors import EXIT_INTERRUPTED, print_error
 from modevolve.errors import ModevolveError
+from modevolve.instance_sets import instance_scenario
 from modevolve.scenarios import Scenario, check_seed, read_scenario_meta, resolve_scenario
 
 if TYPE_CHECKING:
@@ -81,11 +82,21 @@ def write_json_file(path: Path, data: Any) -> None:
 
 
 def resolve_city_scenario(
-    city: str | None, scenario: str, *, seed: int = 0, horizon: int | None = None
+    city: str | None,
+    scenario: str,
+    *,
+    seed: int = 0,
+    horizon: int | None = None,
+    scenario_seed: int | None = None,
 ) -> Scenario:
     """A CLI scenario: an instance folder runs in the city of its `scenario.json` (an explicit
-    `--city` that names another city is an error), everything else in `--city` (default nyc)."""
+    `--city` that names another city is an error), everything else in `--city` (default nyc).
+    `scenario_seed` (`--scenario-seed`) draws the instance of the shape with that seed instead
+    (`instance_sets.instance_scenario`); `seed` then does not touch the scenario."""
     check_seed(seed, "--seed")
+    if scenario_seed is not None:
+        check_seed(scenario_seed, "--scenario-seed")
+        return instance_scenario(city or "nyc", scenario, scenario_seed, horizon)
     own = (read_scenario_meta(scenario).city or None) if Path(scenario).is_dir() else None
     if own is not None:
         if city is not None and load_city(city).source != load_city(own).source:

@@ -57,6 +57,38 @@ MaybeSeedOpt = Annotated[int | None, typer.Option(help=f"{SEED_HELP} (default 0)
 HorizonOpt = Annotated[
     int | None, typer.Option(help="Horizon T in seconds (instance dirs without scenario.json).")
 ]
+ScenarioSeedOpt = Annotated[
+    int | None,
+    typer.Option(
+        help="Draw the instance of --scenario's shape with this seed (S2 with 3: P65_C80_T600 "
+        "generated with seed 3), apart from --seed, the method's own randomness.",
+    ),
+]
+
+# -- held-out evaluation: instance sets and the budget (modevolve.instance_sets) ---------------
+
+TrainSeedsOpt = Annotated[
+    str | None,
+    typer.Option(
+        help="Scenario seeds of --scenario's shape to search on (0-4, 7 or 0-4,9); the fitness "
+        "is the mean over them, the same instances for every candidate."
+    ),
+]
+ValidateSeedsOpt = Annotated[
+    str | None,
+    typer.Option(help="Scenario seeds that pick the returned policy among the best candidates."),
+]
+TestSeedsOpt = Annotated[
+    str | None,
+    typer.Option(help="Scenario seeds the returned policy is scored on (never for selection)."),
+]
+BudgetOpt = Annotated[
+    int | None,
+    typer.Option(
+        help="Simulations of one training instance the search may use (a candidate on K "
+        "training instances costs K)."
+    ),
+]
 
 # -- how: semantics, method, level 1 ---------------------------------------------------------------
 

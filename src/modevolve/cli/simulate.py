@@ -32,6 +32,7 @@ from modevolve.cli.options import (
     MethodOpt,
     ObjectiveOpt,
     ProposerOpt,
+    ScenarioSeedOpt,
 )
 from modevolve.cli.progress import sim_progress
 from modevolve.dispatch.presets import PRESETS, Preset
@@ -57,6 +58,7 @@ def simulate_cmd(
     city: CityOpt = None,
     scenario: MaybeScenarioOpt = None,
     seed: MaybeSeedOpt = None,
+    scenario_seed: ScenarioSeedOpt = None,
     horizon: HorizonOpt = None,
     method: MethodOpt = "two-level",
     objective: ObjectiveOpt = "default",
@@ -124,8 +126,16 @@ def simulate_cmd(
     how: Semantics
     if manifest is None:
         how = given or "paper"
-        sc = resolve_city_scenario(city, scenario or "S2", seed=seed or 0, horizon=horizon)
+        sc = resolve_city_scenario(
+            city, scenario or "S2", seed=seed or 0, horizon=horizon, scenario_seed=scenario_seed
+        )
     else:
+        if scenario_seed is not None:
+            raise ModevolveError(
+                f"--scenario-seed: the steps folder {objective} replays exactly the instance "
+                "its run was evolved on; to apply a run's policy to another instance pass its "
+                "run directory (--objective RUN_DIR)"
+            )
         agree(manifest, "--semantics", given, manifest.semantics)
         agree(manifest, "--preset", preset, manifest.preset.name)
         agree(manifest, "--interval", interval, manifest.interval)
@@ -152,6 +162,8 @@ def simulate_cmd(
         result, extra = _simulate_once(*run, tie_seed, two_level, check)
     summary = dict(result.metrics)
     summary.update(extra)
+    if scenario_seed is not None:
+        summary["scenario_seed"] = scenario_seed
     summary["peak_rss_mb"] = peak_rss_mb()  # the whole process, so far (a machine fact)
     print_result(summary)
     if manifest is not None and tie_seed is None:
