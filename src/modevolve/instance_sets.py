@@ -220,17 +220,20 @@ def mean_waits(
 
 def held_out_summary(
     *,
-    train: Sequence[float],
-    validate: Sequence[float] = (),
-    test: Mapping[int, float] | None = None,
+    train: Sequence[float | None],
+    validate: Sequence[float | None] = (),
+    test: Mapping[int, float | None] | None = None,
     evaluations: int,
     llm_calls: int,
 ) -> dict[str, Any]:
     """The summary keys `HELD_OUT_KEYS`: the returned policy's mean wait (min) over each set
-    (None where a set is absent), its test waits per scenario seed, and the search's cost."""
+    (None where a set is absent, or a run on one of its instances broke), its test waits per
+    scenario seed, and the search's cost."""
 
-    def mean(values: Sequence[float]) -> float | None:
-        return statistics.fmean(values) if values else None
+    def mean(values: Sequence[float | None]) -> float | None:
+        if not values or any(v is None for v in values):
+            return None
+        return statistics.fmean(float(v) for v in values if v is not None)
 
     tests = dict(test or {})
     return {

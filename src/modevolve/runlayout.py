@@ -12,6 +12,7 @@ Layout::
     best/steps/step_000.txt      its objective per decision step (`simulate --objective`)
     best/steps/replay.json       how to replay them exactly (`dispatch.replay_manifest`)
     best/individual.json         the best individual
+    best/policy.json             its genes, to apply to any instance (`evolve.policy`)
     summary.json                 the finished run's summary
     llm_cache/                   the LLM answers of a bench run (`--proposer llm`)
     report.md, convergence.png   written by `modevolve report RUN_DIR`
@@ -66,6 +67,7 @@ class RunLayout:
     best_steps_dir = Subpath("best", "steps")
     best_objective_file = Subpath("best", "objective.txt")
     best_individual_file = Subpath("best", "individual.json")
+    best_policy_file = Subpath("best", "policy.json")
     best_manifest_file = Subpath("best", "steps", MANIFEST_NAME)
     llm_cache_dir = Subpath("llm_cache")
 

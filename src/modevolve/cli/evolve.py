@@ -13,6 +13,7 @@ from rich.live import Live
 from rich.markup import escape
 from rich.table import Table
 
+from modevolve.cities import load_city
 from modevolve.cli.bench import make_executor
 from modevolve.cli.common import (
     check_output_dir,
@@ -26,6 +27,7 @@ from modevolve.cli.common import (
 from modevolve.cli.errors import fail
 from modevolve.cli.options import (
     BaseUrlOpt,
+    BudgetOpt,
     CityOpt,
     ConfigOpt,
     ExecutorOpt,
@@ -46,6 +48,10 @@ from modevolve.cli.options import (
     RayAddressOpt,
     RunDirOpt,
     ScenarioOpt,
+    ScenarioSeedOpt,
+    TestSeedsOpt,
+    TrainSeedsOpt,
+    ValidateSeedsOpt,
 )
 from modevolve.errors import ModevolveError
 from modevolve.evolve import (
@@ -55,13 +61,15 @@ from modevolve.evolve import (
     evolve,
     load_evolve_settings,
 )
+from modevolve.evolve.heldout import HeldOut, generation_sizes
 from modevolve.evolve.rundir import RunDir
 from modevolve.experiments.report import report_any
+from modevolve.instance_sets import InstanceSets
 from modevolve.llm import LLMClient, LLMEndpointDown, LLMSettings
 from modevolve.llm.settings import env_name
 from modevolve.proposers import ObjectiveProposer
 from modevolve.proposers.factory import make_proposer
-from modevolve.scenarios import Scenario
+from modevolve.scenarios import Scenario, check_seed
 
 console = Console()
 
@@ -131,6 +139,11 @@ def evolve_cmd(
     scenario: ScenarioOpt = "S2",
     horizon: HorizonOpt = None,
     seed: MaybeSeedOpt = None,
+    scenario_seed: ScenarioSeedOpt = None,
+    train_seeds: TrainSeedsOpt = None,
+    validate_seeds: ValidateSeedsOpt = None,
+    test_seeds: TestSeedsOpt = None,
+    budget: BudgetOpt = None,
     proposer: ProposerOpt = "auto",
     replay: Annotated[
         Path | None, typer.Option(help="Recorded answers for --proposer replay.")
@@ -171,10 +184,25 @@ def evolve_cmd(
 
     Every setting is taken from its flag when given, else the environment (MODEVOLVE_LLM_*),
     else the --config file (`[evolve]`, `[llm]`), else its default.
+
+    Held-out evaluation (docs/policies.md): with --train-seeds the fitness is the mean over those
+    instances of --scenario's shape, --validate-seeds picks the returned policy among the best
+    candidates and --test-seeds scores it; --budget caps the simulations of one training
+    instance the search spends.
     """
 
     check_output_dir(run_dir, "--run-dir")
     check_output_file(json_out, "--json")
+    sets = InstanceSets.from_options(train_seeds, validate_seeds, test_seeds)
+    if sets.active and scenario_seed is not None:
+        raise ModevolveError(
+            "--scenario-seed picks one instance; --train-seeds already names the instances "
+            "searched on: give one of them"
+        )
+    if budget is not None and iterations is not None:
+        raise ModevolveError(
+            "--budget sets the generations (docs/policies.md); drop --iterations or --budget"
+        )
     settings = load_evolve_settings(
         config,
         preset=preset,
@@ -191,7 +219,17 @@ def evolve_cmd(
     )
     if ray_address is not None and executor != "ray":
         raise ModevolveError("--ray-address needs --executor ray")
-    sc = resolve_city_scenario(city, scenario, seed=settings.seed, horizon=horizon)
+    held_out = None
+    if sets.active:
+        check_seed(settings.seed, "--seed")
+        held_out = HeldOut.build(load_city(city or "nyc"), scenario, sets, horizon)
+        sc = held_out.train[0]
+    else:
+        sc = resolve_city_scenario(
+            city, scenario, seed=settings.seed, horizon=horizon, scenario_seed=scenario_seed
+        )
+    k = len(sets.train) or 1
+    sizes = generation_sizes(settings, budget, k)  # a bad budget fails before any work
     llm_overrides = {
         "base_url": base_url,
         "model": model,
@@ -217,16 +255,24 @@ def evolve_cmd(
     preflight_proposer(prop)
     # local: processes, or threads for an LLM proposer (evolve's choice)
     ex = None if executor == "local" else make_executor(executor, settings.workers, ray_address)
-    total = settings.population * (settings.iterations + 1)
+    total = sum(sizes)
     console.print(
         escape(f"{sc.city.name} {sc.label} with {prop.label}; run dir {run_dir}"), style="bold"
     )
     meta: dict[str, Any] = {"city": city, "scenario": scenario}
     if horizon is not None:
         meta["horizon"] = horizon
+    if scenario_seed is not None:
+        meta["scenario_seed"] = scenario_seed
+    if held_out is not None:
+        console.print(escape(held_out_line(held_out, sizes, budget)))
+    elif budget is not None:
+        console.print(escape(f"budget {budget}: {len(sizes)} generations of {sizes[0]}"))
     try:
         with interruptible(client):
-            result = run_with_progress(sc, prop, settings, run_dir, resume, meta, ex)
+            result = run_with_progress(
+                sc, prop, settings, run_dir, resume, meta, ex, held_out, budget
+            )
     except KeyboardInterrupt:
         raise KeyboardInterrupt(
             f"interrupted after {_count_individuals(run_dir)} of {total} individuals; "
@@ -244,9 +290,12 @@ def evolve_cmd(
     table = Table(title=escape(f"{s['city']} {s['scenario']}: best evolved vs manual objectives"))
     table.add_column("objective")
     table.add_column("mean wait (min, lower is better)", justify="right")
-    table.add_row(escape(f"best evolved ({s['proposer']})"), f"{s['best_mean_wait_min']:.2f}")
-    table.add_row("default (paper)", f"{s['default_mean_wait_min']:.2f}")
-    table.add_row("first-job-wait", f"{s['first_job_wait_mean_wait_min']:.2f}")
+    if held_out is None:
+        table.add_row(escape(f"best evolved ({s['proposer']})"), f"{s['best_mean_wait_min']:.2f}")
+        table.add_row("default (paper)", f"{s['default_mean_wait_min']:.2f}")
+        table.add_row("first-job-wait", f"{s['first_job_wait_mean_wait_min']:.2f}")
+    else:
+        held_out_rows(table, dict(s))
     console.print(table)
     console.print(
         escape(
@@ -266,6 +315,47 @@ def evolve_cmd(
         )
 
 
+def held_out_line(held_out: HeldOut, sizes: tuple[int, ...], budget: int | None) -> str:
+    """What the run will search on and spend, in one line."""
+    sets = held_out.sets
+    k = len(sets.train)
+    spend = f"budget {budget}: " if budget is not None else ""
+    return (
+        f"training on {k} instance(s) of {held_out.shape} (scenario seeds "
+        f"{_seeds(sets.train)}), validation {_seeds(sets.validate)}, test "
+        f"{_seeds(sets.test)}; {spend}{sum(sizes)} candidates x {k} = {sum(sizes) * k} "
+        f"simulations in {len(sizes)} generations"
+    )
+
+
+def _seeds(seeds: tuple[int, ...]) -> str:
+    if not seeds:
+        return "none"
+    return (
+        f"{seeds[0]}-{seeds[-1]}"
+        if list(seeds) == list(range(seeds[0], seeds[-1] + 1))
+        else ",".join(map(str, seeds))
+    )
+
+
+def held_out_rows(table: Table, s: dict[str, Any]) -> None:
+    """The held-out table: the returned policy on each set, the manual objectives beside it."""
+
+    def fmt(x: float | None) -> str:
+        return "-" if x is None else f"{x:.2f}"
+
+    proposer = s["proposer"]
+    table.add_row(
+        escape(f"best evolved ({proposer}), training mean"), fmt(s["train_mean_wait_min"])
+    )
+    table.add_row("best evolved, validation mean", fmt(s["validate_mean_wait_min"]))
+    table.add_row("best evolved, test mean", fmt(s["test_mean_wait_min"]))
+    table.add_row("default (paper), training mean", fmt(s["default_mean_wait_min"]))
+    table.add_row("first-job-wait, training mean", fmt(s["first_job_wait_mean_wait_min"]))
+    for name, wait in s.get("test_references", {}).items():
+        table.add_row(escape(f"{name}, test mean"), fmt(wait))
+
+
 def run_with_progress(
     sc: Scenario,
     prop: ObjectiveProposer,
@@ -274,16 +364,19 @@ def run_with_progress(
     resume: bool,
     meta: dict[str, Any],
     executor: Executor | None = None,
+    held_out: HeldOut | None = None,
+    budget: int | None = None,
 ) -> EvolveResult:
     """Run `evolve` (on `executor`, default local) with a live status line (generation,
     individuals, best, queries, tokens) on a terminal, and one plain line per generation
     otherwise (logs, CI, pipes)."""
 
+    sizes = generation_sizes(settings, budget, len(held_out.train) if held_out else 1)
     state: dict[str, Any] = {
         "gen": 0,
-        "iterations": settings.iterations,
+        "iterations": len(sizes) - 1,
         "done": 0,
-        "total": settings.population * (settings.iterations + 1),
+        "total": sum(sizes),
         "best": "-",
         "queries": 0,
         "errors": 0,
@@ -310,6 +403,7 @@ def run_with_progress(
             display.update(_status(state))
 
     kw: dict[str, Any] = {"resume": resume, "executor": executor, "meta": meta}
+    kw.update(held_out=held_out, budget=budget)
     if not live:
         return evolve(sc, prop, settings, run_dir, on_event=on_event, **kw)
     with Live(_status(state), console=console, refresh_per_second=4, transient=False) as display:

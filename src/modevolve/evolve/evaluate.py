@@ -22,21 +22,29 @@ minutes only in reports and on the console).
 
 from __future__ import annotations
 
+import statistics
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
 
-from modevolve.dispatch.assignment import Objective, slot_solver
+from modevolve.dispatch.assignment import AssignmentSettings, Objective, slot_solver
 from modevolve.dispatch.code_objective import CodeObjective
 from modevolve.dispatch.objectives import manual_objective
 from modevolve.dispatch.problem import AssignmentProblem
 from modevolve.dispatch.two_level import TwoLevelDispatcher
 from modevolve.errors import ModevolveError, RunStopped
 from modevolve.evolve.harmony import StepPlan
-from modevolve.evolve.individual import NO_ANSWER, Individual, StepRecord
+from modevolve.evolve.individual import (
+    NO_ANSWER,
+    Individual,
+    InstanceScore,
+    StepRecord,
+    count_llm_calls,
+)
 from modevolve.evolve.settings import EvolveSettings
+from modevolve.instance_sets import TrainingInstance
 from modevolve.objective_code import (
     ObjectiveCodeError,
     ObjectiveProgram,
@@ -52,6 +60,7 @@ from modevolve.prompts import (
     build_prompt,
 )
 from modevolve.proposers import (
+    OFFLINE_LABEL,
     LibraryProposer,
     ObjectiveProposer,
     Proposal,
@@ -138,8 +147,10 @@ class StepPlanner:
         *,
         name: str | None = None,
         level1_mode: str = "batch",
+        tie_seed: int | None = None,
     ) -> None:
         self.task = task
+        self.tie_seed = tie_seed
         self.proposer = proposer
         self.settings = settings
         self.n_passengers = n_passengers
@@ -153,7 +164,12 @@ class StepPlanner:
 
     def plan(self, state: PlanningState) -> Plan:
         objective, compiled = self.objective(state)  # ask, check
-        dispatcher = TwoLevelDispatcher(objective, name=self.name, level1_mode=self.level1_mode)
+        dispatcher = TwoLevelDispatcher(
+            objective,
+            assignment=AssignmentSettings(tie_seed=self.tie_seed),
+            name=self.name,
+            level1_mode=self.level1_mode,
+        )
         plan = dispatcher.plan(state)  # compile, solve
         assert self.current is not None
         self.records[state.step], self.feedback = settle(self.current, compiled)
@@ -279,21 +295,38 @@ def _extracted_code(text: str) -> str | None:
         return None
 
 
-def evaluate(
-    scenario: Scenario, task: Task, proposer: ObjectiveProposer, settings: EvolveSettings
-) -> Individual:
-    """Simulate one individual; a run that breaks has no fitness (it ranks last, never first)."""
-    t0 = time.perf_counter()
+def step_planner(
+    task: Task,
+    proposer: ObjectiveProposer,
+    settings: EvolveSettings,
+    scenario: Scenario,
+    tie_seed: int | None = None,
+) -> StepPlanner:
+    """The planner of `task` on `scenario` with its preset's component library and level-1
+    mode: an evaluation's, and a policy's on a new instance (`evolve.policy`)."""
     preset = settings.preset_spec
     if preset.name != "paper" and isinstance(proposer, LibraryProposer):
         proposer = proposer.with_library(preset.library)  # type: ignore[assignment]
-    planner = StepPlanner(
+    return StepPlanner(
         task,
         proposer,
         settings,
         n_passengers=len(scenario.requests),
         level1_mode=preset.level1_mode,
+        tie_seed=tie_seed,
     )
+
+
+def evaluate(
+    scenario: Scenario,
+    task: Task,
+    proposer: ObjectiveProposer,
+    settings: EvolveSettings,
+    tie_seed: int | None = None,
+) -> Individual:
+    """Simulate one individual; a run that breaks has no fitness (it ranks last, never first)."""
+    t0 = time.perf_counter()
+    planner = step_planner(task, proposer, settings, scenario, tie_seed)
     try:
         result = simulate(scenario, planner, settings.semantics, settings.interval)
     except RunStopped:
@@ -317,4 +350,51 @@ def evaluate(
         steps=tuple(planner.records[k] for k in sorted(planner.records)),
         wall_s=time.perf_counter() - t0,
         waits=waits,
+    )
+
+
+def evaluate_on(
+    scenarios: Sequence[Scenario],
+    instances: Sequence[TrainingInstance],
+    task: Task,
+    proposer: ObjectiveProposer,
+    settings: EvolveSettings,
+) -> Individual:
+    """Simulate one individual on every instance of a set, each with its tie seed: the fitness
+    is the mean of the total waits (the same instances and tie seeds for every candidate:
+    common random numbers); steps and waits are the first instance's. A run that breaks on
+    any instance has no fitness."""
+    t0 = time.perf_counter()
+    runs = [
+        evaluate(sc, task, proposer, settings, inst.tie_seed)
+        for sc, inst in zip(scenarios, instances, strict=True)
+    ]
+    scores = tuple(
+        InstanceScore(
+            inst.scenario_seed,
+            ind.fitness,
+            ind.mean_wait_min,
+            queries=sum(s.queried for s in ind.steps),
+            llm_calls=count_llm_calls(ind.steps, OFFLINE_LABEL),
+            tokens=sum(s.prompt_tokens + s.completion_tokens for s in ind.steps),
+            errors=sum(s.queried and not s.ok for s in ind.steps),
+        )
+        for inst, ind in zip(instances, runs, strict=True)
+    )
+    broken = next((ind for ind in runs if ind.fitness is None), None)
+    first = runs[0]
+    fitness = mean_wait = None
+    if broken is None:
+        fitness = statistics.fmean(float(ind.fitness or 0.0) for ind in runs)
+        mean_wait = statistics.fmean(float(ind.mean_wait_min or 0.0) for ind in runs)
+    return Individual(
+        id=task.individual,
+        generation=task.generation,
+        fitness=fitness,
+        mean_wait_min=mean_wait,
+        steps=first.steps,
+        error=broken.error if broken is not None else None,
+        wall_s=time.perf_counter() - t0,
+        waits=first.waits,
+        instances=scores,
     )

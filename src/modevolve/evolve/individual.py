@@ -51,6 +51,25 @@ _SLIM_RESET += ("prompt_tokens", "completion_tokens", "latency_s", "cached")
 
 
 @dataclass(frozen=True)
+class InstanceScore:
+    """An individual's run on one instance of a set (`modevolve.instance_sets`): its scenario
+    seed, total wait (s; None when the run broke), mean wait (min) and what its queries cost."""
+
+    scenario_seed: int
+    fitness: float | None
+    mean_wait_min: float | None
+    queries: int = 0
+    llm_calls: int = 0
+    tokens: int = 0
+    errors: int = 0
+
+
+def count_llm_calls(steps: tuple[StepRecord, ...], offline_label: str) -> int:
+    """The steps' queries that reached an LLM (not answered from the cache nor offline)."""
+    return sum(1 for s in steps if s.queried and not s.cached and s.proposer != offline_label)
+
+
+@dataclass(frozen=True)
 class Individual:
     """An evaluated individual. `fitness` is None when its run failed (it then ranks last)."""
 
@@ -62,21 +81,37 @@ class Individual:
     error: str | None = None
     wall_s: float = 0.0
     waits: tuple[int, ...] = field(default=(), repr=False)
+    #: Per training instance (a run with `--train-seeds`; empty otherwise): `fitness` is then the
+    #: mean of their total waits, `steps` and `waits` those of the first instance.
+    instances: tuple[InstanceScore, ...] = ()
 
     def sort_key(self) -> tuple[int, float, int]:
         return (0, self.fitness, self.id) if self.fitness is not None else (1, 0.0, self.id)
 
     @property
     def n_queries(self) -> int:
+        """Its queries (on every training instance when it has them)."""
+        if self.instances:
+            return sum(i.queries for i in self.instances)
         return sum(s.queried for s in self.steps)
 
     @property
     def n_errors(self) -> int:
+        if self.instances:
+            return sum(i.errors for i in self.instances)
         return sum(s.queried and not s.ok for s in self.steps)
 
     @property
     def tokens(self) -> int:
+        if self.instances:
+            return sum(i.tokens for i in self.instances)
         return sum(s.prompt_tokens + s.completion_tokens for s in self.steps)
+
+    def llm_calls(self, offline_label: str) -> int:
+        """Its queries that reached an LLM (on every training instance when it has them)."""
+        if self.instances:
+            return sum(i.llm_calls for i in self.instances)
+        return count_llm_calls(self.steps, offline_label)
 
     def objective_at(self, step: int) -> tuple[str, str] | None:
         """TokenSelect: the valid objective (code, description) used at `step`, else the nearest
@@ -98,11 +133,15 @@ class Individual:
         return replace(self, steps=steps, waits=())
 
     def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
+        d = asdict(self)
+        if not self.instances:  # a run without instance sets writes what it always wrote
+            del d["instances"]
+        return d
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> Individual:
         d = dict(d)
         d["steps"] = tuple(StepRecord.from_dict(s) for s in d.get("steps", ()))
         d["waits"] = tuple(d.get("waits", ()))
+        d["instances"] = tuple(InstanceScore(**x) for x in d.get("instances", ()))
         return cls(**d)

@@ -12,8 +12,9 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
+import statistics
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -23,12 +24,15 @@ from modevolve.dispatch.objectives import manual_objective
 from modevolve.dispatch.replay_manifest import ReplayManifest, scenario_spec
 from modevolve.dispatch.two_level import TwoLevelDispatcher
 from modevolve.errors import ModevolveError, RunStopped
-from modevolve.evolve.evaluate import Task, evaluate
+from modevolve.evolve.evaluate import Task, evaluate, evaluate_on
 from modevolve.evolve.executor import Executor, LocalExecutor, map_keeping
 from modevolve.evolve.harmony import plan_individual, ranked, rng_for, survivors
+from modevolve.evolve.heldout import HeldOut, budget_settings, generation_sizes
 from modevolve.evolve.individual import NO_ANSWER, Individual
+from modevolve.evolve.policy import write_policy
 from modevolve.evolve.rundir import RunConfig, RunDir, RunSummary
 from modevolve.evolve.settings import EvolveSettings
+from modevolve.instance_sets import VALIDATE_TOP, TrainingInstance, held_out_summary
 from modevolve.proposers import OFFLINE_LABEL, ObjectiveProposer
 from modevolve.proposers.base import concurrency_of
 from modevolve.provenance import provenance
@@ -53,6 +57,16 @@ def _evaluate_task(
     scenario: Scenario, task: Task, proposer: ObjectiveProposer, settings: EvolveSettings
 ) -> Individual:
     return evaluate(scenario, task, proposer, settings)
+
+
+def _evaluate_set_task(
+    scenarios: tuple[Scenario, ...],
+    instances: tuple[TrainingInstance, ...],
+    task: Task,
+    proposer: ObjectiveProposer,
+    settings: EvolveSettings,
+) -> Individual:
+    return evaluate_on(scenarios, instances, task, proposer, settings)
 
 
 def scenario_fingerprint(scenario: Scenario) -> str:
@@ -89,6 +103,9 @@ def _differences(old: dict[str, Any], new: RunConfig) -> list[str]:
         )
     if "proposer" in old and old["proposer"] != new["proposer"]:
         diffs.append(f"proposer {old['proposer']!r} there, {new['proposer']!r} here")
+    for key in ("shape", "sets", "budget"):  # instance sets and budget (absent: none)
+        if old.get(key) != new.get(key):
+            diffs.append(f"{key} {old.get(key)!r} there, {new.get(key)!r} here")
     old_s, new_s = old.get("settings", {}), new["settings"]
     for key in sorted(set(old_s) | set(new_s)):
         was = old_s.get(key, "paper" if key == "preset" else None)  # runs before presets
@@ -131,8 +148,15 @@ def evolve(
     executor: Executor | None = None,
     meta: dict[str, Any] | None = None,
     on_event: Callable[[dict[str, Any]], None] | None = None,
+    held_out: HeldOut | None = None,
+    budget: int | None = None,
 ) -> EvolveResult:
     """Evolve level-1 objectives for `scenario` with `proposer`; write everything to `run_dir`.
+
+    `held_out` (`evolve.heldout`): the fitness is the mean over its training instances
+    (`scenario` is then its first), the validation set picks the returned policy and the test set
+    scores it. `budget`: at most that many simulations of one training instance
+    (`heldout.generation_sizes`).
 
     `resume=True` continues the run in `run_dir`, which must be the same run (city, scenario
     contents, proposer and settings; else a ModevolveError names what differs). `on_event` gets
@@ -143,7 +167,16 @@ def evolve(
     rd = RunDir(Path(run_dir))
     with rd.lock():
         return _evolve(
-            scenario, proposer, settings or EvolveSettings(), rd, resume, executor, meta, on_event
+            scenario,
+            proposer,
+            settings or EvolveSettings(),
+            rd,
+            resume,
+            executor,
+            meta,
+            on_event,
+            held_out,
+            budget,
         )
 
 
@@ -156,9 +189,16 @@ def _evolve(
     executor: Executor | None,
     meta: dict[str, Any] | None,
     on_event: Callable[[dict[str, Any]], None] | None,
+    held_out: HeldOut | None = None,
+    budget: int | None = None,
 ) -> EvolveResult:
     """`evolve` with the run directory locked."""
     t_start = time.perf_counter()
+    if held_out is not None:
+        scenario = held_out.train[0]
+    k = len(held_out.train) if held_out is not None else 1
+    settings = budget_settings(settings, budget, k)
+    sizes = generation_sizes(settings, budget, k)
     config: RunConfig = {
         "settings": settings.model_dump(),
         "scenario": scenario.summary(),
@@ -167,6 +207,11 @@ def _evolve(
         "meta": meta or {},
         "provenance": provenance(),
     }
+    if held_out is not None:
+        config["shape"] = held_out.shape
+        config["sets"] = held_out.sets.to_dict()
+    if budget is not None:
+        config["budget"] = budget
     spent = _check_config(rd, config, resume)
     t_start -= spent  # a resumed run's wall time counts every session
     if not rd.has_scenario():
@@ -181,10 +226,11 @@ def _evolve(
     population: list[Individual] = []
     history: list[dict[str, Any]] = []
     evaluated: list[Individual] = []
+    tasks_by_id: dict[int, Task] = {}
     try:
-        for gen in range(settings.iterations + 1):
+        for gen, size in enumerate(sizes):
             tasks = []
-            for slot in range(n):
+            for slot in range(size):
                 ind_id = gen * n + slot
                 if gen == 0:
                     plan = plan_individual([], n_steps, hmcr=0.0, par=0.0, rng=rng_for(0))
@@ -202,7 +248,8 @@ def _evolve(
                     p.id: p.slim() for p in population if any(s.parent == p.id for s in plan)
                 }
                 tasks.append(Task(ind_id, gen, plan, parents))
-            new: list[Individual | None] = [None] * n
+                tasks_by_id[ind_id] = tasks[-1]
+            new: list[Individual | None] = [None] * size
             todo = []
             for slot, task in enumerate(tasks):
                 done = rd.read_individual(task.individual)
@@ -210,11 +257,16 @@ def _evolve(
                     new[slot] = done
                 else:
                     todo.append(slot)
-            emit({"kind": "generation", "generation": gen, "todo": len(todo), "size": n})
+            emit({"kind": "generation", "generation": gen, "todo": len(todo), "size": size})
             for ind in new:
                 if ind is not None:
                     emit({"kind": "loaded", "generation": gen, "individual": ind})
-            items = [(scenario, tasks[s], proposer, settings) for s in todo]
+            items: list[tuple[Any, ...]] = [(scenario, tasks[s], proposer, settings) for s in todo]
+            evaluate_one: Callable[..., Individual] = _evaluate_task
+            if held_out is not None:
+                train = (held_out.train, held_out.training())
+                items = [(*train, tasks[s], proposer, settings) for s in todo]
+                evaluate_one = _evaluate_set_task
 
             def keep(
                 k: int,
@@ -229,13 +281,25 @@ def _evolve(
                 evaluated.append(ind)
                 emit({"kind": "individual", "generation": gen, "individual": ind})
 
-            map_keeping(executor, _evaluate_task, items, keep)  # Ctrl-C: the finished are kept
+            map_keeping(executor, evaluate_one, items, keep)  # Ctrl-C: the finished are kept
             finished = [ind for ind in new if ind is not None]
             population = survivors(population, finished, n)
             row = _generation_row(gen, population, finished)
             history.append(row)
             rd.write_generation(gen, {**row, "population": [_brief(p) for p in population]})
             emit({"kind": "generation_done", **row})
+        all_inds = [
+            ind
+            for gen, size in enumerate(sizes)
+            for slot in range(size)
+            if (ind := rd.read_individual(gen * n + slot)) is not None
+        ]
+        best = ranked(population)[0]
+        scores = None
+        if held_out is not None:
+            emit({"kind": "held_out", "candidates": min(VALIDATE_TOP, len(all_inds))})
+            scores = score_held_out(held_out, all_inds, tasks_by_id, proposer, settings, executor)
+            best = scores.chosen
     except RunStopped as e:
         if e.kind == "endpoint_down":
             _drop_unanswered(rd, evaluated)
@@ -243,15 +307,77 @@ def _evolve(
     finally:
         if own_executor:
             executor.close()
-    all_inds = [
-        ind
-        for gen in range(settings.iterations + 1)
-        for slot in range(n)
-        if (ind := rd.read_individual(gen * n + slot)) is not None
-    ]
-    best = ranked(population)[0]
-    summary = _finish(rd, scenario, settings, best, all_inds, history, t_start, config)
+    run = _Finished(best, tasks_by_id[best.id], all_inds, history, scores, held_out, budget)
+    summary = _finish(rd, scenario, settings, run, t_start, config)
     return EvolveResult(rd.root, best, tuple(population), tuple(history), summary)
+
+
+@dataclass(frozen=True)
+class HeldOutScores:
+    """What the validation and test sets said: the returned individual (`chosen`), each
+    validated candidate with its run on the validation instances, and the chosen one's runs on
+    the validation and test instances (None: that set is empty)."""
+
+    chosen: Individual
+    validated: tuple[tuple[Individual, Individual], ...]
+    validation: Individual | None
+    test: Individual | None
+
+    @property
+    def simulations(self) -> tuple[int, int]:
+        """Simulations spent on validation and on the test set."""
+        val = sum(len(run.instances) for _, run in self.validated)
+        return val, len(self.test.instances) if self.test is not None else 0
+
+
+def score_held_out(
+    held_out: HeldOut,
+    candidates: list[Individual],
+    tasks: Mapping[int, Task],
+    proposer: ObjectiveProposer,
+    settings: EvolveSettings,
+    executor: Executor,
+) -> HeldOutScores:
+    """Pick the returned individual (`evolve.heldout`: by validation among the `VALIDATE_TOP`
+    best training candidates, else the best training fitness) and score it on the test set."""
+    valid = [c for c in ranked(candidates) if c.fitness is not None]
+    chosen = ranked(candidates)[0]
+    validated: list[tuple[Individual, Individual]] = []
+    validation = None
+    if held_out.validate and valid:
+        top = valid[:VALIDATE_TOP]
+        sets = held_out.sets
+        runs = _run_on(held_out.validate, sets.validate, top, tasks, proposer, settings, executor)
+        validated = list(zip(top, runs, strict=True))
+        order = sorted(range(len(top)), key=lambda i: (_or_inf(runs[i].mean_wait_min), i))
+        chosen, validation = top[order[0]], runs[order[0]]
+    test = None
+    if held_out.test:
+        seeds = held_out.sets.test
+        test = _run_on(held_out.test, seeds, [chosen], tasks, proposer, settings, executor)[0]
+    return HeldOutScores(chosen, tuple(validated), validation, test)
+
+
+def _or_inf(x: float | None) -> float:
+    return float("inf") if x is None else x
+
+
+def _run_on(
+    scenarios: tuple[Scenario, ...],
+    seeds: tuple[int, ...],
+    individuals: list[Individual],
+    tasks: Mapping[int, Task],
+    proposer: ObjectiveProposer,
+    settings: EvolveSettings,
+    executor: Executor,
+) -> list[Individual]:
+    """Each individual's policy run on every instance of a held-out set, in order."""
+    instances = tuple(TrainingInstance(s) for s in seeds)
+    items = [(scenarios, instances, tasks[ind.id], proposer, settings) for ind in individuals]
+    out: list[Individual | None] = [None] * len(items)
+    for i, ind in executor.map_unordered(_evaluate_set_task, items):
+        out[i] = ind
+    return [ind for ind in out if ind is not None]
 
 
 def _unanswered(ind: Individual) -> bool:
@@ -306,27 +432,51 @@ def write_best(run_dir: Path, best: Individual) -> Path:
     return RunDir(run_dir).write_best(best)
 
 
+@dataclass(frozen=True)
+class _Finished:
+    """A search's outcome as `_finish` writes it: the returned individual and its task, every
+    individual evaluated, the convergence rows, the held-out scores and the budget."""
+
+    best: Individual
+    task: Task
+    inds: list[Individual]
+    history: list[dict[str, Any]]
+    scores: HeldOutScores | None
+    held_out: HeldOut | None
+    budget: int | None
+
+
+def _references(scenarios: tuple[Scenario, ...], settings: EvolveSettings) -> dict[str, float]:
+    """The manual objectives' mean wait (min), averaged over `scenarios`."""
+    refs = {}
+    for name in ("default", "first-job-wait"):
+        waits = [
+            simulate(
+                sc,
+                TwoLevelDispatcher(manual_objective(name)),
+                settings.semantics,
+                settings.interval,
+            ).mean_wait_min
+            for sc in scenarios
+        ]
+        refs[name] = statistics.fmean(waits)
+    return refs
+
+
 def _finish(
     rd: RunDir,
     scenario: Scenario,
     settings: EvolveSettings,
-    best: Individual,
-    inds: list[Individual],
-    history: list[dict[str, Any]],
+    run: _Finished,
     t_start: float,
     config: RunConfig,
 ) -> RunSummary:
+    best, inds, scores = run.best, run.inds, run.scores
     best_file = rd.write_best(best, replay_manifest(rd, scenario, settings, best, config))
-    rd.write_convergence(history)
-    refs = {}
-    for name in ("default", "first-job-wait"):
-        res = simulate(
-            scenario,
-            TwoLevelDispatcher(manual_objective(name)),
-            settings.semantics,
-            settings.interval,
-        )
-        refs[name] = res.mean_wait_min
+    write_policy(rd, run.task)
+    rd.write_convergence(run.history)
+    held_out = run.held_out
+    refs = _references(held_out.train if held_out is not None else (scenario,), settings)
     queries = sum(i.n_queries for i in inds)
     errors = sum(i.n_errors for i in inds)
     kinds: dict[str, int] = {}
@@ -334,6 +484,8 @@ def _finish(
         for s in i.steps:
             if s.queried and not s.ok:
                 kinds[s.error_kind or "unknown"] = kinds.get(s.error_kind or "unknown", 0) + 1
+    search_calls = sum(i.llm_calls(OFFLINE_LABEL) for i in inds)
+    evaluations = sum(len(i.instances) or 1 for i in inds)
     summary: RunSummary = {
         "scenario": scenario.label,
         "city": scenario.city.name,
@@ -345,13 +497,8 @@ def _finish(
         "first_job_wait_mean_wait_min": refs["first-job-wait"],
         "best_objective_file": str(best_file),
         "best_steps_dir": str(rd.best_steps_dir),
-        "evaluations": len(inds),
-        "llm_calls": sum(
-            1
-            for i in inds
-            for s in i.steps
-            if s.queried and not s.cached and s.proposer != OFFLINE_LABEL
-        ),
+        "evaluations": evaluations,
+        "llm_calls": search_calls,
         "queries": queries,
         "cached_queries": sum(1 for i in inds for s in i.steps if s.queried and s.cached),
         "tokens": sum(i.tokens for i in inds),
@@ -363,14 +510,63 @@ def _finish(
         "settings": settings.model_dump(),
         "provenance": provenance(),
     }
+    if held_out is not None or run.budget is not None:
+        extra = _held_out_keys(best, held_out, scores, evaluations, search_calls, settings)
+        summary.update(extra)  # type: ignore[typeddict-item]
+        summary["budget"] = run.budget
+        summary["wall_s"] = time.perf_counter() - t_start
     rd.write_summary(summary)
     return summary
+
+
+def _held_out_keys(
+    best: Individual,
+    held_out: HeldOut | None,
+    scores: HeldOutScores | None,
+    evaluations: int,
+    search_calls: int,
+    settings: EvolveSettings,
+) -> dict[str, Any]:
+    """The summary's `instance_sets.HELD_OUT_KEYS` and how the sets selected and scored."""
+    train = [i.mean_wait_min for i in best.instances] or [best.mean_wait_min]
+    if held_out is None or scores is None:
+        return held_out_summary(train=train, evaluations=evaluations, llm_calls=search_calls)
+    validation = scores.validation
+    validate = [i.mean_wait_min for i in validation.instances] if validation else []
+    val_calls = sum(run.llm_calls(OFFLINE_LABEL) for _, run in scores.validated)
+    test = scores.test
+    tests = {i.scenario_seed: i.mean_wait_min for i in test.instances} if test else {}
+    val_sims, test_sims = scores.simulations
+    out = held_out_summary(
+        train=train,
+        validate=validate,
+        test=tests,
+        evaluations=evaluations,
+        llm_calls=search_calls + val_calls,
+    )
+    out["sets"] = held_out.sets.to_dict()
+    out["validated"] = [
+        {
+            "individual": cand.id,
+            "train_mean_wait_min": cand.mean_wait_min,
+            "validate_mean_wait_min": run.mean_wait_min,
+        }
+        for cand, run in scores.validated
+    ]
+    out["validation_simulations"] = val_sims
+    out["test_simulations"] = test_sims
+    out["test_llm_calls"] = test.llm_calls(OFFLINE_LABEL) if test is not None else 0
+    if held_out.test:
+        out["test_references"] = _references(held_out.test, settings)
+    return out
 
 
 def replay_manifest(
     rd: RunDir, scenario: Scenario, settings: EvolveSettings, best: Individual, config: RunConfig
 ) -> ReplayManifest:
-    """What `best/steps/` needs to be replayed exactly anywhere (`dispatch.replay_manifest`)."""
+    """What `best/steps/` needs to be replayed exactly anywhere (`dispatch.replay_manifest`);
+    with instance sets the steps and the fitness are those of the first training instance."""
+    first = best.instances[0] if best.instances else None
     return ReplayManifest(
         semantics=settings.semantics,
         preset=settings.preset_spec,
@@ -383,8 +579,8 @@ def replay_manifest(
         seed=scenario.seed,
         horizon=scenario.horizon,
         scenario_hash=config["scenario_hash"],
-        best_fitness=best.fitness,
-        best_mean_wait_min=best.mean_wait_min,
+        best_fitness=first.fitness if first is not None else best.fitness,
+        best_mean_wait_min=first.mean_wait_min if first is not None else best.mean_wait_min,
     )
 
 

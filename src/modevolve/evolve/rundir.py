@@ -12,10 +12,14 @@ import logging
 from collections.abc import Mapping, Sequence
 from contextlib import AbstractContextManager
 from pathlib import Path
-from typing import Any, cast
+from typing import (
+    Any,
+    NotRequired,  # pydantic validates it on Python 3.11
+    cast,
+)
 
 from pydantic import TypeAdapter, ValidationError
-from typing_extensions import TypedDict  # pydantic validates it on Python 3.11
+from typing_extensions import TypedDict
 
 from modevolve.atomic import atomic_open, write_json_atomic, write_text_atomic
 from modevolve.dirlock import locked
@@ -39,6 +43,11 @@ class RunConfig(TypedDict):
     proposer: str
     meta: dict[str, Any]
     provenance: dict[str, Any]
+    #: With `--train-seeds` (`instance_sets`): the shape and the sets' scenario seeds.
+    shape: NotRequired[str]
+    sets: NotRequired[dict[str, list[int]]]
+    #: With `--budget`: simulations of one training instance the search may use.
+    budget: NotRequired[int]
 
 
 class RunSummary(TypedDict):
@@ -66,6 +75,18 @@ class RunSummary(TypedDict):
     scenario_hash: str
     settings: dict[str, Any]
     provenance: dict[str, Any]
+    # With instance sets or a budget (`instance_sets.HELD_OUT_KEYS` and what selected):
+    train_mean_wait_min: NotRequired[float | None]
+    validate_mean_wait_min: NotRequired[float | None]
+    test_mean_wait_min: NotRequired[float | None]
+    test_per_instance: NotRequired[list[dict[str, Any]]]
+    budget: NotRequired[int | None]
+    sets: NotRequired[dict[str, list[int]]]
+    validated: NotRequired[list[dict[str, Any]]]
+    validation_simulations: NotRequired[int]
+    test_simulations: NotRequired[int]
+    test_llm_calls: NotRequired[int]
+    test_references: NotRequired[dict[str, float]]
 
 
 #: The summary keys that describe the search (a bench result's `search` holds them, in order).
