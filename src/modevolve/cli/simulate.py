@@ -46,6 +46,7 @@ from modevolve.registry import (
     run_method,
     search_planner,
 )
+from modevolve.runlayout import RunLayout
 from modevolve.scenarios import check_seed
 from modevolve.sim import Semantics, check_invariants, is_semantics, peak_rss_mb, simulate
 from modevolve.solvers import require_backend
@@ -101,6 +102,29 @@ def simulate_cmd(
         check_seed(tie_seed, "--tie-seed")
     if ties and method != "two-level":
         raise ModevolveError("--ties applies to --method two-level only")
+    if method == "two-level" and _is_policy_run(objective):
+        from modevolve.cli.policy import simulate_policy  # only to apply a run's policy
+
+        taken: dict[str, object] = {"--semantics": semantics, "--preset": preset}
+        taken.update({"--interval": interval, "--backend": backend, "--level1": level1})
+        simulate_policy(
+            objective,
+            city=city,
+            scenario=scenario,
+            seed=seed,
+            scenario_seed=scenario_seed,
+            horizon=horizon,
+            given=taken,
+            proposer=proposer,
+            tie_seed=tie_seed,
+            ties=ties,
+            check=check,
+            json_out=json_out,
+            records=records,
+            print_result=print_result,
+            tie_spread=tie_spread,
+        )
+        return
     given: Semantics | None = None
     if semantics is not None:
         if not is_semantics(semantics):
@@ -185,6 +209,11 @@ def simulate_cmd(
     if records:
         result.write_records_csv(records)
         console.print(escape(f"records written to {records}"))
+
+
+def _is_policy_run(objective: str) -> bool:
+    """`--objective RUN_DIR`: an evolution's run directory, whose policy applies anywhere."""
+    return Path(objective).is_dir() and RunLayout(Path(objective)).has_config()
 
 
 def _precheck_objective_file(spec: str) -> None:
