@@ -378,6 +378,7 @@ def evaluate_on(
             llm_calls=count_llm_calls(ind.steps, OFFLINE_LABEL),
             tokens=sum(s.prompt_tokens + s.completion_tokens for s in ind.steps),
             errors=sum(s.queried and not s.ok for s in ind.steps),
+            cached=sum(s.queried and s.cached for s in ind.steps),
         )
         for inst, ind in zip(instances, runs, strict=True)
     )

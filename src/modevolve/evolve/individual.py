@@ -62,6 +62,7 @@ class InstanceScore:
     llm_calls: int = 0
     tokens: int = 0
     errors: int = 0
+    cached: int = 0
 
 
 def count_llm_calls(steps: tuple[StepRecord, ...], offline_label: str) -> int:
@@ -100,6 +101,13 @@ class Individual:
         if self.instances:
             return sum(i.errors for i in self.instances)
         return sum(s.queried and not s.ok for s in self.steps)
+
+    @property
+    def n_cached(self) -> int:
+        """Its queries answered from the reply cache."""
+        if self.instances:
+            return sum(i.cached for i in self.instances)
+        return sum(s.queried and s.cached for s in self.steps)
 
     @property
     def tokens(self) -> int:

@@ -161,8 +161,9 @@ def evolve(
     `resume=True` continues the run in `run_dir`, which must be the same run (city, scenario
     contents, proposer and settings; else a ModevolveError names what differs). `on_event` gets
     dicts by `kind`: `generation` (one starts; `todo` of `size` to evaluate), `loaded` (an
-    individual finished before the resume), `individual` (one just evaluated) and
-    `generation_done` (its convergence row).
+    individual finished before the resume), `individual` (one just evaluated),
+    `generation_done` (its convergence row) and, with `held_out`, `held_out` (the validation
+    and test runs start).
     """
     rd = RunDir(Path(run_dir))
     with rd.lock():
@@ -500,7 +501,7 @@ def _finish(
         "evaluations": evaluations,
         "llm_calls": search_calls,
         "queries": queries,
-        "cached_queries": sum(1 for i in inds for s in i.steps if s.queried and s.cached),
+        "cached_queries": sum(i.n_cached for i in inds),
         "tokens": sum(i.tokens for i in inds),
         "error_rate": errors / queries if queries else 0.0,
         "errors_by_kind": kinds,
