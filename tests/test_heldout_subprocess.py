@@ -168,3 +168,35 @@ def test_bad_policy_uses_are_one_line(held, tmp_path: Path) -> None:
     one_line_error(
         run("simulate", "--objective", str(plain), cwd=tmp_path), 2, "no best/policy.json"
     )
+
+
+def test_an_llm_policy_counts_its_calls_and_reuses_the_run_s_answers(tmp_path: Path) -> None:
+    from modevolve.prompts import DEFAULT_OBJECTIVE_CODE
+    from tests.test_cli_subprocess import FakeLLMServer, answer
+
+    reply = json.dumps({"obj_description": "the default", "obj_code": DEFAULT_OBJECTIVE_CODE})
+    with FakeLLMServer(default=answer(reply)) as server:
+        env = _env(MODEVOLVE_LLM_BASE_URL=server.base_url, MODEVOLVE_LLM_MODEL="fake-model")
+        rd, out = tmp_path / "r", tmp_path / "s.json"
+        args = ["--scenario", "P10_C5_T600", "--proposer", "llm", "--workers", "1"]
+        args += ["--train-seeds", "0-1", "--test-seeds", "3", "--population", "2"]
+        proc = run("evolve", *args, "--budget", "4", "--run-dir", str(rd), "--json", str(out),
+                   cwd=tmp_path, env=env)  # fmt: skip
+        assert proc.returncode == 0, proc.stderr
+        s = json.loads(out.read_text())
+        assert s["evaluations"] == 4 and s["llm_calls"] > 0 and s["test_llm_calls"] > 0
+
+        def policy(seed: str) -> dict:
+            before = server.chat_count
+            f = tmp_path / f"p{seed}.json"
+            proc = run("simulate", "--objective", str(rd), "--scenario-seed", seed, "--json",
+                       str(f), cwd=tmp_path, env=env)  # fmt: skip
+            assert proc.returncode == 0, proc.stderr
+            doc = json.loads(f.read_text())
+            assert server.chat_count - before == doc["llm_calls"]
+            return doc
+
+        seen = policy("3")  # the run's test instance: every answer from its reply cache
+        assert seen["llm_calls"] == 0 and seen["queries"] > 0
+        assert seen["mean_wait_min"] == s["test_per_instance"][0]["mean_wait_min"]
+        assert policy("8")["llm_calls"] > 0  # a new instance: new states, new calls, counted

@@ -49,7 +49,12 @@ def _proposer(policy: Policy, run: RunDir, asked: str) -> ObjectiveProposer:
             f"--proposer offline: the policy of {run.root} re-queries its run's LLM "
             f"({policy.proposer}) at every step; configure that endpoint instead"
         )
-    return make_proposer("llm", seed=policy.settings.seed, cache_dir=run.llm_cache_dir)
+    return make_proposer(
+        "llm",
+        seed=policy.settings.seed,
+        llm_overrides={"temperature": policy.settings.temperature},  # as the run sent it
+        cache_dir=run.llm_cache_dir,
+    )
 
 
 def simulate_policy(
