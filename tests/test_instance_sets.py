@@ -74,3 +74,24 @@ def test_budget_and_summary_keys() -> None:
     assert s["train_mean_wait_min"] == 1.5 and s["validate_mean_wait_min"] is None
     assert s["test_mean_wait_min"] == 4.0
     assert s["test_per_instance"][0] == {"scenario_seed": 20, "mean_wait_min": 3.0}
+
+
+def test_mean_waits_runs_a_fresh_planner_on_each_instance() -> None:
+    from modevolve.dispatch.objectives import manual_objective
+    from modevolve.dispatch.two_level import TwoLevelDispatcher
+    from modevolve.instance_sets import mean_waits, set_scenarios
+    from modevolve.registry import run_method
+
+    scenarios = set_scenarios("nyc", "P20_C10_T300", (1, 2))
+    made = []
+
+    def fresh(sc):  # type: ignore[no-untyped-def]
+        made.append(sc.seed)
+        return TwoLevelDispatcher(manual_objective("first-job-wait"))
+
+    waits = mean_waits(scenarios, fresh, "online")
+    assert made == [1, 2]
+    assert waits == tuple(
+        run_method(sc, "two-level", semantics="online", objective="first-job-wait").mean_wait_min
+        for sc in scenarios
+    )
