@@ -32,6 +32,7 @@ from modevolve.cli.options import (
     MethodOpt,
     ObjectiveOpt,
     ProposerOpt,
+    ScenarioSeedOpt,
 )
 from modevolve.cli.progress import sim_progress
 from modevolve.dispatch.presets import PRESETS, Preset
@@ -48,6 +49,7 @@ from modevolve.registry import (
     search_planner,
     with_reposition,
 )
+from modevolve.runlayout import RunLayout
 from modevolve.scenarios import check_seed
 from modevolve.sim import Semantics, check_invariants, is_semantics, peak_rss_mb, simulate
 from modevolve.solvers import require_backend
@@ -60,6 +62,7 @@ def simulate_cmd(
     city: CityOpt = None,
     scenario: MaybeScenarioOpt = None,
     seed: MaybeSeedOpt = None,
+    scenario_seed: ScenarioSeedOpt = None,
     horizon: HorizonOpt = None,
     method: MethodOpt = "two-level",
     objective: ObjectiveOpt = "default",
@@ -110,6 +113,30 @@ def simulate_cmd(
         check_seed(tie_seed, "--tie-seed")
     if ties and method != "two-level":
         raise ModevolveError("--ties applies to --method two-level only")
+    if method == "two-level" and _is_policy_run(objective):
+        from modevolve.cli.policy import simulate_policy  # only to apply a run's policy
+
+        taken: dict[str, object] = {"--semantics": semantics, "--preset": preset}
+        taken.update({"--interval": interval, "--backend": backend, "--level1": level1})
+        taken["--reposition"] = None if reposition == "none" else reposition
+        simulate_policy(
+            objective,
+            city=city,
+            scenario=scenario,
+            seed=seed,
+            scenario_seed=scenario_seed,
+            horizon=horizon,
+            given=taken,
+            proposer=proposer,
+            tie_seed=tie_seed,
+            ties=ties,
+            check=check,
+            json_out=json_out,
+            records=records,
+            print_result=print_result,
+            tie_spread=tie_spread,
+        )
+        return
     given: Semantics | None = None
     if semantics is not None:
         if not is_semantics(semantics):
@@ -135,8 +162,16 @@ def simulate_cmd(
     how: Semantics
     if manifest is None:
         how = given or "paper"
-        sc = resolve_city_scenario(city, scenario or "S2", seed=seed or 0, horizon=horizon)
+        sc = resolve_city_scenario(
+            city, scenario or "S2", seed=seed or 0, horizon=horizon, scenario_seed=scenario_seed
+        )
     else:
+        if scenario_seed is not None:
+            raise ModevolveError(
+                f"--scenario-seed: the steps folder {objective} replays exactly the instance "
+                "its run was evolved on; to apply a run's policy to another instance pass its "
+                "run directory (--objective RUN_DIR)"
+            )
         agree(manifest, "--semantics", given, manifest.semantics)
         agree(manifest, "--preset", preset, manifest.preset.name)
         agree(manifest, "--interval", interval, manifest.interval)
@@ -165,6 +200,8 @@ def simulate_cmd(
     summary.update(extra)
     if reposition != "none":
         summary["reposition"] = reposition
+    if scenario_seed is not None:
+        summary["scenario_seed"] = scenario_seed
     summary["peak_rss_mb"] = peak_rss_mb()  # the whole process, so far (a machine fact)
     print_result(summary)
     if manifest is not None and tie_seed is None:
@@ -187,6 +224,11 @@ def simulate_cmd(
     if records:
         result.write_records_csv(records)
         console.print(escape(f"records written to {records}"))
+
+
+def _is_policy_run(objective: str) -> bool:
+    """`--objective RUN_DIR`: an evolution's run directory, whose policy applies anywhere."""
+    return Path(objective).is_dir() and RunLayout(Path(objective)).has_config()
 
 
 def _precheck_objective_file(spec: str) -> None:
