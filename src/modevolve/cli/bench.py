@@ -24,7 +24,7 @@ from modevolve.evolve.executor import Executor, LocalExecutor
 from modevolve.experiments.ray_executor import RayExecutor
 from modevolve.experiments.report import report_dir
 from modevolve.experiments.runner import RunOptions, SuiteOutcome, run_suite
-from modevolve.experiments.suites import SUITES, get_suite, unique_runs
+from modevolve.experiments.suites import SUITES, RunFilter, get_suite, unique_runs
 from modevolve.llm import load_settings
 
 console = Console()
@@ -72,8 +72,29 @@ def bench_cmd(
             "is its --seed r)."
         ),
     ] = None,
+    scenario: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--scenario",
+            "-s",
+            help="Only the runs on this scenario (repeatable; S1..S9 or a shape).",
+        ),
+    ] = None,
+    city: Annotated[
+        list[str] | None,
+        typer.Option("--city", "-c", help="Only the runs in this city (repeatable)."),
+    ] = None,
+    rerun: Annotated[
+        bool,
+        typer.Option(help="Run the selected runs again even when done (an evolution afresh)."),
+    ] = False,
 ) -> None:
-    """Run an experiment suite (the paper's tables, ablations, studies); skip what is done."""
+    """Run an experiment suite (the paper's tables, ablations, studies); skip what is done.
+
+    `--method`, `--scenario` and `--city` select the runs of one cell (a run that a selected
+    transfer replays is run too when it has no result); `--rerun` runs them again. Run r of a
+    search or a learned baseline is `modevolve simulate --method M --seed r` on the same
+    scenario (its search or training seed)."""
     if list_suites:
         _list_suites()
         return
@@ -81,10 +102,8 @@ def bench_cmd(
         raise ModevolveError("name a suite (modevolve bench --list shows them)")
 
     spec = get_suite(suite)
-    methods = set(method or ())
-    unknown = methods - {s.method for s in spec.runs(quick=quick, proposer=proposer)}
-    if unknown:
-        raise ModevolveError(f"--method: suite {suite} has no runs of {', '.join(sorted(unknown))}")
+    chosen = RunFilter.of(method or (), scenario or (), city or ())
+    chosen.check(suite, spec.runs(quick=quick, proposer=proposer))
     check_output_dir(out, "--out")
     if proposer == "llm":
         _preflight_llm(llm_config)
@@ -101,7 +120,8 @@ def bench_cmd(
             quick=quick,
             proposer=proposer,
             retry_failed=retry_failed,
-            only=(lambda s: s.method in methods) if methods else None,
+            only=chosen if chosen.active else None,
+            rerun=rerun,
             options=RunOptions(
                 inner_workers=inner_workers, llm_config=str(llm_config) if llm_config else None
             ),

@@ -18,6 +18,7 @@ import csv
 import io
 import logging
 import os
+import shutil
 import time
 import traceback
 from collections.abc import Callable, Iterator, Sequence
@@ -360,12 +361,15 @@ def run_suite(
     progress: bool = True,
     on_result: Callable[[RunSpec, dict[str, Any]], None] | None = None,
     only: Callable[[RunSpec], bool] | None = None,
+    rerun: bool = False,
 ) -> SuiteOutcome:
     """Run what `suite` still lacks in `out_dir`; skip runs that are done.
 
     `executor` maps runs over workers (default: one process per core); `on_result` is called
     after each run's result is written; `only` restricts the runs (the manifest still lists
-    all). A kill loses at most the runs in flight; an evolution resumes in its own run dir.
+    all; a selected run's source run is run too when it has no result); `rerun` runs the
+    selected runs again even when done (an evolution from scratch). A kill loses at most the
+    runs in flight; an evolution resumes in its own run dir.
     """
     with BenchDir(Path(out_dir)).lock():
         return _run_suite(
@@ -379,7 +383,26 @@ def run_suite(
             progress=progress,
             on_result=on_result,
             only=only,
+            rerun=rerun,
         )
+
+
+def selected_runs(
+    specs: Sequence[RunSpec], only: Callable[[RunSpec], bool] | None
+) -> tuple[list[RunSpec], set[str]]:
+    """The runs to consider (each once, in suite order) and the ids of those `only` selects
+    (None: every run); a selected run's source run in the suite (a transfer's evolution) is
+    considered too."""
+    runs = unique_runs(list(specs))
+    chosen = {s.run_id for s in runs if only is None or only(s)}
+    needed = set(chosen)
+    frontier = [s for s in runs if s.run_id in chosen]
+    while frontier:
+        source = frontier.pop().source
+        if source is not None and source.run_id not in needed:
+            needed.add(source.run_id)
+            frontier.append(source)
+    return [s for s in runs if s.run_id in needed], chosen
 
 
 def _run_suite(
@@ -394,6 +417,7 @@ def _run_suite(
     progress: bool,
     on_result: Callable[[RunSpec, dict[str, Any]], None] | None,
     only: Callable[[RunSpec], bool] | None,
+    rerun: bool = False,
 ) -> SuiteOutcome:
     """`run_suite` with the bench directory locked."""
     t_start = time.perf_counter()
@@ -401,11 +425,13 @@ def _run_suite(
     manifest = write_manifest(out, suite, specs, quick, proposer)
     outcome = SuiteOutcome(out, suite.name, manifest)
     todo = []
-    for spec in unique_runs(specs):
-        if only is not None and not only(spec):
-            continue
+    runs, chosen = selected_runs(specs, only)
+    for spec in runs:
         done = load_result(out, spec.run_id)
-        if _needs_run(done, retry_failed):
+        again = rerun and spec.run_id in chosen and done is not None
+        if again:
+            shutil.rmtree(BenchDir(out).evolve_dir(spec.run_id).root, ignore_errors=True)
+        if again or _needs_run(done, retry_failed):
             todo.append(spec)
         else:
             assert done is not None

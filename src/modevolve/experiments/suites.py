@@ -563,3 +563,57 @@ def unique_runs(specs: tuple[RunSpec, ...] | list[RunSpec]) -> list[RunSpec]:
     for s in specs:
         seen.setdefault(s.run_id, s)
     return list(seen.values())
+
+
+@dataclass(frozen=True, slots=True)
+class RunFilter:
+    """The runs of a suite that `modevolve bench SUITE --method M --scenario S --city C` selects:
+    a run matches when its method, scenario (S1..S9 or a shape; every scenario seed of a shape)
+    and city are among those given (an empty set: any)."""
+
+    methods: frozenset[str] = frozenset()
+    scenarios: frozenset[str] = frozenset()
+    cities: frozenset[str] = frozenset()
+
+    @classmethod
+    def of(
+        cls,
+        methods: Iterable[str] = (),
+        scenarios: Iterable[str] = (),
+        cities: Iterable[str] = (),
+    ) -> RunFilter:
+        """A filter of the values given (scenario names upper-cased, cities lower-cased)."""
+        return cls(
+            frozenset(methods),
+            frozenset(s.upper() for s in scenarios),
+            frozenset(c.lower() for c in cities),
+        )
+
+    @property
+    def active(self) -> bool:
+        return bool(self.methods or self.scenarios or self.cities)
+
+    def __call__(self, spec: RunSpec) -> bool:
+        return (
+            (not self.methods or spec.method in self.methods)
+            and (not self.scenarios or spec.scenario.upper() in self.scenarios)
+            and (not self.cities or spec.city in self.cities)
+        )
+
+    def check(self, suite: str, specs: Iterable[RunSpec]) -> None:
+        """ModevolveError naming the values the suite has none of, or saying that no run has
+        them all."""
+        specs = list(specs)
+        for flag, given, have in (
+            ("--method", self.methods, {s.method for s in specs}),
+            ("--scenario", self.scenarios, {s.scenario.upper() for s in specs}),
+            ("--city", self.cities, {s.city for s in specs}),
+        ):
+            unknown = sorted(given - have)
+            if unknown:
+                raise ModevolveError(
+                    f"{flag}: suite {suite} has no runs of {', '.join(unknown)} "
+                    f"(have: {', '.join(sorted(have))})"
+                )
+        if self.active and not any(self(s) for s in specs):
+            raise ModevolveError(f"suite {suite} has no run with all of the options given")
