@@ -13,6 +13,7 @@ from rich.markup import escape
 from rich.table import Table
 
 from modevolve.cli.common import (
+    check_output_dir,
     check_output_file,
     preflight_llm,
     resolve_city_scenario,
@@ -21,6 +22,7 @@ from modevolve.cli.common import (
 from modevolve.cli.errors import err
 from modevolve.cli.options import (
     BackendOpt,
+    BudgetOpt,
     CityOpt,
     HorizonOpt,
     JsonFileOpt,
@@ -33,11 +35,24 @@ from modevolve.cli.options import (
     ObjectiveOpt,
     ProposerOpt,
     ScenarioSeedOpt,
+    TestSeedsOpt,
+    TrainSeedsOpt,
+    ValidateSeedsOpt,
 )
 from modevolve.cli.progress import sim_progress
+from modevolve.cli.simulate_sets import (
+    is_priority_policy,
+    load_priority_policy,
+    print_sets,
+    refuse_sets,
+    set_extra,
+    set_task,
+    write_policy,
+)
 from modevolve.dispatch.presets import PRESETS, Preset
 from modevolve.dispatch.replay_manifest import ReplayManifest, agree, read_manifest
 from modevolve.errors import ModevolveError
+from modevolve.instance_sets import InstanceSets
 from modevolve.provenance import provenance
 from modevolve.registry import (
     MANUAL_OBJECTIVE_NAMES,
@@ -47,7 +62,14 @@ from modevolve.registry import (
     search_planner,
 )
 from modevolve.scenarios import check_seed
-from modevolve.sim import Semantics, check_invariants, is_semantics, peak_rss_mb, simulate
+from modevolve.sim import (
+    Semantics,
+    SimSettings,
+    check_invariants,
+    is_semantics,
+    peak_rss_mb,
+    simulate,
+)
 from modevolve.solvers import require_backend
 from modevolve.userfiles import read_text
 
@@ -84,17 +106,51 @@ def simulate_cmd(
         Path | None, typer.Option(help="Write per-passenger records as CSV.")
     ] = None,
     check: Annotated[bool, typer.Option(help="Verify the run's invariants.")] = True,
+    train_seeds: TrainSeedsOpt = None,
+    validate_seeds: ValidateSeedsOpt = None,
+    test_seeds: TestSeedsOpt = None,
+    budget: BudgetOpt = None,
+    save_policy: Annotated[
+        Path | None,
+        typer.Option(
+            help="FunSearch/EoH: save the returned priority function (the policy) to this "
+            "folder; --objective DIR applies it to any instance."
+        ),
+    ] = None,
 ) -> None:
     """Simulate one scenario with one method and report the passengers' waiting times.
 
     A steps folder (`--objective RUN_DIR/best/steps`) replays with its run's semantics, preset,
     interval and scenario (its `replay.json`); an option that contradicts them is an error. An
     objective file or folder is never replaced by the default objective: a step where it is
-    refused is an error (exit 2) with the checker's verdict."""
+    refused is an error (exit 2) with the checker's verdict.
+
+    FunSearch / EoH on instance sets: `--train-seeds A-B` (fitness: the mean over those
+    instances of `--scenario`'s shape), `--validate-seeds` (picks the returned priority
+    function), `--test-seeds` (scores it), `--budget N` (simulations of one training
+    instance). `--objective DIR` with a folder of `--save-policy DIR` simulates that priority
+    function on the scenario given (default: the shape it was searched on)."""
     check_output_file(json_out, "--json")
     check_output_file(records, "--records")
     if method not in METHODS:
         raise ModevolveError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
+    sets = InstanceSets.from_options(train_seeds, validate_seeds, test_seeds)
+    if (sets.active or budget is not None or save_policy) and not REGISTRY[method].searches:
+        raise refuse_sets(method)
+    if save_policy is not None:
+        check_output_dir(save_policy, "--save-policy")
+    policy = (
+        load_priority_policy(objective)
+        if method == "two-level" and is_priority_policy(objective)
+        else None
+    )
+    if policy is not None and (
+        preset or backend != "highs" or level1 != "auto" or ties or tie_seed is not None
+    ):
+        raise ModevolveError(
+            f"--objective {objective} is a saved priority function (greedy matching by score): "
+            "--preset, --backend, --level1, --ties and --tie-seed do not apply"
+        )
     if ties < 0:
         raise ModevolveError(f"--ties must be >= 0, got {ties}")
     if tie_seed is not None:
@@ -110,8 +166,9 @@ def simulate_cmd(
         raise ModevolveError(f"--preset must be {' or '.join(PRESETS)}, got {preset!r}")
     chosen: Preset | None = PRESETS[preset] if preset is not None else None
     if method == "two-level":
-        require_backend(backend)
-        _precheck_objective_file(objective)
+        if policy is None:
+            require_backend(backend)
+            _precheck_objective_file(objective)
     elif backend != "highs" or objective != "default" or preset is not None:
         used = "--backend" if backend != "highs" else "--objective"
         used = "--preset" if preset is not None else used
@@ -122,9 +179,19 @@ def simulate_cmd(
         llm = load_settings()
         if llm.configured():
             preflight_llm(llm)
-    manifest = _manifest_of(objective) if method == "two-level" else None
+    manifest = _manifest_of(objective) if method == "two-level" and policy is None else None
     how: Semantics
-    if manifest is None:
+    if policy is not None:
+        how = given or policy.semantics
+        interval = interval if interval is not None or how != policy.semantics else policy.interval
+        sc = resolve_city_scenario(
+            city or policy.city,
+            scenario or policy.shape,
+            seed=seed or 0,
+            horizon=horizon,
+            scenario_seed=scenario_seed,
+        )
+    elif manifest is None:
         how = given or "paper"
         sc = resolve_city_scenario(
             city, scenario or "S2", seed=seed or 0, horizon=horizon, scenario_seed=scenario_seed
@@ -158,8 +225,14 @@ def simulate_cmd(
         "fallbacks": fallback_policy(objective),
     }
     run = (sc, method, how, interval, seed, model, proposer)
+    searching = {
+        "sets": set_task(sets, budget, sc, city=city, shape=scenario or "S2", horizon=horizon),
+        "save_policy": save_policy,
+        "where": (city or sc.city.name, scenario or "S2"),
+        "policy": policy,
+    }
     with sim_progress(err):  # a long run shows its progress on stderr
-        result, extra = _simulate_once(*run, tie_seed, two_level, check)
+        result, extra = _simulate_once(*run, tie_seed, two_level, check, searching)
     summary = dict(result.metrics)
     summary.update(extra)
     if scenario_seed is not None:
@@ -304,26 +377,53 @@ def _simulate_once(
     tie_seed: int | None,
     two_level: dict[str, Any],
     check: bool,
+    searching: dict[str, Any] | None = None,
 ) -> tuple[Any, dict[str, Any]]:
     """One run of `method`; FunSearch/EoH search first and say so (their wall_s includes it)."""
 
     extra: dict[str, Any] = {}
-    if REGISTRY[method].searches:
+    searching = searching or {}
+    policy = searching.get("policy")
+    if policy is not None:
+        result = simulate(sc, policy.planner(), semantics=semantics, interval=interval)
+        extra = {"policy": str(two_level["objective"]), "policy_method": policy.method}
+    elif REGISTRY[method].searches:
         t0 = time.perf_counter()
+        task = searching.get("sets")
+        options = {} if task is None else {"sets": task}
         searched = search_planner(
-            method, scenario=sc, seed=seed, proposer=proposer, semantics=semantics
+            method, scenario=sc, seed=seed, proposer=proposer, semantics=semantics, **options
         )
         search_s = time.perf_counter() - t0
         found = searched.found
+        where = "on this scenario" if task is None else "over the training instances"
         console.print(
             escape(
                 f"{method}: searched {len(found.samples)} programs with {found.proposer} "
-                f"in {search_s:.1f} s (best {found.best_fitness:.2f} min on this scenario); "
+                f"in {search_s:.1f} s (best {found.best_fitness:.2f} min {where}); "
                 "simulating the best"
             )
         )
+        if task is not None:
+            print_sets(found)  # type: ignore[arg-type]
+        if searching.get("save_policy") is not None:
+            city_name, shape = searching["where"]
+            write_policy(
+                searching["save_policy"],
+                found,  # type: ignore[arg-type]
+                method=method,
+                semantics=semantics,
+                interval=SimSettings(semantics, interval).step_s,
+                city=city_name,
+                shape=shape,
+                seed=seed,
+            )
         result = simulate(sc, searched.planner, semantics=semantics, interval=interval)
-        extra = {"search_wall_s": search_s, "wall_s": result.metrics["wall_s"] + search_s}
+        extra = {
+            "search_wall_s": search_s,
+            "wall_s": result.metrics["wall_s"] + search_s,
+            **set_extra(found),
+        }
     else:
         opts = {**two_level, "tie_seed": tie_seed} if method == "two-level" else {}
         result = run_method(

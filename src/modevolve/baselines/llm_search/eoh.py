@@ -185,11 +185,16 @@ def eoh(
     *,
     seed: int = 0,
     settings: EoHSettings | None = None,
+    evaluator: Evaluator | None = None,
+    budgeted: bool = False,
     **sim: Unpack[SimOptions],
 ) -> SearchResult:
-    """Run EoH on `scenario`; the result's `best` is the lowest-total-wait individual."""
+    """Run EoH on `scenario`; the result's `best` is the lowest-total-wait individual.
+    `evaluator` scores the individuals instead (`sets.SetEvaluator`: on a training set, with a
+    budget); `budgeted`: generations go on until its budget is spent (`settings.generations`
+    is then no limit), the initialisation keeping one candidate's cost for the seed program."""
     settings = EoHSettings() if settings is None else settings
-    run = SearchRun("eoh", proposer, seed, Evaluator(scenario, **sim))
+    run = SearchRun("eoh", proposer, seed, evaluator or Evaluator(scenario, **sim))
     rng = run.rng
     evaluate = run.evaluate
     population: list[Individual] = []
@@ -214,19 +219,23 @@ def eoh(
         counter += 1
 
     for _ in range(settings.population * settings.init_attempts):
-        if len(population) >= settings.population:
+        if len(population) >= settings.population or run.stopped(reserve=not population):
             break
         query("I1", (), 0)
-    if len(population) < min(2, settings.population):
+    if len(population) < min(2, settings.population) and not (budgeted and population):
         seed_program = parse_priority_code(SEED_CODE, SEED_THOUGHT)
         ev, _ = evaluate(seed_program)
         population.append(Individual(seed_program, ev.fitness, -1))
     population = manage(population, settings.population)
     run.history.append(population[0].fitness)
-    for gen in range(1, settings.generations + 1):
+    gen = 0
+    while (budgeted or gen < settings.generations) and not run.stopped():
+        gen += 1
         for strategy in settings.strategies:
             k = settings.parents if strategy in ("E1", "E2") else 1
             for _ in range(settings.offspring):
+                if run.stopped():
+                    break
                 query(strategy, select_parents(population, k, rng), gen)
         population = manage(population, settings.population)
         run.history.append(population[0].fitness)
@@ -249,6 +258,7 @@ class EoH:
         {"I1": 1, "E1": 2, "E2": 3, "M1": 4, "M2": 5, "M3": 6}
     )
     answer: Literal["function", "thought"] = "thought"
+    takes_sets = True
 
     def run(
         self,
@@ -260,9 +270,20 @@ class EoH:
         iterations: int | None,
         samples: int | None,
         sim: SimOptions,
+        evaluator: Evaluator | None = None,
     ) -> SearchResult:
+        """With a budgeted `evaluator`, generations go on until its budget is spent."""
         settings = EoHSettings(population=population or 5, generations=iterations or 10)
-        return eoh(scenario, proposer, seed=seed, settings=settings, **sim)
+        budgeted = evaluator is not None and evaluator.budget is not None
+        return eoh(
+            scenario,
+            proposer,
+            seed=seed,
+            settings=settings,
+            evaluator=evaluator,
+            budgeted=budgeted,
+            **sim,
+        )
 
 
 SEARCHES.register(EoH())

@@ -4,7 +4,7 @@ registration of a search method (`register_search`: one line per new search)."""
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, cast
 
 from modevolve.baselines.llm_search.offline import OfflineSearchProposer
 from modevolve.baselines.llm_search.priority import MatchSettings
@@ -14,9 +14,11 @@ from modevolve.baselines.llm_search.search import (
     SearchMethod,
     SearchProposer,
     SearchResult,
+    SetSearchMethod,
     SimOptions,
     get_search,
 )
+from modevolve.baselines.llm_search.sets import SetEvaluator, SetSearchResult, SetTask, finish
 from modevolve.errors import ModevolveError
 from modevolve.proposers.factory import PROPOSERS, ProposerOptions, llm_proposer
 from modevolve.proposers.llm import LLMProposer
@@ -106,10 +108,62 @@ def run_search(
     )
 
 
+def run_set_search(
+    method: str,
+    task: SetTask,
+    proposer: str | SearchProposer = "offline",
+    seed: int = 0,
+    *,
+    population: int | None = None,
+    iterations: int | None = None,
+    semantics: Semantics = "paper",
+    interval: int | None = None,
+    temperature: float | None = None,
+    match: MatchSettings | None = None,
+) -> SetSearchResult:
+    """The registered search `method` on instance sets (`sets`): searched on `task.train` at
+    `task.budget` (None: its own sample or generation count), validated, tested."""
+    search = get_search(method)
+    if not getattr(search, "takes_sets", False):
+        raise ModevolveError(f"search {method!r} does not run on instance sets (--train-seeds)")
+    capable = cast(SetSearchMethod, search)
+    if isinstance(proposer, str):
+        overrides = {} if temperature is None else {"temperature": temperature}
+        prop = make_search_proposer(proposer, seed=seed, llm_overrides=overrides)
+    else:
+        prop = proposer
+    evaluator = SetEvaluator(task, semantics, match, interval)
+    sim: SimOptions = {"semantics": semantics, "match": match, "interval": interval}
+    result = capable.run(
+        task.train[0],
+        prop,
+        seed=seed,
+        population=population,
+        iterations=iterations,
+        samples=None,
+        sim=sim,
+        evaluator=evaluator,
+    )
+    return finish(result, evaluator)
+
+
 def searched(request: PlannerRequest) -> Searched:
     """The searcher of a search method (`modevolve.registry.Method.searcher`): run the search
-    `request.options["search"]` on the request's scenario (its proposer, seed and budget); the
-    best program's planner and the `SearchResult`."""
+    `request.options["search"]` on the request's scenario (its proposer, seed and budget), or on
+    the instance sets of `request.options["sets"]` (a `SetTask`); the returned program's planner
+    and the `SearchResult` (a `SetSearchResult` on sets)."""
+    task = request.options.get("sets")
+    if isinstance(task, SetTask):
+        found = run_set_search(
+            str(request.options["search"]),
+            task,
+            request.proposer,
+            seed=request.seed,
+            population=request.population,
+            iterations=request.iterations,
+            semantics=request.semantics,
+        )
+        return Searched(found.planner(), found)
     if request.scenario is None:
         raise ModevolveError("a search needs the scenario to search on")
     result = run_search(

@@ -171,11 +171,14 @@ def funsearch(
     *,
     seed: int = 0,
     settings: FunSearchSettings | None = None,
+    evaluator: Evaluator | None = None,
     **sim: Unpack[SimOptions],
 ) -> SearchResult:
-    """Run the search on `scenario`; the result's `best` is the lowest-total-wait program."""
+    """Run the search on `scenario`; the result's `best` is the lowest-total-wait program.
+    `evaluator` scores the programs instead (`sets.SetEvaluator`: on a training set, with a
+    budget that may stop the search before `settings.samples`)."""
     settings = FunSearchSettings() if settings is None else settings
-    run = SearchRun("funsearch", proposer, seed, Evaluator(scenario, **sim))
+    run = SearchRun("funsearch", proposer, seed, evaluator or Evaluator(scenario, **sim))
     evaluate = run.evaluate
     db = ProgramsDatabase(settings, run.rng, evaluate.n_passengers)
     seed_program = parse_priority_code(SEED_CODE, SEED_THOUGHT)
@@ -184,6 +187,8 @@ def funsearch(
     for i in range(settings.islands):
         db.register(founder, i)
     for s in range(settings.samples):
+        if run.stopped():
+            break
         if settings.reset_period and s > 0 and s % settings.reset_period == 0:
             db.reset()
         island = db.sample_island()
@@ -217,6 +222,7 @@ class FunSearch:
     salt = 0xF5
     strategies: Mapping[str, int] = MappingProxyType({"best-shot": 0})
     answer: Literal["function", "thought"] = "function"
+    takes_sets = True
 
     def run(
         self,
@@ -228,11 +234,18 @@ class FunSearch:
         iterations: int | None,
         samples: int | None,
         sim: SimOptions,
+        evaluator: Evaluator | None = None,
     ) -> SearchResult:
+        """With a budgeted `evaluator`, samples go on until its budget is spent (at most its
+        query cap)."""
+        if evaluator is not None and evaluator.query_cap is not None:
+            samples = evaluator.query_cap
         if samples is None:
             samples = population * iterations if population and iterations else 20
         settings = FunSearchSettings(samples=samples)
-        return funsearch(scenario, proposer, seed=seed, settings=settings, **sim)
+        return funsearch(
+            scenario, proposer, seed=seed, settings=settings, evaluator=evaluator, **sim
+        )
 
 
 SEARCHES.register(FunSearch())

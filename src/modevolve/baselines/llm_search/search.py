@@ -99,6 +99,27 @@ class SearchMethod(Protocol):
     ) -> SearchResult: ...
 
 
+class SetSearchMethod(SearchMethod, Protocol):
+    """A search that also runs on instance sets (`modevolve.baselines.llm_search.sets`):
+    `takes_sets` is True and `run` takes the `evaluator` that scores its programs on the
+    training set within a budget (None: on `scenario`, as `SearchMethod.run`)."""
+
+    takes_sets: bool
+
+    def run(
+        self,
+        scenario: Scenario,
+        proposer: SearchProposer,
+        *,
+        seed: int,
+        population: int | None,
+        iterations: int | None,
+        samples: int | None,
+        sim: SimOptions,
+        evaluator: Evaluator | None = None,
+    ) -> SearchResult: ...
+
+
 class SearchRegistry(NamedRegistry[SearchMethod]):
     """The searches by name, in registration order."""
 
@@ -349,10 +370,19 @@ class Evaluator:
         self.n_passengers = len(scenario.requests)
         self.cache: dict[str, Evaluation] = {}
         self.evaluations = 0
+        #: Simulations the search may spend and LLM calls it may make (None: no limit).
+        self.budget: int | None = None
+        self.query_cap: int | None = None
 
     def minutes(self, total_wait_s: float) -> float:
         """A fitness as the mean wait (min) on the search scenario."""
         return minutes(total_wait_s, self.n_passengers)
+
+    def stopped(self, queries: int, reserve: int = 0) -> bool:
+        """Whether the search must stop before its next query (`queries` asked so far; keeping
+        `reserve` candidates' cost in hand): never without a budget (`sets.SetEvaluator` has
+        one)."""
+        return False
 
     def __call__(self, program: PriorityProgram) -> tuple[Evaluation, bool]:
         """(evaluation, whether it came from the cache)."""
@@ -489,6 +519,10 @@ class SearchRun:
         )
         self.records.append(rec)
         return answer, ev
+
+    def stopped(self, reserve: int = 0) -> bool:
+        """The evaluator's budget is spent (`Evaluator.stopped`; never without a budget)."""
+        return self.evaluate.stopped(len(self.records), reserve)
 
     def result(
         self,
