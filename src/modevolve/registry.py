@@ -533,7 +533,7 @@ register(
 register(
     Method(
         "clairvoyant",
-        "Clairvoyant reference",
+        "Clairvoyant reference (local search with every request known; not a bound)",
         _BEYOND,
         "reference, not a policy: all requests known at t=0, planned once",
         factory=f"{_BASE}.clairvoyant:clairvoyant_planner",

@@ -27,6 +27,49 @@ def _subplots(
     return fig, fig.subplots(rows, cols, **kw)
 
 
+#: The least range (min) of a colour scale of mean waits: differences below it (search noise of
+#: 0.01-0.1 min) stay one colour instead of becoming a gradient.
+MIN_COLOUR_SPAN = 0.5
+
+
+def colour_limits(values: np.ndarray, min_span: float = MIN_COLOUR_SPAN) -> tuple[float, float]:
+    """(vmin, vmax) of a colour scale over the finite `values`, widened about their middle to
+    at least `min_span`."""
+    finite = np.asarray(values, dtype=float)
+    finite = finite[np.isfinite(finite)]
+    if not finite.size:
+        return 0.0, min_span
+    lo, hi = float(finite.min()), float(finite.max())
+    if hi - lo < min_span:
+        mid = (lo + hi) / 2
+        lo, hi = mid - min_span / 2, mid + min_span / 2
+    return lo, hi
+
+
+#: Line styles and markers that tell curves apart where they run close or on top of each other.
+_STYLES = ("-", "--", "-.", ":")
+_MARKERS = ("o", "s", "^", "D", "v", "x")
+
+
+def merge_identical(
+    lines: Sequence[tuple[str, Sequence[float], Sequence[float], *tuple[Any, ...]]],
+) -> list[tuple[str, Sequence[float], Sequence[float], *tuple[Any, ...]]]:
+    """`lines` with curves of identical points drawn once, labelled by all of theirs and
+    ``(identical)``: overprinted curves would show one colour for several."""
+    groups: dict[tuple[tuple[float, ...], tuple[float, ...]], list[int]] = {}
+    for k, (_, x, y, *_rest) in enumerate(lines):
+        groups.setdefault((tuple(map(float, x)), tuple(map(float, y))), []).append(k)
+    out = []
+    for members in groups.values():
+        first = lines[members[0]]
+        if len(members) == 1:
+            out.append(first)
+            continue
+        label = " = ".join(lines[k][0] for k in members) + " (identical)"
+        out.append((label, *first[1:]))
+    return out
+
+
 def _grid(n: int, max_cols: int = 4) -> tuple[int, int]:
     cols = max(1, min(max_cols, n))
     return math.ceil(n / cols), cols
@@ -54,9 +97,10 @@ def plot_heatmaps(
     colour scale (the paper's spatiotemporal figures, as matrices)."""
     n_slots = max(m.shape[1] for r in rows for _, m in r.panels)
     finite = np.concatenate([m[np.isfinite(m)] for r in rows for _, m in r.panels])
-    # One scale, clipped at the 95th percentile so one bad method does not wash out the rest.
+    # One scale, clipped at the 95th percentile so one bad method does not wash out the rest,
+    # and at least MIN_COLOUR_SPAN wide.
     vmax = float(np.percentile(finite, 95)) if finite.size else 1.0
-    vmax = vmax if vmax > 0 else 1.0
+    vmax = max(vmax, MIN_COLOUR_SPAN)
     cols = min(max_cols, max(len(r.panels) for r in rows))
     layout = [(r, r.panels[k : k + cols]) for r in rows for k in range(0, len(r.panels), cols)]
     fig, axes = _subplots(
@@ -184,7 +228,9 @@ def plot_curves(
     ylabel: str = "best mean wait (min)",
 ) -> Path:
     """Line plots (e.g. convergence: best mean wait per generation), one panel per group; a line
-    given as (label, x, y, low, high) is drawn with its band (e.g. the runs' min-max)."""
+    given as (label, x, y, low, high) is drawn with its band (e.g. the runs' min-max). Each line
+    of a panel has its own line style and marker; identical lines are drawn once with their
+    labels joined (`merge_identical`)."""
 
     rows, cols = _grid(len(panels), 3)
     fig, axes = _subplots(rows, cols, figsize=(cols * 4.4, rows * 3.2), dpi=110, squeeze=False)
@@ -193,8 +239,17 @@ def plot_curves(
             ax.axis("off")
             continue
         name, lines = panels[k]
-        for label, x, y, *band in lines:
-            (line,) = ax.plot(list(x), list(y), marker="." if len(x) <= 12 else None, label=label)
+        lines = merge_identical(lines)
+        for j, (label, x, y, *band) in enumerate(lines):
+            (line,) = ax.plot(
+                list(x),
+                list(y),
+                linestyle=_STYLES[j % len(_STYLES)],
+                marker=_MARKERS[j % len(_MARKERS)],
+                markersize=4 if len(x) <= 12 else 2.5,
+                markevery=max(1, len(x) // 12),
+                label=label,
+            )
             if len(band) == 2:
                 ax.fill_between(list(x), band[0], band[1], color=line.get_color(), alpha=0.15)
         if lines and all(float(v).is_integer() for _, x, *_ in lines for v in x):
@@ -220,16 +275,19 @@ def plot_grid(
     labels: tuple[str, str] = ("HMCR", "PAR"),
 ) -> Path:
     """Annotated heat maps of a 2-parameter grid (e.g. HMCR x PAR: best and mean cost);
-    `labels` names the rows' and the columns' parameter."""
+    `labels` names the rows' and the columns' parameter. Each colour scale spans at least
+    `MIN_COLOUR_SPAN` min (its range is in the panel's title)."""
     row_label, col_label = labels
     fig, axes = _subplots(1, len(matrices), figsize=(4.2 * len(matrices), 3.6), dpi=110)
     axes = np.atleast_1d(axes)
     for ax, (name, m) in zip(axes, matrices, strict=True):
-        im = ax.imshow(m, cmap="viridis_r", origin="lower")
+        vmin, vmax = colour_limits(m)
+        im = ax.imshow(m, cmap="viridis_r", origin="lower", vmin=vmin, vmax=vmax)
         for i in range(m.shape[0]):
             for j in range(m.shape[1]):
                 if np.isfinite(m[i, j]):
                     ax.text(j, i, f"{m[i, j]:.2f}", ha="center", va="center", color="w", fontsize=8)
+        name = f"{name}\n{_range_text(m)}"
         ax.set_xticks(range(len(cols_values)))
         ax.set_xticklabels([str(v) for v in cols_values])
         ax.set_yticks(range(len(rows_values)))
@@ -243,21 +301,34 @@ def plot_grid(
     return save_figure(fig, path)
 
 
+def _range_text(m: np.ndarray) -> str:
+    """The values' range, for a panel title: what the colours span at most."""
+    finite = m[np.isfinite(m)]
+    if not finite.size:
+        return "no values"
+    lo, hi = float(finite.min()), float(finite.max())
+    return f"values {lo:.2f}-{hi:.2f} min (range {hi - lo:.2f}; scale >= {MIN_COLOUR_SPAN} min)"
+
+
 def plot_landscape(
     panels: Sequence[tuple[str, Sequence[float], Sequence[float], np.ndarray]],
     path: Path,
     title: str,
 ) -> Path:
-    """Filled contours of the best mean wait over iterations (x) and temperatures (y)."""
-    fig, axes = _subplots(1, len(panels), figsize=(4.2 * len(panels), 3.4), dpi=110)
+    """Filled contours of the best mean wait over iterations (x) and temperatures (y), on a
+    colour scale at least `MIN_COLOUR_SPAN` min wide (the values' range is in each title)."""
+    fig, axes = _subplots(1, len(panels), figsize=(4.2 * len(panels), 3.6), dpi=110)
     axes = np.atleast_1d(axes)
     for ax, (name, x, y, z) in zip(axes, panels, strict=True):
+        vmin, vmax = colour_limits(z)
         if z.shape[0] >= 2 and z.shape[1] >= 2 and np.isfinite(z).all():
-            cs = ax.contourf(list(x), list(y), z, levels=12, cmap="viridis_r")
+            levels = np.linspace(vmin, vmax, 13)
+            cs = ax.contourf(list(x), list(y), z, levels=levels, cmap="viridis_r")
             fig.colorbar(cs, ax=ax, shrink=0.8, label="best mean wait (min)")
         else:
-            im = ax.imshow(z, aspect="auto", origin="lower", cmap="viridis_r")
+            im = ax.imshow(z, aspect="auto", origin="lower", cmap="viridis_r", vmin=vmin, vmax=vmax)
             fig.colorbar(im, ax=ax, shrink=0.8, label="best mean wait (min)")
+        name = f"{name}\n{_range_text(z)}"
         ax.set_yticks(list(y) if z.shape[0] >= 2 else [0])
         ax.set_xlabel("iteration")
         ax.set_ylabel("temperature")

@@ -24,7 +24,7 @@ from modevolve.atomic import write_json_atomic, write_text_atomic
 from modevolve.errors import ModevolveError
 from modevolve.evolve.executor import Executor
 from modevolve.experiments.report import report_dir
-from modevolve.experiments.report_tables import md_table
+from modevolve.experiments.report_tables import LOWER_BOUND, md_table
 from modevolve.experiments.runner import SuiteOutcome, load_result, load_sessions, run_suite
 from modevolve.experiments.suites import PAPER_TABLE_METHODS, SUITES, get_suite, unique_runs
 from modevolve.provenance import provenance, source_commit
@@ -278,7 +278,14 @@ def _simd_text(prov: dict[str, Any]) -> str:
 
 #: README's Tables 1 and 2: the paper's rows, then ours beyond the paper (greedy only in
 #: results/report.md).
-README_METHODS = (*PAPER_TABLE_METHODS, "ours-best", "insertion", "first-job-wait", "clairvoyant")
+README_METHODS = (
+    *PAPER_TABLE_METHODS,
+    "ours-best",
+    "insertion",
+    "first-job-wait",
+    "clairvoyant",
+    LOWER_BOUND,
+)
 
 
 def readme_table(csv_path: Path, methods: Sequence[str] = README_METHODS) -> list[str]:
@@ -289,8 +296,9 @@ def readme_table(csv_path: Path, methods: Sequence[str] = README_METHODS) -> lis
         rows = list(csv.DictReader(fh))
     scenarios = list(dict.fromkeys(r["scenario"] for r in rows))
     by = {(r["method"], r["scenario"]): r for r in rows}
-    # a reference (`Method.reference`: the clairvoyant planner knows the future) is never "best"
-    ranked = [m for m in methods if not method_info(m).reference]
+    # a reference (`Method.reference`: the clairvoyant planner knows the future) and the lower
+    # bound are never "best"
+    ranked = [m for m in methods if not method_info(m).reference and m != LOWER_BOUND]
     best = {
         sc: min(
             (
@@ -305,7 +313,9 @@ def readme_table(csv_path: Path, methods: Sequence[str] = README_METHODS) -> lis
     body = []
     for m in methods:
         cells = []
-        label = next((r["label"] for r in rows if r["method"] == m), m)
+        label = next((r["label"] for r in rows if r["method"] == m), None)
+        if label is None:
+            continue  # not in this table (an older CSV without the lower bound's rows)
         for sc in scenarios:
             r = by.get((m, sc))
             if r is None or r["status"] != "ok":

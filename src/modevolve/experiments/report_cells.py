@@ -40,6 +40,15 @@ class SuiteCtx:
     def rel(self, path: Path) -> str:
         return self.bench.dir.rel(path)
 
+    @property
+    def proposer(self) -> str:
+        """Who wrote the suite's objectives and priority functions (``offline``: no LLM)."""
+        return str(self.manifest.get("proposer") or "offline")
+
+    def titled(self, title: str) -> str:
+        """A figure title that names the proposer (``... (offline proposer)``)."""
+        return f"{title} ({self.proposer} proposer)"
+
 
 def unique(items: Iterable[T]) -> list[T]:
     """`items` without repeats, in first-seen order."""

@@ -49,7 +49,9 @@ def heatmap_figure(
     row = heatmap_row(ctx, by_method, city, scenario)
     if row is None:
         return None
-    title = f"{city} {scenario}: mean wait (min) per origin zone and pickup slot ({row.slot_s} s)"
+    title = ctx.titled(
+        f"{city} {scenario}: mean wait (min) per origin zone and pickup slot ({row.slot_s} s)"
+    )
     return fg.plot_heatmaps([row], path, title, HEATMAP_MAX_SLOTS)
 
 

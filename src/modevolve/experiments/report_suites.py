@@ -32,6 +32,10 @@ from modevolve.experiments.report_figures import (
     wait_panels,
 )
 from modevolve.experiments.report_tables import (
+    BOUND_NOTE,
+    LOWER_BOUND,
+    LOWER_BOUND_LABEL,
+    REFERENCE_CATEGORY,
     ci_text,
     comp_label,
     fmt,
@@ -40,10 +44,24 @@ from modevolve.experiments.report_tables import (
     pct,
     problems,
     search_label,
-    write_csv,
+    suite_csv,
 )
 from modevolve.experiments.suites import DIFF_REFERENCE, RunSpec, SearchBudget
 from modevolve.registry import method_info
+from modevolve.scenarios import resolve_scenario
+
+
+def lower_bounds(specs: Sequence[RunSpec], scenarios: Sequence[str]) -> dict[str, float]:
+    """The proven lower bound on the mean wait (min) of each scenario of a table (one linear
+    assignment each, computed from the scenario, no run needed)."""
+    from modevolve.baselines.clairvoyant import wait_lower_bound
+
+    out = {}
+    for sc in scenarios:
+        spec = next(s for s in specs if s.scenario == sc)
+        seed = spec.scenario_seed if spec.scenario_seed is not None else 0
+        out[sc] = wait_lower_bound(resolve_scenario(spec.city, sc, seed=seed))
+    return out
 
 
 def _search(field: str) -> Callable[[RunSpec], object]:
@@ -58,14 +76,19 @@ def _render_table(ctx: SuiteCtx) -> list[str]:
     methods = unique(s.method for s in specs)
     group = by_row_and_scenario(specs, methods, scenarios, lambda s: s.method)
     cells = {k: cell(b, v) for k, v in group.items()}
-    best = best_per_column(cells, methods, scenarios)
+    ranked = [m for m in methods if not method_info(m).reference]  # a reference is never best
+    best = best_per_column(cells, ranked, scenarios)
     table_no = "Table 1" if city == "nyc" else "Table 2" if city == "chicago" else "paper"
     header = ["Category", "Method", *scenarios]
     rows, csv_rows = [], []
     for m in methods:
         info = method_info(m)
         rows.append(
-            [info.category, info.label, *(cells[m, sc].text(best[sc][m]) for sc in scenarios)]
+            [
+                info.category,
+                info.label,
+                *(cells[m, sc].text(best[sc].get(m, False)) for sc in scenarios),
+            ]
         )
         paper = [pv.paper_table_value(city, m, sc) for sc in scenarios]
         if any(p is not None for p in paper):
@@ -74,14 +97,19 @@ def _render_table(ctx: SuiteCtx) -> list[str]:
             c = cells[m, sc]
             mean, std, n = an.mean_std(c.values)
             csv_rows.append([city, m, info.label, sc, n, mean, std, c.status, p])
-    csv_path = write_csv(
-        ctx.table("main"),
+    bounds = lower_bounds(specs, scenarios)
+    rows.append([REFERENCE_CATEGORY, LOWER_BOUND_LABEL, *(fmt(bounds[sc]) for sc in scenarios)])
+    for sc in scenarios:
+        csv_rows.append([city, LOWER_BOUND, LOWER_BOUND_LABEL, sc, 1, bounds[sc], 0.0, "ok", None])
+    csv_path = suite_csv(
+        ctx,
+        "main",
         ["city", "method", "label", "scenario", "runs", "mean_wait_min", "std", "status", "paper"],
         csv_rows,
     )
     lines = [
-        f"Mean passenger wait (min); LLM-method search: {search_label(ctx)}. "
-        f"CSV: `{ctx.rel(csv_path)}`.",
+        f"Mean passenger wait (min); LLM-method search: {search_label(ctx)}; "
+        f"{ctx.proposer} proposer. {BOUND_NOTE} CSV: `{ctx.rel(csv_path)}`.",
         "",
         *md_table(header, rows),
     ]
@@ -93,10 +121,11 @@ def _render_table(ctx: SuiteCtx) -> list[str]:
     lines += figure_line(f"heat maps {scenarios[-1]}", heat, ctx)
     panels = wait_panels(b, group, methods, scenarios, city)
     if panels:
-        path = fg.plot_wait_distributions(panels, ctx.figure("waits"), f"{city}: waits per method")
+        title = ctx.titled(f"{city}: waits per method")
+        path = fg.plot_wait_distributions(panels, ctx.figure("waits"), title)
         lines += figure_line("wait distributions", path, ctx)
     fleet = fleet_figure(
-        ctx, by_method_last, f"{city} {scenarios[-1]}: fleet state", ctx.figure("fleet")
+        ctx, by_method_last, ctx.titled(f"{city} {scenarios[-1]}: fleet state"), ctx.figure("fleet")
     )
     lines += figure_line("fleet state", fleet, ctx)
     conv = convergence_panels(
@@ -104,7 +133,7 @@ def _render_table(ctx: SuiteCtx) -> list[str]:
     )
     if conv:
         title = f"{city}: best mean wait per generation (mean over runs; band: best to worst run)"
-        path = fg.plot_curves(conv, ctx.figure("convergence"), title)
+        path = fg.plot_curves(conv, ctx.figure("convergence"), ctx.titled(title))
         lines += figure_line("convergence", path, ctx)
     return lines
 
@@ -147,8 +176,9 @@ def _diff_section(
         if allci.n:
             csv_rows.append([m, "all", allci.n, allci.mean, allci.low, allci.high, allci.method])
         rows.append([method_info(m).label, *cells])
-    path = write_csv(
-        ctx.table("diff_vs_default"),
+    path = suite_csv(
+        ctx,
+        "diff_vs_default",
         ["method", "scenario", "n", "mean_diff_min", "ci_low", "ci_high", "ci"],
         csv_rows,
     )
@@ -189,8 +219,9 @@ def _render_composition(ctx: SuiteCtx) -> list[str]:
         for sc in scenarios:
             m, sd, n = an.mean_std(cells[c, sc].values)
             csv_rows.append([c, shape[sc], sc, n, m, sd, cells[c, sc].status])
-    path = write_csv(
-        ctx.table("composition"),
+    path = suite_csv(
+        ctx,
+        "composition",
         ["composition", "shape", "scenario", "runs", "mean_wait_min", "std", "status"],
         csv_rows,
     )
@@ -237,8 +268,9 @@ def _render_composition(ctx: SuiteCtx) -> list[str]:
                 ]
             )
             err_csv.append([shape[sc], c, *per_run, avg, paper_rates[3] if paper_rates else None])
-    epath = write_csv(
-        ctx.table("error_rates"),
+    epath = suite_csv(
+        ctx,
+        "error_rates",
         ["shape", "composition", *(f"run{r + 1}_pct" for r in runs), "avg_pct", "paper_avg_pct"],
         err_csv,
     )
@@ -253,7 +285,7 @@ def _render_composition(ctx: SuiteCtx) -> list[str]:
         b, specs, scenarios, lambda sc: f"{shape[sc]}", lambda s: comp_label(_budget(s).composition)
     )
     lines += [*problems(ctx), ""]
-    title = "prompt composition: convergence"
+    title = ctx.titled("prompt composition: convergence")
     path2 = fg.plot_curves(conv, ctx.figure("convergence"), title) if conv else None
     return [*lines, *figure_line("convergence", path2, ctx)]
 
@@ -280,7 +312,7 @@ def _render_query(ctx: SuiteCtx) -> list[str]:
                 ]
             )
         csv_rows.append([lp, *(c.mean for c in per_run), avg.mean])
-    path = write_csv(ctx.table("query"), ["loop", *(f"run{r + 1}" for r in runs), "avg"], csv_rows)
+    path = suite_csv(ctx, "query", ["loop", *(f"run{r + 1}" for r in runs), "avg"], csv_rows)
     lines = [
         f"Best evolved mean wait (min) on {specs[0].scenario_label}. CSV: `{ctx.rel(path)}`.",
         "",
@@ -305,9 +337,7 @@ def _render_query(ctx: SuiteCtx) -> list[str]:
                 cells += [fmt(q, 1), fmt(t, 0)]
                 cost_csv.append([g, lp, q, t])
             cost_rows.append([str(g), *cells])
-        cpath = write_csv(
-            ctx.table("query_cost"), ["generation", "loop", "queries", "tokens"], cost_csv
-        )
+        cpath = suite_csv(ctx, "query_cost", ["generation", "loop", "queries", "tokens"], cost_csv)
         lines += [
             "",
             f"Cost per iteration (mean over runs). CSV: `{ctx.rel(cpath)}`.",
@@ -323,7 +353,7 @@ def _render_query(ctx: SuiteCtx) -> list[str]:
         p = fg.plot_curves(
             [(specs[0].scenario_label, conv)],
             ctx.figure("convergence"),
-            "open vs closed loop: convergence",
+            ctx.titled("open vs closed loop: convergence"),
         )
         lines += figure_line("convergence", p, ctx)
     return lines
@@ -346,8 +376,8 @@ def _render_grid(ctx: SuiteCtx) -> list[str]:
             row.append(f"{cb.text()} / {cm.text()}")
             csv_rows.append([h, p, len(cb.values), cb.mean, cm.mean])
         rows.append(row)
-    path = write_csv(
-        ctx.table("grid"), ["hmcr", "par", "runs", "best_last_min", "mean_last_min"], csv_rows
+    path = suite_csv(
+        ctx, "grid", ["hmcr", "par", "runs", "best_last_min", "mean_last_min"], csv_rows
     )
     lines = [
         f"Mean wait (min) at the last iteration on {specs[0].scenario_label}: best individual / "
@@ -363,7 +393,7 @@ def _render_grid(ctx: SuiteCtx) -> list[str]:
             hs,
             ps,
             ctx.figure("grid"),
-            f"HMCR x PAR on {specs[0].scenario_label}",
+            ctx.titled(f"HMCR x PAR on {specs[0].scenario_label}"),
         )
         lines += figure_line("HMCR x PAR", fig, ctx)
         panels = [
@@ -377,7 +407,8 @@ def _render_grid(ctx: SuiteCtx) -> list[str]:
             )
             for p in ps
         ]
-        curves = fg.plot_curves(panels, ctx.figure("convergence"), "HMCR x PAR: convergence")
+        title = ctx.titled("HMCR x PAR: convergence")
+        curves = fg.plot_curves(panels, ctx.figure("convergence"), title)
         lines += figure_line("convergence per PAR", curves, ctx)
     return lines
 
@@ -390,8 +421,9 @@ def _render_temperature(ctx: SuiteCtx) -> list[str]:
     cells = {k: cell(b, v, lambda r: final_wait(r, "best")) for k, v in group.items()}
     best = best_per_column(cells, temps, scenarios)
     rows = [[str(t), *(cells[t, sc].text(best[sc][t]) for sc in scenarios)] for t in temps]
-    path = write_csv(
-        ctx.table("temperature"),
+    path = suite_csv(
+        ctx,
+        "temperature",
         ["temperature", "scenario", "runs", "best_last_min"],
         [[t, sc, len(cells[t, sc].values), cells[t, sc].mean] for t in temps for sc in scenarios],
     )
@@ -446,12 +478,13 @@ def _render_temperature(ctx: SuiteCtx) -> list[str]:
         fig = fg.plot_curves(
             [("best mean wait at the last iteration", curve)],
             ctx.figure("curve"),
-            "temperature: mean over runs, band +- 1 sd",
+            ctx.titled("temperature: mean over runs, band +- 1 sd"),
             xlabel="LLM temperature",
         )
         lines += figure_line("temperature curve", fig, ctx)
     if panels:
-        fig = fg.plot_landscape(panels, ctx.figure("landscape"), "cost landscape: temperature")
+        title = ctx.titled("cost landscape: temperature")
+        fig = fg.plot_landscape(panels, ctx.figure("landscape"), title)
         lines += figure_line("temperature landscape", fig, ctx)
     return lines
 
@@ -487,7 +520,7 @@ def _render_heatmap(ctx: SuiteCtx) -> list[str]:
     table = md_table(["City", "Scenario", "Method", "mean wait (min)", "slots to finish"], rows)
     fig = None
     if heat_rows:
-        title = (
+        title = ctx.titled(
             f"Mean wait (min) per origin zone and pickup slot ({', '.join(slots)}), "
             "every method and city on one colour scale"
         )
@@ -556,8 +589,9 @@ def _render_seeds(ctx: SuiteCtx) -> list[str]:
                 *md_table(["Method", *shapes], drows),
                 "",
             ]
-    path = write_csv(
-        ctx.table("seeds_diff"),
+    path = suite_csv(
+        ctx,
+        "seeds_diff",
         ["city", "method", "shape", "seeds", "mean_diff_min", "ci_low", "ci_high"],
         csv_rows,
     )
@@ -617,8 +651,9 @@ def _render_transfer(ctx: SuiteCtx) -> list[str]:
                 ]
             )
             csv_rows.append([train, key[0], label, grp, ct.mean, cd.mean, ci.mean, ci.low, ci.high])
-    path = write_csv(
-        ctx.table("transfer"),
+    path = suite_csv(
+        ctx,
+        "transfer",
         [
             "train",
             "city",

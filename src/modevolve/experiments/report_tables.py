@@ -14,6 +14,16 @@ from modevolve.experiments import analysis as an
 from modevolve.experiments.report_cells import SuiteCtx, unique
 from modevolve.experiments.suites import RunSpec, shape_of
 
+#: The proven bound's row in the method tables (`baselines.clairvoyant.wait_lower_bound`): a
+#: row of `table*_main.csv` with this method name, never ranked.
+LOWER_BOUND = "lower-bound"
+LOWER_BOUND_LABEL = "Lower bound (proven: no planner waits less)"
+REFERENCE_CATEGORY = "Beyond the paper"
+BOUND_NOTE = (
+    "The clairvoyant reference is a local search with every request known, not a bound; the "
+    "lower bound row is the proven bound. Neither is ranked (bold)."
+)
+
 
 def md_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
     """A markdown table."""
@@ -29,6 +39,14 @@ def write_csv(path: Path, header: Sequence[str], rows: Sequence[Sequence[Any]]) 
         w.writerow(header)
         w.writerows(rows)
     return path
+
+
+def suite_csv(
+    ctx: SuiteCtx, what: str, header: Sequence[str], rows: Sequence[Sequence[Any]]
+) -> Path:
+    """Write the suite's table `what` as CSV with a last column `proposer` (who wrote the
+    objectives: the same for every row of a suite)."""
+    return write_csv(ctx.table(what), [*header, "proposer"], [[*row, ctx.proposer] for row in rows])
 
 
 def fmt(x: float | None, digits: int = 2) -> str:

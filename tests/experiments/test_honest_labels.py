@@ -1,0 +1,156 @@
+"""Honest labels in the rendered reports: the clairvoyant reference is not called a bound and is
+never ranked, the lower bound is the bound, the proposer is in every CSV and figure title, colour
+scales cannot turn 0.01-min noise into a gradient and identical curves are not overprinted."""
+
+from __future__ import annotations
+
+import csv
+import shutil
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from matplotlib.figure import Figure
+
+from modevolve.baselines.clairvoyant import wait_lower_bound
+from modevolve.evolve.executor import LocalExecutor
+from modevolve.experiments import figures as fg
+from modevolve.experiments.publish import readme_table
+from modevolve.experiments.report import report_dir
+from modevolve.experiments.report_tables import LOWER_BOUND, LOWER_BOUND_LABEL
+from modevolve.experiments.runner import run_suite
+from modevolve.experiments.suites import RunSpec, Suite
+from modevolve.registry import method_info
+from modevolve.scenarios import resolve_scenario
+
+from ._tiny import KINDS
+
+CLAIRVOYANT = "Clairvoyant reference (local search with every request known; not a bound)"
+
+
+def _refs(quick: bool, proposer: str) -> list[RunSpec]:
+    return [RunSpec(m, "nyc", "P12_C6_T600", 1) for m in ("default", "greedy", "clairvoyant")]
+
+
+REFS = Suite("refs", 1, "table", "Refs table", "Methods and the references.", "same", _refs)
+
+
+@pytest.fixture(scope="module")
+def labelled(tiny_bench: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("labels")
+    shutil.copytree(tiny_bench, out, dirs_exist_ok=True)
+    for suite in (*KINDS, REFS):
+        run_suite(suite, out, LocalExecutor("serial"), progress=False)
+    return out
+
+
+@pytest.fixture(scope="module")
+def titles(labelled: Path) -> dict[str, str]:
+    """Every figure of the report and its title (captured as it is saved)."""
+    seen: dict[str, str] = {}
+    real = fg.save_figure
+
+    def keep(fig: Figure, path: Any) -> Any:
+        seen[Path(path).name] = fig.get_suptitle()
+        return real(fig, path)
+
+    mp = pytest.MonkeyPatch()
+    mp.setattr(fg, "save_figure", keep)
+    try:
+        report_dir(labelled)
+    finally:
+        mp.undo()
+    return seen
+
+
+def test_the_clairvoyant_is_a_reference_and_the_lower_bound_the_bound(
+    labelled: Path, titles: dict[str, str]
+) -> None:
+    assert method_info("clairvoyant").label == CLAIRVOYANT
+    text = (labelled / "report.md").read_text()
+    section = text.split("## Refs table")[1].split("\n## ")[0]
+    row = next(ln for ln in section.splitlines() if ln.startswith("| ") and CLAIRVOYANT in ln)
+    assert "**" not in row  # a reference is never "best"
+    bound = next(ln for ln in section.splitlines() if LOWER_BOUND_LABEL in ln)
+    want = wait_lower_bound(resolve_scenario("nyc", "P12_C6_T600", seed=1))
+    assert f"{want:.2f}" in bound and "**" not in bound
+    assert "not a bound" in section and "the proven bound" in section
+    with (labelled / "tables" / "refs_main.csv").open(newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    lb = [r for r in rows if r["method"] == LOWER_BOUND]
+    assert len(lb) == 1 and float(lb[0]["mean_wait_min"]) == want
+    waits = {r["method"]: float(r["mean_wait_min"]) for r in rows}
+    assert all(w >= want for w in waits.values())
+    md = "\n".join(readme_table(labelled / "tables" / "refs_main.csv", ("greedy", LOWER_BOUND)))
+    assert LOWER_BOUND_LABEL in md and md.count("**") == 2  # greedy's cell only
+
+
+def test_every_csv_and_figure_title_names_the_proposer(
+    labelled: Path, titles: dict[str, str]
+) -> None:
+    tables = sorted((labelled / "tables").glob("*.csv"))
+    assert len(tables) >= 10
+    for path in tables:
+        with path.open(newline="") as fh:
+            rows = list(csv.DictReader(fh))
+        assert rows and all(r["proposer"] == "offline" for r in rows), path.name
+    assert len(titles) >= 8
+    for name, title in titles.items():
+        assert "(offline proposer)" in title, (name, title)
+
+
+def test_a_colour_scale_spans_at_least_half_a_minute() -> None:
+    noise = np.array([[7.51, 7.52], [7.50, 7.53]])
+    lo, hi = fg.colour_limits(noise)
+    assert hi - lo == pytest.approx(fg.MIN_COLOUR_SPAN) and lo < 7.50 and hi > 7.53
+    wide = np.array([[5.0, 6.0], [np.nan, 7.0]])
+    assert fg.colour_limits(wide) == (5.0, 7.0)
+
+
+def test_rendered_grid_and_landscape_use_the_minimum_span(tmp_path: Path) -> None:
+    grid = np.array([[7.51, 7.52], [7.50, 7.53]])
+    limits: list[tuple[float, float]] = []
+    real = fg.save_figure
+
+    def keep(fig: Figure, path: Any) -> Any:
+        for ax in fig.axes:
+            for im in (*ax.images, *ax.collections):
+                lo, hi = im.get_clim()
+                if lo is not None and hi is not None:
+                    limits.append((float(lo), float(hi)))
+        return real(fig, path)
+
+    mp = pytest.MonkeyPatch()
+    mp.setattr(fg, "save_figure", keep)
+    try:
+        fg.plot_grid([("best", grid)], [0.8, 0.9], [0.3, 0.5], tmp_path / "g.png", "grid")
+        fg.plot_landscape([("S", [0, 1], [0.1, 0.5], grid)], tmp_path / "l.png", "land")
+    finally:
+        mp.undo()
+    assert limits and all(hi - lo >= fg.MIN_COLOUR_SPAN - 1e-9 for lo, hi in limits)
+
+
+def test_identical_curves_are_merged_and_distinct_ones_styled(tmp_path: Path) -> None:
+    same = [0.0, 1.0, 2.0], [3.0, 2.5, 2.5]
+    lines = [("a", *same), ("b", *same), ("c", [0.0, 1.0, 2.0], [3.0, 2.6, 2.4])]
+    merged = fg.merge_identical(lines)
+    assert [m[0] for m in merged] == ["a = b (identical)", "c"]
+    styles: list[tuple[str, str]] = []
+    real = fg.save_figure
+
+    def keep(fig: Figure, path: Any) -> Any:
+        for ax in fig.axes:
+            styles.extend((ln.get_linestyle(), str(ln.get_marker())) for ln in ax.get_lines())
+            legend = ax.get_legend()
+            if legend is not None:
+                assert "a = b (identical)" in [t.get_text() for t in legend.get_texts()]
+        return real(fig, path)
+
+    mp = pytest.MonkeyPatch()
+    mp.setattr(fg, "save_figure", keep)
+    try:
+        fg.plot_curves([("panel", lines)], tmp_path / "c.png", "curves")
+    finally:
+        mp.undo()
+    assert len(styles) == 2 and styles[0] != styles[1]
