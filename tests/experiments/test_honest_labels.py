@@ -17,6 +17,7 @@ from modevolve.baselines.clairvoyant import wait_lower_bound
 from modevolve.evolve.executor import LocalExecutor
 from modevolve.experiments import figures as fg
 from modevolve.experiments.publish import readme_table
+from modevolve.experiments.relabel import main_table, relabel_results
 from modevolve.experiments.report import report_dir
 from modevolve.experiments.report_tables import LOWER_BOUND, LOWER_BOUND_LABEL
 from modevolve.experiments.runner import run_suite
@@ -26,6 +27,7 @@ from modevolve.scenarios import resolve_scenario
 
 from ._tiny import KINDS
 
+RESULTS = Path(__file__).resolve().parents[2] / "results"
 CLAIRVOYANT = "Clairvoyant reference (local search with every request known; not a bound)"
 
 
@@ -154,3 +156,62 @@ def test_identical_curves_are_merged_and_distinct_ones_styled(tmp_path: Path) ->
     finally:
         mp.undo()
     assert len(styles) == 2 and styles[0] != styles[1]
+
+
+def _md_tables(text: str, csv_name: str) -> list[str]:
+    """The table after the caption naming `csv_name`."""
+    lines = text.split("\n")
+    at = next(i for i, ln in enumerate(lines) if f"`tables/{csv_name}`" in ln)
+    rest = lines[at + 1 :]
+    start = next(i for i, ln in enumerate(rest) if ln.startswith("|"))
+    end = next((i for i, ln in enumerate(rest[start:], start) if not ln.startswith("|")), None)
+    return rest[start:end]
+
+
+def test_relabel_redraws_a_method_table_as_the_renderer_does(
+    labelled: Path, titles: dict[str, str]
+) -> None:
+    text = (labelled / "report.md").read_text()
+    for name in ("refs_main.csv", "tiny_main.csv"):
+        csv_text = (labelled / "tables" / name).read_text()
+        assert main_table(csv_text) == _md_tables(text, name), name
+
+
+def test_relabel_rewrites_the_committed_results_without_runs(tmp_path: Path) -> None:
+    out = tmp_path / "results"
+    shutil.copytree(RESULTS, out)
+    relabel_results(out, command="modevolve results --relabel")
+    once = {p.name: p.read_bytes() for p in out.rglob("*") if p.is_file() and p.suffix != ".json"}
+    for path in (out / "tables").glob("*.csv"):
+        with path.open(newline="") as fh:
+            rows = list(csv.DictReader(fh))
+        assert all(r["proposer"] == "offline" for r in rows), path.name
+        assert not any(r.get("label") == "Clairvoyant reference" for r in rows)
+    with (out / "tables" / "table1_main.csv").open(newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    by = {(r["method"], r["scenario"]): float(r["mean_wait_min"]) for r in rows}
+    for sc in [f"S{k}" for k in range(1, 10)]:
+        bound = by[LOWER_BOUND, sc]
+        assert bound == wait_lower_bound(resolve_scenario("nyc", sc))
+        assert all(v >= bound - 1e-12 for (m, s), v in by.items() if s == sc)
+    report = (out / "report.md").read_text()
+    clair = [ln for ln in report.splitlines() if ln.startswith("| Beyond") and CLAIRVOYANT in ln]
+    assert len(clair) == 2 and not any("**" in ln for ln in clair)
+    assert report.count(LOWER_BOUND_LABEL) == 2 and "offline proposer. The clairvoyant" in report
+    assert "| Clairvoyant reference |" not in report
+    assert LOWER_BOUND_LABEL in (out / "README-tables.md").read_text()
+    assert "Re-rendered since (no run)" in (out / "COMMANDS.md").read_text()
+    # the numbers of the runs are the committed ones
+    old = {
+        (r["method"], r["scenario"]): r["mean_wait_min"]
+        for r in csv.DictReader((RESULTS / "tables" / "table2_main.csv").open(newline=""))
+    }
+    new = csv.DictReader((out / "tables" / "table2_main.csv").open(newline=""))
+    assert {
+        (r["method"], r["scenario"]): r["mean_wait_min"] for r in new if r["method"] != LOWER_BOUND
+    } == old
+    relabel_results(out, command="again")
+    twice = {p.name: p.read_bytes() for p in out.rglob("*") if p.is_file() and p.suffix != ".json"}
+    assert {k: v for k, v in twice.items() if k != "COMMANDS.md"} == {
+        k: v for k, v in once.items() if k != "COMMANDS.md"
+    }

@@ -46,6 +46,13 @@ def results_cmd(
             "paired differences), then replace just its rows of results/; the rest stays."
         ),
     ] = None,
+    relabel: Annotated[
+        bool,
+        typer.Option(
+            help="Run nothing: re-render results/'s labels, proposer column, lower bound and "
+            "method tables from its committed CSVs (figures stay)."
+        ),
+    ] = False,
 ) -> None:
     """Every suite at full budget (offline proposer, resumable), then results/.
 
@@ -54,6 +61,13 @@ def results_cmd(
     that method's runs are made and only its rows of results/ rewritten (meta.json and
     results/COMMANDS.md record which, at which commit)."""
 
+    if relabel:
+        from modevolve.experiments.relabel import relabel_results
+
+        check_output_dir(out, "--out")
+        files = relabel_results(out, command=rerun_command(""))
+        console.print(escape(f"re-rendered {len(files)} files of {out} from its committed CSVs"))
+        return
     suites = tuple(suite) if suite else RESULT_SUITES
     methods = tuple(dict.fromkeys(method or ()))
     check_output_dir(bench, "--bench")

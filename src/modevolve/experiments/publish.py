@@ -268,6 +268,21 @@ def commands_md(meta: dict[str, Any]) -> str:
                 + ". The other rows, and the figures, are from the publish above.",
             ]
         lines.append("")
+    relabels = meta.get("relabels") or []
+    if relabels:
+        lines += ["## Re-rendered since (no run)", ""]
+        for r in relabels:
+            p = r["provenance"]
+            names = ", ".join(f"{a!r} -> {b!r}" for a, b in r.get("renamed", {}).items())
+            lines.append(
+                f"- `{r['command'] or 'modevolve results --relabel'}` at commit "
+                f"`{p['commit'] or 'unknown'}` ({r['written_at']}): the labels "
+                f"({names or 'unchanged'}), the `proposer` column of every CSV, the lower "
+                "bound's rows and the method tables of report.md, from the committed CSVs "
+                "(`modevolve.experiments.relabel`); no number of a run changed. The figures "
+                "are from the publish above."
+            )
+        lines.append("")
     return "\n".join(lines)
 
 
