@@ -104,8 +104,8 @@ def set_extra(found: Any) -> dict[str, Any]:
         "llm_calls",
         "budget",
         "sets",
-        "validate_evaluations",
-        "test_evaluations",
+        "validation_simulations",
+        "test_simulations",
         "prompt_tokens",
         "completion_tokens",
     )

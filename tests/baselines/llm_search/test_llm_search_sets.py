@@ -96,7 +96,7 @@ def test_validation_picks_and_the_test_set_never_does() -> None:
     for row, sc in zip(s["test_per_instance"], test, strict=True):
         alone = simulate(sc, found.planner(), "paper").mean_wait_min
         assert row["mean_wait_min"] == alone
-    assert s["validate_evaluations"] == 2 * len(picked) and s["test_evaluations"] == 2
+    assert s["validation_simulations"] == 2 * len(picked) and s["test_simulations"] == 2
 
 
 def test_without_validation_the_best_training_score_is_returned() -> None:

@@ -5,7 +5,8 @@ An LLM (or the offline proposer, no LLM) writes `def priority(self, v, p):` scor
 `modevolve.objective_code` (never executed); `PriorityPlanner` matches greedily by score, no
 optimiser. `run_search("funsearch" | "eoh", scenario, ...)` searches on the scenario and returns
 the `SearchResult` (its `planner()` is the best program's planner). A search is one
-`SearchMethod` object; `register_search` adds one (docs/howto.md).
+`SearchMethod` object; `register_search` adds one (docs/howto.md). `run_set_search` searches on
+instance sets at a budget (docs/llm-search-sets.md); `save_policy` keeps what it returns.
 """
 
 from modevolve.baselines.llm_search.eoh import EoH, EoHSettings, eoh, eoh_prompt
@@ -13,6 +14,7 @@ from modevolve.baselines.llm_search.factory import (
     make_search_proposer,
     register_search,
     run_search,
+    run_set_search,
     searched,
 )
 from modevolve.baselines.llm_search.funsearch import (
@@ -23,6 +25,7 @@ from modevolve.baselines.llm_search.funsearch import (
     funsearch,
 )
 from modevolve.baselines.llm_search.offline import OfflineSearchProposer
+from modevolve.baselines.llm_search.policy import PriorityPolicy, load_policy, save_policy
 from modevolve.baselines.llm_search.priority import (
     PRIORITY_ENTRY,
     SEED_CODE,
@@ -47,6 +50,7 @@ from modevolve.baselines.llm_search.search import (
     Shown,
     get_search,
 )
+from modevolve.baselines.llm_search.sets import SetEvaluator, SetSearchResult, SetTask
 from modevolve.proposers.base import OFFLINE_LABEL
 
 __all__ = [
@@ -63,6 +67,7 @@ __all__ = [
     "MatchSettings",
     "OfflineSearchProposer",
     "PriorityPlanner",
+    "PriorityPolicy",
     "PriorityProgram",
     "ProgramsDatabase",
     "SampleRecord",
@@ -70,6 +75,9 @@ __all__ = [
     "SearchProposer",
     "SearchRequest",
     "SearchResult",
+    "SetEvaluator",
+    "SetSearchResult",
+    "SetTask",
     "Shown",
     "best_shot_prompt",
     "check_priority",
@@ -78,11 +86,14 @@ __all__ = [
     "evaluate",
     "funsearch",
     "get_search",
+    "load_policy",
     "make_search_proposer",
     "match",
     "parse_priority",
     "parse_priority_code",
     "register_search",
     "run_search",
+    "run_set_search",
+    "save_policy",
     "searched",
 ]

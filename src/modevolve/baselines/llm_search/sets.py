@@ -204,11 +204,11 @@ class SetSearchResult:
             best_code=self.best.code,
             sets=self.task.to_dict(),
             budget=self.task.budget,
-            validate_evaluations=len(self.candidates) * len(self.task.validate),
-            test_evaluations=len(self.test_waits),
+            validation_simulations=len(self.candidates) * len(self.task.validate),
+            test_simulations=len(self.test_waits),
             prompt_tokens=sum(s.prompt_tokens for s in self.search.samples),
             completion_tokens=sum(s.completion_tokens for s in self.search.samples),
-            validation=list(self.candidates),
+            validated=list(self.candidates),
             **self.held_out(),
         )
         return out
