@@ -20,8 +20,9 @@ from modevolve.experiments.publish import readme_table
 from modevolve.experiments.relabel import main_table, relabel_results
 from modevolve.experiments.report import report_dir
 from modevolve.experiments.report_tables import LOWER_BOUND, LOWER_BOUND_LABEL
+from modevolve.experiments.republish import republish_suites
 from modevolve.experiments.runner import run_suite
-from modevolve.experiments.suites import RunSpec, Suite
+from modevolve.experiments.suites import SUITES, RunSpec, Suite
 from modevolve.registry import method_info
 from modevolve.scenarios import resolve_scenario
 
@@ -215,3 +216,30 @@ def test_relabel_rewrites_the_committed_results_without_runs(tmp_path: Path) -> 
     assert {k: v for k, v in twice.items() if k != "COMMANDS.md"} == {
         k: v for k, v in once.items() if k != "COMMANDS.md"
     }
+
+
+def test_whole_suites_replace_their_sections_tables_and_figures(
+    labelled: Path, titles: dict[str, str], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    grid = next(k for k in KINDS if k.kind == "grid")
+    monkeypatch.setitem(SUITES, grid.name, grid)
+    out = tmp_path / "results"
+    (out / "tables").mkdir(parents=True)
+    (out / "figures").mkdir()
+    (out / "tables" / f"{grid.name}_stale.csv").write_text("old\n")
+    (out / "tables" / "other_main.csv").write_text("kept\n")
+    shutil.copy(RESULTS / "meta.json", out / "meta.json")
+    old = f"# r\n\n## Other\n\nkept\n\n## {grid.title}\n\nstale text\n\n## Last\n\nkept too\n"
+    (out / "report.md").write_text(old)
+    republish_suites(labelled, out, [grid.name], command="modevolve results --whole-suites")
+    text = (out / "report.md").read_text()
+    assert "stale text" not in text and "HMCR \\ PAR" in text
+    assert text.startswith("# r\n\n## Other\n\nkept\n\n## ") and text.endswith(
+        "## Last\n\nkept too\n"
+    )
+    tables = {p.name for p in (out / "tables").iterdir()}
+    assert f"{grid.name}_grid.csv" in tables and f"{grid.name}_stale.csv" not in tables
+    assert "other_main.csv" in tables
+    assert (out / "figures" / f"{grid.name}_grid.png").stat().st_size > 1000
+    commands = (out / "COMMANDS.md").read_text()
+    assert f"every run of {grid.name}" in commands and "figures were replaced" in commands

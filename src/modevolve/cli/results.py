@@ -12,8 +12,14 @@ from rich.markup import escape
 from modevolve.cli.bench import make_executor, print_outcome
 from modevolve.cli.common import check_output_dir, rerun_command
 from modevolve.cli.options import ExecutorOpt, RayAddressOpt, WorkersOpt
+from modevolve.errors import ModevolveError
 from modevolve.experiments.publish import RESULT_SUITES, publish, run_all, suite_times
-from modevolve.experiments.republish import check_rows, republish_rows, selected
+from modevolve.experiments.republish import (
+    check_rows,
+    republish_rows,
+    republish_suites,
+    selected,
+)
 from modevolve.experiments.runner import SuiteOutcome
 
 console = Console()
@@ -46,6 +52,13 @@ def results_cmd(
             "paired differences), then replace just its rows of results/; the rest stays."
         ),
     ] = None,
+    whole_suites: Annotated[
+        bool,
+        typer.Option(
+            help="With --suite: run every run of those suites, then replace just their "
+            "sections, tables and figures of results/; the other suites stay."
+        ),
+    ] = False,
     relabel: Annotated[
         bool,
         typer.Option(
@@ -74,6 +87,8 @@ def results_cmd(
     check_output_dir(out, "--out")
     if methods:
         check_rows(suites, methods, quick)
+    if whole_suites and (not suite or methods):
+        raise ModevolveError("--whole-suites needs --suite and no --method")
     if run:
         ex = make_executor(executor, workers, ray_address)
         console.print(
@@ -101,6 +116,10 @@ def results_cmd(
             ) from None
         finally:
             ex.close()
+    if whole_suites:
+        files = republish_suites(bench, out, suites, quick=quick, command=rerun_command(""))
+        console.print(escape(f"replaced {', '.join(suites)} in {len(files)} files of {out}"))
+        return
     if methods:
         command = rerun_command("")
         files = republish_rows(bench, out, suites, methods, quick=quick, command=command)

@@ -259,6 +259,16 @@ def commands_md(meta: dict[str, Any]) -> str:
         lines += ["## Rows recomputed since", ""]
         for r in reruns:
             p = r["provenance"]
+            if r.get("kind") == "suites":
+                lines.append(
+                    f"- `{r['command']}` at commit `{p['commit'] or 'unknown'}` "
+                    f"({r['written_at']}; {r['runs']} runs, {float(r['wall_s']) / 60:.1f} min; "
+                    f"Python {p['python']}): every run of {', '.join(r['suites'])}, whose "
+                    "sections of report.md, tables and figures were replaced: "
+                    + ", ".join(f"`{f}`" for f in r["files"])
+                    + "."
+                )
+                continue
             lines += [
                 f"- `{r['command']}` at commit `{p['commit'] or 'unknown'}` ({r['written_at']}; "
                 f"{r['runs']} runs, {float(r['wall_s']) / 60:.1f} min; Python {p['python']}, "

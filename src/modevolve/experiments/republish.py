@@ -1,6 +1,10 @@
 """Recompute some rows of `results/`: the runs of some methods in some suites, republished into
 the committed tables while every other row stays as it is.
 
+`modevolve results --suite S --whole-suites` runs every run of the suites S instead and replaces
+their sections of `report.md`, their `tables/S_*.csv` and their `figures/S_*.png`
+(`republish_suites`); the other suites stay as they are.
+
 `modevolve results --suite S --method M` runs only M's runs of the suites S (and the default
 objective's, which the paired differences need) into its bench directory, reports them there,
 and then replaces M's rows, and only those, in `results/tables/S_*.csv`, in the tables of
@@ -186,3 +190,76 @@ def republish_rows(
     write_json_atomic(meta_file, meta)
     write_text_atomic(out / "COMMANDS.md", commands_md(meta))
     return [*texts, out / "README-tables.md", meta_file, out / "COMMANDS.md"]
+
+
+def _section_of(text: str, heading: str) -> tuple[int, int] | None:
+    """The line range [start, end) of the `## heading` section (None when absent)."""
+    lines = text.split("\n")
+    start = next((i for i, ln in enumerate(lines) if ln == f"## {heading}"), None)
+    if start is None:
+        return None
+    end = next((i for i in range(start + 1, len(lines)) if lines[i].startswith("## ")), len(lines))
+    return start, end
+
+
+def replace_sections(committed: str, fresh: str, headings: Sequence[str]) -> str:
+    """`committed` with each `## heading` section replaced by `fresh`'s (DataError if either
+    lacks one)."""
+    old, new = committed.split("\n"), fresh.split("\n")
+    for heading in headings:
+        a, b = _section_of("\n".join(old), heading) or (None, None)
+        c, d = _section_of("\n".join(new), heading) or (None, None)
+        if a is None or b is None or c is None or d is None:
+            raise DataError(f"report.md: no section {heading!r} to replace")
+        body = new[c:d]
+        if old[b - 1 : b] == [""] and body[-1:] != [""]:
+            body = [*body, ""]
+        old[a:b] = body
+    return "\n".join(old)
+
+
+def republish_suites(
+    bench: Path, out: Path, suites: Sequence[str], *, quick: bool = False, command: str = ""
+) -> list[Path]:
+    """Replace the sections, tables and figures of `suites` in `out` by those of their runs in
+    `bench` (every run of the suites done there); returns the files rewritten. meta.json and
+    COMMANDS.md record it."""
+    meta_file = out / "meta.json"
+    try:
+        meta: dict[str, Any] = json.loads(meta_file.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as e:
+        raise DataError(f"{meta_file}: no published results to update ({e})") from None
+    report = report_dir(bench)
+    files: list[Path] = []
+    for name in suites:
+        prefix = get_suite(name).manifest_name(quick) + "_"
+        for sub in ("tables", "figures"):
+            for old in (out / sub).glob(prefix + "*"):
+                old.unlink()
+            for fresh in sorted((bench / sub).glob(prefix + "*")):
+                target = out / sub / fresh.name.replace(prefix, f"{name}_", 1)
+                target.write_bytes(fresh.read_bytes())
+                files.append(target)
+    headings = [get_suite(name).title for name in suites]
+    committed = (out / "report.md").read_text(encoding="utf-8")
+    fresh = report.read_text(encoding="utf-8").replace(" (quick)\n", "\n")
+    write_text_atomic(out / "report.md", replace_sections(committed, fresh, headings))
+    sessions = [
+        s for name in suites for s in load_sessions(bench, get_suite(name).manifest_name(quick))
+    ]
+    runs = unique_runs([s for name in suites for s in get_suite(name).runs(quick=quick)])
+    rerun = {
+        "command": command,
+        "kind": "suites",
+        "suites": list(suites),
+        "methods": [],
+        "runs": len(runs),
+        "wall_s": round(sum(float(s.get("wall_s", 0.0)) for s in sessions), 1),
+        "written_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "files": ["report.md", *(str(p.relative_to(out)) for p in files)],
+        "provenance": provenance(),
+    }
+    meta["reruns"] = [*meta.get("reruns", []), rerun]
+    write_json_atomic(meta_file, meta)
+    write_text_atomic(out / "COMMANDS.md", commands_md(meta))
+    return [*files, out / "report.md", meta_file, out / "COMMANDS.md"]
