@@ -138,7 +138,7 @@ def test_identical_curves_are_merged_and_distinct_ones_styled(tmp_path: Path) ->
     same = [0.0, 1.0, 2.0], [3.0, 2.5, 2.5]
     lines = [("a", *same), ("b", *same), ("c", [0.0, 1.0, 2.0], [3.0, 2.6, 2.4])]
     merged = fg.merge_identical(lines)
-    assert [m[0] for m in merged] == ["a = b (identical)", "c"]
+    assert [m[0] for m in merged] == ["a\n= b\n(identical curves)", "c"]
     styles: list[tuple[str, str]] = []
     real = fg.save_figure
 
@@ -147,7 +147,7 @@ def test_identical_curves_are_merged_and_distinct_ones_styled(tmp_path: Path) ->
             styles.extend((ln.get_linestyle(), str(ln.get_marker())) for ln in ax.get_lines())
             legend = ax.get_legend()
             if legend is not None:
-                assert "a = b (identical)" in [t.get_text() for t in legend.get_texts()]
+                assert "a\n= b\n(identical curves)" in [t.get_text() for t in legend.get_texts()]
         return real(fig, path)
 
     mp = pytest.MonkeyPatch()

@@ -54,8 +54,8 @@ _MARKERS = ("o", "s", "^", "D", "v", "x")
 def merge_identical(
     lines: Sequence[tuple[str, Sequence[float], Sequence[float], *tuple[Any, ...]]],
 ) -> list[tuple[str, Sequence[float], Sequence[float], *tuple[Any, ...]]]:
-    """`lines` with curves of identical points drawn once, labelled by all of theirs and
-    ``(identical)``: overprinted curves would show one colour for several."""
+    """`lines` with curves of identical points drawn once, labelled by all of theirs (one a
+    line) and ``(identical curves)``: overprinted curves would show one colour for several."""
     groups: dict[tuple[tuple[float, ...], tuple[float, ...]], list[int]] = {}
     for k, (_, x, y, *_rest) in enumerate(lines):
         groups.setdefault((tuple(map(float, x)), tuple(map(float, y))), []).append(k)
@@ -65,7 +65,7 @@ def merge_identical(
         if len(members) == 1:
             out.append(first)
             continue
-        label = " = ".join(lines[k][0] for k in members) + " (identical)"
+        label = "\n= ".join(lines[k][0] for k in members) + "\n(identical curves)"
         out.append((label, *first[1:]))
     return out
 
@@ -295,7 +295,7 @@ def plot_grid(
         ax.set_xlabel(col_label)
         ax.set_ylabel(row_label)
         ax.set_title(name, fontsize=9)
-        fig.colorbar(im, ax=ax, shrink=0.8, label="mean wait (min)")
+        fig.colorbar(im, ax=ax, shrink=0.8, label="mean wait (min)", format="%.2f")
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     return save_figure(fig, path)
@@ -324,10 +324,10 @@ def plot_landscape(
         if z.shape[0] >= 2 and z.shape[1] >= 2 and np.isfinite(z).all():
             levels = np.linspace(vmin, vmax, 13)
             cs = ax.contourf(list(x), list(y), z, levels=levels, cmap="viridis_r")
-            fig.colorbar(cs, ax=ax, shrink=0.8, label="best mean wait (min)")
+            fig.colorbar(cs, ax=ax, shrink=0.8, label="best mean wait (min)", format="%.2f")
         else:
             im = ax.imshow(z, aspect="auto", origin="lower", cmap="viridis_r", vmin=vmin, vmax=vmax)
-            fig.colorbar(im, ax=ax, shrink=0.8, label="best mean wait (min)")
+            fig.colorbar(im, ax=ax, shrink=0.8, label="best mean wait (min)", format="%.2f")
         name = f"{name}\n{_range_text(z)}"
         ax.set_yticks(list(y) if z.shape[0] >= 2 else [0])
         ax.set_xlabel("iteration")
