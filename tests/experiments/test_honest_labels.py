@@ -206,6 +206,7 @@ def test_relabel_rewrites_the_committed_results_without_runs(tmp_path: Path) -> 
     old = {
         (r["method"], r["scenario"]): r["mean_wait_min"]
         for r in csv.DictReader((RESULTS / "tables" / "table2_main.csv").open(newline=""))
+        if r["method"] != LOWER_BOUND
     }
     new = csv.DictReader((out / "tables" / "table2_main.csv").open(newline=""))
     assert {

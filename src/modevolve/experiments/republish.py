@@ -236,9 +236,9 @@ def republish_suites(
         for sub in ("tables", "figures"):
             for old in (out / sub).glob(prefix + "*"):
                 old.unlink()
-            for fresh in sorted((bench / sub).glob(prefix + "*")):
-                target = out / sub / fresh.name.replace(prefix, f"{name}_", 1)
-                target.write_bytes(fresh.read_bytes())
+            for made in sorted((bench / sub).glob(prefix + "*")):
+                target = out / sub / made.name.replace(prefix, f"{name}_", 1)
+                target.write_bytes(made.read_bytes())
                 files.append(target)
     headings = [get_suite(name).title for name in suites]
     committed = (out / "report.md").read_text(encoding="utf-8")
