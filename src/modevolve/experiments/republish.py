@@ -202,6 +202,14 @@ def _section_of(text: str, heading: str) -> tuple[int, int] | None:
     return start, end
 
 
+def dropwhile_blank(lines: Sequence[str]) -> list[str]:
+    """`lines` without their trailing blank lines."""
+    out = list(lines)
+    while out and not out[-1]:
+        out.pop()
+    return out
+
+
 def replace_sections(committed: str, fresh: str, headings: Sequence[str]) -> str:
     """`committed` with each `## heading` section replaced by `fresh`'s (DataError if either
     lacks one)."""
@@ -212,9 +220,10 @@ def replace_sections(committed: str, fresh: str, headings: Sequence[str]) -> str
         if a is None or b is None or c is None or d is None:
             raise DataError(f"report.md: no section {heading!r} to replace")
         body = new[c:d]
-        if old[b - 1 : b] == [""] and body[-1:] != [""]:
-            body = [*body, ""]
-        old[a:b] = body
+        while body and not body[-1]:
+            body.pop()
+        blank = len(old[a:b]) - len(list(dropwhile_blank(old[a:b])))
+        old[a:b] = [*body, *[""] * blank]
     return "\n".join(old)
 
 
