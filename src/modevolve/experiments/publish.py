@@ -10,6 +10,7 @@ machine, and how long each suite took (summed over its sessions).
 from __future__ import annotations
 
 import csv
+import json
 import os
 import platform
 import shutil
@@ -182,8 +183,9 @@ def publish(
 def write_readme_tables(out: Path) -> None:
     """`results/README-tables.md` (`out` is `results/`): what README's Results section shows
     (tests/test_results_readme.py checks it), from `out/tables/table{1,2}_main.csv`."""
+    proposer = _proposer_of(out)
     tables = [
-        f"### {name}\n\n" + "\n".join(readme_table(path)) + "\n"
+        f"### {name} ({proposer} proposer)\n\n" + "\n".join(readme_table(path)) + "\n"
         for name, path in (
             ("Table 1: New York", out / "tables" / "table1_main.csv"),
             ("Table 2: Chicago", out / "tables" / "table2_main.csv"),
@@ -192,6 +194,15 @@ def write_readme_tables(out: Path) -> None:
     ]
     if tables:
         write_text_atomic(out / "README-tables.md", "\n".join(tables))
+
+
+def _proposer_of(out: Path) -> str:
+    """Who wrote the published objectives (`meta.json`'s proposer; offline when unsaid)."""
+    try:
+        meta = json.loads((out / "meta.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return "offline"
+    return str(meta.get("proposer") or "offline") if isinstance(meta, dict) else "offline"
 
 
 #: What `tests/test_regression_pins.py` does and does not guarantee (results/COMMANDS.md).
