@@ -208,8 +208,9 @@ def simulate_cmd(
     if policy is not None:
         how = given or policy.semantics
         interval = interval if interval is not None or how != policy.semantics else policy.interval
+        folder = scenario is not None and Path(scenario).is_dir()  # runs in its own city
         sc = resolve_city_scenario(
-            city or policy.city,
+            city or (None if folder else policy.city),
             scenario or policy.shape,
             seed=seed or 0,
             horizon=horizon,
