@@ -10,6 +10,7 @@ machine, and how long each suite took (summed over its sessions).
 from __future__ import annotations
 
 import csv
+import json
 import os
 import platform
 import shutil
@@ -24,7 +25,7 @@ from modevolve.atomic import write_json_atomic, write_text_atomic
 from modevolve.errors import ModevolveError
 from modevolve.evolve.executor import Executor
 from modevolve.experiments.report import report_dir
-from modevolve.experiments.report_tables import md_table
+from modevolve.experiments.report_tables import LOWER_BOUND, md_table
 from modevolve.experiments.runner import SuiteOutcome, load_result, load_sessions, run_suite
 from modevolve.experiments.suites import PAPER_TABLE_METHODS, SUITES, get_suite, unique_runs
 from modevolve.provenance import provenance, source_commit
@@ -182,8 +183,9 @@ def publish(
 def write_readme_tables(out: Path) -> None:
     """`results/README-tables.md` (`out` is `results/`): what README's Results section shows
     (tests/test_results_readme.py checks it), from `out/tables/table{1,2}_main.csv`."""
+    proposer = _proposer_of(out)
     tables = [
-        f"### {name}\n\n" + "\n".join(readme_table(path)) + "\n"
+        f"### {name} ({proposer} proposer)\n\n" + "\n".join(readme_table(path)) + "\n"
         for name, path in (
             ("Table 1: New York", out / "tables" / "table1_main.csv"),
             ("Table 2: Chicago", out / "tables" / "table2_main.csv"),
@@ -192,6 +194,15 @@ def write_readme_tables(out: Path) -> None:
     ]
     if tables:
         write_text_atomic(out / "README-tables.md", "\n".join(tables))
+
+
+def _proposer_of(out: Path) -> str:
+    """Who wrote the published objectives (`meta.json`'s proposer; offline when unsaid)."""
+    try:
+        meta = json.loads((out / "meta.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return "offline"
+    return str(meta.get("proposer") or "offline") if isinstance(meta, dict) else "offline"
 
 
 #: What `tests/test_regression_pins.py` does and does not guarantee (results/COMMANDS.md).
@@ -259,6 +270,16 @@ def commands_md(meta: dict[str, Any]) -> str:
         lines += ["## Rows recomputed since", ""]
         for r in reruns:
             p = r["provenance"]
+            if r.get("kind") == "suites":
+                lines.append(
+                    f"- `{r['command']}` at commit `{p['commit'] or 'unknown'}` "
+                    f"({r['written_at']}; {r['runs']} runs, {float(r['wall_s']) / 60:.1f} min; "
+                    f"Python {p['python']}): every run of {', '.join(r['suites'])}, whose "
+                    "sections of report.md, tables and figures were replaced: "
+                    + ", ".join(f"`{f}`" for f in r["files"])
+                    + "."
+                )
+                continue
             lines += [
                 f"- `{r['command']}` at commit `{p['commit'] or 'unknown'}` ({r['written_at']}; "
                 f"{r['runs']} runs, {float(r['wall_s']) / 60:.1f} min; Python {p['python']}, "
@@ -267,6 +288,21 @@ def commands_md(meta: dict[str, Any]) -> str:
                 + ", ".join(f"`{f}`" for f in r["files"])
                 + ". The other rows, and the figures, are from the publish above.",
             ]
+        lines.append("")
+    relabels = meta.get("relabels") or []
+    if relabels:
+        lines += ["## Re-rendered since (no run)", ""]
+        for r in relabels:
+            p = r["provenance"]
+            names = ", ".join(f"{a!r} -> {b!r}" for a, b in r.get("renamed", {}).items())
+            lines.append(
+                f"- `{r['command'] or 'modevolve results --relabel'}` at commit "
+                f"`{p['commit'] or 'unknown'}` ({r['written_at']}): the labels "
+                f"({names or 'unchanged'}), the `proposer` column of every CSV, the lower "
+                "bound's rows and the method tables of report.md, from the committed CSVs "
+                "(`modevolve.experiments.relabel`); no number of a run changed. The figures "
+                "are from the publish above."
+            )
         lines.append("")
     return "\n".join(lines)
 
@@ -278,7 +314,14 @@ def _simd_text(prov: dict[str, Any]) -> str:
 
 #: README's Tables 1 and 2: the paper's rows, then ours beyond the paper (greedy only in
 #: results/report.md).
-README_METHODS = (*PAPER_TABLE_METHODS, "ours-best", "insertion", "first-job-wait", "clairvoyant")
+README_METHODS = (
+    *PAPER_TABLE_METHODS,
+    "ours-best",
+    "insertion",
+    "first-job-wait",
+    "clairvoyant",
+    LOWER_BOUND,
+)
 
 
 def readme_table(csv_path: Path, methods: Sequence[str] = README_METHODS) -> list[str]:
@@ -289,8 +332,9 @@ def readme_table(csv_path: Path, methods: Sequence[str] = README_METHODS) -> lis
         rows = list(csv.DictReader(fh))
     scenarios = list(dict.fromkeys(r["scenario"] for r in rows))
     by = {(r["method"], r["scenario"]): r for r in rows}
-    # a reference (`Method.reference`: the clairvoyant planner knows the future) is never "best"
-    ranked = [m for m in methods if not method_info(m).reference]
+    # a reference (`Method.reference`: the clairvoyant planner knows the future) and the lower
+    # bound are never "best"
+    ranked = [m for m in methods if not method_info(m).reference and m != LOWER_BOUND]
     best = {
         sc: min(
             (
@@ -305,7 +349,9 @@ def readme_table(csv_path: Path, methods: Sequence[str] = README_METHODS) -> lis
     body = []
     for m in methods:
         cells = []
-        label = next((r["label"] for r in rows if r["method"] == m), m)
+        label = next((r["label"] for r in rows if r["method"] == m), None)
+        if label is None:
+            continue  # not in this table (an older CSV without the lower bound's rows)
         for sc in scenarios:
             r = by.get((m, sc))
             if r is None or r["status"] != "ok":
