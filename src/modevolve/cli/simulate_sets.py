@@ -54,10 +54,12 @@ def set_task(
     """The instance sets of a search (`--train-seeds` etc. of `shape`; with `--budget` alone
     the search scenario is the one training instance), or None when none of the options is
     given (the search runs as it always did)."""
-    from modevolve.baselines.llm_search.sets import SetTask
+    if not sets.active and budget is None:
+        return None
+    from modevolve.baselines.llm_search.sets import SetTask  # loaded only when a search runs
 
     if not sets.active:
-        return None if budget is None else SetTask((scenario,), budget=budget)
+        return SetTask((scenario,), budget=budget)
     where = city or scenario.city.name
     return SetTask(
         set_scenarios(where, shape, sets.train, horizon),
