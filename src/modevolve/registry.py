@@ -17,6 +17,7 @@ from __future__ import annotations
 import importlib
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sized
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
 from modevolve.errors import ModevolveError
@@ -117,9 +118,11 @@ _REPOSITIONING = "modevolve.reposition.planner:repositioning_planner"
 
 
 def _check_reposition(name: str) -> None:
-    if name not in REPOSITIONS:
+    """A policy of `REPOSITIONS` or a file of repositioning objective code."""
+    if name not in REPOSITIONS and not Path(name).is_file():
         raise ModevolveError(
-            f"unknown repositioning {name!r}; choose one of {', '.join(REPOSITIONS)}"
+            f"unknown repositioning {name!r}; choose one of {', '.join(REPOSITIONS)} "
+            "or a file of repositioning objective code"
         )
 
 

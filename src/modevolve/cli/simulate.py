@@ -87,7 +87,10 @@ def simulate_cmd(
     check: Annotated[bool, typer.Option(help="Verify the run's invariants.")] = True,
     reposition: Annotated[
         str,
-        typer.Option(help=f"Move idle taxis: {', '.join(REPOSITIONS)} (docs/repositioning.md)."),
+        typer.Option(
+            help=f"Move idle taxis: {', '.join(REPOSITIONS)}, or a FILE of repositioning "
+            "objective code (docs/repositioning.md)."
+        ),
     ] = "none",
 ) -> None:
     """Simulate one scenario with one method and report the passengers' waiting times.
@@ -103,9 +106,7 @@ def simulate_cmd(
     if ties < 0:
         raise ModevolveError(f"--ties must be >= 0, got {ties}")
     if reposition not in REPOSITIONS:
-        raise ModevolveError(
-            f"--reposition must be one of {', '.join(REPOSITIONS)}, got {reposition!r}"
-        )
+        _precheck_reposition_file(reposition)
     if tie_seed is not None:
         check_seed(tie_seed, "--tie-seed")
     if ties and method != "two-level":
@@ -209,6 +210,22 @@ def _precheck_objective_file(spec: str) -> None:
                 f"--objective {spec}: no objective code in the file; it must hold "
                 "`def dynamic_obj_func(self): ...` or the paper's JSON answer with an obj_code key"
             ) from None
+
+
+def _precheck_reposition_file(spec: str) -> None:
+    """`--reposition FILE`: the file must hold a repositioning objective that passes the
+    checker; a refusal is the checker's one-line verdict."""
+    path = Path(spec)
+    if not path.is_file():
+        raise ModevolveError(
+            f"--reposition must be one of {', '.join(REPOSITIONS)} or a file of repositioning "
+            f"objective code, got {spec!r}"
+        )
+    from modevolve.reposition.objective import check_reposition
+
+    verdict = check_reposition(read_text(path))
+    if not verdict.ok:
+        raise ModevolveError(f"--reposition {spec}: {verdict.message}")
 
 
 def fallback_policy(objective: str) -> str:

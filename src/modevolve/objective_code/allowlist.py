@@ -152,6 +152,54 @@ SELF_MEMBERS: tuple[Allowed, ...] = (
 )
 SELF_ATTRS: tuple[str, ...] = tuple(n.removeprefix("self.") for n in names(SELF_MEMBERS))
 
+_RZ = "for i in self.idle for j in self.target"
+#: What `self` offers a repositioning objective (`def reposition_cost(self, i, j):`, issue 24;
+#: `modevolve.reposition.objective`): the step's zones, not its taxis and passengers. Kept
+#: apart from SELF_MEMBERS so the assignment prompt and checker are unchanged.
+REPOSITION_MEMBERS: tuple[Allowed, ...] = (
+    Allowed(
+        "self.distMatrix",
+        "self.distMatrix[o][d]: travel time in seconds from zone id o to zone id d",
+        "c = self.distMatrix[i][j]",
+    ),
+    Allowed(
+        "self.forecast",
+        "self.forecast[z]: expected requests from zone id z over the next window",
+        "c = -self.forecast[j]",
+    ),
+    Allowed(
+        "self.idle",
+        "self.idle[z]: idle taxis in zone id z that may be moved now",
+        "c = self.idle[i]",
+    ),
+    Allowed(
+        "self.supply",
+        "self.supply[z]: taxis counted in zone id z (idle, driving to it, not yet free there)",
+        "c = self.supply[j]",
+    ),
+    Allowed(
+        "self.target",
+        "self.target[z]: the taxis zone id z should have for its forecast",
+        "c = self.target[j] - self.supply[j]",
+    ),
+    Allowed(
+        "self.freed",
+        "self.freed[z]: busy taxis that drop off in zone id z within the window",
+        "c = self.freed[j]",
+    ),
+    Allowed("self.time", "self.time: the decision time in seconds", "c = self.time"),
+    Allowed("self.window", "self.window: the forecast window in seconds", "c = self.window"),
+    Allowed(
+        "self.shortfall",
+        "self.shortfall: the cost of leaving one taxi of a zone's target uncovered; a move "
+        "costing more is never made",
+        "c = self.shortfall",
+    ),
+)
+REPOSITION_ATTRS: tuple[str, ...] = tuple(
+    n.removeprefix("self.") for n in names(REPOSITION_MEMBERS)
+)
+
 _TAXI = "obj = gb.quicksum(self.y[v, p] * self.taxi[v].{} " + _VP + ")"
 _PASS = "obj = gb.quicksum(self.y[v, p] * self.passenger[p].{} " + _VP + ")"
 

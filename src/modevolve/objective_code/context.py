@@ -71,6 +71,29 @@ class ZoneMatrix(Mapping[int, Mapping[int, float]]):
         return f"ZoneMatrix({len(self)} zones)"
 
 
+@dataclass(frozen=True, slots=True)
+class ZoneState:
+    """What a repositioning objective sees as `self` besides `distMatrix` (issue 24): per zone
+    id the `forecast` (expected requests over the window), `idle` (movable taxis), `supply`
+    (taxis counted there), `target` and `freed` (busy taxis dropping off there within the
+    window); the decision `time`, the `window` (s) and the `shortfall` cost of an uncovered
+    target unit. The mappings are read-only."""
+
+    forecast: Mapping[int, float]
+    idle: Mapping[int, int]
+    supply: Mapping[int, int]
+    target: Mapping[int, int]
+    freed: Mapping[int, int]
+    time: int
+    window: int
+    shortfall: float
+
+    def __post_init__(self) -> None:
+        for name in ("forecast", "idle", "supply", "target", "freed"):
+            value = getattr(self, name)
+            object.__setattr__(self, name, MappingProxyType({int(k): v for k, v in value.items()}))
+
+
 @dataclass(frozen=True)
 class ObjectiveContext:
     """One decision step as the blueprint's `self`.
@@ -84,6 +107,8 @@ class ObjectiveContext:
     distMatrix: Mapping[int, Mapping[int, float]]
     M: float = DEFAULT_M
     y: Mapping[tuple[int, int], Any] = field(default_factory=dict)
+    #: The zones of a repositioning step (`ZoneState`); None for an assignment step.
+    zones: ZoneState | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.distMatrix, ZoneMatrix):

@@ -15,6 +15,7 @@ from modevolve.objective_code.allowlist import (
     METHODS,
     MODEL_METHODS,
     PASSENGER_FIELDS,
+    REPOSITION_ATTRS,
     SELF_ATTRS,
     TAXI_FIELDS,
     resolve_kind,
@@ -62,7 +63,7 @@ _MATH = Namespace(
 BUILTIN_FUNCTIONS: dict[str, Builtin] = {
     name: Builtin(name, BUILTIN_IMPL[name]) for name in BUILTINS
 }
-SELF_ATTR_SET = frozenset(SELF_ATTRS)
+SELF_ATTR_SET = frozenset(SELF_ATTRS) | frozenset(REPOSITION_ATTRS)
 _MODEL_METHODS = {name: MODEL_IMPL[name] for name in MODEL_METHODS}
 
 
@@ -71,7 +72,7 @@ def _verify_tables() -> None:
     pairs = {
         "builtins": (set(BUILTIN_IMPL), set(BUILTINS)),
         "gurobipy": (set(_GUROBI_IMPL), set(GUROBI_ATTRS)),
-        "self": (set(SelfView.__slots__), set(SELF_ATTRS)),
+        "self": (set(SelfView.__slots__), set(SELF_ATTRS) | set(REPOSITION_ATTRS)),
         "self.model": (set(MODEL_IMPL), set(MODEL_METHODS)),
         "methods": ({*MAPPING_METHODS, *OTHER_METHODS}, set(METHODS)),
     }

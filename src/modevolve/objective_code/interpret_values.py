@@ -103,9 +103,33 @@ class YTable(_ReadOnly):
 
 
 class SelfView:
-    __slots__ = ("M", "distMatrix", "model", "passenger", "taxi", "y")
+    __slots__ = (
+        "M",
+        "distMatrix",
+        "forecast",
+        "freed",
+        "idle",
+        "model",
+        "passenger",
+        "shortfall",
+        "supply",
+        "target",
+        "taxi",
+        "time",
+        "window",
+        "y",
+    )
 
     def __init__(self, context: ObjectiveContext, model: ModelProxy) -> None:
+        zones = context.zones  # a repositioning step's zones (only its entry point reads them)
+        self.forecast = MISSING if zones is None else zones.forecast
+        self.idle = MISSING if zones is None else zones.idle
+        self.supply = MISSING if zones is None else zones.supply
+        self.target = MISSING if zones is None else zones.target
+        self.freed = MISSING if zones is None else zones.freed
+        self.time = MISSING if zones is None else zones.time
+        self.window = MISSING if zones is None else zones.window
+        self.shortfall = MISSING if zones is None else zones.shortfall
         self.y = YTable(context.y)
         self.distMatrix = context.distMatrix
         self.taxi = Table("taxi", {t.id: t for t in context.taxis})

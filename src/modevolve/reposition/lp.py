@@ -9,6 +9,7 @@ demands the simplex vertex HiGHS returns is whole (checked, not assumed).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -35,9 +36,19 @@ def unmet_cost(tt: np.ndarray) -> float:
     return float(tt.max()) + 1.0
 
 
-def rebalance(surplus: np.ndarray, deficit: np.ndarray, tt: np.ndarray) -> Transport:
-    """Solve min sum tt[i, j] x[i, j] + unmet_cost * sum u[j] subject to sum_j x[i, j] <=
-    surplus[i], sum_i x[i, j] + u[j] = deficit[j], x, u >= 0 (whole `surplus`, `deficit`)."""
+def rebalance(
+    surplus: np.ndarray,
+    deficit: np.ndarray,
+    tt: np.ndarray,
+    cost_of: Callable[[int, int], float] | None = None,
+    unmet: float | None = None,
+) -> Transport:
+    """Solve min sum c[i, j] x[i, j] + unmet * sum u[j] subject to sum_j x[i, j] <=
+    surplus[i], sum_i x[i, j] + u[j] = deficit[j], x, u >= 0 (whole `surplus`, `deficit`).
+
+    c is `tt` unless `cost_of(i, j)` (zone indices) gives the cost of a move (a repositioning
+    objective: only the coefficients change, so the problem stays a transportation problem);
+    `unmet` defaults to `unmet_cost(tt)`. `cost_s` is always the moves' travel time."""
     n = len(surplus)
     src = [i for i in range(n) if surplus[i] > 0]
     dst = [j for j in range(n) if deficit[j] > 0]
@@ -46,7 +57,9 @@ def rebalance(surplus: np.ndarray, deficit: np.ndarray, tt: np.ndarray) -> Trans
         return Transport(flows, 0, int(sum(deficit[j] for j in dst)))
     pairs = [(i, j) for i in src for j in dst]
     nx, nd = len(pairs), len(dst)
-    cost = np.concatenate([[float(tt[i, j]) for i, j in pairs], np.full(nd, unmet_cost(tt))])
+    price = (lambda i, j: float(tt[i, j])) if cost_of is None else cost_of
+    short = unmet_cost(tt) if unmet is None else unmet
+    cost = np.concatenate([[price(i, j) for i, j in pairs], np.full(nd, short)])
     a_ub = np.zeros((len(src), nx + nd))
     a_eq = np.zeros((nd, nx + nd))
     for col, (i, j) in enumerate(pairs):

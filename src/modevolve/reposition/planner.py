@@ -6,11 +6,13 @@ would be without repositioning."""
 from __future__ import annotations
 
 import time as _time
+from pathlib import Path
 
 from modevolve.errors import ModevolveError
 from modevolve.registry import PlannerRequest
 from modevolve.reposition.forecast import DemandForecast, forecast_for
-from modevolve.reposition.policy import Rebalancing, get_policy
+from modevolve.reposition.objective import ObjectiveRebalancing, parse_reposition
+from modevolve.reposition.policy import POLICIES, Rebalancing, get_policy
 from modevolve.sim.state import Plan, Planner, PlanningState
 
 
@@ -21,7 +23,12 @@ class RepositioningPlanner:
 
     plans_every_step = True
 
-    def __init__(self, inner: Planner, policy: Rebalancing, forecast: DemandForecast) -> None:
+    def __init__(
+        self,
+        inner: Planner,
+        policy: Rebalancing | ObjectiveRebalancing,
+        forecast: DemandForecast,
+    ) -> None:
         self.inner, self.policy, self.forecast = inner, policy, forecast
         self.name = f"{inner.name}+reposition-{policy.name}"
 
@@ -40,8 +47,21 @@ class RepositioningPlanner:
 
 def repositioning_planner(planner: Planner, request: PlannerRequest) -> Planner:
     """`planner` with the repositioning `request.reposition` (the registry's seam; `none` is
-    handled there and never gets here). The forecast is built from the scenario."""
-    policy = get_policy(request.reposition)
+    handled there and never gets here): a policy name, or a file holding a repositioning
+    objective (`reposition.objective`). The forecast is built from the scenario."""
+    policy = policy_for(request.reposition)
     if request.scenario is None:
         raise ModevolveError(f"--reposition {request.reposition} needs the scenario: pass it")
     return RepositioningPlanner(planner, policy, forecast_for(request.scenario))
+
+
+def policy_for(spec: str) -> Rebalancing | ObjectiveRebalancing:
+    """The policy `spec` names (`lp`, `lookahead`), or the repositioning objective in the file
+    `spec` (refused code raises its verdict as an ObjectiveCodeError)."""
+    if spec in POLICIES:
+        return get_policy(spec)
+    path = Path(spec)
+    if not path.is_file():
+        return get_policy(spec)  # the error naming the policies
+    program = parse_reposition(path.read_text(encoding="utf-8", errors="replace"))
+    return ObjectiveRebalancing(program, name=path.stem)

@@ -47,6 +47,19 @@ class Supply:
 
 
 @dataclass(frozen=True, slots=True)
+class Balance:
+    """One step's rebalancing data by zone index: the `supply`, the forecast `demand`, the
+    targets `goal`, the counted taxis `have`, the movable `surplus` and the `deficit`."""
+
+    supply: Supply
+    demand: np.ndarray
+    goal: np.ndarray
+    have: np.ndarray
+    surplus: np.ndarray
+    deficit: np.ndarray
+
+
+@dataclass(frozen=True, slots=True)
 class Rebalancing:
     """A rebalancing policy: the forecast `window_s`, the target `threshold`, and whether busy
     taxis freed within the window count as supply (`lookahead`)."""
@@ -84,9 +97,10 @@ class Rebalancing:
             heapq.heappush(heap, (-_tail(float(demand[z]), k + 1), z, k + 1))
         return out
 
-    def transport(
+    def balance(
         self, state: PlanningState, forecast: DemandForecast, routed: Collection[int]
-    ) -> tuple[Supply, Transport]:
+    ) -> Balance:
+        """The step's supply, forecast, targets, and each zone's movable surplus and deficit."""
         supply = self.supply(state, routed)
         start = state.time + state.lookahead  # the first request time not yet visible
         demand = forecast.expected(start, start + self.window_s)
@@ -95,7 +109,13 @@ class Rebalancing:
         movable = np.array([len(m) for m in supply.movable], dtype=np.int64)
         surplus = np.minimum(movable, np.maximum(have - goal, 0))
         deficit = np.maximum(goal - have, 0)
-        return supply, rebalance(surplus, deficit, state.city.tt)
+        return Balance(supply, demand, goal, have, surplus, deficit)
+
+    def transport(
+        self, state: PlanningState, forecast: DemandForecast, routed: Collection[int]
+    ) -> tuple[Supply, Transport]:
+        b = self.balance(state, forecast, routed)
+        return b.supply, rebalance(b.surplus, b.deficit, state.city.tt)
 
     def moves(
         self, state: PlanningState, forecast: DemandForecast, routed: Collection[int]
@@ -103,14 +123,19 @@ class Rebalancing:
         """Taxi id -> target zone id: the idle taxis the transportation problem moves (from a
         zone, the lowest ids first)."""
         supply, plan = self.transport(state, forecast, routed)
-        zones = state.city.zone_ids
-        out: dict[int, int] = {}
-        for i, ids in enumerate(supply.movable):
-            queue = list(ids)
-            for j in np.flatnonzero(plan.flows[i]):
-                for _ in range(int(plan.flows[i, j])):
-                    out[queue.pop(0)] = zones[int(j)]
-        return out
+        return assign_moves(state, supply, plan)
+
+
+def assign_moves(state: PlanningState, supply: Supply, plan: Transport) -> dict[int, int]:
+    """Taxi id -> target zone id for the flows of `plan` (from a zone, the lowest ids first)."""
+    zones = state.city.zone_ids
+    out: dict[int, int] = {}
+    for i, ids in enumerate(supply.movable):
+        queue = list(ids)
+        for j in np.flatnonzero(plan.flows[i]):
+            for _ in range(int(plan.flows[i, j])):
+                out[queue.pop(0)] = zones[int(j)]
+    return out
 
 
 def _tail(mean: float, k: int) -> float:
