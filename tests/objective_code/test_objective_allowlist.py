@@ -66,7 +66,7 @@ def test_interpreter_tables_match_the_allow_list() -> None:
     assert set(tables._GUROBI.members) == set(al.GUROBI_ATTRS)
     assert dict(tables._GRB.members) == al.GRB_VALUES
     assert set(tables._MATH.members) == {*al.MATH_FUNCS, *al.MATH_CONSTS}
-    assert frozenset(al.SELF_ATTRS) == tables.SELF_ATTR_SET
+    assert frozenset(al.SELF_ATTRS) | frozenset(al.REPOSITION_ATTRS) == tables.SELF_ATTR_SET
     assert set(tables._MODEL_METHODS) == set(al.MODEL_METHODS)
     assert {*tables.MAPPING_METHODS, *tables.OTHER_METHODS} == set(al.METHODS)
     assert {f.name for f in fields(TaxiInfo)} == set(al.TAXI_FIELDS)
