@@ -120,7 +120,11 @@ IMPLEMENTED: dict[str, tuple[str, set[str], set[str]]] = {
     "gurobi": ("f = gb.{}", set(tables._GUROBI.members), set(al.GUROBI_ATTRS)),
     "GRB": ("f = GRB.{}", set(tables._GRB.members), set(al.GRB_ATTRS)),
     "math": ("f = math.{}", set(tables._MATH.members), {*al.MATH_FUNCS, *al.MATH_CONSTS}),
-    "self": ("f = self.{}", set(tables.SelfView.__slots__), set(al.SELF_ATTRS)),
+    "self": (
+        "f = self.{}",
+        set(tables.SelfView.__slots__) - (set(al.REPOSITION_ATTRS) - set(al.SELF_ATTRS)),
+        set(al.SELF_ATTRS),
+    ),
     "model": ("f = self.model.{}", set(tables._MODEL_METHODS), set(al.MODEL_METHODS)),
     "records and methods": (
         "f = self.taxi.{}",

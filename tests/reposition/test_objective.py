@@ -98,3 +98,16 @@ def test_a_failing_cost_at_a_step_raises_its_verdict() -> None:
     bad = ObjectiveRebalancing(parse_reposition(fn("return 1 / (self.time - self.time)")))
     with pytest.raises(ObjectiveCodeError):
         _run(bad)
+
+
+def test_the_repositioning_checker_accepts_exactly_its_zone_names() -> None:
+    from modevolve.objective_code import check_code
+    from modevolve.objective_code.allowlist import REPOSITION_ATTRS
+    from modevolve.objective_code.interpret_values import SelfView
+    from modevolve.reposition.objective import REPOSITION_ENTRY
+
+    def accepted(name: str) -> bool:
+        return check_reposition(fn(f"f = self.{name}\nreturn 1")).ok
+
+    assert {n for n in SelfView.__slots__ if accepted(n)} == set(REPOSITION_ATTRS)
+    assert check_code(fn("return self.time"), entry=REPOSITION_ENTRY).params == ("i", "j")
