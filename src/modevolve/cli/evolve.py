@@ -166,6 +166,13 @@ def evolve_cmd(
     run_dir: RunDirOpt = Path("runs/evolve"),
     resume: Annotated[bool, typer.Option(help="Continue the run in --run-dir.")] = False,
     json_out: JsonFileOpt = None,
+    reposition: Annotated[
+        str,
+        typer.Option(
+            help="none (default) or evolved: evolve a repositioning objective for idle taxis "
+            "beside the assignment objectives (docs/repositioning.md)."
+        ),
+    ] = "none",
 ) -> None:
     """Evolve level-1 objectives with harmony search over prompts (the paper's method).
 
@@ -175,6 +182,8 @@ def evolve_cmd(
 
     check_output_dir(run_dir, "--run-dir")
     check_output_file(json_out, "--json")
+    if reposition not in ("none", "evolved"):
+        raise ModevolveError(f"--reposition must be none or evolved, got {reposition!r}")
     settings = load_evolve_settings(
         config,
         preset=preset,
@@ -226,7 +235,9 @@ def evolve_cmd(
         meta["horizon"] = horizon
     try:
         with interruptible(client):
-            result = run_with_progress(sc, prop, settings, run_dir, resume, meta, ex)
+            result = run_with_progress(
+                sc, prop, settings, run_dir, resume, meta, ex, reposition=reposition
+            )
     except KeyboardInterrupt:
         raise KeyboardInterrupt(
             f"interrupted after {_count_individuals(run_dir)} of {total} individuals; "
@@ -247,6 +258,8 @@ def evolve_cmd(
     table.add_row(escape(f"best evolved ({s['proposer']})"), f"{s['best_mean_wait_min']:.2f}")
     table.add_row("default (paper)", f"{s['default_mean_wait_min']:.2f}")
     table.add_row("first-job-wait", f"{s['first_job_wait_mean_wait_min']:.2f}")
+    if "first_job_wait_lp_mean_wait_min" in s:
+        table.add_row("first-job-wait + lp", f"{s['first_job_wait_lp_mean_wait_min']:.2f}")
     console.print(table)
     console.print(
         escape(
@@ -255,6 +268,8 @@ def evolve_cmd(
             f"best objective: {s['best_objective_file']}"
         )
     )
+    if "best_reposition_file" in s:
+        console.print(escape(f"best repositioning objective: {s['best_reposition_file']}"))
     if json_out:
         write_json_file(json_out, s)
     if s["queries"] and s["error_rate"] >= 1.0:
@@ -274,6 +289,7 @@ def run_with_progress(
     resume: bool,
     meta: dict[str, Any],
     executor: Executor | None = None,
+    reposition: str = "none",
 ) -> EvolveResult:
     """Run `evolve` (on `executor`, default local) with a live status line (generation,
     individuals, best, queries, tokens) on a terminal, and one plain line per generation
@@ -310,6 +326,8 @@ def run_with_progress(
             display.update(_status(state))
 
     kw: dict[str, Any] = {"resume": resume, "executor": executor, "meta": meta}
+    if reposition != "none":
+        kw["reposition"] = reposition
     if not live:
         return evolve(sc, prop, settings, run_dir, on_event=on_event, **kw)
     with Live(_status(state), console=console, refresh_per_second=4, transient=False) as display:

@@ -58,7 +58,7 @@ from modevolve.proposers import (
     ProposalRequest,
 )
 from modevolve.scenarios import Scenario
-from modevolve.sim import Plan, PlanningState, simulate
+from modevolve.sim import Plan, Planner, PlanningState, simulate
 
 
 def query_seed(seed: int, individual: int, step: int) -> int:
@@ -74,6 +74,8 @@ class Task:
     generation: int
     plan: tuple[StepPlan, ...]
     parents: Mapping[int, Individual]  # slim parents by id (TokenSelect)
+    #: The individual's repositioning objective (`evolve --reposition evolved`), else None.
+    reposition: str | None = None
 
 
 @dataclass(frozen=True)
@@ -295,7 +297,8 @@ def evaluate(
         level1_mode=preset.level1_mode,
     )
     try:
-        result = simulate(scenario, planner, settings.semantics, settings.interval)
+        outer = planner if task.reposition is None else _repositioning(planner, task, scenario)
+        result = simulate(scenario, outer, settings.semantics, settings.interval)
     except RunStopped:
         raise  # the run stops cleanly; resume continues from the last finished individual
     except ModevolveError as e:
@@ -307,6 +310,7 @@ def evaluate(
             tuple(planner.records[k] for k in sorted(planner.records)),
             error=f"{type(e).__name__}: {e}",
             wall_s=time.perf_counter() - t0,
+            reposition=task.reposition,
         )
     waits = tuple(int(r.wait) for r in result.records)
     return Individual(
@@ -317,4 +321,15 @@ def evaluate(
         steps=tuple(planner.records[k] for k in sorted(planner.records)),
         wall_s=time.perf_counter() - t0,
         waits=waits,
+        reposition=task.reposition,
     )
+
+
+def _repositioning(planner: StepPlanner, task: Task, scenario: Scenario) -> Planner:
+    """The individual's planner with its repositioning gene (a refused gene fails the run)."""
+    from modevolve.reposition import RepositioningPlanner, forecast_for
+    from modevolve.reposition.objective import ObjectiveRebalancing, parse_reposition
+
+    assert task.reposition is not None
+    policy = ObjectiveRebalancing(parse_reposition(task.reposition), name="evolved")
+    return RepositioningPlanner(planner, policy, forecast_for(scenario))

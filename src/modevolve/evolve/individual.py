@@ -62,6 +62,8 @@ class Individual:
     error: str | None = None
     wall_s: float = 0.0
     waits: tuple[int, ...] = field(default=(), repr=False)
+    #: The repositioning objective of `evolve --reposition evolved` (None: no repositioning).
+    reposition: str | None = None
 
     def sort_key(self) -> tuple[int, float, int]:
         return (0, self.fitness, self.id) if self.fitness is not None else (1, 0.0, self.id)
@@ -98,7 +100,10 @@ class Individual:
         return replace(self, steps=steps, waits=())
 
     def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
+        d = asdict(self)
+        if d["reposition"] is None:  # a run without repositioning writes what it always did
+            del d["reposition"]
+        return d
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> Individual:

@@ -27,11 +27,13 @@ from modevolve.evolve.evaluate import Task, evaluate
 from modevolve.evolve.executor import Executor, LocalExecutor, map_keeping
 from modevolve.evolve.harmony import plan_individual, ranked, rng_for, survivors
 from modevolve.evolve.individual import NO_ANSWER, Individual
+from modevolve.evolve.reposition_gene import EVOLVE_REPOSITIONS, reposition_gene
 from modevolve.evolve.rundir import RunConfig, RunDir, RunSummary
 from modevolve.evolve.settings import EvolveSettings
 from modevolve.proposers import OFFLINE_LABEL, ObjectiveProposer
 from modevolve.proposers.base import concurrency_of
 from modevolve.provenance import provenance
+from modevolve.reposition import RepositioningPlanner, forecast_for, get_policy
 from modevolve.scenarios import Scenario, save_instance
 from modevolve.sim import SimSettings, n_decisions, simulate
 
@@ -131,6 +133,7 @@ def evolve(
     executor: Executor | None = None,
     meta: dict[str, Any] | None = None,
     on_event: Callable[[dict[str, Any]], None] | None = None,
+    reposition: str = "none",
 ) -> EvolveResult:
     """Evolve level-1 objectives for `scenario` with `proposer`; write everything to `run_dir`.
 
@@ -138,12 +141,26 @@ def evolve(
     contents, proposer and settings; else a ModevolveError names what differs). `on_event` gets
     dicts by `kind`: `generation` (one starts; `todo` of `size` to evaluate), `loaded` (an
     individual finished before the resume), `individual` (one just evaluated) and
-    `generation_done` (its convergence row).
+    `generation_done` (its convergence row). `reposition="evolved"` gives every individual a
+    repositioning objective too, evolved beside the assignment objectives
+    (`evolve.reposition_gene`, docs/repositioning.md).
     """
+    if reposition not in EVOLVE_REPOSITIONS:
+        raise ModevolveError(
+            f"--reposition must be one of {', '.join(EVOLVE_REPOSITIONS)}, got {reposition!r}"
+        )
     rd = RunDir(Path(run_dir))
     with rd.lock():
         return _evolve(
-            scenario, proposer, settings or EvolveSettings(), rd, resume, executor, meta, on_event
+            scenario,
+            proposer,
+            settings or EvolveSettings(),
+            rd,
+            resume,
+            executor,
+            meta,
+            on_event,
+            reposition == "evolved",
         )
 
 
@@ -156,6 +173,7 @@ def _evolve(
     executor: Executor | None,
     meta: dict[str, Any] | None,
     on_event: Callable[[dict[str, Any]], None] | None,
+    repositions: bool = False,
 ) -> EvolveResult:
     """`evolve` with the run directory locked."""
     t_start = time.perf_counter()
@@ -167,6 +185,8 @@ def _evolve(
         "meta": meta or {},
         "provenance": provenance(),
     }
+    if repositions:  # only then: a run without repositioning keeps its config as it was
+        config["reposition"] = "evolved"
     spent = _check_config(rd, config, resume)
     t_start -= spent  # a resumed run's wall time counts every session
     if not rd.has_scenario():
@@ -201,7 +221,8 @@ def _evolve(
                 parents = {
                     p.id: p.slim() for p in population if any(s.parent == p.id for s in plan)
                 }
-                tasks.append(Task(ind_id, gen, plan, parents))
+                gene = reposition_gene(population, gen, slot, settings) if repositions else None
+                tasks.append(Task(ind_id, gen, plan, parents, gene))
             new: list[Individual | None] = [None] * n
             todo = []
             for slot, task in enumerate(tasks):
@@ -327,6 +348,14 @@ def _finish(
             settings.interval,
         )
         refs[name] = res.mean_wait_min
+    if best.reposition is not None:
+        lp = RepositioningPlanner(
+            TwoLevelDispatcher(manual_objective("first-job-wait")),
+            get_policy("lp"),
+            forecast_for(scenario),
+        )
+        res = simulate(scenario, lp, settings.semantics, settings.interval)
+        refs["first-job-wait+lp"] = res.mean_wait_min
     queries = sum(i.n_queries for i in inds)
     errors = sum(i.n_errors for i in inds)
     kinds: dict[str, int] = {}
@@ -363,6 +392,10 @@ def _finish(
         "settings": settings.model_dump(),
         "provenance": provenance(),
     }
+    if best.reposition is not None:
+        summary["reposition"] = "evolved"
+        summary["first_job_wait_lp_mean_wait_min"] = refs["first-job-wait+lp"]
+        summary["best_reposition_file"] = str(rd.best_reposition_file)
     rd.write_summary(summary)
     return summary
 

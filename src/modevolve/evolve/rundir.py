@@ -12,7 +12,7 @@ import logging
 from collections.abc import Mapping, Sequence
 from contextlib import AbstractContextManager
 from pathlib import Path
-from typing import Any, cast
+from typing import Any, NotRequired, cast
 
 from pydantic import TypeAdapter, ValidationError
 from typing_extensions import TypedDict  # pydantic validates it on Python 3.11
@@ -39,6 +39,7 @@ class RunConfig(TypedDict):
     proposer: str
     meta: dict[str, Any]
     provenance: dict[str, Any]
+    reposition: NotRequired[str]  # "evolved" (`evolve --reposition evolved`), else absent
 
 
 class RunSummary(TypedDict):
@@ -66,6 +67,10 @@ class RunSummary(TypedDict):
     scenario_hash: str
     settings: dict[str, Any]
     provenance: dict[str, Any]
+    #: Only with `--reposition evolved`: the reference first-job-wait + lp and the best's file.
+    reposition: NotRequired[str]
+    first_job_wait_lp_mean_wait_min: NotRequired[float]
+    best_reposition_file: NotRequired[str]
 
 
 #: The summary keys that describe the search (a bench result's `search` holds them, in order).
@@ -236,7 +241,14 @@ class RunDir(RunLayout):
         obj = self.best_objective_file
         write_text_atomic(obj, (first or DEFAULT_OBJECTIVE_CODE) + "\n")
         write_json_atomic(self.best_individual_file, best.to_dict())
+        if best.reposition is not None:  # `simulate --reposition` replays it
+            write_text_atomic(self.best_reposition_file, best.reposition)
         return obj
+
+    @property
+    def best_reposition_file(self) -> Path:
+        """The best individual's repositioning objective (`evolve --reposition evolved`)."""
+        return self.best_objective_file.with_name("reposition.py")
 
     def read_best(self) -> Individual:
         """The best individual (a `DataError` when absent or unreadable)."""
