@@ -64,4 +64,4 @@ def policy_for(spec: str) -> Rebalancing | ObjectiveRebalancing:
     if not path.is_file():
         return get_policy(spec)  # the error naming the policies
     program = parse_reposition(path.read_text(encoding="utf-8", errors="replace"))
-    return ObjectiveRebalancing(program, name=path.stem)
+    return ObjectiveRebalancing(program, name="code")
