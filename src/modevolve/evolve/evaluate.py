@@ -36,6 +36,7 @@ from modevolve.dispatch.two_level import TwoLevelDispatcher
 from modevolve.errors import ModevolveError, RunStopped
 from modevolve.evolve.harmony import StepPlan
 from modevolve.evolve.individual import NO_ANSWER, Individual, StepRecord
+from modevolve.evolve.reposition_gene import AskedGene, Gene
 from modevolve.evolve.settings import EvolveSettings
 from modevolve.objective_code import (
     ObjectiveCodeError,
@@ -57,6 +58,7 @@ from modevolve.proposers import (
     Proposal,
     ProposalRequest,
 )
+from modevolve.reposition import RepositioningPlanner, forecast_for
 from modevolve.scenarios import Scenario
 from modevolve.sim import Plan, Planner, PlanningState, simulate
 
@@ -74,8 +76,8 @@ class Task:
     generation: int
     plan: tuple[StepPlan, ...]
     parents: Mapping[int, Individual]  # slim parents by id (TokenSelect)
-    #: The individual's repositioning objective (`evolve --reposition evolved`), else None.
-    reposition: str | None = None
+    #: The individual's repositioning gene (`evolve --reposition evolved`), else None.
+    reposition: Gene | None = None
 
 
 @dataclass(frozen=True)
@@ -296,8 +298,13 @@ def evaluate(
         n_passengers=len(scenario.requests),
         level1_mode=preset.level1_mode,
     )
+    asked = None
+    outer: Planner = planner
+    if task.reposition is not None:
+        llm = None if isinstance(proposer, LibraryProposer) else proposer
+        asked = AskedGene(task.reposition, llm, task.individual, settings.seed)
+        outer = RepositioningPlanner(planner, asked, forecast_for(scenario))
     try:
-        outer = planner if task.reposition is None else _repositioning(planner, task, scenario)
         result = simulate(scenario, outer, settings.semantics, settings.interval)
     except RunStopped:
         raise  # the run stops cleanly; resume continues from the last finished individual
@@ -310,7 +317,7 @@ def evaluate(
             tuple(planner.records[k] for k in sorted(planner.records)),
             error=f"{type(e).__name__}: {e}",
             wall_s=time.perf_counter() - t0,
-            reposition=task.reposition,
+            reposition=None if asked is None else asked.code,
         )
     waits = tuple(int(r.wait) for r in result.records)
     return Individual(
@@ -321,15 +328,5 @@ def evaluate(
         steps=tuple(planner.records[k] for k in sorted(planner.records)),
         wall_s=time.perf_counter() - t0,
         waits=waits,
-        reposition=task.reposition,
+        reposition=None if asked is None else asked.code,
     )
-
-
-def _repositioning(planner: StepPlanner, task: Task, scenario: Scenario) -> Planner:
-    """The individual's planner with its repositioning gene (a refused gene fails the run)."""
-    from modevolve.reposition import RepositioningPlanner, forecast_for
-    from modevolve.reposition.objective import ObjectiveRebalancing, parse_reposition
-
-    assert task.reposition is not None
-    policy = ObjectiveRebalancing(parse_reposition(task.reposition), name="evolved")
-    return RepositioningPlanner(planner, policy, forecast_for(scenario))

@@ -6,7 +6,9 @@ would be without repositioning."""
 from __future__ import annotations
 
 import time as _time
+from collections.abc import Collection
 from pathlib import Path
+from typing import Protocol
 
 from modevolve.errors import ModevolveError
 from modevolve.registry import PlannerRequest
@@ -14,6 +16,18 @@ from modevolve.reposition.forecast import DemandForecast, forecast_for
 from modevolve.reposition.objective import ObjectiveRebalancing, parse_reposition
 from modevolve.reposition.policy import POLICIES, Rebalancing, get_policy
 from modevolve.sim.state import Plan, Planner, PlanningState
+
+
+class RepositionPolicy(Protocol):
+    """What moves idle taxis: `Rebalancing`, `ObjectiveRebalancing`, or one that picks its
+    objective at the first step (`evolve`)."""
+
+    @property
+    def name(self) -> str: ...
+
+    def moves(
+        self, state: PlanningState, forecast: DemandForecast, routed: Collection[int]
+    ) -> dict[int, int]: ...
 
 
 class RepositioningPlanner:
@@ -26,7 +40,7 @@ class RepositioningPlanner:
     def __init__(
         self,
         inner: Planner,
-        policy: Rebalancing | ObjectiveRebalancing,
+        policy: RepositionPolicy,
         forecast: DemandForecast,
     ) -> None:
         self.inner, self.policy, self.forecast = inner, policy, forecast
