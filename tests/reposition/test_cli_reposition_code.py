@@ -119,3 +119,9 @@ def test_evolve_without_the_flag_writes_what_it_always_did(tmp_path: Path) -> No
 def test_evolve_refuses_another_reposition(tmp_path: Path) -> None:
     line = one_line_error(run("evolve", *EVOLVE, "--reposition", "lp", cwd=tmp_path))
     assert "--reposition must be none or evolved" in line
+
+
+def test_evolved_repositioning_refuses_instance_sets(tmp_path: Path) -> None:
+    args = [*EVOLVE, "--reposition", "evolved", "--train-seeds", "0,1"]
+    line = one_line_error(run("evolve", *args, cwd=tmp_path))
+    assert "does not combine with --train-seeds" in line
