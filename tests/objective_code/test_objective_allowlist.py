@@ -66,7 +66,7 @@ def test_interpreter_tables_match_the_allow_list() -> None:
     assert set(tables._GUROBI.members) == set(al.GUROBI_ATTRS)
     assert dict(tables._GRB.members) == al.GRB_VALUES
     assert set(tables._MATH.members) == {*al.MATH_FUNCS, *al.MATH_CONSTS}
-    assert frozenset(al.SELF_ATTRS) == tables.SELF_ATTR_SET
+    assert frozenset(al.SELF_ATTRS) | frozenset(al.REPOSITION_ATTRS) == tables.SELF_ATTR_SET
     assert set(tables._MODEL_METHODS) == set(al.MODEL_METHODS)
     assert {*tables.MAPPING_METHODS, *tables.OTHER_METHODS} == set(al.METHODS)
     assert {f.name for f in fields(TaxiInfo)} == set(al.TAXI_FIELDS)
@@ -120,7 +120,11 @@ IMPLEMENTED: dict[str, tuple[str, set[str], set[str]]] = {
     "gurobi": ("f = gb.{}", set(tables._GUROBI.members), set(al.GUROBI_ATTRS)),
     "GRB": ("f = GRB.{}", set(tables._GRB.members), set(al.GRB_ATTRS)),
     "math": ("f = math.{}", set(tables._MATH.members), {*al.MATH_FUNCS, *al.MATH_CONSTS}),
-    "self": ("f = self.{}", set(tables.SelfView.__slots__), set(al.SELF_ATTRS)),
+    "self": (
+        "f = self.{}",
+        set(tables.SelfView.__slots__) - (set(al.REPOSITION_ATTRS) - set(al.SELF_ATTRS)),
+        set(al.SELF_ATTRS),
+    ),
     "model": ("f = self.model.{}", set(tables._MODEL_METHODS), set(al.MODEL_METHODS)),
     "records and methods": (
         "f = self.taxi.{}",

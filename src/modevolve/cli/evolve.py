@@ -179,6 +179,13 @@ def evolve_cmd(
     run_dir: RunDirOpt = Path("runs/evolve"),
     resume: Annotated[bool, typer.Option(help="Continue the run in --run-dir.")] = False,
     json_out: JsonFileOpt = None,
+    reposition: Annotated[
+        str,
+        typer.Option(
+            help="none (default) or evolved: evolve a repositioning objective for idle taxis "
+            "beside the assignment objectives (docs/repositioning.md)."
+        ),
+    ] = "none",
 ) -> None:
     """Evolve level-1 objectives with harmony search over prompts (the paper's method).
 
@@ -193,6 +200,8 @@ def evolve_cmd(
 
     check_output_dir(run_dir, "--run-dir")
     check_output_file(json_out, "--json")
+    if reposition not in ("none", "evolved"):
+        raise ModevolveError(f"--reposition must be none or evolved, got {reposition!r}")
     sets = InstanceSets.from_options(train_seeds, validate_seeds, test_seeds)
     if sets.active and scenario_seed is not None:
         raise ModevolveError(
@@ -271,7 +280,7 @@ def evolve_cmd(
     try:
         with interruptible(client):
             result = run_with_progress(
-                sc, prop, settings, run_dir, resume, meta, ex, held_out, budget
+                sc, prop, settings, run_dir, resume, meta, ex, held_out, budget, reposition
             )
     except KeyboardInterrupt:
         raise KeyboardInterrupt(
@@ -294,6 +303,8 @@ def evolve_cmd(
         table.add_row(escape(f"best evolved ({s['proposer']})"), f"{s['best_mean_wait_min']:.2f}")
         table.add_row("default (paper)", f"{s['default_mean_wait_min']:.2f}")
         table.add_row("first-job-wait", f"{s['first_job_wait_mean_wait_min']:.2f}")
+        if "first_job_wait_lp_mean_wait_min" in s:
+            table.add_row("first-job-wait + lp", f"{s['first_job_wait_lp_mean_wait_min']:.2f}")
     else:
         held_out_rows(table, dict(s))
     console.print(table)
@@ -304,6 +315,8 @@ def evolve_cmd(
             f"best objective: {s['best_objective_file']}"
         )
     )
+    if "best_reposition_file" in s:
+        console.print(escape(f"best repositioning objective: {s['best_reposition_file']}"))
     if json_out:
         write_json_file(json_out, s)
     if s["queries"] and s["error_rate"] >= 1.0:
@@ -366,6 +379,7 @@ def run_with_progress(
     executor: Executor | None = None,
     held_out: HeldOut | None = None,
     budget: int | None = None,
+    reposition: str = "none",
 ) -> EvolveResult:
     """Run `evolve` (on `executor`, default local) with a live status line (generation,
     individuals, best, queries, tokens) on a terminal, and one plain line per generation
@@ -404,6 +418,8 @@ def run_with_progress(
 
     kw: dict[str, Any] = {"resume": resume, "executor": executor, "meta": meta}
     kw.update(held_out=held_out, budget=budget)
+    if reposition != "none":
+        kw["reposition"] = reposition
     if not live:
         return evolve(sc, prop, settings, run_dir, on_event=on_event, **kw)
     with Live(_status(state), console=console, refresh_per_second=4, transient=False) as display:

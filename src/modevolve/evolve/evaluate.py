@@ -43,6 +43,7 @@ from modevolve.evolve.individual import (
     StepRecord,
     count_llm_calls,
 )
+from modevolve.evolve.reposition_gene import AskedGene, Gene
 from modevolve.evolve.settings import EvolveSettings
 from modevolve.instance_sets import TrainingInstance
 from modevolve.objective_code import (
@@ -66,8 +67,9 @@ from modevolve.proposers import (
     Proposal,
     ProposalRequest,
 )
+from modevolve.reposition import RepositioningPlanner, forecast_for
 from modevolve.scenarios import Scenario
-from modevolve.sim import Plan, PlanningState, simulate
+from modevolve.sim import Plan, Planner, PlanningState, simulate
 
 
 def query_seed(seed: int, individual: int, step: int) -> int:
@@ -83,6 +85,8 @@ class Task:
     generation: int
     plan: tuple[StepPlan, ...]
     parents: Mapping[int, Individual]  # slim parents by id (TokenSelect)
+    #: The individual's repositioning gene (`evolve --reposition evolved`), else None.
+    reposition: Gene | None = None
 
 
 @dataclass(frozen=True)
@@ -327,8 +331,14 @@ def evaluate(
     """Simulate one individual; a run that breaks has no fitness (it ranks last, never first)."""
     t0 = time.perf_counter()
     planner = step_planner(task, proposer, settings, scenario, tie_seed)
+    asked = None
+    outer: Planner = planner
+    if task.reposition is not None:
+        llm = None if isinstance(proposer, LibraryProposer) else proposer
+        asked = AskedGene(task.reposition, llm, task.individual, settings.seed)
+        outer = RepositioningPlanner(planner, asked, forecast_for(scenario))
     try:
-        result = simulate(scenario, planner, settings.semantics, settings.interval)
+        result = simulate(scenario, outer, settings.semantics, settings.interval)
     except RunStopped:
         raise  # the run stops cleanly; resume continues from the last finished individual
     except ModevolveError as e:
@@ -340,6 +350,7 @@ def evaluate(
             tuple(planner.records[k] for k in sorted(planner.records)),
             error=f"{type(e).__name__}: {e}",
             wall_s=time.perf_counter() - t0,
+            reposition=None if asked is None else asked.code,
         )
     waits = tuple(int(r.wait) for r in result.records)
     return Individual(
@@ -350,6 +361,7 @@ def evaluate(
         steps=tuple(planner.records[k] for k in sorted(planner.records)),
         wall_s=time.perf_counter() - t0,
         waits=waits,
+        reposition=None if asked is None else asked.code,
     )
 
 
@@ -398,4 +410,5 @@ def evaluate_on(
         wall_s=time.perf_counter() - t0,
         waits=first.waits,
         instances=scores,
+        reposition=first.reposition,
     )

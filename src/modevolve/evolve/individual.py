@@ -82,6 +82,8 @@ class Individual:
     error: str | None = None
     wall_s: float = 0.0
     waits: tuple[int, ...] = field(default=(), repr=False)
+    #: The repositioning objective of `evolve --reposition evolved` (None: no repositioning).
+    reposition: str | None = None
     #: Per training instance (a run with `--train-seeds`; empty otherwise): `fitness` is then the
     #: mean of their total waits, `steps` and `waits` those of the first instance.
     instances: tuple[InstanceScore, ...] = ()
@@ -142,6 +144,8 @@ class Individual:
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
+        if d["reposition"] is None:  # a run without repositioning writes what it always did
+            del d["reposition"]
         if not self.instances:  # a run without instance sets writes what it always wrote
             del d["instances"]
         return d

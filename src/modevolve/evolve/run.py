@@ -30,12 +30,14 @@ from modevolve.evolve.harmony import plan_individual, ranked, rng_for, survivors
 from modevolve.evolve.heldout import HeldOut, budget_settings, generation_sizes
 from modevolve.evolve.individual import NO_ANSWER, Individual
 from modevolve.evolve.policy import write_policy
+from modevolve.evolve.reposition_gene import EVOLVE_REPOSITIONS, reposition_gene
 from modevolve.evolve.rundir import RunConfig, RunDir, RunSummary
 from modevolve.evolve.settings import EvolveSettings
 from modevolve.instance_sets import VALIDATE_TOP, TrainingInstance, held_out_summary
 from modevolve.proposers import OFFLINE_LABEL, ObjectiveProposer
 from modevolve.proposers.base import concurrency_of
 from modevolve.provenance import provenance
+from modevolve.reposition import RepositioningPlanner, forecast_for, get_policy
 from modevolve.scenarios import Scenario, save_instance
 from modevolve.sim import SimSettings, n_decisions, simulate
 
@@ -150,6 +152,7 @@ def evolve(
     on_event: Callable[[dict[str, Any]], None] | None = None,
     held_out: HeldOut | None = None,
     budget: int | None = None,
+    reposition: str = "none",
 ) -> EvolveResult:
     """Evolve level-1 objectives for `scenario` with `proposer`; write everything to `run_dir`.
 
@@ -163,8 +166,19 @@ def evolve(
     dicts by `kind`: `generation` (one starts; `todo` of `size` to evaluate), `loaded` (an
     individual finished before the resume), `individual` (one just evaluated),
     `generation_done` (its convergence row) and, with `held_out`, `held_out` (the validation
-    and test runs start).
+    and test runs start). `reposition="evolved"` gives every individual a repositioning
+    objective too, evolved beside the assignment objectives (`evolve.reposition_gene`,
+    docs/repositioning.md).
     """
+    if reposition not in EVOLVE_REPOSITIONS:
+        raise ModevolveError(
+            f"--reposition must be one of {', '.join(EVOLVE_REPOSITIONS)}, got {reposition!r}"
+        )
+    if reposition != "none" and (held_out is not None or budget is not None):
+        raise ModevolveError(
+            "--reposition evolved runs on one instance: it does not combine with --train-seeds "
+            "or --budget (not built)"
+        )
     rd = RunDir(Path(run_dir))
     with rd.lock():
         return _evolve(
@@ -178,6 +192,7 @@ def evolve(
             on_event,
             held_out,
             budget,
+            reposition == "evolved",
         )
 
 
@@ -192,6 +207,7 @@ def _evolve(
     on_event: Callable[[dict[str, Any]], None] | None,
     held_out: HeldOut | None = None,
     budget: int | None = None,
+    repositions: bool = False,
 ) -> EvolveResult:
     """`evolve` with the run directory locked."""
     t_start = time.perf_counter()
@@ -208,6 +224,8 @@ def _evolve(
         "meta": meta or {},
         "provenance": provenance(),
     }
+    if repositions:  # only then: a run without repositioning keeps its config as it was
+        config["reposition"] = "evolved"
     if held_out is not None:
         config["shape"] = held_out.shape
         config["sets"] = held_out.sets.to_dict()
@@ -248,7 +266,8 @@ def _evolve(
                 parents = {
                     p.id: p.slim() for p in population if any(s.parent == p.id for s in plan)
                 }
-                tasks.append(Task(ind_id, gen, plan, parents))
+                gene = reposition_gene(population, gen, slot, settings) if repositions else None
+                tasks.append(Task(ind_id, gen, plan, parents, gene))
                 tasks_by_id[ind_id] = tasks[-1]
             new: list[Individual | None] = [None] * size
             todo = []
@@ -478,6 +497,14 @@ def _finish(
     rd.write_convergence(run.history)
     held_out = run.held_out
     refs = _references(held_out.train if held_out is not None else (scenario,), settings)
+    if best.reposition is not None:
+        lp = RepositioningPlanner(
+            TwoLevelDispatcher(manual_objective("first-job-wait")),
+            get_policy("lp"),
+            forecast_for(scenario),
+        )
+        res = simulate(scenario, lp, settings.semantics, settings.interval)
+        refs["first-job-wait+lp"] = res.mean_wait_min
     queries = sum(i.n_queries for i in inds)
     errors = sum(i.n_errors for i in inds)
     kinds: dict[str, int] = {}
@@ -511,6 +538,10 @@ def _finish(
         "settings": settings.model_dump(),
         "provenance": provenance(),
     }
+    if best.reposition is not None:
+        summary["reposition"] = "evolved"
+        summary["first_job_wait_lp_mean_wait_min"] = refs["first-job-wait+lp"]
+        summary["best_reposition_file"] = str(rd.best_reposition_file)
     if held_out is not None or run.budget is not None:
         extra = _held_out_keys(best, held_out, scores, evaluations, search_calls, settings)
         summary.update(extra)  # type: ignore[typeddict-item]

@@ -43,6 +43,7 @@ class RunConfig(TypedDict):
     proposer: str
     meta: dict[str, Any]
     provenance: dict[str, Any]
+    reposition: NotRequired[str]  # "evolved" (`evolve --reposition evolved`), else absent
     #: With `--train-seeds` (`instance_sets`): the shape and the sets' scenario seeds.
     shape: NotRequired[str]
     sets: NotRequired[dict[str, list[int]]]
@@ -75,6 +76,10 @@ class RunSummary(TypedDict):
     scenario_hash: str
     settings: dict[str, Any]
     provenance: dict[str, Any]
+    #: Only with `--reposition evolved`: the reference first-job-wait + lp and the best's file.
+    reposition: NotRequired[str]
+    first_job_wait_lp_mean_wait_min: NotRequired[float]
+    best_reposition_file: NotRequired[str]
     # With instance sets or a budget (`instance_sets.HELD_OUT_KEYS` and what selected):
     train_mean_wait_min: NotRequired[float | None]
     validate_mean_wait_min: NotRequired[float | None]
@@ -257,7 +262,14 @@ class RunDir(RunLayout):
         obj = self.best_objective_file
         write_text_atomic(obj, (first or DEFAULT_OBJECTIVE_CODE) + "\n")
         write_json_atomic(self.best_individual_file, best.to_dict())
+        if best.reposition is not None:  # `simulate --reposition` replays it
+            write_text_atomic(self.best_reposition_file, best.reposition)
         return obj
+
+    @property
+    def best_reposition_file(self) -> Path:
+        """The best individual's repositioning objective (`evolve --reposition evolved`)."""
+        return self.best_objective_file.with_name("reposition.py")
 
     def read_best(self) -> Individual:
         """The best individual (a `DataError` when absent or unreadable)."""

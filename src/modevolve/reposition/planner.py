@@ -6,12 +6,28 @@ would be without repositioning."""
 from __future__ import annotations
 
 import time as _time
+from collections.abc import Collection
+from pathlib import Path
+from typing import Protocol
 
 from modevolve.errors import ModevolveError
 from modevolve.registry import PlannerRequest
 from modevolve.reposition.forecast import DemandForecast, forecast_for
-from modevolve.reposition.policy import Rebalancing, get_policy
+from modevolve.reposition.objective import ObjectiveRebalancing, parse_reposition
+from modevolve.reposition.policy import POLICIES, Rebalancing, get_policy
 from modevolve.sim.state import Plan, Planner, PlanningState
+
+
+class RepositionPolicy(Protocol):
+    """What moves idle taxis: `Rebalancing`, `ObjectiveRebalancing`, or one that picks its
+    objective at the first step (`evolve`)."""
+
+    @property
+    def name(self) -> str: ...
+
+    def moves(
+        self, state: PlanningState, forecast: DemandForecast, routed: Collection[int]
+    ) -> dict[int, int]: ...
 
 
 class RepositioningPlanner:
@@ -21,7 +37,12 @@ class RepositioningPlanner:
 
     plans_every_step = True
 
-    def __init__(self, inner: Planner, policy: Rebalancing, forecast: DemandForecast) -> None:
+    def __init__(
+        self,
+        inner: Planner,
+        policy: RepositionPolicy,
+        forecast: DemandForecast,
+    ) -> None:
         self.inner, self.policy, self.forecast = inner, policy, forecast
         self.name = f"{inner.name}+reposition-{policy.name}"
 
@@ -40,8 +61,21 @@ class RepositioningPlanner:
 
 def repositioning_planner(planner: Planner, request: PlannerRequest) -> Planner:
     """`planner` with the repositioning `request.reposition` (the registry's seam; `none` is
-    handled there and never gets here). The forecast is built from the scenario."""
-    policy = get_policy(request.reposition)
+    handled there and never gets here): a policy name, or a file holding a repositioning
+    objective (`reposition.objective`). The forecast is built from the scenario."""
+    policy = policy_for(request.reposition)
     if request.scenario is None:
         raise ModevolveError(f"--reposition {request.reposition} needs the scenario: pass it")
     return RepositioningPlanner(planner, policy, forecast_for(request.scenario))
+
+
+def policy_for(spec: str) -> Rebalancing | ObjectiveRebalancing:
+    """The policy `spec` names (`lp`, `lookahead`), or the repositioning objective in the file
+    `spec` (refused code raises its verdict as an ObjectiveCodeError)."""
+    if spec in POLICIES:
+        return get_policy(spec)
+    path = Path(spec)
+    if not path.is_file():
+        return get_policy(spec)  # the error naming the policies
+    program = parse_reposition(path.read_text(encoding="utf-8", errors="replace"))
+    return ObjectiveRebalancing(program, name="code")
