@@ -103,6 +103,13 @@ def test_evolve_reposition_evolved_writes_a_replayable_best(tmp_path: Path) -> N
         tmp_path, "replay", *SMALL, "--objective", "run/best/steps", "--reposition", str(gene)
     )
     assert replay["mean_wait_min"] == pytest.approx(s["best_mean_wait_min"], abs=1e-12)
+    # The run's policy carries its repositioning gene: re-applied to its own instance it gives
+    # the best's wait, and the summary says the gene was applied.
+    policy, _ = summary(tmp_path, "policy", "--objective", "run")
+    assert policy["reposition"] == "evolved" and policy["reposition_moves"] > 0
+    assert policy["mean_wait_min"] == pytest.approx(s["best_mean_wait_min"], abs=1e-12)
+    refused = run("simulate", "--objective", "run", "--reposition", "lp", cwd=tmp_path)
+    assert "its reposition is evolved" in one_line_error(refused)
 
 
 def test_evolve_without_the_flag_writes_what_it_always_did(tmp_path: Path) -> None:

@@ -81,13 +81,14 @@ def simulate_policy(
     run = RunDir(Path(objective))
     policy = read_policy(run.root)
     settings = policy.settings
+    gene = run.best_reposition_file if run.best_reposition_file.is_file() else None
     recorded = {
         "--semantics": settings.semantics,
         "--preset": settings.preset,
         "--interval": SimSettings(settings.semantics, settings.interval).step_s,
         "--backend": "highs",
         "--level1": "auto",
-        "--reposition": "none",
+        "--reposition": "none" if gene is None else f"evolved ({gene})",
     }
     for option, value in given.items():
         want = recorded[option]
@@ -116,7 +117,7 @@ def simulate_policy(
         soft_wrap=True,
     )
     with sim_progress(err):
-        applied = apply_policy(policy, sc, prop, tie_seed=tie_seed)
+        applied = apply_policy(policy, sc, prop, tie_seed=tie_seed, reposition=gene)
     result = applied.result
     if check:
         problems = check_invariants(result)
@@ -133,6 +134,8 @@ def simulate_policy(
         tokens=applied.tokens,
         peak_rss_mb=peak_rss_mb(),
     )
+    if gene is not None:
+        summary["reposition"] = "evolved"
     if scenario_seed is not None:
         summary["scenario_seed"] = scenario_seed
     print_result(summary)

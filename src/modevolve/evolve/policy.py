@@ -28,8 +28,10 @@ from modevolve.evolve.individual import Individual, count_llm_calls
 from modevolve.evolve.rundir import RunDir
 from modevolve.evolve.settings import EvolveSettings
 from modevolve.proposers import OFFLINE_LABEL, ObjectiveProposer
+from modevolve.reposition import RepositioningPlanner, forecast_for
+from modevolve.reposition.planner import policy_for
 from modevolve.scenarios import Scenario
-from modevolve.sim import SimResult, simulate
+from modevolve.sim import Planner, SimResult, simulate
 from modevolve.userfiles import read_json
 
 POLICY_FORMAT = 1
@@ -119,8 +121,11 @@ def apply_policy(
     proposer: ObjectiveProposer,
     settings: EvolveSettings | None = None,
     tie_seed: int | None = None,
+    reposition: Path | None = None,
 ) -> PolicyRun:
-    """Simulate `scenario` with the policy re-queried at each step (see the module docstring)."""
+    """Simulate `scenario` with the policy re-queried at each step (see the module docstring).
+    `reposition`: the run's evolved repositioning objective (`best/reposition.py` of an
+    `evolve --reposition evolved` run; one gene for the whole run, so it applies unchanged)."""
     if isinstance(policy, Policy):
         task, settings = policy.task, policy.settings
     else:
@@ -128,7 +133,10 @@ def apply_policy(
     if settings is None:
         raise ValueError("apply_policy: a task needs its settings")
     planner = step_planner(task, proposer, settings, scenario, tie_seed)
-    result = simulate(scenario, planner, settings.semantics, settings.interval)
+    outer: Planner = planner
+    if reposition is not None:
+        outer = RepositioningPlanner(planner, policy_for(str(reposition)), forecast_for(scenario))
+    result = simulate(scenario, outer, settings.semantics, settings.interval)
     steps = tuple(planner.records[k] for k in sorted(planner.records))
     return PolicyRun(
         result,
