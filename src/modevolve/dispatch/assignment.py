@@ -22,7 +22,6 @@ how much the choice among equal optima moves the result (`docs/paper-semantics.m
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
@@ -31,6 +30,11 @@ import numpy as np
 
 from modevolve.dispatch.objectives import LinearLoadObjective
 from modevolve.dispatch.problem import AssignmentProblem
+from modevolve.dispatch.slot_pruning import (
+    SlotSolver,
+    pruned_slot_assignment,
+    slot_bounds,
+)
 from modevolve.errors import ModevolveError, SettingsError
 from modevolve.objective_code.canonical import CanonicalObjective, linear_load
 
@@ -336,40 +340,6 @@ def max_useful_load(cost: np.ndarray, weight: float) -> int:
     return int(min(npas, npas // nv + 2 + int(np.ceil(spread / (2 * weight)))))
 
 
-#: How many load levels j `slot_bounds` tries (any subset of levels gives a valid bound).
-BOUND_DEPTH = 4
-
-
-def slot_bounds(cost: np.ndarray, marg: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Exact bounds for the slot assignment with non-decreasing marginals `marg` (V x K).
-
-    Returns (T, cap): every optimum puts passenger p at a cost cost[v,p] + marg[v, load_v - 1]
-    of at most T[p], and gives taxi v at most cap[v] passengers. At most floor((P-1)/j) taxis
-    other than p's own hold j or more of the other passengers, so among the floor((P-1)/j) + 2
-    cheapest taxis by cost[u,p] + marg[u, j-1] one other than p's holds fewer than j, and
-    moving p there would cost no more than that (T is the least such value over j). A taxi
-    holds L passengers only if L of them have cost[v,p] + marg[v, L-1] <= T[p]."""
-    nv, npas = cost.shape
-    k = marg.shape[1]
-    bound = np.full(npas, np.inf)
-    first = 1 if nv > npas else -(-(npas - 1) // max(nv - 2, 1))  # smallest j with rank < V
-    for j in range(max(first, 1), min(k, npas, max(first, 1) + BOUND_DEPTH - 1) + 1):
-        rank = (npas - 1) // j + 1  # 0-based: the (floor((P-1)/j) + 2)-th smallest
-        if rank >= nv:
-            continue
-        vals = cost + marg[:, j - 1 : j]
-        bound = np.minimum(bound, np.partition(vals, rank, axis=0)[rank])
-    if not np.isfinite(bound).all():
-        return bound, np.full(nv, min(k, npas), dtype=np.int64)
-    slack = bound[None, :] - cost
-    scale = max(1.0, float(np.abs(bound).max()))
-    kk = min(k, npas)
-    ranked = -np.sort(-slack, axis=1)[:, :kk]
-    ok = ranked + 1e-9 * scale >= marg[:, :kk]
-    cap = np.where(ok.any(axis=1), kk - np.argmax(ok[:, ::-1], axis=1), 0)
-    return bound, cap.astype(np.int64)
-
-
 def load_assignment(canon: CanonicalObjective) -> np.ndarray:
     """Linear + convex loads exactly: passengers to (taxi, slot) pairs by linear assignment.
 
@@ -385,27 +355,26 @@ def load_assignment(canon: CanonicalObjective) -> np.ndarray:
     if w is not None and w > 0:
         k = max_useful_load(cost, w)
         slots = np.broadcast_to(w * (2 * np.arange(1, k + 1) - 1), (nv, k))
+        bounds = None
     else:
         marg = np.diff(canon.load_table(npas), axis=1)
-        bound, cap = slot_bounds(cost, marg)
+        bounds = bound, cap = slot_bounds(cost, marg)
         k = max(1, int(cap.max()))
         slots = marg[:, :k]
         if npas * nv * k > BLOCK_LIMIT:
             taxi_of = _block_transportation(cost, slots, cap, bound)
             if taxi_of is not None:
                 return taxi_of
-    if npas * nv * k > DENSE_LIMIT and npas < nv:
-        return _sparse_slot_assignment(cost, np.ascontiguousarray(slots))
+    if npas * nv * k > DENSE_LIMIT:
+        pruned = pruned_slot_assignment(cost, slots, slot_solver(), DENSE_LIMIT * 10, bounds)
+        if pruned is not None:
+            return pruned
     check_level1_size(npas, nv, k)
     big = (cost.T[:, :, None] + slots[None, :, :]).reshape(npas, nv * k)
     rows, cols = slot_solver()(big)
     taxi_of = np.empty(npas, dtype=np.int64)
     taxi_of[rows] = cols // k
     return taxi_of
-
-
-#: A linear assignment solver: cost matrix -> (rows, columns) of an optimal matching.
-SlotSolver = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
 
 
 def slot_solver() -> SlotSolver:
@@ -519,41 +488,9 @@ def _block_transportation(
     return taxi_of if (taxi_of >= 0).all() else None
 
 
-#: Above this many (passenger, taxi, slot) entries the slot assignment is solved sparsely.
-DENSE_LIMIT = 2_000_000
-
-
-def _sparse_slot_assignment(cost: np.ndarray, slots: np.ndarray) -> np.ndarray:
-    """The slot assignment on the (taxi, slot) columns an optimum can use, exactly.
-
-    Columns that no optimum uses (`slot_bounds`) are dropped; the rest is a sparse min-weight
-    full matching (same optimum value; among equal optima the choice may differ from the dense
-    solver)."""
-    nv, npas = cost.shape
-    k = slots.shape[1]
-    bound, cap = slot_bounds(cost, slots)
-    slack = bound[None, :] - cost
-    tol = 1e-9 * max(1.0, float(np.abs(bound).max()))
-    n_slots = np.empty((nv, npas), dtype=np.int64)
-    for v in range(nv):
-        n_slots[v] = np.searchsorted(slots[v], slack[v] + tol, side="right")
-    np.minimum(n_slots, cap[:, None], out=n_slots)
-    flat = n_slots.ravel()
-    pair = np.repeat(np.arange(flat.size), flat)  # one edge per (taxi, passenger, slot)
-    first = np.cumsum(flat) - flat
-    j = np.arange(len(pair)) - np.repeat(first, flat)
-    v_idx, p_idx = pair // npas, pair % npas
-    r, c = p_idx, v_idx * k + j
-    w = cost[v_idx, p_idx] + slots[v_idx, j]
-    w = w - w.min() + 1.0  # a constant shift keeps the argmin; zeros would be dropped
-    from scipy.sparse import csr_matrix  # at first use (as `load_assignment`'s solver)
-    from scipy.sparse.csgraph import min_weight_full_bipartite_matching
-
-    graph = csr_matrix((w, (r, c)), shape=(npas, nv * k))
-    prow, pcol = min_weight_full_bipartite_matching(graph)
-    taxi_of = np.empty(npas, dtype=np.int64)
-    taxi_of[prow] = pcol // k
-    return taxi_of
+#: Above this many (passenger, taxi, slot) entries the slot assignment is solved on the columns
+#: an optimum can use (`modevolve.dispatch.slot_pruning`); up to it, on the full matrix.
+DENSE_LIMIT = 200_000
 
 
 def solve_linear_load(

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from modevolve.objective_code.vectorize_step import StepProblem
-from modevolve.sim.state import PlanningState
+from modevolve.sim.state import Fleet, PlanningState
 
 
 @dataclass(frozen=True, eq=False)
@@ -25,6 +25,9 @@ class AssignmentProblem(StepProblem):
 
     @classmethod
     def from_state(cls, state: PlanningState) -> AssignmentProblem:
+        fleet = state.vehicles
+        if isinstance(fleet, Fleet):
+            return cls._from_fleet(state, fleet)
         idx = state.city.index
         vs = sorted(state.vehicles, key=lambda v: v.id)
         qs = sorted(state.requests, key=lambda q: (q.time, q.id))
@@ -41,3 +44,31 @@ class AssignmentProblem(StepProblem):
             zone_ids=state.city.zone_ids,
             time=state.time,
         )
+
+    @classmethod
+    def _from_fleet(cls, state: PlanningState, fleet: Fleet) -> AssignmentProblem:
+        """As `from_state`, reading the simulator's taxi arrays (no object per taxi)."""
+        idx = state.city.index
+        qs = sorted(state.requests, key=lambda q: (q.time, q.id))
+        i64 = np.int64
+        order = np.argsort(fleet.ids, kind="stable")
+        return cls(
+            taxi_ids=fleet.ids[order].astype(i64),
+            start=_city_index(state, fleet)[fleet.zone[order]],
+            available=fleet.available[order].astype(i64),
+            passenger_ids=np.array([q.id for q in qs], dtype=i64),
+            origin=np.array([idx[q.origin] for q in qs], dtype=i64),
+            destination=np.array([idx[q.destination] for q in qs], dtype=i64),
+            request=np.array([q.time for q in qs], dtype=i64),
+            tt=state.city.tt,
+            zone_ids=state.city.zone_ids,
+            time=state.time,
+        )
+
+
+def _city_index(state: PlanningState, fleet: Fleet) -> np.ndarray:
+    """Each of the fleet's zone positions as an index into the city's zones."""
+    if fleet.zone_ids == state.city.zone_ids:
+        return np.arange(len(fleet.zone_ids), dtype=np.int64)
+    idx = state.city.index
+    return np.array([idx[z] for z in fleet.zone_ids], dtype=np.int64)

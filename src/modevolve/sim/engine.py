@@ -25,11 +25,11 @@ from modevolve.errors import DataError, PlanError
 from modevolve.scenarios import DECISION_INTERVAL_S, Request, Scenario
 from modevolve.sim.metrics import Event, PassengerRecord, SimResult, summarise
 from modevolve.sim.state import (
+    Fleet,
     Plan,
     Planner,
     PlanningState,
     Semantics,
-    VehicleView,
     check_semantics,
 )
 
@@ -108,17 +108,62 @@ def _first_step_seeing(request_time: int, settings: SimSettings) -> int:
     return (request_time - settings.lookahead_s) // settings.step_s + 1
 
 
+class _Arrays:
+    """Every taxi's zone, free time, head drop-off and busy flag as arrays (index = position in
+    the scenario), kept in step by `_Taxi`'s setters: a decision step reads them instead of every
+    taxi object (`_fleet`), and only the taxis whose head ends by then are advanced."""
+
+    __slots__ = ("busy", "drop", "free_at", "zone")
+
+    def __init__(self, n: int) -> None:
+        self.zone = np.zeros(n, dtype=np.int64)
+        self.free_at = np.zeros(n, dtype=np.int64)
+        self.drop = np.zeros(n, dtype=np.int64)
+        self.busy = np.zeros(n, dtype=bool)
+
+
 class _Taxi:
-    """Mutable run-time state of one taxi (kept inside the engine)."""
+    """Mutable run-time state of one taxi (kept inside the engine); setting `zone`, `free_at`
+    or `head` also writes the taxi's entry of the run's `_Arrays`."""
 
-    __slots__ = ("free_at", "head", "id", "queue", "zone")
+    __slots__ = ("_free_at", "_head", "_zone", "arrays", "at", "id", "queue")
 
-    def __init__(self, vid: int, zone: int, free_at: int) -> None:
+    def __init__(self, vid: int, zone: int, free_at: int, arrays: _Arrays, at: int) -> None:
         self.id = vid
+        self.arrays = arrays
+        self.at = at  # this taxi's entry in `arrays`
         self.zone = zone  # zone index where it is, or the destination of its head task
         self.free_at = free_at  # when the head (or the last task) ends
         self.queue: deque[int] = deque()  # request indices behind the head
-        self.head: tuple[int, int, int, int, int] | None = None  # (req, dep, arr, pick, drop)
+        self.head = None  # (req, dep, arr, pick, drop)
+
+    @property
+    def zone(self) -> int:
+        return self._zone
+
+    @zone.setter
+    def zone(self, value: int) -> None:
+        self._zone = value
+        self.arrays.zone[self.at] = value
+
+    @property
+    def free_at(self) -> int:
+        return self._free_at
+
+    @free_at.setter
+    def free_at(self, value: int) -> None:
+        self._free_at = value
+        self.arrays.free_at[self.at] = value
+
+    @property
+    def head(self) -> tuple[int, int, int, int, int] | None:
+        return self._head
+
+    @head.setter
+    def head(self, value: tuple[int, int, int, int, int] | None) -> None:
+        self._head = value
+        self.arrays.busy[self.at] = value is not None
+        self.arrays.drop[self.at] = value[4] if value is not None else 0
 
 
 @dataclass
@@ -184,7 +229,11 @@ def simulate(
     d = np.array([idx[q.destination] for q in reqs], dtype=np.int64)
     r = np.array([q.time for q in reqs], dtype=np.int64)
     run = _Run(scenario, o, d, r, city.tt)
-    taxis = [_Taxi(v.id, idx[v.start], v.available) for v in scenario.vehicles]
+    arrays = _Arrays(len(scenario.vehicles))
+    taxis = [
+        _Taxi(v.id, idx[v.start], v.available, arrays, i) for i, v in enumerate(scenario.vehicles)
+    ]
+    ids = np.array([v.id for v in scenario.vehicles], dtype=np.int64)
     by_vid = {t.id: t for t in taxis}
     k_of = {q.id: k for k, q in enumerate(reqs)}
     order = sorted(range(len(reqs)), key=lambda k: (reqs[k].time, reqs[k].id))
@@ -203,8 +252,8 @@ def simulate(
         t_step = _time.perf_counter()
         if watcher is not None:
             watcher.step(step, t)
-        for taxi in taxis:
-            run.advance(taxi, t)
+        for i in np.flatnonzero(arrays.busy & (arrays.drop <= t)).tolist():
+            run.advance(taxis[i], t)  # the others have nothing to finish by t
         new: list[int] = []
         while released < len(order) and reqs[order[released]].time < t + settings.lookahead_s:
             new.append(order[released])
@@ -221,7 +270,7 @@ def simulate(
                 step = max(step, nxt - 1)
             continue
         pool = sorted(new + replan, key=lambda k: (reqs[k].time, reqs[k].id))
-        views = tuple(_view(taxi, t, city.zone_ids) for taxi in taxis)
+        views = _fleet(arrays, ids, t, city.zone_ids)
         state = PlanningState(
             time=t,
             step=step,
@@ -283,10 +332,13 @@ def simulate(
     )
 
 
-def _view(taxi: _Taxi, t: int, zone_ids: tuple[int, ...]) -> VehicleView:
-    if taxi.head is not None:
-        return VehicleView(taxi.id, zone_ids[taxi.zone], taxi.head[4], True, None)
-    return VehicleView(taxi.id, zone_ids[taxi.zone], max(t, taxi.free_at), False, None)
+def _fleet(arrays: _Arrays, ids: np.ndarray, t: int, zone_ids: tuple[int, ...]) -> Fleet:
+    """What the planner sees of every taxi at time t (the scenario's order): a busy taxi at its
+    head's destination, available at its drop-off; an idle one at its zone, available at
+    max(t, free_at)."""
+    busy = arrays.busy.copy()
+    avail = np.where(busy, arrays.drop, np.maximum(arrays.free_at, t))
+    return Fleet(ids, arrays.zone.copy(), avail, busy, zone_ids)
 
 
 def _check_plan(plan: Plan, state: PlanningState, by_vid: dict[int, _Taxi]) -> None:

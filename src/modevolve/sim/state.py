@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Literal, Protocol, TypeGuard, get_args, runtime_checkable
+from typing import Any, Literal, Protocol, TypeGuard, get_args, overload, runtime_checkable
+
+import numpy as np
 
 from modevolve.cities import City
 from modevolve.errors import DataError
@@ -44,18 +46,56 @@ class VehicleView:
 
 
 @dataclass(frozen=True, eq=False)
+class Fleet(Sequence[VehicleView]):
+    """Every taxi of a decision step as arrays (the scenario's order), a sequence of `VehicleView`s
+    made only when one is read: the simulator hands this over instead of one Python object per
+    taxi per step, and level 1 reads the arrays (`AssignmentProblem.from_state`).
+
+    `zone` holds indices into `zone_ids` (the city's zones); `available`/`busy` as in
+    `VehicleView`."""
+
+    ids: np.ndarray
+    zone: np.ndarray
+    available: np.ndarray
+    busy: np.ndarray
+    zone_ids: tuple[int, ...]
+
+    def __len__(self) -> int:
+        return len(self.ids)
+
+    @overload
+    def __getitem__(self, i: int) -> VehicleView: ...
+
+    @overload
+    def __getitem__(self, i: slice) -> Sequence[VehicleView]: ...
+
+    def __getitem__(self, i: int | slice) -> VehicleView | Sequence[VehicleView]:
+        if isinstance(i, slice):
+            return tuple(self._view(k) for k in range(len(self))[i])
+        return self._view(range(len(self))[i])
+
+    def __iter__(self) -> Iterator[VehicleView]:
+        return (self._view(k) for k in range(len(self)))
+
+    def _view(self, k: int) -> VehicleView:
+        z = self.zone_ids[int(self.zone[k])]
+        return VehicleView(int(self.ids[k]), z, int(self.available[k]), bool(self.busy[k]), None)
+
+
+@dataclass(frozen=True, eq=False)
 class PlanningState:
     """The state handed to a planner at decision step `step` (simulation time `time`).
 
     `requests` are the passengers to plan now: the new ones (`new_ids`) and the assigned ones whose
-    pickup has not started (`replan_ids`), re-planned as in the authors' code.
+    pickup has not started (`replan_ids`), re-planned as in the authors' code. The simulator's
+    `vehicles` are a `Fleet` (arrays, views made on reading).
     """
 
     time: int
     step: int
     n_steps: int
     city: City
-    vehicles: tuple[VehicleView, ...]
+    vehicles: Sequence[VehicleView]
     requests: tuple[Request, ...]
     new_ids: frozenset[int]
     replan_ids: frozenset[int]
