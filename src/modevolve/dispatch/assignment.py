@@ -506,12 +506,30 @@ def spread_argmin(cost: np.ndarray) -> np.ndarray:
     objective; spreading ties avoids stacking a whole batch on the first of many identical taxis
     (which a MILP solver's vertex choice rarely does either)."""
     nv, npas = cost.shape
-    best = cost.min(axis=0)
-    load = np.zeros(nv, dtype=np.int64)
-    taxi_of = np.empty(npas, dtype=np.int64)
+    tied = cost <= cost.min(axis=0) + 1e-9
+    n_tied = tied.sum(axis=0)
+    if not n_tied.all():
+        raise ValueError("a passenger has no taxi with a comparable cost (NaN)")
+    first = np.argmax(tied, axis=0)
+    taxi_of = first.astype(np.int64)
+    many = np.flatnonzero(n_tied > 1)
+    if not many.size:
+        return taxi_of
+    # passenger p's choice is among the first p + 1 tied taxis (at most p taxis are loaded
+    # before it), so no passenger needs more candidates than that
+    cols, rows = np.nonzero(tied[:, many].T)
+    keep = np.arange(cols.size) - np.searchsorted(cols, cols) <= many[cols]
+    cands = np.split(rows[keep], np.flatnonzero(np.diff(cols[keep])) + 1)
+    load = [0] * nv
+    multi = dict(zip(many.tolist(), cands, strict=True))
+    out = taxi_of.tolist()
     for p in range(npas):
-        tied = np.flatnonzero(cost[:, p] <= best[p] + 1e-9)
-        v = int(tied[np.argmin(load[tied])])
-        taxi_of[p] = v
+        c = multi.get(p)
+        if c is None:
+            v = out[p]
+        else:
+            v = min(c.tolist(), key=load.__getitem__)
+            out[p] = v
         load[v] += 1
+    taxi_of = np.array(out, dtype=np.int64)
     return taxi_of

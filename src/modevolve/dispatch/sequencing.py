@@ -527,10 +527,31 @@ def sequence(
     exact_limit: int = DEFAULT_EXACT_LIMIT,
 ) -> SequenceResult:
     """Exact sequencing for n <= exact_limit, local search above."""
+    if len(origins) == 1 and exact_limit >= 1:
+        one = _single(start, t0, origins[0], dests[0], requests[0], tt)
+        if one is not None:
+            return one
     inst = _Inst(start, t0, origins, dests, requests, tt)
     if inst.n <= exact_limit:
         return _result(inst, _solve_exact(inst), "exact")
     return _result(inst, _local_search(inst, 5, 1000), "local-search")
+
+
+def _single(start: int, t0: int, o: int, d: int, r: int, tt: Matrix) -> SequenceResult | None:
+    """One passenger, its only order, without building an `_Inst` (most of a city day's jobs);
+    None where `_Inst` would refuse the data (it then says why)."""
+    if not isinstance(tt, np.ndarray) or tt.ndim != 2 or tt.shape[0] != tt.shape[1]:
+        return None
+    n = tt.shape[0]
+    start, o, d, r = int(start), int(o), int(d), int(r)
+    if not (0 <= start < n and 0 <= o < n and 0 <= d < n):
+        return None
+    reach, serve, back = int(tt[start, o]), int(tt[o, d]), int(tt[d, o])
+    if reach < 0 or serve < 0 or back < 0:
+        return None
+    a = int(t0) + reach
+    dep = a if a > r else r
+    return SequenceResult((0,), (a,), (dep,), (dep + serve,), dep - r, "exact")
 
 
 def sequence_milp(

@@ -66,19 +66,29 @@ def level2_jobs(
     problem: AssignmentProblem, taxi_of: np.ndarray
 ) -> tuple[list[SequenceJob], TaxiColumns]:
     """One sequencing job per taxi that level 1 gave passengers, and its (taxi id, columns)."""
-    jobs, taxis = [], []
-    for v in np.unique(taxi_of):
-        cols = np.flatnonzero(taxi_of == v)
+    jobs: list[SequenceJob] = []
+    taxis: TaxiColumns = []
+    if not taxi_of.size:
+        return jobs, taxis
+    by_taxi = np.argsort(taxi_of, kind="stable")  # each taxi's columns in increasing order
+    vs, firsts = np.unique(taxi_of[by_taxi], return_index=True)
+    o, d, r = (a.tolist() for a in (problem.origin, problem.destination, problem.request))
+    groups = np.split(by_taxi, firsts[1:])
+    ids, starts, free = (
+        a[vs].tolist() for a in (problem.taxi_ids, problem.start, problem.available)
+    )
+    for vid, start, t0, cols in zip(ids, starts, free, groups, strict=True):
+        c = cols.tolist()
         jobs.append(
             SequenceJob(
-                int(problem.start[v]),
-                int(problem.available[v]),
-                tuple(int(x) for x in problem.origin[cols]),
-                tuple(int(x) for x in problem.destination[cols]),
-                tuple(int(x) for x in problem.request[cols]),
+                start,
+                t0,
+                tuple(o[x] for x in c),
+                tuple(d[x] for x in c),
+                tuple(r[x] for x in c),
             )
         )
-        taxis.append((int(problem.taxi_ids[v]), cols))
+        taxis.append((vid, cols))
     return jobs, taxis
 
 
