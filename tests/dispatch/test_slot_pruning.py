@@ -80,16 +80,23 @@ def test_pruned_optimum_is_the_full_optimum(seed, nv, npas, kind, ties) -> None:
 
 
 @settings(max_examples=60, deadline=None)
-@given(st.integers(0, 10**6), st.integers(2, 40), st.integers(1, 60), st.booleans())
-def test_slot_bounds_are_the_dense_bounds(seed, nv, npas, uniform) -> None:
-    """The sparse caps and the one-partition bound equal the dense computation exactly."""
+@given(
+    st.integers(0, 10**6),
+    st.integers(2, 40),
+    st.integers(1, 60),
+    st.sampled_from(["uniform", "sorted", "any"]),
+)
+def test_slot_bounds_are_the_dense_bounds(seed, nv, npas, marginals) -> None:
+    """The sparse caps and the one-partition bound equal the dense computation exactly (also
+    for marginals that decrease: the MILP route's warm start)."""
     rng = np.random.default_rng(seed)
     cost = rng.integers(0, 500, size=(nv, npas)).astype(float)
     k = int(rng.integers(1, npas + 1))
-    if uniform:
+    if marginals == "uniform":
         marg = np.broadcast_to(40.0 * (2 * np.arange(1, k + 1) - 1), (nv, k))
     else:
-        marg = np.sort(rng.integers(0, 300, size=(nv, k)).astype(float), axis=1)
+        marg = rng.integers(-100, 300, size=(nv, k)).astype(float)
+        marg = np.sort(marg, axis=1) if marginals == "sorted" else marg
     b, c = slot_bounds(cost, marg)
     rb, rc = reference_bounds(cost, np.ascontiguousarray(marg))
     assert np.array_equal(b, rb) and np.array_equal(c, rc)

@@ -67,7 +67,7 @@ def slot_bounds(cost: np.ndarray, marg: np.ndarray) -> tuple[np.ndarray, np.ndar
     if not np.isfinite(bound).all():
         return bound, np.full(nv, kk, dtype=np.int64)
     tol = 1e-9 * max(1.0, float(np.abs(bound).max()))
-    v_i, s_i = _within(cost, marg, bound, tol)
+    v_i, s_i = _within(cost, marg[:, :kk].min(axis=1, keepdims=True), bound, tol)
     order = np.lexsort((-s_i, v_i))
     v_s, s_s = v_i[order], s_i[order]
     rank_in = np.arange(v_s.size) - np.searchsorted(v_s, v_s, side="left")
@@ -78,11 +78,12 @@ def slot_bounds(cost: np.ndarray, marg: np.ndarray) -> tuple[np.ndarray, np.ndar
 
 
 def _within(
-    cost: np.ndarray, marg: np.ndarray, bound: np.ndarray, tol: float
+    cost: np.ndarray, least: np.ndarray, bound: np.ndarray, tol: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(taxi, slack) of the pairs whose first slot is within the bound: slack = T[p] - cost."""
+    """(taxi, slack) of the pairs with slack = T[p] - cost[v, p] of at least the taxi's least
+    marginal `least[v]`: the others are below every candidate and can fill no slot."""
     slack = bound[None, :] - cost
-    v_i, p_i = np.nonzero(slack + tol >= marg[:, :1])
+    v_i, p_i = np.nonzero(slack + tol >= least)
     return v_i, slack[v_i, p_i]
 
 
@@ -94,26 +95,35 @@ def pruned_slot_assignment(
     bounds: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> np.ndarray | None:
     """Each passenger's taxi (index per column) on the columns (v, j < cap[v]), exactly; None
-    when the bounds prove nothing (then the caller solves the full problem).
+    when the bounds prove nothing (then the caller solves the full problem): marginals that
+    decrease somewhere, no finite bound, fewer kept columns than passengers.
 
     Up to `dense_limit` entries the pruned matrix (every passenger against every kept column,
     in the full matrix's column order and with its very values) goes to `solver`; above, only
     the (passenger, column) pairs within T[p] become edges of a sparse min-weight full
     matching."""
     nv, npas = cost.shape
+    scale = max(1.0, float(np.abs(slots).max())) if slots.size else 1.0
+    if slots.shape[1] > 1 and not (np.diff(slots, axis=1) >= -1e-9 * scale).all():
+        return None  # the bounds hold for non-decreasing marginals only
     bound, cap = bounds if bounds is not None else slot_bounds(cost, slots)
     if not np.isfinite(bound).all():
         return None
     cap = np.minimum(cap, slots.shape[1])
     col_v = np.repeat(np.arange(nv), cap)
     col_j = np.arange(col_v.size) - np.repeat(np.cumsum(cap) - cap, cap)
+    if col_v.size < npas:
+        return None
     if npas * col_v.size <= dense_limit:
         big = cost[col_v, :].T + slots[col_v, col_j][None, :]
         rows, cols = solver(big)
         taxi_of = np.empty(npas, dtype=np.int64)
         taxi_of[rows] = col_v[cols]
         return taxi_of
-    return _sparse_matching(cost, slots, bound, cap)
+    try:
+        return _sparse_matching(cost, slots, bound, cap)
+    except ValueError:  # no full matching within the bounds (never expected: they are exact)
+        return None
 
 
 def _sparse_matching(
