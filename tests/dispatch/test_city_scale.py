@@ -3,6 +3,8 @@ sequencing, level-2 jobs and the simulator's `Fleet` equal what they replace."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -92,6 +94,7 @@ def test_fleet_is_a_sequence_of_views() -> None:
     assert len(fleet) == 3 and tuple(fleet) == views
     assert fleet[-1] == views[-1] and tuple(fleet[1:]) == views[1:]
     assert sorted(fleet, key=lambda v: v.id)[0] == views[1]
+    assert fleet == views and fleet == replace(fleet, ids=fleet.ids.copy())
 
 
 class _Checking:

@@ -77,6 +77,16 @@ class Fleet(Sequence[VehicleView]):
     def __iter__(self) -> Iterator[VehicleView]:
         return (self._view(k) for k in range(len(self)))
 
+    def __eq__(self, other: object) -> bool:
+        """Equal to a `Fleet` or tuple of the same views, as a tuple of views would be."""
+        if isinstance(other, Fleet):
+            return tuple(self) == tuple(other)
+        if isinstance(other, tuple):
+            return tuple(self) == other
+        return NotImplemented
+
+    __hash__ = None  # type: ignore[assignment]  # mutable arrays: not hashable
+
     def _view(self, k: int) -> VehicleView:
         z = self.zone_ids[int(self.zone[k])]
         return VehicleView(int(self.ids[k]), z, int(self.available[k]), bool(self.busy[k]), None)
