@@ -23,6 +23,7 @@ from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 from modevolve.errors import ModevolveError
+from modevolve.instance_sets import VALIDATE_TOP
 from modevolve.prompts import COMPOSITIONS, DEFAULT_COMPOSITION
 from modevolve.proposers.factory import PROPOSERS
 from modevolve.registry import method_info
@@ -75,8 +76,10 @@ class RunSpec:
 
     `scenario` is S1..S9 (the paper's instance of the city) or a shape `P.._C.._T..` generated
     with `scenario_seed`. `source` (method ``transfer``) is the run whose best objective is
-    replayed here. `tags` label the run's place in a suite's tables; they are not part of the
-    run's identity.
+    replayed here. `sets` (train, validate, test scenario seeds of `scenario`'s shape) and
+    `budget` make a search run on instance sets (`modevolve.experiments.heldout_runs`); absent,
+    they are not part of the identity (the run ids of other suites are unchanged). `tags` label
+    the run's place in a suite's tables; they are not part of the run's identity.
     """
 
     method: str
@@ -88,6 +91,8 @@ class RunSpec:
     search: SearchBudget | None = None
     proposer: str | None = None
     source: RunSpec | None = None
+    sets: tuple[tuple[int, ...], tuple[int, ...], tuple[int, ...]] | None = None
+    budget: int | None = None
     tags: tuple[tuple[str, str], ...] = field(default=(), compare=False)
 
     def __post_init__(self) -> None:
@@ -109,6 +114,10 @@ class RunSpec:
             if f.name == "tags":
                 continue
             value = getattr(self, f.name)
+            if f.name in ("sets", "budget"):
+                if value is not None:
+                    out[f.name] = [list(v) for v in value] if f.name == "sets" else value
+                continue
             if f.name == "source":
                 value = value.run_id if value is not None else None
             elif f.name == "search":
@@ -151,6 +160,8 @@ class RunSpec:
         """A rough relative cost (for the progress bar's ETA): passengers x steps x evaluations."""
         p, _, t = shape_of(self.scenario)
         evals = self.search.evaluations if self.search is not None else 1
+        if self.sets is not None and self.budget is not None:
+            evals = self.budget + VALIDATE_TOP * len(self.sets[1]) + len(self.sets[2])
         factor = method_info(self.method).cost
         return max(1.0, p * (t / 300 + 1) * evals * factor / 100)
 
@@ -176,6 +187,10 @@ class RunSpec:
             search=SearchBudget(**search) if search else None,
             proposer=data.get("proposer"),
             source=cls.from_dict(source) if source else None,
+            sets=tuple(tuple(int(x) for x in v) for v in data["sets"])  # type: ignore[arg-type]
+            if data.get("sets")
+            else None,
+            budget=data.get("budget"),
             tags=tuple(sorted((data.get("tags") or {}).items())),
         )
 
@@ -453,6 +468,101 @@ def _transfer(quick: bool, proposer: str) -> list[RunSpec]:
     return out
 
 
+#: The held-out suite's methods: searches run on instance sets (3 runs, run r = `--seed r`),
+#: seeded methods once per training seed on each test instance, the rest once per instance.
+HELDOUT_SEARCHES = ("ours", "ours-best", "funsearch", "eoh")
+HELDOUT_SEEDED = ("full-rl", "rl-seq")
+HELDOUT_FIXED = ("insertion", "greedy", "first-job-wait", "default", "clairvoyant")
+
+
+@dataclass(frozen=True)
+class HeldoutConfig:
+    """The size of a held-out suite: its cells (cities x shapes x semantics), the scenario seeds
+    of the training, validation and test sets (of each cell's shape), the budget (simulations of
+    one training instance, the same for every search) and the runs per search or seeded method.
+    Every method of a cell is scored on the same test instances."""
+
+    cities: tuple[str, ...] = CITIES
+    shapes: tuple[str, ...] = ("S2", "S6", "S9")
+    semantics: tuple[Semantics, ...] = ("paper", "online")
+    train: tuple[int, ...] = (0, 1, 2, 3, 4)
+    validate: tuple[int, ...] = (5, 6, 7, 8, 9)
+    test: tuple[int, ...] = tuple(range(10, 30))
+    budget: int = 55
+    runs: int = PAPER_RUNS
+    methods: tuple[str, ...] = HELDOUT_SEARCHES + HELDOUT_SEEDED + HELDOUT_FIXED
+
+    def __post_init__(self) -> None:
+        if set(self.test) & (set(self.train) | set(self.validate)):
+            raise ModevolveError("held-out suite: the test seeds must not be searched on")
+        if not self.test or not self.train or self.budget < len(self.train):
+            raise ModevolveError(f"held-out suite: bad sets or budget in {self}")
+
+
+#: `modevolve bench heldout`: issue 22's table (20 test instances, budget 55 = EoH's paper
+#: budget, both cities, S2 / S6 / S9, both semantics).
+HELDOUT_FULL = HeldoutConfig()
+#: `--quick`: NYC and Chicago S2, online semantics, 10 test instances, budget 55, without the
+#: learned baselines (Full RL, RL-Seq: their training does not fit the quick budget).
+HELDOUT_QUICK = HeldoutConfig(
+    shapes=("S2",),
+    semantics=("online",),
+    test=tuple(range(10, 20)),
+    methods=HELDOUT_SEARCHES + HELDOUT_FIXED,
+)
+
+
+def heldout_runs(cfg: HeldoutConfig, proposer: str = "offline") -> list[RunSpec]:
+    """The runs of a held-out suite of size `cfg`. A search run is `scenario` = the cell's shape
+    with `sets` and `budget` (its test waits are per instance); any other method runs once per
+    test instance (`scenario` = the shape's P.._C.._T.. name with that scenario seed, tag
+    `cell` = the shape)."""
+    sets = (cfg.train, cfg.validate, cfg.test)
+    out: list[RunSpec] = []
+    for semantics in cfg.semantics:
+        for city in cfg.cities:
+            for shape in cfg.shapes:
+                p, c, t = shape_of(shape)
+                name = f"P{p}_C{c}_T{t}"
+                for method in cfg.methods:
+                    info = method_info(method)
+                    if info.searches:
+                        out += [
+                            RunSpec(
+                                method,
+                                city,
+                                shape,
+                                run=r,
+                                semantics=semantics,
+                                proposer=proposer,
+                                sets=sets,
+                                budget=cfg.budget,
+                                tags=(("cell", shape),),
+                            )
+                            for r in range(cfg.runs)
+                        ]
+                        continue
+                    runs = cfg.runs if info.repeats else 1
+                    out += [
+                        RunSpec(
+                            method,
+                            city,
+                            name,
+                            scenario_seed=seed,
+                            run=r,
+                            semantics=semantics,
+                            tags=(("cell", shape),),
+                        )
+                        for seed in cfg.test
+                        for r in range(runs)
+                    ]
+    return out
+
+
+def _heldout(quick: bool, proposer: str) -> list[RunSpec]:
+    return heldout_runs(HELDOUT_QUICK if quick else HELDOUT_FULL, proposer)
+
+
 SUITES: dict[str, Suite] = {
     s.name: s
     for s in (
@@ -546,6 +656,20 @@ SUITES: dict[str, Suite] = {
             "Evolve on NYC S1 (1 run, 3 x 2); targets 2 seeds, S4, Chicago S1.",
             _transfer,
         ),
+        Suite(
+            "heldout",
+            1,
+            "heldout",
+            "Held-out test instances at equal budgets",
+            "Every method on the same 20 test instances (scenario seeds 10-29) of S2, S6 and S9 "
+            "of both cities, paper and online semantics; Ours (paper), Ours (best), FunSearch "
+            "and EoH search on training seeds 0-4, select on validation seeds 5-9, budget 55 "
+            "simulations of one training instance, 3 runs each (run r = --seed r); Full RL and "
+            "RL-Seq with training seeds 0, 1, 2.",
+            "NYC and Chicago S2, online semantics, test seeds 10-19, budget 55; no Full RL / "
+            "RL-Seq.",
+            _heldout,
+        ),
     )
 }
 
@@ -563,3 +687,62 @@ def unique_runs(specs: tuple[RunSpec, ...] | list[RunSpec]) -> list[RunSpec]:
     for s in specs:
         seen.setdefault(s.run_id, s)
     return list(seen.values())
+
+
+@dataclass(frozen=True, slots=True)
+class RunFilter:
+    """The runs of a suite that `modevolve bench SUITE --method M --scenario S --city C` selects:
+    a run matches when its method, scenario (S1..S9 or a shape; every scenario seed of a shape)
+    and city are among those given (an empty set: any)."""
+
+    methods: frozenset[str] = frozenset()
+    scenarios: frozenset[str] = frozenset()
+    cities: frozenset[str] = frozenset()
+
+    @classmethod
+    def of(
+        cls,
+        methods: Iterable[str] = (),
+        scenarios: Iterable[str] = (),
+        cities: Iterable[str] = (),
+    ) -> RunFilter:
+        """A filter of the values given (scenario names upper-cased, cities lower-cased)."""
+        return cls(
+            frozenset(methods),
+            frozenset(s.upper() for s in scenarios),
+            frozenset(c.lower() for c in cities),
+        )
+
+    @property
+    def active(self) -> bool:
+        return bool(self.methods or self.scenarios or self.cities)
+
+    def __call__(self, spec: RunSpec) -> bool:
+        scenarios = {spec.scenario.upper(), spec.tag("cell").upper()}
+        return (
+            (not self.methods or spec.method in self.methods)
+            and (not self.scenarios or bool(scenarios & self.scenarios))
+            and (not self.cities or spec.city in self.cities)
+        )
+
+    def check(self, suite: str, specs: Iterable[RunSpec]) -> None:
+        """ModevolveError naming the values the suite has none of, or saying that no run has
+        them all."""
+        specs = list(specs)
+        for flag, given, have in (
+            ("--method", self.methods, {s.method for s in specs}),
+            (
+                "--scenario",
+                self.scenarios,
+                {s.scenario.upper() for s in specs} | {s.tag("cell").upper() for s in specs} - {""},
+            ),
+            ("--city", self.cities, {s.city for s in specs}),
+        ):
+            unknown = sorted(given - have)
+            if unknown:
+                raise ModevolveError(
+                    f"{flag}: suite {suite} has no runs of {', '.join(unknown)} "
+                    f"(have: {', '.join(sorted(have))})"
+                )
+        if self.active and not any(self(s) for s in specs):
+            raise ModevolveError(f"suite {suite} has no run with all of the options given")

@@ -1,0 +1,302 @@
+"""The `heldout` suite's report: per cell (city, shape, semantics) and method the mean wait over
+the cell's test instances with a 95% Student-t interval, a paired Wilcoxon signed-rank test of
+Ours (best) against every other method over the same test instances, the generalisation gap
+of each search method, and the raw rows (one per run x test instance).
+
+A method with several runs (a search's seeds, a learned baseline's training seeds) is first
+averaged over its runs on each test instance, so that every method has one value per test
+instance and the paired test pairs instances (n = test instances, not runs). The gap is the
+in-sample training mean minus the held-out test mean, averaged over runs (negative: the policy
+waits longer on unseen instances than on those it searched on).
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from modevolve.experiments.report_cells import SuiteCtx
+from modevolve.experiments.report_tables import (
+    LOWER_BOUND,
+    LOWER_BOUND_LABEL,
+    fmt,
+    md_table,
+    write_csv,
+)
+from modevolve.experiments.suites import RunSpec, shape_of
+from modevolve.registry import method_info
+
+#: The method every other is tested against.
+HELDOUT_REFERENCE = "ours-best"
+RAW_COLUMNS = (
+    "method",
+    "city",
+    "shape",
+    "semantics",
+    "run_seed",
+    "scenario_seed",
+    "budget",
+    "evaluations",
+    "llm_calls",
+    "mean_wait_min",
+    "proposer",
+)
+#: Methods that are references, not policies (never tested, never ranked).
+NOT_RANKED = ("clairvoyant", LOWER_BOUND)
+HELDOUT_NOTE = (
+    "Mean wait (min) over the cell's test instances (scenario seeds never searched on), with a "
+    "95% Student-t interval over instances; a method with several runs is averaged over its runs "
+    "on each instance first. p: two-sided Wilcoxon signed-rank test (scipy.stats.wilcoxon) of "
+    "Ours (best) against the method, paired over test instances. The clairvoyant reference is a "
+    "local search with every request known, not a bound; the lower bound is the proven bound. "
+    "Neither is tested."
+)
+
+Cell = tuple[str, str, str]  # city, shape, semantics
+Bound = Callable[[str, str, int], float]
+
+
+@dataclass(frozen=True)
+class RawRow:
+    """One run x test instance."""
+
+    method: str
+    city: str
+    shape: str
+    semantics: str
+    run_seed: int
+    scenario_seed: int
+    budget: int | None
+    evaluations: int | None
+    llm_calls: int | None
+    mean_wait_min: float
+    proposer: str
+
+    @property
+    def cell(self) -> Cell:
+        return (self.city, self.shape, self.semantics)
+
+    def values(self) -> list[Any]:
+        return [getattr(self, c) for c in RAW_COLUMNS]
+
+
+@dataclass(frozen=True)
+class Gap:
+    """A search method's training and test means over its runs, and their difference."""
+
+    method: str
+    cell: Cell
+    runs: int
+    train_mean: float
+    test_mean: float
+
+    @property
+    def gap(self) -> float:
+        return self.train_mean - self.test_mean
+
+
+def raw_rows(specs: Sequence[RunSpec], results: Mapping[str, dict[str, Any]]) -> list[RawRow]:
+    """The raw rows of the suite's successful runs (a search run: one per test instance)."""
+    rows: list[RawRow] = []
+    seen: set[str] = set()
+    for s in specs:
+        r = results.get(s.run_id)
+        if r is None or r.get("status") != "ok" or s.run_id in seen:
+            continue
+        seen.add(s.run_id)
+        shape = s.tag("cell") or s.scenario
+        if s.sets is not None:
+            h = r["heldout"]
+            for item in h["test_per_instance"]:
+                rows.append(
+                    RawRow(
+                        s.method,
+                        s.city,
+                        shape,
+                        s.semantics,
+                        s.run,
+                        int(item["scenario_seed"]),
+                        h.get("budget"),
+                        h.get("evaluations"),
+                        h.get("llm_calls"),
+                        float(item["mean_wait_min"]),
+                        str(h.get("proposer") or s.proposer or "offline"),
+                    )
+                )
+            continue
+        seed = s.scenario_seed if s.scenario_seed is not None else 0
+        w = float(r["metrics"]["mean_wait_min"])
+        rows.append(RawRow(s.method, s.city, shape, s.semantics, s.run, seed, None, 1, 0, w, "-"))
+    return rows
+
+
+def per_instance(rows: Sequence[RawRow]) -> dict[Cell, dict[str, dict[int, float]]]:
+    """cell -> method -> scenario seed -> mean wait averaged over the method's runs."""
+    acc: dict[Cell, dict[str, dict[int, list[float]]]] = {}
+    for row in rows:
+        by_seed = acc.setdefault(row.cell, {}).setdefault(row.method, {})
+        by_seed.setdefault(row.scenario_seed, []).append(row.mean_wait_min)
+    return {
+        cell: {m: {k: statistics.fmean(v) for k, v in seeds.items()} for m, seeds in ms.items()}
+        for cell, ms in acc.items()
+    }
+
+
+def mean_ci(values: Sequence[float]) -> tuple[float, float, float]:
+    """Mean and the 95% Student-t interval (low, high); one value: the interval is the value."""
+    from scipy import stats
+
+    m = statistics.fmean(values)
+    if len(values) < 2:
+        return m, m, m
+    half = float(stats.t.ppf(0.975, len(values) - 1)) * statistics.stdev(values)
+    half /= math.sqrt(len(values))
+    return m, m - half, m + half
+
+
+def paired_p(ref: Mapping[int, float], other: Mapping[int, float]) -> tuple[int, float | None]:
+    """(n, p) of the two-sided Wilcoxon signed-rank test over the instances both have (p=1.0
+    when every difference is 0, None with fewer than 2 instances)."""
+    from scipy import stats
+
+    seeds = sorted(set(ref) & set(other))
+    diffs = [ref[s] - other[s] for s in seeds]
+    if len(diffs) < 2:
+        return len(diffs), None
+    if all(d == 0 for d in diffs):
+        return len(diffs), 1.0
+    return len(diffs), float(stats.wilcoxon(diffs).pvalue)
+
+
+def gaps(specs: Sequence[RunSpec], results: Mapping[str, dict[str, Any]]) -> list[Gap]:
+    """The generalisation gap of each search method per cell, over its successful runs."""
+    acc: dict[tuple[str, Cell], list[tuple[float, float]]] = {}
+    seen: set[str] = set()
+    for s in specs:
+        r = results.get(s.run_id)
+        if s.sets is None or r is None or r.get("status") != "ok" or s.run_id in seen:
+            continue
+        seen.add(s.run_id)
+        h = r["heldout"]
+        if h.get("train_mean_wait_min") is None or h.get("test_mean_wait_min") is None:
+            continue
+        key = (s.method, (s.city, s.tag("cell") or s.scenario, s.semantics))
+        acc.setdefault(key, []).append(
+            (float(h["train_mean_wait_min"]), float(h["test_mean_wait_min"]))
+        )
+    return [
+        Gap(m, cell, len(v), statistics.fmean(a for a, _ in v), statistics.fmean(b for _, b in v))
+        for (m, cell), v in acc.items()
+    ]
+
+
+def default_bound(city: str, shape: str, seed: int) -> float:
+    """The proven lower bound (min) of the instance (`clairvoyant.wait_lower_bound`)."""
+    from modevolve.baselines.clairvoyant import wait_lower_bound
+    from modevolve.instance_sets import instance_scenario
+
+    return wait_lower_bound(instance_scenario(city, shape, seed))
+
+
+def with_bounds(
+    table: dict[Cell, dict[str, dict[int, float]]], bound: Bound | None
+) -> dict[Cell, dict[str, dict[int, float]]]:
+    """`table` with a `lower-bound` method on every test instance of each cell."""
+    if bound is None:
+        return table
+    out = {}
+    for cell, methods in table.items():
+        seeds = sorted({s for v in methods.values() for s in v})
+        out[cell] = {**methods, LOWER_BOUND: {s: bound(cell[0], cell[1], s) for s in seeds}}
+    return out
+
+
+def label(method: str) -> str:
+    return LOWER_BOUND_LABEL if method == LOWER_BOUND else method_info(method).label
+
+
+def cell_rows(methods: Mapping[str, Mapping[int, float]]) -> list[list[Any]]:
+    """One row per method of a cell: method, n, mean, CI low, CI high, vs-reference n, p."""
+    ref = methods.get(HELDOUT_REFERENCE)
+    out = []
+    for m, by_seed in methods.items():
+        mean, low, high = mean_ci(list(by_seed.values()))
+        n_pair, p = (0, None)
+        if ref is not None and m != HELDOUT_REFERENCE and m not in NOT_RANKED:
+            n_pair, p = paired_p(ref, by_seed)
+        out.append([m, len(by_seed), mean, low, high, n_pair, p])
+    return out
+
+
+SUMMARY_COLUMNS = (
+    "city",
+    "shape",
+    "semantics",
+    "method",
+    "n_test",
+    "mean_wait_min",
+    "ci95_low",
+    "ci95_high",
+    "n_paired",
+    "p_wilcoxon_vs_ours_best",
+)
+
+
+def summary_rows(
+    specs: Sequence[RunSpec], results: Mapping[str, dict[str, Any]], bound: Bound | None
+) -> list[list[Any]]:
+    """The summary table: a row per cell x method (`SUMMARY_COLUMNS`)."""
+    table = with_bounds(per_instance(raw_rows(specs, results)), bound)
+    order = {m: i for i, m in enumerate(dict.fromkeys(s.method for s in specs))}
+    order[LOWER_BOUND] = len(order)
+    out = []
+    for cell in sorted(table, key=lambda c: (c[2], c[0], shape_of(c[1]))):
+        methods = dict(sorted(table[cell].items(), key=lambda kv: order.get(kv[0], 99)))
+        out += [[*cell, *row] for row in cell_rows(methods)]
+    return out
+
+
+def render_heldout(ctx: SuiteCtx, bound: Bound | None = default_bound) -> list[str]:
+    """The suite's markdown section; writes `heldout`, `heldout_raw` and `heldout_gap` CSVs
+    (each with the proposer column)."""
+    specs, results = ctx.specs, ctx.bench.results
+    raw = raw_rows(specs, results)
+    if not raw:
+        return ["(no held-out results yet)", ""]
+    rows = summary_rows(specs, results, bound)
+    proposer = ctx.proposer
+    write_csv(ctx.table("heldout_raw"), RAW_COLUMNS, [r.values() for r in raw])
+    write_csv(ctx.table("heldout"), [*SUMMARY_COLUMNS, "proposer"], [[*r, proposer] for r in rows])
+    gap_rows: list[list[Any]] = [
+        [*g.cell, g.method, g.runs, g.train_mean, g.test_mean, g.gap, proposer]
+        for g in gaps(specs, results)
+    ]
+    gap_header = ["city", "shape", "semantics", "method", "runs", "train_mean_wait_min"]
+    gap_header += ["test_mean_wait_min", "gap_train_minus_test_min", "proposer"]
+    write_csv(ctx.table("heldout_gap"), gap_header, gap_rows)
+    lines = [f"Held-out test instances ({proposer} proposer). {HELDOUT_NOTE}", ""]
+    for cell in dict.fromkeys(tuple(r[:3]) for r in rows):
+        body = [
+            [label(r[3]), str(r[4]), fmt(r[5]), f"[{fmt(r[6])}, {fmt(r[7])}]", _p(r[9])]
+            for r in rows
+            if tuple(r[:3]) == cell
+        ]
+        lines += [f"### {cell[0]} {cell[1]}, {cell[2]} semantics", ""]
+        lines += md_table(("method", "test n", "mean wait", "95% CI", "p vs Ours (best)"), body)
+        lines.append("")
+    lines += ["Generalisation gap (training mean minus test mean, min; mean over runs):", ""]
+    lines += md_table(
+        ("cell", "method", "runs", "train", "test", "gap"),
+        [
+            [f"{r[0]} {r[1]} {r[2]}", label(r[3]), str(r[4])] + [fmt(x) for x in r[5:8]]
+            for r in gap_rows
+        ],
+    )
+    return [*lines, ""]
+
+
+def _p(p: float | None) -> str:
+    return "-" if p is None else f"{p:.3g}" + (" *" if p < 0.05 else "")
