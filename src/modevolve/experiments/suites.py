@@ -502,13 +502,13 @@ class HeldoutConfig:
 #: `modevolve bench heldout`: issue 22's table (20 test instances, budget 55 = EoH's paper
 #: budget, both cities, S2 / S6 / S9, both semantics).
 HELDOUT_FULL = HeldoutConfig()
-#: `--quick`: NYC and Chicago S2, online semantics, 10 test instances, budget 55, without the
-#: learned baselines (Full RL, RL-Seq: their training does not fit the quick budget).
+#: `--quick`: NYC and Chicago S2, online semantics, 10 test instances, budget 55, without RL-Seq
+#: (it needs PyTorch, the `rl` extra, and its training does not fit a quick budget).
 HELDOUT_QUICK = HeldoutConfig(
     shapes=("S2",),
     semantics=("online",),
     test=tuple(range(10, 20)),
-    methods=HELDOUT_SEARCHES + HELDOUT_FIXED,
+    methods=(*HELDOUT_SEARCHES, "full-rl", *HELDOUT_FIXED),
 )
 
 
@@ -666,8 +666,7 @@ SUITES: dict[str, Suite] = {
             "and EoH search on training seeds 0-4, select on validation seeds 5-9, budget 55 "
             "simulations of one training instance, 3 runs each (run r = --seed r); Full RL and "
             "RL-Seq with training seeds 0, 1, 2.",
-            "NYC and Chicago S2, online semantics, test seeds 10-19, budget 55; no Full RL / "
-            "RL-Seq.",
+            "NYC and Chicago S2, online semantics, test seeds 10-19, budget 55; no RL-Seq.",
             _heldout,
         ),
     )
