@@ -153,6 +153,7 @@ def test_report_numbers_match_hand_computed(tmp_path: Path) -> None:
     # differences -1, -2, -1: Wilcoxon exact two-sided p with n=3, all of one sign: 2/8
     assert float(ins["p_wilcoxon_vs_ours_best"]) == pytest.approx(0.25)
     assert ins["n_paired"] == "3" and ins["proposer"] == "offline"
+    assert float(ins["diff_ours_best_minus_method_min"]) == pytest.approx(-4 / 3)
     assert float(rows["lower-bound"]["mean_wait_min"]) == pytest.approx(0.25)
     assert rows["lower-bound"]["p_wilcoxon_vs_ours_best"] == ""
     (gap,) = _csv(b.dir.table_file("heldout", "heldout_gap"))

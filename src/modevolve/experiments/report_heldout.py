@@ -50,8 +50,9 @@ HELDOUT_NOTE = (
     "Mean wait (min) over the cell's test instances (scenario seeds never searched on), with a "
     "95% Student-t interval over instances; a method with several runs is averaged over its runs "
     "on each instance first. p: two-sided Wilcoxon signed-rank test (scipy.stats.wilcoxon) of "
-    "Ours (best) against the method, paired over test instances. The clairvoyant reference is a "
-    "local search with every request known, not a bound; the lower bound is the proven bound. "
+    "Ours (best) against the method, paired over test instances, beside the mean paired "
+    "difference (Ours (best) minus the method; negative: Ours (best) waits less). The "
+    "clairvoyant reference is a local search with every request known, not a bound; the lower bound is the proven bound. "
     "Neither is tested."
 )
 
@@ -157,6 +158,12 @@ def mean_ci(values: Sequence[float]) -> tuple[float, float, float]:
     return m, m - half, m + half
 
 
+def paired_diff(ref: Mapping[int, float], other: Mapping[int, float]) -> float | None:
+    """The mean of `ref - other` over the instances both have (None: none)."""
+    seeds = sorted(set(ref) & set(other))
+    return statistics.fmean(ref[s] - other[s] for s in seeds) if seeds else None
+
+
 def paired_p(ref: Mapping[int, float], other: Mapping[int, float]) -> tuple[int, float | None]:
     """(n, p) of the two-sided Wilcoxon signed-rank test over the instances both have (p=1.0
     when every difference is 0, None with fewer than 2 instances)."""
@@ -219,15 +226,17 @@ def label(method: str) -> str:
 
 
 def cell_rows(methods: Mapping[str, Mapping[int, float]]) -> list[list[Any]]:
-    """One row per method of a cell: method, n, mean, CI low, CI high, vs-reference n, p."""
+    """One row per method of a cell: method, n, mean, CI low, CI high, vs-reference n, mean
+    paired difference (Ours (best) minus the method: negative, Ours (best) waits less), p."""
     ref = methods.get(HELDOUT_REFERENCE)
     out = []
     for m, by_seed in methods.items():
         mean, low, high = mean_ci(list(by_seed.values()))
-        n_pair, p = (0, None)
+        n_pair, diff, p = 0, None, None
         if ref is not None and m != HELDOUT_REFERENCE and m not in NOT_RANKED:
             n_pair, p = paired_p(ref, by_seed)
-        out.append([m, len(by_seed), mean, low, high, n_pair, p])
+            diff = paired_diff(ref, by_seed)
+        out.append([m, len(by_seed), mean, low, high, n_pair, diff, p])
     return out
 
 
@@ -241,6 +250,7 @@ SUMMARY_COLUMNS = (
     "ci95_low",
     "ci95_high",
     "n_paired",
+    "diff_ours_best_minus_method_min",
     "p_wilcoxon_vs_ours_best",
 )
 
@@ -280,12 +290,13 @@ def render_heldout(ctx: SuiteCtx, bound: Bound | None = default_bound) -> list[s
     lines = [f"Held-out test instances ({proposer} proposer). {HELDOUT_NOTE}", ""]
     for cell in dict.fromkeys(tuple(r[:3]) for r in rows):
         body = [
-            [label(r[3]), str(r[4]), fmt(r[5]), f"[{fmt(r[6])}, {fmt(r[7])}]", _p(r[9])]
+            [label(r[3]), str(r[4]), fmt(r[5]), f"[{fmt(r[6])}, {fmt(r[7])}]", _d(r[9]), _p(r[10])]
             for r in rows
             if tuple(r[:3]) == cell
         ]
         lines += [f"### {cell[0]} {cell[1]}, {cell[2]} semantics", ""]
-        lines += md_table(("method", "test n", "mean wait", "95% CI", "p vs Ours (best)"), body)
+        header = ("method", "test n", "mean wait", "95% CI", "Ours (best) minus it", "p")
+        lines += md_table(header, body)
         lines.append("")
     lines += ["Generalisation gap (training mean minus test mean, min; mean over runs):", ""]
     lines += md_table(
@@ -296,6 +307,10 @@ def render_heldout(ctx: SuiteCtx, bound: Bound | None = default_bound) -> list[s
         ],
     )
     return [*lines, ""]
+
+
+def _d(d: float | None) -> str:
+    return "-" if d is None else f"{d:+.2f}"
 
 
 def _p(p: float | None) -> str:
