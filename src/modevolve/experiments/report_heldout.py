@@ -52,8 +52,8 @@ HELDOUT_NOTE = (
     "on each instance first. p: two-sided Wilcoxon signed-rank test (scipy.stats.wilcoxon) of "
     "Ours (best) against the method, paired over test instances, beside the mean paired "
     "difference (Ours (best) minus the method; negative: Ours (best) waits less). The "
-    "clairvoyant reference is a local search with every request known, not a bound; the lower bound is the proven bound. "
-    "Neither is tested."
+    "clairvoyant reference is a local search with every request known, not a bound; the lower "
+    "bound is the proven bound. Neither is tested."
 )
 
 Cell = tuple[str, str, str]  # city, shape, semantics
