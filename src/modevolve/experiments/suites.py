@@ -664,8 +664,8 @@ SUITES: dict[str, Suite] = {
             "Every method on the same 20 test instances (scenario seeds 10-29) of S2, S6 and S9 "
             "of both cities, paper and online semantics; Ours (paper), Ours (best), FunSearch "
             "and EoH search on training seeds 0-4, select on validation seeds 5-9, budget 55 "
-            "simulations of one training instance, 3 runs each (run r = --seed r); Full RL and "
-            "RL-Seq with training seeds 0, 1, 2.",
+            "simulations of one training instance, 3 runs each (run r = --seed r); Full RL with "
+            "training seeds 0, 1, 2; RL-Seq once.",
             "NYC and Chicago S2, online semantics, test seeds 10-19, budget 55; no RL-Seq.",
             _heldout,
         ),
