@@ -156,11 +156,16 @@ def simulate_cmd(
         else None
     )
     if policy is not None and (
-        preset or backend != "highs" or level1 != "auto" or ties or tie_seed is not None
+        preset
+        or backend != "highs"
+        or level1 != "auto"
+        or ties
+        or tie_seed is not None
+        or reposition != "none"
     ):
         raise ModevolveError(
             f"--objective {objective} is a saved priority function (greedy matching by score): "
-            "--preset, --backend, --level1, --ties and --tie-seed do not apply"
+            "--preset, --backend, --level1, --ties, --tie-seed and --reposition do not apply"
         )
     if ties < 0:
         raise ModevolveError(f"--ties must be >= 0, got {ties}")

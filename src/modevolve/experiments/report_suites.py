@@ -31,6 +31,7 @@ from modevolve.experiments.report_figures import (
     heatmap_row,
     wait_panels,
 )
+from modevolve.experiments.report_heldout import render_heldout
 from modevolve.experiments.report_tables import (
     BOUND_NOTE,
     LOWER_BOUND,
@@ -689,4 +690,5 @@ RENDERERS: dict[str, Callable[[SuiteCtx], list[str]]] = {
     "heatmap": _render_heatmap,
     "seeds": _render_seeds,
     "transfer": _render_transfer,
+    "heldout": render_heldout,
 }

@@ -36,6 +36,7 @@ from modevolve.evolve import EvolveSettings, evolve
 from modevolve.evolve.executor import Executor, LocalExecutor, map_keeping
 from modevolve.evolve.rundir import SEARCH_KEYS, RunDir
 from modevolve.experiments.benchdir import STATUSES, BenchDir
+from modevolve.experiments.heldout_runs import run_heldout_search
 from modevolve.experiments.suites import RunSpec, SearchBudget, Suite, get_suite, unique_runs
 from modevolve.proposers.base import concurrency_of
 from modevolve.proposers.factory import make_proposer
@@ -181,6 +182,8 @@ def simulation(
 
 
 def _execute(spec: RunSpec, info: Method, out_dir: Path, opts: RunOptions) -> dict[str, Any]:
+    if spec.sets is not None:  # a search on instance sets (the heldout suite)
+        return run_heldout_search(spec, out_dir, opts.llm_config)
     scenario = scenario_of(spec)
     run = info.run_experiment() or simulation
     res, extra = run(spec, scenario, out_dir, opts)
