@@ -11,6 +11,13 @@ individual for its empty driving (its wait must equal the run's best). Printed: 
 table of the mean wait (min) and empty driving per served request (s) per cell, and the means.
 Run by hand: `python benchmarks/bench_reposition_evolved.py [--seeds 0,1,2,3,4]
 [--cities nyc,chicago] [--population 5] [--iterations 4]`.
+
+Held out: `--test-seeds 20-39` evolves once per city on the first of `--seeds` (the training
+instance) and applies the run's policy (`simulate --objective RUN_DIR --scenario S2
+--scenario-seed k`: its assignment genes re-queried on the new instance and its repositioning
+gene) to each test instance it never saw, beside first-job-wait with `none` and with `lp` on the
+same instances: mean wait with a 95% interval, empty driving per served request, and the
+Wilcoxon signed-rank p of evolved against fjw+lp over the test instances.
 """
 
 from __future__ import annotations
@@ -22,7 +29,7 @@ import subprocess
 import sys
 import tempfile
 from pathlib import Path
-from statistics import fmean
+from statistics import fmean, stdev
 
 SHAPE = "P65_C80_T600"
 SCRIPT = str(Path(sys.executable).with_name("modevolve"))
@@ -40,13 +47,71 @@ def simulate(city: str, seed: int, out: Path, *args: str) -> dict[str, float]:
     return m
 
 
+def interval(xs: list[float]) -> str:
+    """Mean [95% Student-t interval] of `xs`."""
+    from scipy.stats import t as student
+
+    m = fmean(xs)
+    h = float(student.ppf(0.975, len(xs) - 1)) * stdev(xs) / len(xs) ** 0.5
+    return f"{m:.2f} [{m - h:.2f}, {m + h:.2f}]"
+
+
+def held_out(args: argparse.Namespace) -> None:
+    """The policy evolved on one training instance, on test instances it never saw."""
+    from scipy.stats import wilcoxon
+
+    lo, _, hi = args.test_seeds.partition("-")
+    tests = list(range(int(lo), int(hi or lo) + 1))
+    train = int(args.seeds.split(",")[0])
+    print(f"S2 shape {SHAPE}, online; evolved on scenario seed {train} (offline proposer, "
+          f"population {args.population}, {args.iterations} iterations), tested on seeds "
+          f"{tests[0]}-{tests[-1]}; wait in min, empty per served in s\n")  # fmt: skip
+    print("| city | fjw none wait | fjw+lp wait | evolved policy wait | evolved vs fjw+lp | "
+          "p (Wilcoxon, evolved vs fjw+lp) | empty/served none, lp, evolved |")  # fmt: skip
+    print("|" + "---|" * 7)
+    with tempfile.TemporaryDirectory() as tmp:
+        for city in args.cities.split(","):
+            t = Path(tmp) / city
+            t.mkdir()
+            rd = t / "run"
+            run("evolve", "--city", city, "--scenario", "S2", "--scenario-seed", str(train),
+                "--semantics", "online", "--proposer", "offline", "--population",
+                args.population, "--iterations", args.iterations, "--reposition", "evolved",
+                "--run-dir", str(rd), "--workers", "1")  # fmt: skip
+            cols: list[list[dict[str, float]]] = [[], [], []]
+            for k in tests:
+                sc = ["--scenario-seed", str(k)]
+                fjw = ["--scenario", "S2", *sc, "--objective", "first-job-wait"]
+                cols[0].append(simulate_args(city, t / f"n{k}.json", *fjw))
+                cols[1].append(simulate_args(city, t / f"l{k}.json", *fjw, "--reposition", "lp"))
+                cols[2].append(simulate_args(city, t / f"e{k}.json", "--objective", str(rd), *sc))
+            waits = [[c["mean_wait_min"] for c in col] for col in cols]
+            empty = [fmean(c["empty_per_served_s"] for c in col) for col in cols]
+            gain = 100 * (fmean(waits[2]) / fmean(waits[1]) - 1)
+            p = float(wilcoxon(waits[2], waits[1]).pvalue)
+            print(f"| {city} | {interval(waits[0])} | {interval(waits[1])} | "
+                  f"{interval(waits[2])} | {gain:+.1f}% | {p:.3g} | "
+                  f"{empty[0]:.0f}, {empty[1]:.0f}, {empty[2]:.0f} |", flush=True)  # fmt: skip
+
+
+def simulate_args(city: str, out: Path, *args: str) -> dict[str, float]:
+    """One `simulate --json` process with `args` (its own scenario options)."""
+    run("simulate", "--city", city, "--semantics", "online", "--json", str(out), *args)
+    m: dict[str, float] = json.loads(out.read_text())
+    return m
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--seeds", default="0,1,2,3,4")
     ap.add_argument("--cities", default="nyc,chicago")
     ap.add_argument("--population", default="5")
     ap.add_argument("--iterations", default="4")
+    ap.add_argument("--test-seeds", default=None, help="A-B: the held-out table")
     args = ap.parse_args()
+    if args.test_seeds:
+        held_out(args)
+        return
     seeds = [int(s) for s in args.seeds.split(",")]
     print(f"S2 shape {SHAPE}, online, seeds {args.seeds}; wait in min, empty per served in s")
     print(f"evolve: offline proposer, population {args.population}, {args.iterations} iterations\n")
