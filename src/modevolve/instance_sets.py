@@ -30,6 +30,7 @@ from modevolve.scenarios import (
     MAX_SEED,
     SUITE,
     Scenario,
+    day_window,
     make_day_scenario,
     make_scenario,
 )
@@ -174,10 +175,9 @@ def instance_scenario(
         return make_scenario(city, p, c, horizon or t, seed=scenario_seed)
     day = DAY_NAME.match(shape)
     if day:
-        p, c = (int(x) for x in day.groups())
-        if horizon is None:
-            return make_day_scenario(city, p, c, seed=scenario_seed)
-        return make_day_scenario(city, p, c, seed=scenario_seed, horizon=horizon)
+        p, c = int(day.group(1)), int(day.group(2))
+        window = day_window(shape)
+        return make_day_scenario(city, p, c, seed=scenario_seed, horizon=horizon, window=window)
     raise ModevolveError(
         f"--scenario {shape!r}: a scenario seed draws an instance of a shape (S1..S9, a name "
         "like P65_C80_T600 or DAY_P20000_C400), not of an instance folder"

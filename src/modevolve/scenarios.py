@@ -7,6 +7,7 @@ each request samples an OD pair from the city's OD frequency and a request time 
 A day (`DAY_P200000_C4000`, not in the paper): the same OD draw, over T = 86400 s, with each
 request's hour drawn by the city's time-of-day profile (`modevolve.cities.profile`) and its
 second uniform within that hour; `--horizon H` keeps the window [0, H) of that same day.
+`DAY_P200000_C4000_H07-08` is that day's hours [7, 8) alone, its times shifted to start at 0.
 """
 
 from __future__ import annotations
@@ -53,9 +54,25 @@ SUITE: dict[str, tuple[int, int, int]] = {
 #: Seed of each generated suite scenario: S{i} uses SUITE_SEED_BASE + i (S2 is the released one).
 SUITE_SEED_BASE = 2025
 _NAME = re.compile(r"^P(\d+)_C(\d+)_T(\d+)$")
-#: A day scenario's name: `DAY_P<requests>_C<taxis>` (the horizon is always DAY_S).
-DAY_NAME = re.compile(r"^DAY_P(\d+)_C(\d+)$")
+#: A day scenario's name: `DAY_P<requests>_C<taxis>`, optionally `_H<a>-<b>`: the window of
+#: hours [a, b) of that day (groups 3 and 4; `day_window` reads them).
+DAY_NAME = re.compile(r"^DAY_P(\d+)_C(\d+)(?:_H(\d{1,2})-(\d{1,2}))?$")
 DAY_S = 24 * 3600
+HOUR_S = 3600
+
+
+def day_window(label: str) -> tuple[int, int] | None:
+    """The hours [a, b) of a day-window name (`DAY_P.._C.._H07-08` -> (7, 8)); None for any
+    other name. A window outside 0 <= a < b <= 24 is a one-line `DataError`."""
+    m = DAY_NAME.match(label)
+    if m is None or m.group(3) is None:
+        return None
+    a, b = int(m.group(3)), int(m.group(4))
+    if not 0 <= a < b <= 24:
+        raise DataError(
+            f"--scenario {label!r}: the window _H<a>-<b> needs hours 0 <= a < b <= 24, like _H07-08"
+        )
+    return a, b
 
 
 @dataclass(frozen=True, slots=True)
@@ -199,17 +216,24 @@ def make_day_scenario(
     taxis: int,
     seed: int = 0,
     name: str = "",
-    horizon: int = DAY_S,
+    horizon: int | None = None,
+    window: tuple[int, int] | None = None,
 ) -> Scenario:
     """A generated day, fully determined by `seed`: OD pairs as `make_scenario` draws them, each
     request's hour by the city's demand profile, then its second uniform within the hour.
-    `horizon` < DAY_S keeps the window [0, horizon) of that same day (its requests only)."""
+    `window` (a, b) keeps the requests of hours [a, b) of that same day with their times shifted
+    by -a h, and the same taxis (start zones as the day draws them, available at the window's
+    start); `horizon` (at most the day's, or the window's length) keeps its first seconds."""
     if isinstance(city, str):
         city = load_city(city)
-    label = name or f"DAY_P{passengers}_C{taxis}"
+    start, length = (window[0] * HOUR_S, (window[1] - window[0]) * HOUR_S) if window else (0, DAY_S)
+    label = name or f"DAY_P{passengers}_C{taxis}" + (
+        f"_H{window[0]:02d}-{window[1]:02d}" if window else ""
+    )
     check_sizes(passengers, taxis, DAY_S, label)
-    if not 0 < horizon <= DAY_S:
-        raise DataError(f"{label}: a window of the day is 1 to {DAY_S} s, got {horizon}")
+    horizon = length if horizon is None else horizon
+    if not 0 < horizon <= length:
+        raise DataError(f"{label}: a window of the day is 1 to {length} s, got {horizon}")
     shares = np.array(demand_profile(city))
     rng = np.random.default_rng(check_seed(seed))
     n = city.n_zones
@@ -220,9 +244,9 @@ def make_day_scenario(
     starts = rng.integers(0, n, size=taxis)
     z = city.zone_ids
     requests = tuple(
-        Request(i, z[int(k) // n], z[int(k) % n], int(t))
+        Request(i, z[int(k) // n], z[int(k) % n], int(t) - start)
         for i, (k, t) in enumerate(zip(pairs, times, strict=True))
-        if t < horizon
+        if start <= t < start + horizon
     )
     vehicles = tuple(Vehicle(i, z[int(s)], 0) for i, s in enumerate(starts))
     return Scenario(
@@ -262,19 +286,22 @@ def resolve_scenario(
         return make_scenario(city, p, c, horizon or t, seed=seed)
     day = DAY_NAME.match(spec)
     if day:
-        if horizon is not None and horizon > DAY_S:
+        window = day_window(spec)
+        length = (window[1] - window[0]) * HOUR_S if window else DAY_S
+        if horizon is not None and horizon > length:
             raise DataError(
-                f"--horizon {horizon}: a DAY_P.._C.. scenario lasts {DAY_S} s (a smaller "
-                "--horizon keeps the first seconds of the day)"
+                f"--horizon {horizon}: {spec} lasts {length} s (a smaller --horizon keeps its "
+                "first seconds)"
             )
-        p, c = (int(x) for x in day.groups())
-        return make_day_scenario(city, p, c, seed=seed, horizon=horizon or DAY_S)
+        p, c = int(day.group(1)), int(day.group(2))
+        return make_day_scenario(city, p, c, seed=seed, horizon=horizon or length, window=window)
     path = Path(spec)
     if path.is_dir():
         return load_instance(path, city, horizon=horizon)
     if spec.upper().startswith("DAY"):
         raise DataError(
-            f"--scenario {spec!r}: a day is named DAY_P<requests>_C<taxis>, like DAY_P200000_C4000"
+            f"--scenario {spec!r}: a day is named DAY_P<requests>_C<taxis>, like DAY_P200000_C4000 "
+            "(a window of its hours: DAY_P200000_C4000_H07-08)"
         )
     raise DataError(
         f"--scenario {spec!r} is neither S1..S9, a name like P65_C80_T600 or DAY_P200000_C4000, "

@@ -1,7 +1,8 @@
 """Expected requests per origin zone over a window, from what is known before the run: the
 city's OD frequency (origin shares), the scenario's size and horizon, and for a day its hourly
-demand profile (`modevolve.cities.profile`). It never reads a request's origin or time, so two
-instances that differ only in their requests forecast alike (`docs/repositioning.md`).
+demand profile (`modevolve.cities.profile`; a day window `DAY_P.._C.._H07-08` reads the
+profile at its real hours, 7 to 8, not from hour 0). It never reads a request's origin or time,
+so two instances that differ only in their requests forecast alike (`docs/repositioning.md`).
 """
 
 from __future__ import annotations
@@ -11,9 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from modevolve.cities.profile import demand_profile
-from modevolve.scenarios import DAY_NAME, DAY_S, Scenario
-
-HOUR_S = 3600
+from modevolve.scenarios import DAY_NAME, DAY_S, HOUR_S, Scenario, day_window
 
 
 @dataclass(frozen=True, slots=True)
@@ -21,12 +20,14 @@ class DemandForecast:
     """`requests` expected over [0, `horizon`), spread over the zones by `origin_share` (the OD
     frequency's row sums, normalised) and over time uniformly (`hourly` None: the scenario's rate
     P/T) or by a day's 24 `hourly` shares (`requests` is then the whole day's P, of which the
-    window [0, horizon) keeps its part)."""
+    window [0, horizon) keeps its part; simulated time t is the day's time t + `offset_s`, the
+    start of a day window)."""
 
     origin_share: tuple[float, ...]
     requests: float
     horizon: int
     hourly: tuple[float, ...] | None = None
+    offset_s: int = 0
 
     def share_of(self, start: int, end: int) -> float:
         """The expected fraction of the `requests` with a request time in [start, end)."""
@@ -35,6 +36,7 @@ class DemandForecast:
             return 0.0
         if self.hourly is None:
             return (hi - lo) / self.horizon
+        lo, hi = lo + self.offset_s, hi + self.offset_s
         total = 0.0
         for h in range(lo // HOUR_S, (hi - 1) // HOUR_S + 1):
             a, b = max(lo, h * HOUR_S), min(hi, (h + 1) * HOUR_S)
@@ -59,5 +61,8 @@ def forecast_for(scenario: Scenario) -> DemandForecast:
     day = DAY_NAME.match(scenario.label)
     if day is not None:
         profile = demand_profile(city)
-        return DemandForecast(share, float(day.group(1)), min(scenario.horizon, DAY_S), profile)
+        window = day_window(scenario.label)
+        offset = window[0] * HOUR_S if window else 0
+        horizon = min(scenario.horizon, DAY_S - offset)
+        return DemandForecast(share, float(day.group(1)), horizon, profile, offset)
     return DemandForecast(share, float(len(scenario.requests)), scenario.horizon)
