@@ -184,3 +184,40 @@ def test_bad_day_names_are_one_line_errors(tmp_path: Path, args: list[str], need
     assert "Traceback" not in proc.stderr + proc.stdout
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and needle in lines[0], proc.stderr
+
+
+def test_a_window_is_those_hours_of_the_same_day_shifted_to_zero() -> None:
+    day = make_day_scenario("nyc", 3000, 40, seed=5)
+    win = resolve_scenario("nyc", "DAY_P3000_C40_H07-09", seed=5)
+    want = [(r.id, r.origin, r.destination, r.time - 7 * 3600) for r in day.requests]
+    got = [(r.id, r.origin, r.destination, r.time) for r in win.requests]
+    assert got == [w for w in want if 0 <= w[3] < 7200] and got
+    assert win.horizon == 7200 and win.label == "DAY_P3000_C40_H07-09"
+    assert win.vehicles == day.vehicles
+    first = resolve_scenario("nyc", "DAY_P3000_C40_H07-09", seed=5, horizon=600)
+    assert [r.time for r in first.requests] == [t for *_, t in got if t < 600]
+
+
+@needs_script
+def test_simulate_a_day_window_from_the_command_line(tmp_path: Path) -> None:
+    day = make_day_scenario("chicago", 2000, 50, seed=3)
+    in_hour = sum(1 for r in day.requests if 8 * 3600 <= r.time < 9 * 3600)
+    proc = run(
+        "simulate", "--city", "chicago", "--scenario", "DAY_P2000_C50_H08-09", "--scenario-seed",
+        "3", "--semantics", "online", "--reposition", "lp", "--json", "s.json", cwd=tmp_path,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    s = json.loads((tmp_path / "s.json").read_text())
+    assert s["scenario"] == "DAY_P2000_C50_H08-09" and s["horizon_s"] == 3600
+    assert s["n_requests"] == in_hour > 0 and s["reposition_moves"] > 0
+
+
+@needs_script
+@pytest.mark.parametrize(
+    ("spec", "needle"),
+    [("DAY_P2000_C50_H09-08", "0 <= a < b <= 24"), ("DAY_P2000_C50_H20-25", "0 <= a < b <= 24")],
+)
+def test_a_bad_window_is_one_line(tmp_path: Path, spec: str, needle: str) -> None:
+    proc = run("simulate", "--scenario", spec, cwd=tmp_path)
+    assert proc.returncode == 2 and needle in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr

@@ -80,3 +80,19 @@ def test_a_day_follows_its_profile(nyc) -> None:
     assert f.share_of(7200, 9000) == 0  # past the window the instance keeps
     whole = DemandForecast(f.origin_share, 2000, 86400, shares)
     assert whole.share_of(0, 86400) == pytest.approx(1.0)
+
+
+def test_a_day_window_forecasts_its_real_hours(nyc) -> None:
+    """`DAY_P.._C.._H08-10` starts at simulated time 0 but forecasts hours 8 and 9, not 0 and 1."""
+    from modevolve.cities.profile import demand_profile
+    from modevolve.scenarios import resolve_scenario
+
+    shares = demand_profile(nyc)
+    f = forecast_for(resolve_scenario(nyc, "DAY_P2000_C50_H08-10", seed=1))
+    assert f.offset_s == 8 * 3600 and f.horizon == 7200 and f.requests == 2000
+    assert f.share_of(0, 3600) == pytest.approx(shares[8])
+    assert f.share_of(1800, 5400) == pytest.approx(shares[8] / 2 + shares[9] / 2)
+    assert f.share_of(7200, 9000) == 0  # past the window
+    assert f.expected(0, 3600).sum() == pytest.approx(2000 * shares[8])
+    assert shares[8] != pytest.approx(shares[0])
+    assert forecast_for(resolve_scenario(nyc, "DAY_P2000_C50", seed=1)).offset_s == 0
