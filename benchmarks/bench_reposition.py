@@ -12,27 +12,20 @@ change of the mean wait against `none`. Run by hand:
 from __future__ import annotations
 
 import argparse
-import json
-import os
-import subprocess
-import sys
 import tempfile
 from pathlib import Path
 from statistics import fmean
+
+from cli_runs import simulate_json
 
 SHAPES = {"S2": "P65_C80_T600", "S6": "P150_C100_T900", "S9": "P200_C100_T1200"}
 POLICIES = ("none", "lp", "lookahead")
 
 
 def simulate(city: str, shape: str, seed: int, policy: str, out: Path) -> dict[str, float]:
-    script = str(Path(sys.executable).with_name("modevolve"))
-    cmd = [script, "simulate", "--city", city, "--scenario", shape, "--seed", str(seed)]
-    cmd += ["--semantics", "online", "--objective", "first-job-wait", "--reposition", policy]
-    cmd += ["--json", str(out)]
-    env = {**os.environ, "COLUMNS": "120"}
-    subprocess.run(cmd, check=True, capture_output=True, text=True, env=env)
-    m: dict[str, float] = json.loads(out.read_text())
-    return m
+    return simulate_json(out, "--city", city, "--scenario", shape, "--seed", str(seed),
+                         "--semantics", "online", "--objective", "first-job-wait",
+                         "--reposition", policy)  # fmt: skip
 
 
 def main() -> None:

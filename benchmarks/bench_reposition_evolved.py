@@ -24,36 +24,29 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import subprocess
-import sys
 import tempfile
 from pathlib import Path
-from statistics import fmean, stdev
+from statistics import fmean
+
+from cli_runs import mean_interval, run_cli, simulate_json
 
 SHAPE = "P65_C80_T600"
-SCRIPT = str(Path(sys.executable).with_name("modevolve"))
-ENV = {**os.environ, "COLUMNS": "120"}
-
-
-def run(*args: str) -> None:
-    subprocess.run([SCRIPT, *args], check=True, capture_output=True, text=True, env=ENV)
-
-
-def simulate(city: str, seed: int, out: Path, *args: str) -> dict[str, float]:
-    run("simulate", "--city", city, "--scenario", SHAPE, "--seed", str(seed), "--json", str(out),
-        "--semantics", "online", *args)  # fmt: skip
-    m: dict[str, float] = json.loads(out.read_text())
-    return m
 
 
 def interval(xs: list[float]) -> str:
     """Mean [95% Student-t interval] of `xs`."""
-    from scipy.stats import t as student
-
-    m = fmean(xs)
-    h = float(student.ppf(0.975, len(xs) - 1)) * stdev(xs) / len(xs) ** 0.5
+    m, h = mean_interval(xs)
     return f"{m:.2f} [{m - h:.2f}, {m + h:.2f}]"
+
+
+def simulate(city: str, seed: int, out: Path, *args: str) -> dict[str, float]:
+    return simulate_json(out, "--city", city, "--scenario", SHAPE, "--seed", str(seed),
+                         "--semantics", "online", *args)  # fmt: skip
+
+
+def simulate_args(city: str, out: Path, *args: str) -> dict[str, float]:
+    """One `simulate --json` process with `args` (its own scenario options)."""
+    return simulate_json(out, "--city", city, "--semantics", "online", *args)
 
 
 def held_out(args: argparse.Namespace) -> None:
@@ -74,7 +67,7 @@ def held_out(args: argparse.Namespace) -> None:
             t = Path(tmp) / city
             t.mkdir()
             rd = t / "run"
-            run("evolve", "--city", city, "--scenario", "S2", "--scenario-seed", str(train),
+            run_cli("evolve", "--city", city, "--scenario", "S2", "--scenario-seed", str(train),
                 "--semantics", "online", "--proposer", "offline", "--population",
                 args.population, "--iterations", args.iterations, "--reposition", "evolved",
                 "--run-dir", str(rd), "--workers", "1")  # fmt: skip
@@ -92,13 +85,6 @@ def held_out(args: argparse.Namespace) -> None:
             print(f"| {city} | {interval(waits[0])} | {interval(waits[1])} | "
                   f"{interval(waits[2])} | {gain:+.1f}% | {p:.3g} | "
                   f"{empty[0]:.0f}, {empty[1]:.0f}, {empty[2]:.0f} |", flush=True)  # fmt: skip
-
-
-def simulate_args(city: str, out: Path, *args: str) -> dict[str, float]:
-    """One `simulate --json` process with `args` (its own scenario options)."""
-    run("simulate", "--city", city, "--semantics", "online", "--json", str(out), *args)
-    m: dict[str, float] = json.loads(out.read_text())
-    return m
 
 
 def main() -> None:
@@ -128,7 +114,7 @@ def main() -> None:
                 lp = simulate(city, s, t / "lp.json", "--objective", "first-job-wait",
                               "--reposition", "lp")  # fmt: skip
                 rd = t / "run"
-                run("evolve", "--city", city, "--scenario", SHAPE, "--seed", str(s),
+                run_cli("evolve", "--city", city, "--scenario", SHAPE, "--seed", str(s),
                     "--semantics", "online", "--proposer", "offline", "--population",
                     args.population, "--iterations", args.iterations, "--reposition", "evolved",
                     "--run-dir", str(rd), "--workers", "1")  # fmt: skip

@@ -15,39 +15,24 @@ against `none` and the two-sided paired Wilcoxon signed-rank p-value of `lp` aga
 from __future__ import annotations
 
 import argparse
-import json
 import math
-import os
-import subprocess
-import sys
 import tempfile
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
-from statistics import fmean, stdev
+from statistics import fmean
 
 from scipy import stats
+
+from cli_runs import mean_interval, simulate_json
 
 SHAPES = ("S6", "S9", "DAY_P100000_C2000_H08-09")
 POLICIES = ("none", "lp", "lookahead")
 
 
 def simulate(city: str, shape: str, seed: int, policy: str, out: Path) -> dict[str, float]:
-    script = str(Path(sys.executable).with_name("modevolve"))
-    cmd = [script, "simulate", "--city", city, "--scenario", shape, "--scenario-seed", str(seed)]
-    cmd += ["--semantics", "online", "--objective", "first-job-wait", "--reposition", policy]
-    cmd += ["--json", str(out)]
-    env = {**os.environ, "COLUMNS": "120"}
-    subprocess.run(cmd, check=True, capture_output=True, text=True, env=env)
-    m: dict[str, float] = json.loads(out.read_text())
-    return m
-
-
-def interval(xs: list[float]) -> tuple[float, float]:
-    """Mean and half-width of its 95% Student-t interval over the instances."""
-    if len(xs) < 2:
-        return fmean(xs), math.nan
-    half = float(stats.t.ppf(0.975, len(xs) - 1)) * stdev(xs) / math.sqrt(len(xs))
-    return fmean(xs), half
+    return simulate_json(out, "--city", city, "--scenario", shape, "--scenario-seed", str(seed),
+                         "--semantics", "online", "--objective", "first-job-wait",
+                         "--reposition", policy)  # fmt: skip
 
 
 def seeds_of(text: str) -> list[int]:
@@ -84,7 +69,7 @@ def main() -> None:
                 waits = {p: [runs[p, s]["mean_wait_min"] for s in seeds] for p in POLICIES}
                 cells = []
                 for p in POLICIES:
-                    mean, half = interval(waits[p])
+                    mean, half = mean_interval(waits[p])
                     empty = fmean(runs[p, s]["empty_per_served_s"] for s in seeds)
                     cells.append(f"{mean:.2f} ± {half:.2f} | {empty:.0f}")
                 gain = 100 * (fmean(waits["lp"]) / fmean(waits["none"]) - 1)

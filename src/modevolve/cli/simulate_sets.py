@@ -12,7 +12,7 @@ from rich.markup import escape
 from rich.table import Table
 
 from modevolve.errors import ModevolveError
-from modevolve.instance_sets import InstanceSets, set_scenarios
+from modevolve.instance_sets import HELD_OUT_KEYS, InstanceSets, set_scenarios
 from modevolve.scenarios import Scenario
 from modevolve.sim import Semantics
 
@@ -98,12 +98,7 @@ def set_extra(found: Any) -> dict[str, Any]:
         return {}
     s = found.summary()
     keys = (
-        "train_mean_wait_min",
-        "validate_mean_wait_min",
-        "test_mean_wait_min",
-        "test_per_instance",
-        "evaluations",
-        "llm_calls",
+        *HELD_OUT_KEYS,
         "budget",
         "sets",
         "validation_simulations",
