@@ -71,6 +71,16 @@ def auto_search_proposer(options: ProposerOptions) -> SearchProposer:
     return OfflineSearchProposer(options.seed)
 
 
+def _proposer(
+    proposer: str | SearchProposer, seed: int, temperature: float | None
+) -> SearchProposer:
+    """The proposer a search asks: named (`temperature` overriding the LLM's), or as given."""
+    if not isinstance(proposer, str):
+        return proposer
+    overrides = {} if temperature is None else {"temperature": temperature}
+    return make_search_proposer(proposer, seed=seed, llm_overrides=overrides)
+
+
 def run_search(
     method: str,
     scenario: Scenario,
@@ -91,11 +101,7 @@ def run_search(
     `auto` or a `SearchProposer`; `temperature` overrides the LLM's sampling temperature (the
     paper: 0.9, the LLM settings' default)."""
     search = get_search(method)
-    if isinstance(proposer, str):
-        overrides = {} if temperature is None else {"temperature": temperature}
-        prop = make_search_proposer(proposer, seed=seed, llm_overrides=overrides)
-    else:
-        prop = proposer
+    prop = _proposer(proposer, seed, temperature)
     sim: SimOptions = {"semantics": semantics, "match": match, "interval": interval}
     return search.run(
         scenario,
@@ -127,11 +133,7 @@ def run_set_search(
     if not getattr(search, "takes_sets", False):
         raise ModevolveError(f"search {method!r} does not run on instance sets (--train-seeds)")
     capable = cast(SetSearchMethod, search)
-    if isinstance(proposer, str):
-        overrides = {} if temperature is None else {"temperature": temperature}
-        prop = make_search_proposer(proposer, seed=seed, llm_overrides=overrides)
-    else:
-        prop = proposer
+    prop = _proposer(proposer, seed, temperature)
     evaluator = SetEvaluator(task, semantics, match, interval)
     sim: SimOptions = {"semantics": semantics, "match": match, "interval": interval}
     result = capable.run(
