@@ -128,7 +128,20 @@ def test_evolve_refuses_another_reposition(tmp_path: Path) -> None:
     assert "--reposition must be none or evolved" in line
 
 
-def test_evolved_repositioning_refuses_instance_sets(tmp_path: Path) -> None:
-    args = [*EVOLVE, "--reposition", "evolved", "--train-seeds", "0,1"]
-    line = one_line_error(run("evolve", *args, cwd=tmp_path))
-    assert "does not combine with --train-seeds" in line
+def test_evolved_repositioning_on_instance_sets_is_a_policy(tmp_path: Path) -> None:
+    """With training, validation and test sets the gene is scored on every training instance,
+    and the run's policy (assignment genes + repositioning gene) applied by `simulate` to a test
+    instance gives exactly the run's test score there."""
+    held = ["--train-seeds", "0-1", "--validate-seeds", "2-3", "--test-seeds", "4-5"]
+    sets = [*SMALL, "--proposer", "offline", "--population", "3", *held, "--budget", "8"]
+    args = [*sets, "--reposition", "evolved", "--run-dir", "run"]
+    proc = run("evolve", *args, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    s = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert s["reposition"] == "evolved" and s["evaluations"] <= 8
+    first = s["test_per_instance"][0]
+    applied, _ = summary(
+        tmp_path, "test", "--objective", "run", "--scenario-seed", str(first["scenario_seed"])
+    )
+    assert applied["reposition"] == "evolved" and applied["reposition_moves"] > 0
+    assert applied["mean_wait_min"] == pytest.approx(first["mean_wait_min"], abs=1e-12)

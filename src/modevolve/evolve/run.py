@@ -174,11 +174,6 @@ def evolve(
         raise ModevolveError(
             f"--reposition must be one of {', '.join(EVOLVE_REPOSITIONS)}, got {reposition!r}"
         )
-    if reposition != "none" and (held_out is not None or budget is not None):
-        raise ModevolveError(
-            "--reposition evolved runs on one instance: it does not combine with --train-seeds "
-            "or --budget (not built)"
-        )
     rd = RunDir(Path(run_dir))
     with rd.lock():
         return _evolve(
