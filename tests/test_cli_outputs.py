@@ -221,7 +221,9 @@ def test_a_passenger_far_in_the_future_takes_seconds(tmp_path: Path, semantics: 
 def test_a_long_simulation_says_how_far_it_is(tmp_path: Path) -> None:
     """Piped stderr: plain lines naming the decision step and simulated time; stdout unchanged
     (the JSON summary is clean)."""
-    proc = run("simulate", "--scenario", "P1000_C100_T3600", "--json", "/dev/stdout", cwd=tmp_path)
+    # online: 121 decisions, so that the run outlasts the progress delay on a fast machine too
+    args = ["--scenario", "P1000_C100_T3600", "--semantics", "online", "--json", "/dev/stdout"]
+    proc = run("simulate", *args, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     lines = proc.stderr.splitlines()
     assert lines and all(s.startswith("simulating: decision step ") for s in lines), lines
