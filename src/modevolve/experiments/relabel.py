@@ -9,7 +9,7 @@ the labels, the proposer column, the proven lower bound and the method tables.
 - the method tables of `report.md` (Tables 1 and 2) from those CSVs, exactly as the table
   renderer draws them (references never bold, the lower bound's row, the caption naming the
   proposer), and every other table cell that held an old label;
-- `README-tables.md`, and a note in `meta.json` and COMMANDS.md.
+- `results/README-tables.md`, and a note in `results/meta.json` and `results/COMMANDS.md`.
 
 The figures need the runs' records, which `results/` does not hold: they are left as they were
 (`modevolve results` re-renders them from a bench directory).

@@ -231,8 +231,8 @@ def republish_suites(
     bench: Path, out: Path, suites: Sequence[str], *, quick: bool = False, command: str = ""
 ) -> list[Path]:
     """Replace the sections, tables and figures of `suites` in `out` by those of their runs in
-    `bench` (every run of the suites done there); returns the files rewritten. meta.json and
-    COMMANDS.md record it."""
+    `bench` (every run of the suites done there); returns the files rewritten. Its `meta.json`
+    and `COMMANDS.md` (results/COMMANDS.md when `out` is results/) record it."""
     meta_file = out / "meta.json"
     try:
         meta: dict[str, Any] = json.loads(meta_file.read_text(encoding="utf-8"))
