@@ -30,6 +30,7 @@ from modevolve.scenarios import (
     MAX_SEED,
     SUITE,
     Scenario,
+    day_taxi_start,
     day_window,
     make_day_scenario,
     make_scenario,
@@ -177,7 +178,10 @@ def instance_scenario(
     if day:
         p, c = int(day.group(1)), int(day.group(2))
         window = day_window(shape)
-        return make_day_scenario(city, p, c, seed=scenario_seed, horizon=horizon, window=window)
+        start = day_taxi_start(shape)
+        return make_day_scenario(
+            city, p, c, seed=scenario_seed, horizon=horizon, window=window, taxi_start=start
+        )
     raise ModevolveError(
         f"--scenario {shape!r}: a scenario seed draws an instance of a shape (S1..S9, a name "
         "like P65_C80_T600 or DAY_P20000_C400), not of an instance folder"

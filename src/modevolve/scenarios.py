@@ -8,6 +8,8 @@ A day (`DAY_P200000_C4000`, not in the paper): the same OD draw, over T = 86400 
 request's hour drawn by the city's time-of-day profile (`modevolve.cities.profile`) and its
 second uniform within that hour; `--horizon H` keeps the window [0, H) of that same day.
 `DAY_P200000_C4000_H07-08` is that day's hours [7, 8) alone, its times shifted to start at 0.
+A trailing `_S` (`DAY_P200000_C4000_S`) starts the taxis spread by the demand of the first
+simulated hour instead of uniformly (`TAXI_STARTS`; docs/city-day.md).
 """
 
 from __future__ import annotations
@@ -55,8 +57,12 @@ SUITE: dict[str, tuple[int, int, int]] = {
 SUITE_SEED_BASE = 2025
 _NAME = re.compile(r"^P(\d+)_C(\d+)_T(\d+)$")
 #: A day scenario's name: `DAY_P<requests>_C<taxis>`, optionally `_H<a>-<b>`: the window of
-#: hours [a, b) of that day (groups 3 and 4; `day_window` reads them).
-DAY_NAME = re.compile(r"^DAY_P(\d+)_C(\d+)(?:_H(\d{1,2})-(\d{1,2}))?$")
+#: hours [a, b) of that day (groups 3 and 4; `day_window` reads them), then optionally `_S`:
+#: taxis spread by demand (group 5; `day_taxi_start` reads it).
+DAY_NAME = re.compile(r"^DAY_P(\d+)_C(\d+)(?:_H(\d{1,2})-(\d{1,2}))?(_S)?$")
+#: Where a day's taxis start: `uniform` (a uniformly random zone each, the paper's generator) or
+#: `demand` (a zone drawn by the origin shares of the first simulated hour's expected requests).
+TAXI_STARTS = ("uniform", "demand")
 DAY_S = 24 * 3600
 HOUR_S = 3600
 
@@ -73,6 +79,22 @@ def day_window(label: str) -> tuple[int, int] | None:
             f"--scenario {label!r}: the window _H<a>-<b> needs hours 0 <= a < b <= 24, like _H07-08"
         )
     return a, b
+
+
+def day_taxi_start(label: str) -> str:
+    """`demand` for a day name ending in `_S` (`DAY_P.._C.._S`), else `uniform`."""
+    m = DAY_NAME.match(label)
+    return "demand" if m is not None and m.group(5) else "uniform"
+
+
+def origin_shares(city: City) -> tuple[float, ...]:
+    """Each zone's share of the requests' origins (by zone index): the OD frequency's row sums,
+    normalised (uniform when it is all zero). The share of every hour of a day alike, as a day
+    draws OD pairs independently of their hours; the repositioning forecast reads it too."""
+    rows = city.od_frequency.sum(axis=1)
+    total = float(rows.sum())
+    n = city.n_zones
+    return tuple(float(x) / total for x in rows) if total > 0 else (1.0 / n,) * n
 
 
 @dataclass(frozen=True, slots=True)
@@ -218,18 +240,23 @@ def make_day_scenario(
     name: str = "",
     horizon: int | None = None,
     window: tuple[int, int] | None = None,
+    taxi_start: str = "uniform",
 ) -> Scenario:
     """A generated day, fully determined by `seed`: OD pairs as `make_scenario` draws them, each
     request's hour by the city's demand profile, then its second uniform within the hour.
     `window` (a, b) keeps the requests of hours [a, b) of that same day with their times shifted
     by -a h, and the same taxis (start zones as the day draws them, available at the window's
-    start); `horizon` (at most the day's, or the window's length) keeps its first seconds."""
+    start); `horizon` (at most the day's, or the window's length) keeps its first seconds.
+    `taxi_start` `demand` draws each taxi's zone by `origin_shares` (the expected origins of the
+    first simulated hour) instead of uniformly, as the same fourth draw of the generator."""
     if isinstance(city, str):
         city = load_city(city)
+    if taxi_start not in TAXI_STARTS:
+        raise DataError(f"taxi start must be {' or '.join(TAXI_STARTS)}, got {taxi_start!r}")
     start, length = (window[0] * HOUR_S, (window[1] - window[0]) * HOUR_S) if window else (0, DAY_S)
     label = name or f"DAY_P{passengers}_C{taxis}" + (
         f"_H{window[0]:02d}-{window[1]:02d}" if window else ""
-    )
+    ) + ("_S" if taxi_start == "demand" else "")
     check_sizes(passengers, taxis, DAY_S, label)
     horizon = length if horizon is None else horizon
     if not 0 < horizon <= length:
@@ -241,7 +268,11 @@ def make_day_scenario(
     pairs = rng.choice(n * n, size=passengers, p=probs / probs.sum())
     hours = rng.choice(len(shares), size=passengers, p=shares / shares.sum())
     times = hours * 3600 + rng.integers(0, 3600, size=passengers)
-    starts = rng.integers(0, n, size=taxis)
+    if taxi_start == "demand":
+        share = np.array(origin_shares(city))
+        starts = rng.choice(n, size=taxis, p=share / share.sum())
+    else:
+        starts = rng.integers(0, n, size=taxis)
     z = city.zone_ids
     requests = tuple(
         Request(i, z[int(k) // n], z[int(k) % n], int(t) - start)
@@ -294,14 +325,22 @@ def resolve_scenario(
                 "first seconds)"
             )
         p, c = int(day.group(1)), int(day.group(2))
-        return make_day_scenario(city, p, c, seed=seed, horizon=horizon or length, window=window)
+        return make_day_scenario(
+            city,
+            p,
+            c,
+            seed=seed,
+            horizon=horizon or length,
+            window=window,
+            taxi_start=day_taxi_start(spec),
+        )
     path = Path(spec)
     if path.is_dir():
         return load_instance(path, city, horizon=horizon)
     if spec.upper().startswith("DAY"):
         raise DataError(
             f"--scenario {spec!r}: a day is named DAY_P<requests>_C<taxis>, like DAY_P200000_C4000 "
-            "(a window of its hours: DAY_P200000_C4000_H07-08)"
+            "(a window of its hours: DAY_P200000_C4000_H07-08; taxis spread by demand: _S)"
         )
     raise DataError(
         f"--scenario {spec!r} is neither S1..S9, a name like P65_C80_T600 or DAY_P200000_C4000, "

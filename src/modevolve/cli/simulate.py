@@ -67,9 +67,11 @@ from modevolve.registry import (
 from modevolve.runlayout import RunLayout
 from modevolve.scenarios import check_seed
 from modevolve.sim import (
+    COMPACT_MIN_REQUESTS,
     Semantics,
     SimSettings,
     check_invariants,
+    compact_records,
     is_semantics,
     peak_rss_mb,
     simulate,
@@ -274,9 +276,10 @@ def simulate_cmd(
         "where": (city or sc.city.name, scenario or "S2"),
         "policy": policy,
     }
+    compact = compact_run(len(sc.requests), records is not None)
     with sim_progress(err):  # a long run shows its progress on stderr
         result, extra = _simulate_once(
-            *run, tie_seed, two_level, check, searching, reposition=reposition
+            *run, tie_seed, two_level, check, searching, reposition=reposition, compact=compact
         )
     summary = dict(result.metrics)
     summary.update(extra)
@@ -291,7 +294,9 @@ def simulate_cmd(
     if ties > 0:
         with sim_progress(err):
             waits = [
-                _simulate_once(*run, k, two_level, check, reposition=reposition)[0].mean_wait_min
+                _simulate_once(*run, k, two_level, check, reposition=reposition, compact=compact)[
+                    0
+                ].mean_wait_min
                 for k in range(ties)
             ]
         spread = tie_spread(waits)
@@ -449,14 +454,17 @@ def _simulate_once(
     searching: dict[str, Any] | None = None,
     *,
     reposition: str = "none",
+    compact: bool = False,
 ) -> tuple[Any, dict[str, Any]]:
-    """One run of `method`; FunSearch/EoH search first and say so (their wall_s includes it)."""
+    """One run of `method`; FunSearch/EoH search first and say so (their wall_s includes it).
+    `compact`: the final simulation keeps its records as arrays (`compact_run`)."""
 
     extra: dict[str, Any] = {}
     searching = searching or {}
     policy = searching.get("policy")
     if policy is not None:
-        result = simulate(sc, policy.planner(), semantics=semantics, interval=interval)
+        with compact_records(compact):
+            result = simulate(sc, policy.planner(), semantics=semantics, interval=interval)
         extra = {"policy": str(two_level["objective"]), "policy_method": policy.method}
     elif REGISTRY[method].searches:
         t0 = time.perf_counter()
@@ -491,7 +499,8 @@ def _simulate_once(
             )
         request = PlannerRequest(sc, semantics=semantics, reposition=reposition)
         planner = with_reposition(searched.planner, request)
-        result = simulate(sc, planner, semantics=semantics, interval=interval)
+        with compact_records(compact):
+            result = simulate(sc, planner, semantics=semantics, interval=interval)
         extra = {
             "search_wall_s": search_s,
             "wall_s": result.metrics["wall_s"] + search_s,
@@ -499,21 +508,30 @@ def _simulate_once(
         }
     else:
         opts = {**two_level, "tie_seed": tie_seed} if method == "two-level" else {}
-        result = run_method(
-            sc,
-            method,
-            semantics=semantics,
-            interval=interval,
-            seed=seed,
-            model=model,
-            reposition=reposition,
-            **opts,
-        )
+        # another method may learn from the records of simulations of its own (full-rl)
+        with compact_records(compact and method == "two-level"):
+            result = run_method(
+                sc,
+                method,
+                semantics=semantics,
+                interval=interval,
+                seed=seed,
+                model=model,
+                reposition=reposition,
+                **opts,
+            )
     if check:
         problems = check_invariants(result)
         if problems:
             raise ModevolveError(f"invariant violated: {problems[0]} (+{len(problems) - 1})")
     return result, extra
+
+
+def compact_run(n_requests: int, records: bool) -> bool:
+    """Whether the run keeps its records as arrays, without the event log
+    (`modevolve.sim.records`): with `--records`, or from `COMPACT_MIN_REQUESTS` requests on.
+    The summary and the records file are the same either way."""
+    return records or n_requests >= COMPACT_MIN_REQUESTS
 
 
 def tie_spread(waits: list[float]) -> dict[str, Any]:

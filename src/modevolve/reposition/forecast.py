@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from modevolve.cities.profile import demand_profile
-from modevolve.scenarios import DAY_NAME, DAY_S, HOUR_S, Scenario, day_window
+from modevolve.scenarios import DAY_NAME, DAY_S, HOUR_S, Scenario, day_window, origin_shares
 
 
 @dataclass(frozen=True, slots=True)
@@ -54,10 +54,7 @@ def forecast_for(scenario: Scenario) -> DemandForecast:
     """The forecast of `scenario`: a day (`DAY_P.._C..`) by its city's profile and its P, any
     other by its rate P/T (P its number of requests, T its horizon)."""
     city = scenario.city
-    rows = city.od_frequency.sum(axis=1)
-    total = float(rows.sum())
-    n = city.n_zones
-    share = tuple(float(x) / total for x in rows) if total > 0 else (1.0 / n,) * n
+    share = origin_shares(city)
     day = DAY_NAME.match(scenario.label)
     if day is not None:
         profile = demand_profile(city)

@@ -8,7 +8,7 @@ from modevolve.sim.engine import (
     simulate,
     watching,
 )
-from modevolve.sim.invariants import check_invariants
+from modevolve.sim.invariants import check_compact, check_invariants
 from modevolve.sim.metrics import (
     TIMING_KEYS,
     Event,
@@ -16,6 +16,12 @@ from modevolve.sim.metrics import (
     PassengerRecord,
     SimResult,
     peak_rss_mb,
+)
+from modevolve.sim.records import (
+    COMPACT_MIN_REQUESTS,
+    RecordArrays,
+    compact_mode,
+    compact_records,
 )
 from modevolve.sim.state import (
     SEMANTICS,
@@ -30,6 +36,7 @@ from modevolve.sim.state import (
 )
 
 __all__ = [
+    "COMPACT_MIN_REQUESTS",
     "SEMANTICS",
     "TIMING_KEYS",
     "Event",
@@ -38,13 +45,17 @@ __all__ = [
     "Plan",
     "Planner",
     "PlanningState",
+    "RecordArrays",
     "Semantics",
     "SimResult",
     "SimSettings",
     "StepWatcher",
     "VehicleView",
+    "check_compact",
     "check_invariants",
     "check_semantics",
+    "compact_mode",
+    "compact_records",
     "decision_times",
     "is_semantics",
     "n_decisions",

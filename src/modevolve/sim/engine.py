@@ -28,6 +28,7 @@ import numpy as np
 from modevolve.errors import DataError, PlanError
 from modevolve.scenarios import DECISION_INTERVAL_S, Request, Scenario
 from modevolve.sim.metrics import Event, Move, PassengerRecord, SimResult, summarise
+from modevolve.sim.records import RecordBook, compact_mode
 from modevolve.sim.state import (
     Fleet,
     Plan,
@@ -196,6 +197,7 @@ class _Run:
     assigned_at: dict[int, int] = field(default_factory=dict)
     driven_empty: dict[int, int] = field(default_factory=dict)
     moves: list[Move] = field(default_factory=list)
+    book: RecordBook | None = None  # a compact run's records (no events, no dicts)
 
     def start_move(self, taxi: _Taxi, target: int, at: int) -> None:
         """Send the idle `taxi` empty to zone index `target` at time `at`."""
@@ -223,6 +225,12 @@ class _Run:
             taxi.moving = False
         while taxi.head is not None and taxi.head[4] <= until:
             k, _dep, arr, pick, drop = taxi.head
+            if self.book is not None:
+                self.book.finished(k, taxi.id, arr, pick, drop)
+                taxi.head = None
+                if taxi.queue:
+                    self.start_head(taxi, taxi.queue.popleft(), drop)
+                continue
             pid = reqs[k].id
             zone_o, zone_d = self.o[k], self.d[k]
             z = self.scenario.city.zone_ids
@@ -248,7 +256,9 @@ def simulate(
 
     A decision step with no new request and no queued task does nothing (the planner is not
     called), so the loop jumps from such a step to the first step at which the next request is
-    visible (`skip_idle`; False steps through every one, as the release does: same result)."""
+    visible (`skip_idle`; False steps through every one, as the release does: same result).
+    In compact mode (`sim.records.compact_records`) the records are kept as arrays and the event
+    log not at all (`SimResult.arrays`): the same summary, in bounded memory."""
     settings = SimSettings(semantics, interval)
     t_start = _time.perf_counter()
     city = scenario.city
@@ -258,6 +268,7 @@ def simulate(
     d = np.array([idx[q.destination] for q in reqs], dtype=np.int64)
     r = np.array([q.time for q in reqs], dtype=np.int64)
     run = _Run(scenario, o, d, r, city.tt)
+    book = run.book = RecordBook(len(reqs)) if compact_mode() else None
     arrays = _Arrays(len(scenario.vehicles))
     taxis = [
         _Taxi(v.id, idx[v.start], v.available, arrays, i) for i, v in enumerate(scenario.vehicles)
@@ -327,6 +338,9 @@ def simulate(
             taxi = by_vid[vid]
             for pid in route:
                 k = k_of[pid]
+                if book is not None:
+                    book.assigned(k, vid, t)
+                    continue
                 run.assigned_at.setdefault(k, t)
                 run.events.append(Event(t, "assigned", vid, pid, reqs[k].origin))
             ks = [k_of[pid] for pid in route]
@@ -350,7 +364,7 @@ def simulate(
         decision_s.append(_time.perf_counter() - t_step)
     for taxi in taxis:
         run.advance(taxi, math.inf)
-    records = tuple(_record(reqs[k], run, k) for k in range(len(reqs)))
+    records = () if book is not None else tuple(_record(reqs[k], run, k) for k in range(len(reqs)))
     wall = _time.perf_counter() - t_start
     return summarise(
         scenario=scenario,
@@ -365,6 +379,7 @@ def simulate(
         wall_s=wall,
         planner_s=planner_s,
         decision_s=tuple(decision_s),
+        arrays=book.arrays if book is not None else None,
     )
 
 

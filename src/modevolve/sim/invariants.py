@@ -5,7 +5,11 @@ from __future__ import annotations
 from collections import defaultdict
 from collections.abc import Callable
 
+import numpy as np
+
+from modevolve.scenarios import Scenario
 from modevolve.sim.metrics import Move, PassengerRecord, SimResult
+from modevolve.sim.records import RecordArrays
 
 
 def check_invariants(result: SimResult) -> list[str]:
@@ -17,6 +21,8 @@ def check_invariants(result: SimResult) -> list[str]:
     carries one passenger at a time and its consecutive legs respect travel times. A repositioning
     move starts where the taxi is, once it is free, and takes its travel time (no teleporting).
     """
+    if result.arrays is not None:
+        return check_compact(result.scenario, result.arrays, result.moves)
     sc = result.scenario
     city = sc.city
     problems: list[str] = []
@@ -97,4 +103,95 @@ def _move_problems(
     need = travel(move.origin, move.destination)
     if move.arrive - move.depart != need:
         problems.append(f"{where} takes {move.arrive - move.depart}s, travel time {need}s")
+    return problems
+
+
+def check_compact(sc: Scenario, a: RecordArrays, moves: tuple[Move, ...]) -> list[str]:
+    """`check_invariants` for a compact run (`sim.records`): the same invariants, from its
+    arrays, with array operations (no object per passenger). A ride recorded twice stands for
+    the event log's repeated pickup events."""
+    city = sc.city
+    idx = city.index
+    ids = [q.id for q in sc.requests]
+    req = np.array([q.time for q in sc.requests], dtype=np.int64)
+    o = np.array([idx[q.origin] for q in sc.requests], dtype=np.int64)
+    d = np.array([idx[q.destination] for q in sc.requests], dtype=np.int64)
+    problems: list[str] = []
+
+    def each(mask: np.ndarray, say: Callable[[int], str]) -> None:
+        problems.extend(say(int(k)) for k in np.flatnonzero(mask))
+
+    each(a.n_assigned < 1, lambda k: f"passenger {ids[k]}: never assigned")
+    for k in np.flatnonzero(a.n_finished != 1).tolist():
+        for kind in ("reached_pickup", "picked_up", "dropped_off"):
+            problems.append(f"passenger {ids[k]}: {a.n_finished[k]} '{kind}' events")
+    served = a.served
+    each(
+        served & (a.vehicle != a.last_assigned),
+        lambda k: f"passenger {ids[k]}: served by [{a.vehicle[k]}], not its last taxi",
+    )
+    each(~served, lambda k: f"passenger {ids[k]}: not served")
+    each(
+        served & (a.pickup < req),
+        lambda k: f"passenger {ids[k]}: picked up at {a.pickup[k]} before {req[k]}",
+    )
+    each(
+        served & (a.pickup < a.pickup_arrival),
+        lambda k: f"passenger {ids[k]}: picked up before the taxi arrived",
+    )
+    ride = city.tt[o, d]
+    each(
+        served & (a.dropoff - a.pickup < ride),
+        lambda k: f"passenger {ids[k]}: ride {a.dropoff[k] - a.pickup[k]}s < {ride[k]}s",
+    )
+    problems.extend(_compact_legs(sc, a, moves, o, d))
+    return problems
+
+
+def _compact_legs(
+    sc: Scenario, a: RecordArrays, moves: tuple[Move, ...], o: np.ndarray, d: np.ndarray
+) -> list[str]:
+    """Each taxi's legs (passengers and moves) in `_leg_key` order, each checked against where
+    and when the previous one left the taxi (its start for the first)."""
+    city, idx = sc.city, sc.city.index
+    ks = np.flatnonzero(a.served)
+    mv = np.array(
+        [(m.vehicle, m.arrive, m.depart, idx[m.origin], idx[m.destination]) for m in moves],
+        dtype=np.int64,
+    ).reshape(-1, 5)
+    vehicle = np.concatenate([a.vehicle[ks], mv[:, 0]])
+    first = np.concatenate([a.pickup_arrival[ks], mv[:, 1]])  # `_leg_key`
+    is_pass = np.concatenate([np.ones(len(ks), bool), np.zeros(len(mv), bool)])
+    third = np.concatenate([a.dropoff[ks], mv[:, 2]])
+    frm = np.concatenate([o[ks], mv[:, 3]])
+    to = np.concatenate([d[ks], mv[:, 4]])
+    end = np.concatenate([a.dropoff[ks], mv[:, 1]])
+    ready = np.concatenate([a.pickup_arrival[ks], mv[:, 2]])  # reached / departs
+    what = np.concatenate([ks, np.arange(len(mv))])
+    order = np.lexsort((third, is_pass, first, vehicle))
+    vehicle, is_pass, frm, to, end, ready, what = (
+        x[order] for x in (vehicle, is_pass, frm, to, end, ready, what)
+    )
+    vids = np.array([v.id for v in sc.vehicles], dtype=np.int64)
+    pos = np.argsort(vids, kind="stable")
+    at = pos[np.searchsorted(vids[pos], vehicle)]
+    start_zone = np.array([idx[v.start] for v in sc.vehicles], dtype=np.int64)[at]
+    start_free = np.array([v.available for v in sc.vehicles], dtype=np.int64)[at]
+    new = np.ones(len(vehicle), bool)
+    new[1:] = vehicle[1:] != vehicle[:-1]
+    zone = np.where(new, start_zone, np.roll(to, 1))
+    free = np.where(new, start_free, np.roll(end, 1))
+    problems: list[str] = []
+    z = city.zone_ids
+    need = free + city.tt[zone, frm]
+    for i in np.flatnonzero(is_pass & (ready < need)).tolist():
+        q = sc.requests[int(what[i])]
+        problems.append(
+            f"vehicle {vehicle[i]}: reached passenger {q.id} at {ready[i]}, "
+            f"earliest possible {need[i]}"
+        )
+    bad_move = ~is_pass & ((frm != zone) | (ready < free) | (end - ready != city.tt[frm, to]))
+    for i in np.flatnonzero(bad_move).tolist():
+        move = moves[int(what[i])]
+        problems.extend(_move_problems(move, z[zone[i]], int(free[i]), city.travel_seconds))
     return problems

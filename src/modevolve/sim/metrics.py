@@ -14,6 +14,7 @@ import numpy as np
 
 from modevolve.atomic import atomic_open, write_text_atomic
 from modevolve.scenarios import Scenario
+from modevolve.sim.records import RecordArrays
 from modevolve.sim.state import Semantics
 
 EVENT_ORDER = {"assigned": 0, "reached_pickup": 1, "picked_up": 2, "dropped_off": 3}
@@ -85,6 +86,8 @@ class SimResult:
     steps: tuple[dict[str, Any], ...]
     metrics: dict[str, Any]
     moves: tuple[Move, ...] = ()
+    #: A compact run's records (`modevolve.sim.records`; `records` and `events` are then empty).
+    arrays: RecordArrays | None = None
 
     @property
     def mean_wait_min(self) -> float:
@@ -95,6 +98,10 @@ class SimResult:
         return int(self.metrics["total_wait_s"])
 
     def waits(self) -> np.ndarray:
+        if self.arrays is not None:
+            r = np.array([q.time for q in self.scenario.requests], dtype=np.int64)
+            served: np.ndarray = self.arrays.waits(r)[self.arrays.served]
+            return served
         return np.array([r.wait for r in self.records if r.served], dtype=np.int64)
 
     def write_json(self, path: str | Path) -> Path:
@@ -104,6 +111,8 @@ class SimResult:
 
     def write_records_csv(self, path: str | Path) -> Path:
         path = Path(path)
+        if self.arrays is not None:
+            return self.arrays.write_csv(self.scenario, path)
         fields = list(PassengerRecord.__dataclass_fields__)
         with atomic_open(path, newline="") as fh:
             w = csv.writer(fh)
@@ -146,17 +155,29 @@ def summarise(
     planner_s: float,
     decision_s: tuple[float, ...] = (),
     moves: tuple[Move, ...] = (),
+    arrays: RecordArrays | None = None,
 ) -> SimResult:
     """Compute the summary statistics of a run (waits, completion, vehicle time split, and the
     wall time of its decisions: `decision_s` holds each decision step's, planner included).
 
     `driven_empty` holds each taxi's empty driving, to pickups and on repositioning `moves`
-    alike; the fleet's span for the idle time runs to the last drop-off or move arrival."""
-    served = [r for r in records if r.served]
-    waits = np.array([r.wait for r in served], dtype=np.float64)
-    n = len(records)
-    completion = max((r.dropoff for r in served), default=0)
-    occupied = sum(r.dropoff - r.pickup for r in served)
+    alike; the fleet's span for the idle time runs to the last drop-off or move arrival.
+    A compact run gives `arrays` (and no `records`): the same values in the same order."""
+    if arrays is None:
+        served = [r for r in records if r.served]
+        waits = np.array([r.wait for r in served], dtype=np.float64)
+        n = len(records)
+        n_served = len(served)
+        completion = max((r.dropoff for r in served), default=0)
+        occupied = sum(r.dropoff - r.pickup for r in served)
+    else:
+        times = np.array([q.time for q in scenario.requests], dtype=np.int64)
+        mask = arrays.served
+        waits = arrays.waits(times)[mask].astype(np.float64)
+        n = len(scenario.requests)
+        n_served = int(mask.sum())
+        completion = int(arrays.dropoff[mask].max()) if n_served else 0
+        occupied = int((arrays.dropoff[mask] - arrays.pickup[mask]).sum())
     empty = sum(driven_empty.values())
     span = max([completion, *(m.arrive for m in moves)])
     fleet_s = span * len(scenario.vehicles)
@@ -173,7 +194,7 @@ def summarise(
         "n_requests": n,
         "n_vehicles": len(scenario.vehicles),
         "horizon_s": scenario.horizon,
-        "n_served": len(served),
+        "n_served": n_served,
         "total_wait_s": int(waits.sum()),
         "mean_wait_s": stat(np.mean),
         "mean_wait_min": stat(np.mean) / 60.0,
@@ -186,7 +207,7 @@ def summarise(
         "vehicle_empty_s": int(empty),
         "vehicle_idle_s": int(fleet_s - occupied - empty),
         "empty_share": empty / (empty + occupied) if empty + occupied else 0.0,
-        "empty_per_served_s": empty / len(served) if served else 0.0,
+        "empty_per_served_s": empty / n_served if n_served else 0.0,
         "reposition_moves": len(moves),
         "reposition_s": sum(m.arrive - m.depart for m in moves),
         "n_decisions": len(steps),
@@ -202,7 +223,7 @@ def summarise(
         metrics["level1_limited_steps"] = sum(int(s.get("level1_limited", 0)) for s in steps)
         routes = [s["level1_route"] for s in steps if s.get("level1_route")]
         metrics["level1_routes"] = {r: routes.count(r) for r in dict.fromkeys(routes)}
-    return SimResult(scenario, records, events, steps, metrics, moves)
+    return SimResult(scenario, records, events, steps, metrics, moves, arrays)
 
 
 def decision_percentiles(decision_s: tuple[float, ...]) -> dict[str, float]:
