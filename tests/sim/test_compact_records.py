@@ -3,12 +3,14 @@ summary, the records CSV and the invariant check are those of a usual run."""
 
 from __future__ import annotations
 
+import gc
 import json
 import os
 import signal
 import subprocess
 import sys
 import time
+import tracemalloc
 from dataclasses import replace
 from pathlib import Path
 
@@ -193,3 +195,22 @@ def test_large_runs_are_compact_without_records() -> None:
 
     assert compact_run(10, True) and not compact_run(COMPACT_MIN_REQUESTS - 1, False)
     assert compact_run(COMPACT_MIN_REQUESTS, False)
+
+
+def test_a_compact_run_keeps_a_fraction_of_the_memory() -> None:
+    """What a finished run holds on to (traced Python allocations with the result alive): the
+    usual run's records and event log against the compact arrays (about 1 KB a passenger less)."""
+    sc = resolve_scenario("nyc", "DAY_P3000_C60_H07-10")
+    run_method(sc, "greedy", semantics="online")  # imports and caches out of the measure
+    kept = []
+    for on in (False, True):
+        gc.collect()
+        tracemalloc.start()
+        with compact_records(on):
+            res = run_method(sc, "greedy", semantics="online")
+        gc.collect()
+        kept.append(tracemalloc.get_traced_memory()[0])
+        tracemalloc.stop()
+        del res
+    usual, compact = kept
+    assert compact * 3 < usual, kept
