@@ -73,7 +73,8 @@ def scenario_list() -> None:
         "A name P{passengers}_C{taxis}_T{seconds} (e.g. P65_C80_T600: 65 passengers, 80 taxis, "
         "requests within 600 s) is generated with --seed; DAY_P{passengers}_C{taxis} (e.g. "
         "DAY_P200000_C4000) is a 24-hour day whose request times follow the city's "
-        "time-of-day profile."
+        "time-of-day profile; a trailing _S (DAY_P200000_C4000_S) starts its taxis spread by "
+        "the first hour's demand."
     )
 
 
