@@ -26,8 +26,7 @@ from modevolve.experiments.report_tables import (
     md_table,
     write_csv,
 )
-from modevolve.experiments.suites import RunSpec, shape_of
-from modevolve.registry import method_info
+from modevolve.experiments.suites import RunSpec, row_label, shape_of
 
 #: The method every other is tested against.
 HELDOUT_REFERENCE = "ours-best"
@@ -43,6 +42,7 @@ RAW_COLUMNS = (
     "llm_calls",
     "mean_wait_min",
     "proposer",
+    "empty_per_served_s",
 )
 #: Methods that are references, not policies (never tested, never ranked).
 NOT_RANKED = ("clairvoyant", LOWER_BOUND)
@@ -53,7 +53,9 @@ HELDOUT_NOTE = (
     "Ours (best) against the method, paired over test instances, beside the mean paired "
     "difference (Ours (best) minus the method; negative: Ours (best) waits less). The "
     "clairvoyant reference is a local search with every request known, not a bound; the lower "
-    "bound is the proven bound. Neither is tested."
+    "bound is the proven bound. Neither is tested. Empty driving per served request (s, mean "
+    "over instances): to pickups and on repositioning moves; not recorded for a search run's "
+    "test simulations."
 )
 
 Cell = tuple[str, str, str]  # city, shape, semantics
@@ -75,6 +77,7 @@ class RawRow:
     llm_calls: int | None
     mean_wait_min: float
     proposer: str
+    empty_per_served_s: float | None = None
 
     @property
     def cell(self) -> Cell:
@@ -114,7 +117,7 @@ def raw_rows(specs: Sequence[RunSpec], results: Mapping[str, dict[str, Any]]) ->
             for item in h["test_per_instance"]:
                 rows.append(
                     RawRow(
-                        s.method,
+                        s.row,
                         s.city,
                         shape,
                         s.semantics,
@@ -129,8 +132,11 @@ def raw_rows(specs: Sequence[RunSpec], results: Mapping[str, dict[str, Any]]) ->
                 )
             continue
         seed = s.scenario_seed if s.scenario_seed is not None else 0
-        w = float(r["metrics"]["mean_wait_min"])
-        rows.append(RawRow(s.method, s.city, shape, s.semantics, s.run, seed, None, 1, 0, w, "-"))
+        m = r["metrics"]
+        w, empty = float(m["mean_wait_min"]), m.get("empty_per_served_s")
+        rows.append(
+            RawRow(s.row, s.city, shape, s.semantics, s.run, seed, None, 1, 0, w, "-", empty)
+        )
     return rows
 
 
@@ -144,6 +150,15 @@ def per_instance(rows: Sequence[RawRow]) -> dict[Cell, dict[str, dict[int, float
         cell: {m: {k: statistics.fmean(v) for k, v in seeds.items()} for m, seeds in ms.items()}
         for cell, ms in acc.items()
     }
+
+
+def empty_driving(rows: Sequence[RawRow]) -> dict[Cell, dict[str, float]]:
+    """cell -> method -> mean empty driving per served request (s) over its rows that have it."""
+    acc: dict[Cell, dict[str, list[float]]] = {}
+    for row in rows:
+        if row.empty_per_served_s is not None:
+            acc.setdefault(row.cell, {}).setdefault(row.method, []).append(row.empty_per_served_s)
+    return {cell: {m: statistics.fmean(v) for m, v in ms.items()} for cell, ms in acc.items()}
 
 
 def mean_ci(values: Sequence[float]) -> tuple[float, float, float]:
@@ -222,7 +237,8 @@ def with_bounds(
 
 
 def label(method: str) -> str:
-    return LOWER_BOUND_LABEL if method == LOWER_BOUND else method_info(method).label
+    """A row's label (a repositioning row `<method>+reposition-<policy>` names its policy)."""
+    return LOWER_BOUND_LABEL if method == LOWER_BOUND else row_label(method)
 
 
 def cell_rows(methods: Mapping[str, Mapping[int, float]]) -> list[list[Any]]:
@@ -252,6 +268,7 @@ SUMMARY_COLUMNS = (
     "n_paired",
     "diff_ours_best_minus_method_min",
     "p_wilcoxon_vs_ours_best",
+    "empty_per_served_s",
 )
 
 
@@ -259,13 +276,15 @@ def summary_rows(
     specs: Sequence[RunSpec], results: Mapping[str, dict[str, Any]], bound: Bound | None
 ) -> list[list[Any]]:
     """The summary table: a row per cell x method (`SUMMARY_COLUMNS`)."""
-    table = with_bounds(per_instance(raw_rows(specs, results)), bound)
-    order = {m: i for i, m in enumerate(dict.fromkeys(s.method for s in specs))}
+    raw = raw_rows(specs, results)
+    table, empty = with_bounds(per_instance(raw), bound), empty_driving(raw)
+    order = {m: i for i, m in enumerate(dict.fromkeys(s.row for s in specs))}
     order[LOWER_BOUND] = len(order)
     out = []
     for cell in sorted(table, key=lambda c: (c[2], c[0], shape_of(c[1]))):
         methods = dict(sorted(table[cell].items(), key=lambda kv: order.get(kv[0], 99)))
-        out += [[*cell, *row] for row in cell_rows(methods)]
+        here = empty.get(cell, {})
+        out += [[*cell, *row, here.get(row[0])] for row in cell_rows(methods)]
     return out
 
 
@@ -290,12 +309,28 @@ def render_heldout(ctx: SuiteCtx, bound: Bound | None = default_bound) -> list[s
     lines = [f"Held-out test instances ({proposer} proposer). {HELDOUT_NOTE}", ""]
     for cell in dict.fromkeys(tuple(r[:3]) for r in rows):
         body = [
-            [label(r[3]), str(r[4]), fmt(r[5]), f"[{fmt(r[6])}, {fmt(r[7])}]", _d(r[9]), _p(r[10])]
+            [
+                label(r[3]),
+                str(r[4]),
+                fmt(r[5]),
+                f"[{fmt(r[6])}, {fmt(r[7])}]",
+                _d(r[9]),
+                _p(r[10]),
+                "-" if r[11] is None else f"{r[11]:.0f}",
+            ]
             for r in rows
             if tuple(r[:3]) == cell
         ]
         lines += [f"### {cell[0]} {cell[1]}, {cell[2]} semantics", ""]
-        header = ("method", "test n", "mean wait", "95% CI", "Ours (best) minus it", "p")
+        header = (
+            "method",
+            "test n",
+            "mean wait",
+            "95% CI",
+            "Ours (best) minus it",
+            "p",
+            "empty/served (s)",
+        )
         lines += md_table(header, body)
         lines.append("")
     lines += ["Generalisation gap (training mean minus test mean, min; mean over runs):", ""]

@@ -37,7 +37,14 @@ from modevolve.evolve.executor import Executor, LocalExecutor, map_keeping
 from modevolve.evolve.rundir import SEARCH_KEYS, RunDir
 from modevolve.experiments.benchdir import STATUSES, BenchDir
 from modevolve.experiments.heldout_runs import run_heldout_search
-from modevolve.experiments.suites import RunSpec, SearchBudget, Suite, get_suite, unique_runs
+from modevolve.experiments.suites import (
+    RunSpec,
+    SearchBudget,
+    Suite,
+    get_suite,
+    row_label,
+    unique_runs,
+)
 from modevolve.proposers.base import concurrency_of
 from modevolve.proposers.factory import make_proposer
 from modevolve.provenance import provenance
@@ -117,7 +124,7 @@ def execute_run(spec_data: dict[str, Any], out_dir: str, options: dict[str, Any]
         "run_id": spec.run_id,
         "spec": {k: v for k, v in spec.to_dict().items() if k != "tags"},
         "method": spec.method,
-        "label": info.label,
+        "label": row_label(spec.row),
         "category": info.category,
         "status": "ok",
         "error": None,
@@ -150,9 +157,11 @@ def run_planner_method(
     search: SearchBudget | None,
     semantics: Semantics,
     proposer: str | None = None,
+    reposition: str | None = None,
 ) -> SimResult:
     """One simulation of a planner method through `run_method` (the same code path as
-    `modevolve simulate`); a search method gets the run's search budget and proposer. An
+    `modevolve simulate`); a search method gets the run's search budget and proposer, and
+    `reposition` composes the planner with that policy (`simulate --reposition`). An
     unregistered method or missing package is `MethodUnavailable`."""
     if info.name not in REGISTRY:
         raise MethodUnavailable(
@@ -167,7 +176,14 @@ def run_planner_method(
             proposer=proposer or "offline",
         )
     try:
-        return run_method(scenario, info.name, semantics=semantics, seed=seed, **options)
+        return run_method(
+            scenario,
+            info.name,
+            semantics=semantics,
+            seed=seed,
+            reposition=reposition or "none",
+            **options,
+        )
     except ImportError as e:
         raise MethodUnavailable(f"method {info.name!r} needs a missing package: {e}") from None
 
@@ -177,7 +193,9 @@ def simulation(
 ) -> tuple[SimResult, dict[str, Any]]:
     """How a method without an experiment of its own runs: one simulation of its planner."""
     info = method_info(spec.method)
-    res = run_planner_method(info, scenario, spec.run, spec.search, spec.semantics, spec.proposer)
+    res = run_planner_method(
+        info, scenario, spec.run, spec.search, spec.semantics, spec.proposer, spec.reposition
+    )
     return res, {}
 
 
@@ -186,6 +204,8 @@ def _execute(spec: RunSpec, info: Method, out_dir: Path, opts: RunOptions) -> di
         return run_heldout_search(spec, out_dir, opts.llm_config)
     scenario = scenario_of(spec)
     run = info.run_experiment() or simulation
+    if spec.reposition is not None and run is not simulation:
+        raise ModevolveError(f"run {spec.run_id}: {spec.method} cannot be repositioned here")
     res, extra = run(spec, scenario, out_dir, opts)
     metrics = {k: v for k, v in res.metrics.items() if k not in TIMING_KEYS}
     timing = {k: float(res.metrics[k]) for k in TIMING_KEYS if k in res.metrics}

@@ -26,7 +26,7 @@ from modevolve.errors import ModevolveError
 from modevolve.instance_sets import VALIDATE_TOP
 from modevolve.prompts import COMPOSITIONS, DEFAULT_COMPOSITION
 from modevolve.proposers.factory import PROPOSERS
-from modevolve.registry import method_info
+from modevolve.registry import REPOSITIONS, method_info
 from modevolve.scenarios import SUITE
 from modevolve.sim import Semantics
 
@@ -34,6 +34,19 @@ from modevolve.sim import Semantics
 SPEC_VERSION = 1
 CITIES = ("nyc", "chicago")
 _SCENARIO = re.compile(r"^(S[1-9]|P\d+_C\d+_T\d+)$")
+#: A repositioning run's table row is `<method>+reposition-<policy>` (the method name of its
+#: `simulate --json` summary); its label names the policy.
+REPOSITION_ROW = "+reposition-"
+REPOSITION_LABELS = {"lp": "rebalancing LP", "lookahead": "look-ahead LP"}
+
+
+def row_label(row: str) -> str:
+    """The label of a table row: the method's, and `+ <policy>` for a repositioning row."""
+    method, _, policy = row.partition(REPOSITION_ROW)
+    label = method_info(method).label
+    if not policy:
+        return label
+    return f"{label.split(' (')[0]} + {REPOSITION_LABELS.get(policy, policy)}"
 
 
 @dataclass(frozen=True, slots=True)
@@ -77,8 +90,10 @@ class RunSpec:
     `scenario` is S1..S9 (the paper's instance of the city) or a shape `P.._C.._T..` generated
     with `scenario_seed`. `source` (method ``transfer``) is the run whose best objective is
     replayed here. `sets` (train, validate, test scenario seeds of `scenario`'s shape) and
-    `budget` make a search run on instance sets (`modevolve.experiments.heldout_runs`); absent,
-    they are not part of the identity (the run ids of other suites are unchanged). `tags` label
+    `budget` make a search run on instance sets (`modevolve.experiments.heldout_runs`);
+    `reposition` (a policy of `registry.REPOSITIONS` other than `none`) composes a method that
+    plans step by step with that repositioning policy (`simulate --reposition`); absent, these
+    are not part of the identity (the run ids of other suites are unchanged). `tags` label
     the run's place in a suite's tables; they are not part of the run's identity.
     """
 
@@ -93,6 +108,7 @@ class RunSpec:
     source: RunSpec | None = None
     sets: tuple[tuple[int, ...], tuple[int, ...], tuple[int, ...]] | None = None
     budget: int | None = None
+    reposition: str | None = None
     tags: tuple[tuple[str, str], ...] = field(default=(), compare=False)
 
     def __post_init__(self) -> None:
@@ -106,6 +122,20 @@ class RunSpec:
             raise ModevolveError(f"run spec: method {self.method} needs a source run")
         if self.proposer is not None and self.proposer not in PROPOSERS.searching():
             raise ModevolveError(f"run spec: proposer must be one of {PROPOSERS.searching()}")
+        if self.reposition is not None and (
+            self.reposition not in REPOSITIONS or self.reposition == "none" or self.sets
+        ):
+            raise ModevolveError(
+                f"run spec: reposition must be one of {', '.join(REPOSITIONS)} but none, on a "
+                f"run without instance sets, got {self}"
+            )
+
+    @property
+    def row(self) -> str:
+        """The run's row in a table: its method, or `<method>+reposition-<policy>`."""
+        if self.reposition is None:
+            return self.method
+        return f"{self.method}{REPOSITION_ROW}{self.reposition}"
 
     def identity(self) -> dict[str, Any]:
         """What the run id hashes: every field but the tags (a source by its own run id)."""
@@ -114,7 +144,7 @@ class RunSpec:
             if f.name == "tags":
                 continue
             value = getattr(self, f.name)
-            if f.name in ("sets", "budget"):
+            if f.name in ("sets", "budget", "reposition"):
                 if value is not None:
                     out[f.name] = [list(v) for v in value] if f.name == "sets" else value
                 continue
@@ -130,7 +160,7 @@ class RunSpec:
         text = json.dumps(self.identity(), sort_keys=True, separators=(",", ":"))
         digest = hashlib.sha256(text.encode()).hexdigest()[:12]
         seed = f"-s{self.scenario_seed}" if self.scenario_seed is not None else ""
-        return f"{self.method}_{self.city}_{self.scenario}{seed}_r{self.run}_{digest}"
+        return f"{self.row}_{self.city}_{self.scenario}{seed}_r{self.run}_{digest}"
 
     @property
     def depends_on(self) -> tuple[str, ...]:
@@ -191,6 +221,7 @@ class RunSpec:
             if data.get("sets")
             else None,
             budget=data.get("budget"),
+            reposition=data.get("reposition"),
             tags=tuple(sorted((data.get("tags") or {}).items())),
         )
 
@@ -473,6 +504,13 @@ def _transfer(quick: bool, proposer: str) -> list[RunSpec]:
 HELDOUT_SEARCHES = ("ours", "ours-best", "funsearch", "eoh")
 HELDOUT_SEEDED = ("full-rl", "rl-seq")
 HELDOUT_FIXED = ("insertion", "greedy", "first-job-wait", "default", "clairvoyant")
+#: The repositioning baselines (issue 24), as rows `<method>+reposition-<policy>`: once per
+#: test instance, as `simulate --method M --reposition P`.
+HELDOUT_REPOSITIONED = (
+    f"first-job-wait{REPOSITION_ROW}lp",
+    f"first-job-wait{REPOSITION_ROW}lookahead",
+    f"insertion{REPOSITION_ROW}lp",
+)
 
 
 @dataclass(frozen=True)
@@ -480,6 +518,7 @@ class HeldoutConfig:
     """The size of a held-out suite: its cells (cities x shapes x semantics), the scenario seeds
     of the training, validation and test sets (of each cell's shape), the budget (simulations of
     one training instance, the same for every search) and the runs per search or seeded method.
+    `methods` are table rows: a method, or a repositioning baseline `<method>+reposition-<policy>`.
     Every method of a cell is scored on the same test instances."""
 
     cities: tuple[str, ...] = CITIES
@@ -490,13 +529,19 @@ class HeldoutConfig:
     test: tuple[int, ...] = tuple(range(10, 30))
     budget: int = 55
     runs: int = PAPER_RUNS
-    methods: tuple[str, ...] = HELDOUT_SEARCHES + HELDOUT_SEEDED + HELDOUT_FIXED
+    methods: tuple[str, ...] = (
+        HELDOUT_SEARCHES + HELDOUT_SEEDED + HELDOUT_FIXED + HELDOUT_REPOSITIONED
+    )
 
     def __post_init__(self) -> None:
         if set(self.test) & (set(self.train) | set(self.validate)):
             raise ModevolveError("held-out suite: the test seeds must not be searched on")
         if not self.test or not self.train or self.budget < len(self.train):
             raise ModevolveError(f"held-out suite: bad sets or budget in {self}")
+        for row in self.methods:
+            method, _, policy = row.partition(REPOSITION_ROW)
+            if policy and method_info(method).searches:
+                raise ModevolveError(f"held-out suite: {row}: a search is not repositioned here")
 
 
 #: `modevolve bench heldout`: issue 22's table (20 test instances, budget 55 = EoH's paper
@@ -508,7 +553,7 @@ HELDOUT_QUICK = HeldoutConfig(
     shapes=("S2",),
     semantics=("online",),
     test=tuple(range(10, 20)),
-    methods=(*HELDOUT_SEARCHES, "full-rl", *HELDOUT_FIXED),
+    methods=(*HELDOUT_SEARCHES, "full-rl", *HELDOUT_FIXED, *HELDOUT_REPOSITIONED),
 )
 
 
@@ -516,7 +561,7 @@ def heldout_runs(cfg: HeldoutConfig, proposer: str = "offline") -> list[RunSpec]
     """The runs of a held-out suite of size `cfg`. A search run is `scenario` = the cell's shape
     with `sets` and `budget` (its test waits are per instance); any other method runs once per
     test instance (`scenario` = the shape's P.._C.._T.. name with that scenario seed, tag
-    `cell` = the shape)."""
+    `cell` = the shape), and so does each repositioning baseline (`reposition` = its policy)."""
     sets = (cfg.train, cfg.validate, cfg.test)
     out: list[RunSpec] = []
     for semantics in cfg.semantics:
@@ -524,7 +569,8 @@ def heldout_runs(cfg: HeldoutConfig, proposer: str = "offline") -> list[RunSpec]
             for shape in cfg.shapes:
                 p, c, t = shape_of(shape)
                 name = f"P{p}_C{c}_T{t}"
-                for method in cfg.methods:
+                for row in cfg.methods:
+                    method, _, policy = row.partition(REPOSITION_ROW)
                     info = method_info(method)
                     if info.searches:
                         out += [
@@ -551,6 +597,7 @@ def heldout_runs(cfg: HeldoutConfig, proposer: str = "offline") -> list[RunSpec]
                             scenario_seed=seed,
                             run=r,
                             semantics=semantics,
+                            reposition=policy or None,
                             tags=(("cell", shape),),
                         )
                         for seed in cfg.test
@@ -658,14 +705,15 @@ SUITES: dict[str, Suite] = {
         ),
         Suite(
             "heldout",
-            1,
+            2,
             "heldout",
             "Held-out test instances at equal budgets",
             "Every method on the same 20 test instances (scenario seeds 10-29) of S2, S6 and S9 "
             "of both cities, paper and online semantics; Ours (paper), Ours (best), FunSearch "
             "and EoH search on training seeds 0-4, select on validation seeds 5-9, budget 55 "
             "simulations of one training instance, 3 runs each (run r = --seed r); Full RL with "
-            "training seeds 0, 1, 2; RL-Seq once.",
+            "training seeds 0, 1, 2; RL-Seq once; first-job-wait with the rebalancing LP and the "
+            "look-ahead LP and insertion with the LP (simulate --reposition).",
             "NYC and Chicago S2, online semantics, test seeds 10-19, budget 55; no RL-Seq.",
             _heldout,
         ),
@@ -691,8 +739,9 @@ def unique_runs(specs: tuple[RunSpec, ...] | list[RunSpec]) -> list[RunSpec]:
 @dataclass(frozen=True, slots=True)
 class RunFilter:
     """The runs of a suite that `modevolve bench SUITE --method M --scenario S --city C` selects:
-    a run matches when its method, scenario (S1..S9 or a shape; every scenario seed of a shape)
-    and city are among those given (an empty set: any)."""
+    a run matches when its method (its table row: `first-job-wait+reposition-lp` names a
+    repositioning baseline), scenario (S1..S9 or a shape; every scenario seed of a shape) and
+    city are among those given (an empty set: any)."""
 
     methods: frozenset[str] = frozenset()
     scenarios: frozenset[str] = frozenset()
@@ -719,7 +768,7 @@ class RunFilter:
     def __call__(self, spec: RunSpec) -> bool:
         scenarios = {spec.scenario.upper(), spec.tag("cell").upper()}
         return (
-            (not self.methods or spec.method in self.methods)
+            (not self.methods or spec.row in self.methods)
             and (not self.scenarios or bool(scenarios & self.scenarios))
             and (not self.cities or spec.city in self.cities)
         )
@@ -729,7 +778,7 @@ class RunFilter:
         them all."""
         specs = list(specs)
         for flag, given, have in (
-            ("--method", self.methods, {s.method for s in specs}),
+            ("--method", self.methods, {s.row for s in specs}),
             (
                 "--scenario",
                 self.scenarios,
