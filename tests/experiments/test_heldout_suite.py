@@ -27,6 +27,7 @@ from modevolve.experiments.suites import (
     Suite,
     get_suite,
     heldout_runs,
+    row_label,
 )
 from modevolve.instance_sets import instance_scenario
 from modevolve.registry import run_method
@@ -93,6 +94,7 @@ def _write(root: Path, cfg: HeldoutConfig, waits: dict[tuple[str, int], Any]) ->
     )
     for s in specs:
         result: dict[str, Any] = {"run_id": s.run_id, "status": "ok", "method": s.method}
+        empty = waits.get((s.row, "empty"))
         if s.sets is not None:
             train, test = waits[(s.method, s.run)]
             result["metrics"] = {"mean_wait_min": sum(test.values()) / len(test)}
@@ -108,7 +110,9 @@ def _write(root: Path, cfg: HeldoutConfig, waits: dict[tuple[str, int], Any]) ->
                 "proposer": "offline",
             }
         else:
-            result["metrics"] = {"mean_wait_min": waits[(s.method, s.scenario_seed)]}
+            result["metrics"] = {"mean_wait_min": waits[(s.row, s.scenario_seed)]}
+            if empty is not None:
+                result["metrics"]["empty_per_served_s"] = empty[s.scenario_seed]
         bd.write_result(result)
     return specs
 
@@ -173,6 +177,77 @@ def test_report_numbers_match_hand_computed(tmp_path: Path) -> None:
     assert {r["budget"] for r in r1} == {"4"} and {r["shape"] for r in raw} == {"S2"}
 
 
+LP = "first-job-wait+reposition-lp"
+
+
+def test_repositioning_rows_are_runs_of_their_own() -> None:
+    runs = get_suite("heldout").runs(quick=True)
+    lp = [s for s in runs if s.row == LP]
+    assert len(lp) == 2 * 10 and {s.reposition for s in lp} == {"lp"}
+    assert {s.method for s in lp} == {"first-job-wait"}
+    rows = {s.row for s in runs}
+    assert {"first-job-wait+reposition-lookahead", "insertion+reposition-lp"} <= rows
+    plain = next(s for s in runs if s.method == "first-job-wait" and s.reposition is None)
+    moved = next(s for s in lp if s.scenario_key == plain.scenario_key)
+    assert "reposition" not in plain.identity() and moved.identity()["reposition"] == "lp"
+    assert moved.run_id.startswith(LP + "_") and moved.run_id != plain.run_id
+    assert RunSpec.from_dict(moved.to_dict()) == moved
+    assert RunFilter.of(methods=[LP])(moved) and not RunFilter.of(methods=[LP])(plain)
+    assert not RunFilter.of(methods=["first-job-wait"])(moved)
+    assert row_label(LP) == "First-job wait + rebalancing LP"
+    assert row_label("insertion+reposition-lp") == "Batch insertion + rebalancing LP"
+    for bad in ("none", "teleport"):
+        with pytest.raises(Exception, match="reposition"):
+            RunSpec("first-job-wait", "nyc", "S2", reposition=bad)
+    with pytest.raises(Exception, match="not repositioned"):
+        HeldoutConfig(methods=("ours-best+reposition-lp",))
+
+
+def test_report_has_the_repositioning_rows_and_empty_driving(tmp_path: Path) -> None:
+    cfg = HeldoutConfig(
+        cities=("nyc",),
+        shapes=("S2",),
+        semantics=("online",),
+        train=(0,),
+        validate=(),
+        test=(10, 11, 12),
+        budget=4,
+        runs=1,
+        methods=("ours-best", "first-job-wait", LP),
+    )
+    waits: dict[tuple[str, Any], Any] = {
+        ("ours-best", 0): (0.5, {10: 1.0, 11: 2.0, 12: 3.0}),
+        **{("first-job-wait", k): 3.0 for k in (10, 11, 12)},
+        **{(LP, k): w for k, w in ((10, 1.5), (11, 2.4), (12, 3.2))},
+        ("first-job-wait", "empty"): {10: 100.0, 11: 110.0, 12: 120.0},
+        (LP, "empty"): {10: 300.0, 11: 330.0, 12: 390.0},
+    }
+    specs = _write(tmp_path, cfg, waits)
+    b = load_bench(tmp_path)
+    lines = render_heldout(SuiteCtx(b, b.manifests[0], specs), bound=None)
+    assert any(line.startswith("| First-job wait + rebalancing LP | 3 | 2.37 |") for line in lines)
+    rows = {r["method"]: r for r in _csv(b.dir.table_file("heldout", "heldout"))}
+    assert float(rows[LP]["mean_wait_min"]) == pytest.approx(7.1 / 3)
+    assert float(rows[LP]["diff_ours_best_minus_method_min"]) == pytest.approx(2.0 - 7.1 / 3)
+    assert float(rows[LP]["empty_per_served_s"]) == pytest.approx(340.0)
+    assert float(rows["first-job-wait"]["empty_per_served_s"]) == pytest.approx(110.0)
+    assert rows["ours-best"]["empty_per_served_s"] == ""  # a search's test runs record none
+    raw = _csv(b.dir.table_file("heldout", "heldout_raw"))
+    assert [r["empty_per_served_s"] for r in raw if r["method"] == LP] == [
+        "300.0",
+        "330.0",
+        "390.0",
+    ]
+    # LP 1.5, 2.4, 3.2 against first-job-wait 3, 3, 3: differences -1.5, -0.6, +0.2
+    (moved,) = _csv(b.dir.table_file("heldout", "heldout_reposition"))
+    assert (moved["method"], moved["base"], moved["n_paired"]) == (LP, "first-job-wait", "3")
+    assert float(moved["change_pct"]) == pytest.approx(100 * (7.1 / 3 - 3.0) / 3.0)
+    assert moved["lower_on"] == "2"
+    assert float(moved["p_wilcoxon_vs_base"]) == pytest.approx(0.5)  # exact: W+ = 1 of 0..6
+    assert float(moved["empty_ratio"]) == pytest.approx(340.0 / 110.0)
+    assert any("-21.1%" in line and "3.09x" in line for line in lines)
+
+
 def test_paired_p_on_known_cases() -> None:
     a = {k: 0.0 for k in range(6)}
     b = {k: float(k + 1) for k in range(6)}  # differences -1..-6: exact p = 2 / 2**6
@@ -221,3 +296,23 @@ def test_bench_heldout_runs_one_cell(tmp_path: Path) -> None:
     assert sorted(r["spec"]["scenario_seed"] for r in runs) == list(range(10, 20))
     raw = _csv(tmp_path / "b" / "tables" / "heldout-quick_heldout_raw.csv")
     assert {r["method"] for r in raw} == {"greedy"} and len(raw) == 10
+
+
+@pytest.mark.skipif(not SCRIPT.exists(), reason="console script not installed")
+def test_bench_heldout_runs_one_repositioning_cell(tmp_path: Path) -> None:
+    cmd = [str(SCRIPT), "bench", "heldout", "--quick", "--out", "b", "--executor", "serial"]
+    cmd += ["--method", LP, "--city", "nyc"]
+    cp = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=300, check=False)
+    assert cp.returncode == 0, cp.stderr
+    assert "10 runs executed" in cp.stdout
+    raw = _csv(tmp_path / "b" / "tables" / "heldout-quick_heldout_raw.csv")
+    assert {r["method"] for r in raw} == {LP} and len(raw) == 10
+    sc = instance_scenario("nyc", "S2", 12)
+    moved = run_method(sc, "first-job-wait", semantics="online", reposition="lp")
+    plain = run_method(sc, "first-job-wait", semantics="online")
+    (got,) = [r for r in raw if r["scenario_seed"] == "12"]
+    assert float(got["mean_wait_min"]) == pytest.approx(float(moved.mean_wait_min))
+    assert float(moved.mean_wait_min) != float(plain.mean_wait_min)
+    assert float(got["empty_per_served_s"]) == pytest.approx(moved.metrics["empty_per_served_s"])
+    report = (tmp_path / "b" / "report.md").read_text()
+    assert "| First-job wait + rebalancing LP | 10 |" in report

@@ -1,7 +1,8 @@
 """The `heldout` suite's report: per cell (city, shape, semantics) and method the mean wait over
 the cell's test instances with a 95% Student-t interval, a paired Wilcoxon signed-rank test of
-Ours (best) against every other method over the same test instances, the generalisation gap
-of each search method, and the raw rows (one per run x test instance).
+Ours (best) against every other method over the same test instances, each repositioning
+baseline against its method without repositioning, the generalisation gap of each search
+method, and the raw rows (one per run x test instance).
 
 A method with several runs (a search's seeds, a learned baseline's training seeds) is first
 averaged over its runs on each test instance, so that every method has one value per test
@@ -26,7 +27,7 @@ from modevolve.experiments.report_tables import (
     md_table,
     write_csv,
 )
-from modevolve.experiments.suites import RunSpec, row_label, shape_of
+from modevolve.experiments.suites import REPOSITION_ROW, RunSpec, row_label, shape_of
 
 #: The method every other is tested against.
 HELDOUT_REFERENCE = "ours-best"
@@ -288,6 +289,81 @@ def summary_rows(
     return out
 
 
+REPOSITION_COLUMNS = (
+    "city",
+    "shape",
+    "semantics",
+    "method",
+    "base",
+    "n_paired",
+    "mean_wait_min",
+    "base_mean_wait_min",
+    "change_pct",
+    "lower_on",
+    "p_wilcoxon_vs_base",
+    "empty_per_served_s",
+    "base_empty_per_served_s",
+    "empty_ratio",
+)
+
+
+def reposition_rows(raw: Sequence[RawRow]) -> list[list[Any]]:
+    """Each repositioning row against its own method without repositioning (first-job-wait +
+    LP against first-job-wait), paired over the test instances both have: the means, the change
+    of the mean in %, on how many instances it waits less, the Wilcoxon p, and the empty driving
+    per served request of both and their ratio (`REPOSITION_COLUMNS`)."""
+    table, empty = per_instance(raw), empty_driving(raw)
+    out: list[list[Any]] = []
+    for cell in sorted(table, key=lambda c: (c[2], c[0], shape_of(c[1]))):
+        methods, e = table[cell], empty.get(cell, {})
+        for m, by_seed in methods.items():
+            base = m.partition(REPOSITION_ROW)[0]
+            if base == m or base not in methods:
+                continue
+            seeds = sorted(set(by_seed) & set(methods[base]))
+            if not seeds:
+                continue
+            mean = statistics.fmean(by_seed[k] for k in seeds)
+            base_mean = statistics.fmean(methods[base][k] for k in seeds)
+            n, p = paired_p(by_seed, methods[base])
+            lower = sum(by_seed[k] < methods[base][k] for k in seeds)
+            em, eb = e.get(m), e.get(base)
+            ratio = em / eb if em is not None and eb else None
+            change = 100 * (mean - base_mean) / base_mean if base_mean else None
+            out.append([*cell, m, base, n, mean, base_mean, change, lower, p, em, eb, ratio])
+    return out
+
+
+def _reposition_lines(rows: Sequence[Sequence[Any]]) -> list[str]:
+    if not rows:
+        return []
+    lines = [
+        "Repositioning against none (the same assignment method without it), paired over the "
+        "test instances; p: two-sided Wilcoxon signed-rank; empty: driving to pickups and on "
+        "moves per served request (s).",
+        "",
+    ]
+    body = [
+        [
+            f"{r[0]} {r[1]} {r[2]}",
+            label(r[3]),
+            label(r[4]),
+            str(r[5]),
+            fmt(r[6]),
+            fmt(r[7]),
+            "-" if r[8] is None else f"{r[8]:+.1f}%",
+            f"{r[9]}/{r[5]}",
+            _p(r[10]),
+            "-" if r[11] is None or r[12] is None else f"{r[11]:.0f} / {r[12]:.0f}",
+            "-" if r[13] is None else f"{r[13]:.2f}x",
+        ]
+        for r in rows
+    ]
+    header = ("cell", "method", "against", "n", "wait", "its wait", "change", "lower on", "p")
+    lines += md_table((*header, "empty: it / against", "empty ratio"), body)
+    return [*lines, ""]
+
+
 def render_heldout(ctx: SuiteCtx, bound: Bound | None = default_bound) -> list[str]:
     """The suite's markdown section; writes `heldout`, `heldout_raw` and `heldout_gap` CSVs
     (each with the proposer column)."""
@@ -306,6 +382,10 @@ def render_heldout(ctx: SuiteCtx, bound: Bound | None = default_bound) -> list[s
     gap_header = ["city", "shape", "semantics", "method", "runs", "train_mean_wait_min"]
     gap_header += ["test_mean_wait_min", "gap_train_minus_test_min", "proposer"]
     write_csv(ctx.table("heldout_gap"), gap_header, gap_rows)
+    moved = reposition_rows(raw)
+    if moved:
+        columns = [*REPOSITION_COLUMNS, "proposer"]
+        write_csv(ctx.table("heldout_reposition"), columns, [[*r, proposer] for r in moved])
     lines = [f"Held-out test instances ({proposer} proposer). {HELDOUT_NOTE}", ""]
     for cell in dict.fromkeys(tuple(r[:3]) for r in rows):
         body = [
@@ -333,6 +413,7 @@ def render_heldout(ctx: SuiteCtx, bound: Bound | None = default_bound) -> list[s
         )
         lines += md_table(header, body)
         lines.append("")
+    lines += _reposition_lines(moved)
     lines += ["Generalisation gap (training mean minus test mean, min; mean over runs):", ""]
     lines += md_table(
         ("cell", "method", "runs", "train", "test", "gap"),
