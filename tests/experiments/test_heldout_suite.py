@@ -47,7 +47,7 @@ def test_full_and_quick_sizes() -> None:
     runs = get_suite("heldout").runs()
     cells = {(s.city, s.tag("cell"), s.semantics) for s in runs}
     assert len(cells) == 12  # 2 cities x S2/S6/S9 x 2 semantics
-    ours = [s for s in runs if s.method == "ours-best"]
+    ours = [s for s in runs if s.row == "ours-best"]
     assert len(ours) == 12 * 3 and {s.budget for s in ours} == {55}
     assert {s.sets[2] for s in ours if s.sets} == {tuple(range(10, 30))}
     fixed = [s for s in runs if s.method == "insertion"]
@@ -194,13 +194,17 @@ def test_repositioning_rows_are_runs_of_their_own() -> None:
     assert RunSpec.from_dict(moved.to_dict()) == moved
     assert RunFilter.of(methods=[LP])(moved) and not RunFilter.of(methods=[LP])(plain)
     assert not RunFilter.of(methods=["first-job-wait"])(moved)
-    assert row_label(LP) == "First-job wait + rebalancing LP"
+    assert row_label(LP) == "First-job wait (manual yardstick) + rebalancing LP"
     assert row_label("insertion+reposition-lp") == "Batch insertion + rebalancing LP"
     for bad in ("none", "teleport"):
         with pytest.raises(Exception, match="reposition"):
             RunSpec("first-job-wait", "nyc", "S2", reposition=bad)
-    with pytest.raises(Exception, match="not repositioned"):
-        HeldoutConfig(methods=("ours-best+reposition-lp",))
+    with pytest.raises(Exception, match="hybrid's policy"):
+        HeldoutConfig(methods=("eoh+reposition-lp",))
+    ours = [s for s in runs if s.row == "ours-best+reposition-lp"]
+    searches = {s.run_id for s in runs if s.method == "ours-best" and s.sets is not None}
+    assert len(ours) == 2 * 10 * 3 and {s.source.run_id for s in ours if s.source} == searches
+    assert {(s.run, s.source.run) for s in ours if s.source} == {(0, 0), (1, 1), (2, 2)}
 
 
 def test_report_has_the_repositioning_rows_and_empty_driving(tmp_path: Path) -> None:
@@ -225,7 +229,10 @@ def test_report_has_the_repositioning_rows_and_empty_driving(tmp_path: Path) -> 
     specs = _write(tmp_path, cfg, waits)
     b = load_bench(tmp_path)
     lines = render_heldout(SuiteCtx(b, b.manifests[0], specs), bound=None)
-    assert any(line.startswith("| First-job wait + rebalancing LP | 3 | 2.37 |") for line in lines)
+    assert any(
+        line.startswith("| First-job wait (manual yardstick) + rebalancing LP | 3 | 2.37 |")
+        for line in lines
+    )
     rows = {r["method"]: r for r in _csv(b.dir.table_file("heldout", "heldout"))}
     assert float(rows[LP]["mean_wait_min"]) == pytest.approx(7.1 / 3)
     assert float(rows[LP]["diff_ours_best_minus_method_min"]) == pytest.approx(2.0 - 7.1 / 3)
@@ -285,6 +292,40 @@ def test_tiny_real_run_scores_every_method_on_the_same_instances(tmp_path: Path)
     assert {r["evaluations"] for r in ours} == {"2"}  # at most the budget
 
 
+def test_ours_best_policy_with_the_lp_on_each_test_instance(tmp_path: Path) -> None:
+    cfg = HeldoutConfig(
+        cities=("nyc",),
+        shapes=("S2",),
+        semantics=("online",),
+        train=(0,),
+        validate=(),
+        test=(10, 11),
+        budget=2,
+        runs=1,
+        methods=("ours-best", "ours-best+reposition-lp"),
+    )
+    suite = _suite(cfg)
+    only = RunFilter.of(methods=["ours-best+reposition-lp"])  # its source search runs too
+    outcome = run_suite(suite, tmp_path, LocalExecutor("serial", 1), progress=False, only=only)
+    assert list(outcome.status.values()).count("ok") == 3, outcome.errors
+    b = load_bench(tmp_path)
+    render_heldout(SuiteCtx(b, b.manifests[0], list(suite.runs())), bound=None)
+    raw = _csv(b.dir.table_file("heldout", "heldout_raw"))
+    plain = {
+        r["scenario_seed"]: float(r["mean_wait_min"]) for r in raw if r["method"] == "ours-best"
+    }
+    moved = [r for r in raw if r["method"] == "ours-best+reposition-lp"]
+    assert sorted(r["scenario_seed"] for r in moved) == ["10", "11"]
+    assert all(float(r["mean_wait_min"]) < plain[r["scenario_seed"]] for r in moved)
+    assert all(float(r["empty_per_served_s"]) > 0 for r in moved)
+    (row,) = _csv(b.dir.table_file("heldout", "heldout_reposition"))
+    assert (row["method"], row["base"], row["lower_on"]) == (
+        "ours-best+reposition-lp",
+        "ours-best",
+        "2",
+    )
+
+
 @pytest.mark.skipif(not SCRIPT.exists(), reason="console script not installed")
 def test_bench_heldout_runs_one_cell(tmp_path: Path) -> None:
     cmd = [str(SCRIPT), "bench", "heldout", "--quick", "--out", "b", "--executor", "serial"]
@@ -315,4 +356,4 @@ def test_bench_heldout_runs_one_repositioning_cell(tmp_path: Path) -> None:
     assert float(moved.mean_wait_min) != float(plain.mean_wait_min)
     assert float(got["empty_per_served_s"]) == pytest.approx(moved.metrics["empty_per_served_s"])
     report = (tmp_path / "b" / "report.md").read_text()
-    assert "| First-job wait + rebalancing LP | 10 |" in report
+    assert "| First-job wait (manual yardstick) + rebalancing LP | 10 |" in report

@@ -121,11 +121,12 @@ def apply_policy(
     proposer: ObjectiveProposer,
     settings: EvolveSettings | None = None,
     tie_seed: int | None = None,
-    reposition: Path | None = None,
+    reposition: str | Path | None = None,
 ) -> PolicyRun:
     """Simulate `scenario` with the policy re-queried at each step (see the module docstring).
     `reposition`: the run's evolved repositioning objective (`best/reposition.py` of an
-    `evolve --reposition evolved` run; one gene for the whole run, so it applies unchanged)."""
+    `evolve --reposition evolved` run; one gene for the whole run, so it applies unchanged), or
+    a policy name of `reposition.planner.policy_for` (`lp`, `lookahead`)."""
     if isinstance(policy, Policy):
         task, settings = policy.task, policy.settings
     else:

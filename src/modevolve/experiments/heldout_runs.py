@@ -6,6 +6,10 @@ evolve directory (resumable); FunSearch and EoH run their search on a `SetTask` 
 docs/policies.md). The result's `heldout` holds the keys of `instance_sets.HELD_OUT_KEYS` (the
 test waits per scenario seed) and `metrics.mean_wait_min` is the test mean, so that a report
 that reads only metrics reads the held-out number.
+
+`policy_simulation` is a per-instance run whose `source` is such a hybrid search: the search's
+returned policy applied to the run's test instance with the run's repositioning policy (Ours
+(best) + the rebalancing LP), as `simulate --objective RUN_DIR` applies it without.
 """
 
 from __future__ import annotations
@@ -18,11 +22,14 @@ from modevolve.errors import ModevolveError
 from modevolve.evolve import EvolveSettings, evolve
 from modevolve.evolve.executor import LocalExecutor
 from modevolve.evolve.heldout import HeldOut
+from modevolve.evolve.policy import apply_policy, read_policy
 from modevolve.experiments.benchdir import BenchDir
 from modevolve.experiments.suites import RunSpec
 from modevolve.instance_sets import HELD_OUT_KEYS, InstanceSets, set_scenarios
 from modevolve.proposers.factory import make_proposer
 from modevolve.registry import method_info, search_planner
+from modevolve.scenarios import Scenario
+from modevolve.sim import SimResult
 
 #: The result keys of a held-out search run besides `HELD_OUT_KEYS`.
 EXTRA_KEYS = ("budget", "validation_simulations", "test_simulations")
@@ -102,3 +109,26 @@ def _search(spec: RunSpec, sets: InstanceSets) -> dict[str, Any]:
     found: Any = searched.found  # a SetSearchResult (searched on `task`)
     summary: dict[str, Any] = found.summary()
     return summary
+
+
+def policy_simulation(
+    spec: RunSpec, scenario: Scenario, out_dir: Path, llm_config: str | None
+) -> tuple[SimResult, dict[str, Any]]:
+    """The policy of `spec.source` (a held-out hybrid search whose result the caller found) on
+    `scenario`, composed with `spec.reposition`; its proposer is the search's (offline: its
+    seed; an LLM: its reply cache first, new states cost calls)."""
+    src = spec.source
+    if src is None or src.sets is None or "preset" not in method_info(src.method).options:
+        raise ModevolveError(f"run {spec.run_id}: its source must be a held-out hybrid search")
+    rd = BenchDir(out_dir).evolve_dir(src.run_id)
+    policy = read_policy(rd.root)
+    proposer = make_proposer(
+        "offline" if policy.offline else "llm",
+        seed=policy.settings.seed,
+        llm_config=llm_config,
+        llm_overrides={"temperature": policy.settings.temperature},
+        cache_dir=rd.llm_cache_dir,
+    )
+    applied = apply_policy(policy, scenario, proposer, reposition=spec.reposition)
+    extra = {"policy": {"source": src.run_id, "llm_calls": applied.llm_calls}}
+    return applied.result, extra

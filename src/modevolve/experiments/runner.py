@@ -36,7 +36,7 @@ from modevolve.evolve import EvolveSettings, evolve
 from modevolve.evolve.executor import Executor, LocalExecutor, map_keeping
 from modevolve.evolve.rundir import SEARCH_KEYS, RunDir
 from modevolve.experiments.benchdir import STATUSES, BenchDir
-from modevolve.experiments.heldout_runs import run_heldout_search
+from modevolve.experiments.heldout_runs import policy_simulation, run_heldout_search
 from modevolve.experiments.suites import (
     RunSpec,
     SearchBudget,
@@ -203,8 +203,11 @@ def _execute(spec: RunSpec, info: Method, out_dir: Path, opts: RunOptions) -> di
     if spec.sets is not None:  # a search on instance sets (the heldout suite)
         return run_heldout_search(spec, out_dir, opts.llm_config)
     scenario = scenario_of(spec)
-    run = info.run_experiment() or simulation
-    if spec.reposition is not None and run is not simulation:
+    if spec.source is not None and spec.source.sets is not None:
+        run = policy_of_source  # a held-out search's policy on one instance (heldout suite)
+    else:
+        run = info.run_experiment() or simulation
+    if spec.reposition is not None and run not in (simulation, policy_of_source):
         raise ModevolveError(f"run {spec.run_id}: {spec.method} cannot be repositioned here")
     res, extra = run(spec, scenario, out_dir, opts)
     metrics = {k: v for k, v in res.metrics.items() if k not in TIMING_KEYS}
@@ -218,6 +221,18 @@ def _execute(spec: RunSpec, info: Method, out_dir: Path, opts: RunOptions) -> di
         "records_csv": _records_csv(res),
         "events_csv": _events_csv(res),
     }
+
+
+def policy_of_source(
+    spec: RunSpec, scenario: Scenario, out_dir: Path, opts: RunOptions
+) -> tuple[SimResult, dict[str, Any]]:
+    """The policy a held-out search run (the run's source) returned, applied to this run's
+    instance with its repositioning policy (`heldout_runs.policy_simulation`)."""
+    assert spec.source is not None
+    src = load_result(out_dir, spec.source.run_id)
+    if src is None or src["status"] != "ok":
+        raise DependencyMissing(f"source run {spec.source.run_id} has no result yet")
+    return policy_simulation(spec, scenario, out_dir, opts.llm_config)
 
 
 def evolution(

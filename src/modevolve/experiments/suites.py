@@ -44,9 +44,7 @@ def row_label(row: str) -> str:
     """The label of a table row: the method's, and `+ <policy>` for a repositioning row."""
     method, _, policy = row.partition(REPOSITION_ROW)
     label = method_info(method).label
-    if not policy:
-        return label
-    return f"{label.split(' (')[0]} + {REPOSITION_LABELS.get(policy, policy)}"
+    return f"{label} + {REPOSITION_LABELS.get(policy, policy)}" if policy else label
 
 
 @dataclass(frozen=True, slots=True)
@@ -505,11 +503,13 @@ HELDOUT_SEARCHES = ("ours", "ours-best", "funsearch", "eoh")
 HELDOUT_SEEDED = ("full-rl", "rl-seq")
 HELDOUT_FIXED = ("insertion", "greedy", "first-job-wait", "default", "clairvoyant")
 #: The repositioning baselines (issue 24), as rows `<method>+reposition-<policy>`: once per
-#: test instance, as `simulate --method M --reposition P`.
+#: test instance, as `simulate --method M --reposition P`; Ours (best) + LP: each search run's
+#: policy with the LP on each test instance.
 HELDOUT_REPOSITIONED = (
     f"first-job-wait{REPOSITION_ROW}lp",
     f"first-job-wait{REPOSITION_ROW}lookahead",
     f"insertion{REPOSITION_ROW}lp",
+    f"ours-best{REPOSITION_ROW}lp",
 )
 
 
@@ -540,8 +540,9 @@ class HeldoutConfig:
             raise ModevolveError(f"held-out suite: bad sets or budget in {self}")
         for row in self.methods:
             method, _, policy = row.partition(REPOSITION_ROW)
-            if policy and method_info(method).searches:
-                raise ModevolveError(f"held-out suite: {row}: a search is not repositioned here")
+            info = method_info(method)
+            if policy and info.searches and "preset" not in info.options:
+                raise ModevolveError(f"held-out suite: {row}: only the hybrid's policy applies")
 
 
 #: `modevolve bench heldout`: issue 22's table (20 test instances, budget 55 = EoH's paper
@@ -561,7 +562,9 @@ def heldout_runs(cfg: HeldoutConfig, proposer: str = "offline") -> list[RunSpec]
     """The runs of a held-out suite of size `cfg`. A search run is `scenario` = the cell's shape
     with `sets` and `budget` (its test waits are per instance); any other method runs once per
     test instance (`scenario` = the shape's P.._C.._T.. name with that scenario seed, tag
-    `cell` = the shape), and so does each repositioning baseline (`reposition` = its policy)."""
+    `cell` = the shape), and so does each repositioning baseline (`reposition` = its policy);
+    a repositioned hybrid (`ours-best+reposition-lp`) is its search run r's policy (`source`)
+    applied with the policy on each test instance, run r."""
     sets = (cfg.train, cfg.validate, cfg.test)
     out: list[RunSpec] = []
     for semantics in cfg.semantics:
@@ -572,23 +575,24 @@ def heldout_runs(cfg: HeldoutConfig, proposer: str = "offline") -> list[RunSpec]
                 for row in cfg.methods:
                     method, _, policy = row.partition(REPOSITION_ROW)
                     info = method_info(method)
-                    if info.searches:
-                        out += [
-                            RunSpec(
-                                method,
-                                city,
-                                shape,
-                                run=r,
-                                semantics=semantics,
-                                proposer=proposer,
-                                sets=sets,
-                                budget=cfg.budget,
-                                tags=(("cell", shape),),
-                            )
-                            for r in range(cfg.runs)
-                        ]
+                    searches = [
+                        RunSpec(
+                            method,
+                            city,
+                            shape,
+                            run=r,
+                            semantics=semantics,
+                            proposer=proposer,
+                            sets=sets,
+                            budget=cfg.budget,
+                            tags=(("cell", shape),),
+                        )
+                        for r in range(cfg.runs)
+                    ]
+                    if info.searches and not policy:
+                        out += searches
                         continue
-                    runs = cfg.runs if info.repeats else 1
+                    runs = cfg.runs if info.repeats or info.searches else 1
                     out += [
                         RunSpec(
                             method,
@@ -597,6 +601,7 @@ def heldout_runs(cfg: HeldoutConfig, proposer: str = "offline") -> list[RunSpec]
                             scenario_seed=seed,
                             run=r,
                             semantics=semantics,
+                            source=searches[r] if info.searches else None,
                             reposition=policy or None,
                             tags=(("cell", shape),),
                         )
@@ -713,7 +718,8 @@ SUITES: dict[str, Suite] = {
             "and EoH search on training seeds 0-4, select on validation seeds 5-9, budget 55 "
             "simulations of one training instance, 3 runs each (run r = --seed r); Full RL with "
             "training seeds 0, 1, 2; RL-Seq once; first-job-wait with the rebalancing LP and the "
-            "look-ahead LP and insertion with the LP (simulate --reposition).",
+            "look-ahead LP, insertion and Ours (best)'s policies with the LP "
+            "(simulate --reposition).",
             "NYC and Chicago S2, online semantics, test seeds 10-19, budget 55; no RL-Seq.",
             _heldout,
         ),
