@@ -8,6 +8,7 @@ import json
 import math
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -15,9 +16,10 @@ import pytest
 
 from modevolve.evolve.executor import LocalExecutor
 from modevolve.experiments.benchdir import BenchDir, load_bench
+from modevolve.experiments.heldout_runs import policy_simulation
 from modevolve.experiments.report_cells import SuiteCtx
 from modevolve.experiments.report_heldout import RAW_COLUMNS, paired_p, render_heldout
-from modevolve.experiments.runner import run_suite
+from modevolve.experiments.runner import run_suite, scenario_of
 from modevolve.experiments.suites import (
     HELDOUT_FULL,
     HELDOUT_QUICK,
@@ -324,6 +326,11 @@ def test_ours_best_policy_with_the_lp_on_each_test_instance(tmp_path: Path) -> N
         "ours-best",
         "2",
     )
+    spec = next(s for s in suite.runs() if s.row == "ours-best+reposition-lp")
+    without, _ = policy_simulation(
+        replace(spec, reposition=None), scenario_of(spec), tmp_path, None
+    )
+    assert without.mean_wait_min == plain[str(spec.scenario_seed)]  # the search's own test wait
 
 
 @pytest.mark.skipif(not SCRIPT.exists(), reason="console script not installed")
