@@ -21,6 +21,7 @@ how much the choice among equal optima moves the result (`docs/paper-semantics.m
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,6 +29,13 @@ from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from modevolve.dispatch.fleet_pruning import (
+    FLEET_LIMIT,
+    checked_chains,
+    kept_taxis,
+    structural_chains,
+    uniform_first_marginal,
+)
 from modevolve.dispatch.objectives import LinearLoadObjective
 from modevolve.dispatch.problem import AssignmentProblem
 from modevolve.dispatch.slot_pruning import (
@@ -163,9 +171,81 @@ def solve_assignment(
     t0 = time.perf_counter()
     nv, npas = problem.n_taxis, problem.n_passengers
     check_level1_size(npas, nv)
-    canon = canonical_objective(objective, problem)
+    reduce = settings.tie_seed is None and settings.method == "auto" and nv * npas > FLEET_LIMIT
+    keep = manual_kept_taxis(problem, objective) if reduce else None
+    if keep is not None:  # the manual objective is built on the kept taxis only
+        problem = taxi_subset(problem, keep)
+        canon = canonical_objective(objective, problem)
+    else:
+        canon = canonical_objective(objective, problem)
+        if reduce and not isinstance(objective, LinearLoadObjective):
+            keep = code_kept_taxis(canon, problem)
+            if keep is not None:
+                canon = _kept_canonical(canon, keep)
+                problem = taxi_subset(problem, keep)
     if settings.tie_seed is not None:
         canon = canon.with_linear(tie_perturbation(nv, npas, settings.tie_seed))
+    res = _solve_canonical(problem, canon, settings, t0)
+    if keep is None:
+        return res
+    res.info["fleet_kept"] = int(keep.size)
+    taxi_of = keep[res.taxi_of] if (res.taxi_of >= 0).all() else res.taxi_of
+    return dataclasses.replace(res, taxi_of=taxi_of)
+
+
+def taxi_subset(problem: AssignmentProblem, rows: np.ndarray) -> AssignmentProblem:
+    """The step with only the taxis `rows` (indices, in order)."""
+    return dataclasses.replace(
+        problem,
+        taxi_ids=problem.taxi_ids[rows],
+        start=problem.start[rows],
+        available=problem.available[rows],
+    )
+
+
+def manual_kept_taxis(problem: AssignmentProblem, objective: Objective) -> np.ndarray | None:
+    """The taxis `fleet_pruning.kept_taxis` keeps for a manual objective (costs sorted along
+    the chains by construction), or None."""
+    if not isinstance(objective, LinearLoadObjective):
+        return None
+    if not structural_chains(objective.weights, objective.load_weight):
+        return None
+    return kept_taxis(
+        problem.start,
+        problem.available,
+        problem.n_passengers,
+        float(objective.load_weight),
+        lambda rows: objective.cost_matrix(taxi_subset(problem, rows)),
+    )
+
+
+def code_kept_taxis(canon: CanonicalObjective, problem: AssignmentProblem) -> np.ndarray | None:
+    """The taxis kept for a compiled objective whose costs are checked sorted along the chains
+    and whose load part is the same convex function for every taxi, or None."""
+    m1 = uniform_first_marginal(canon)
+    if m1 is None or not checked_chains(canon, problem.start, problem.available):
+        return None
+    lin = canon.linear
+    return kept_taxis(
+        problem.start, problem.available, problem.n_passengers, m1, lambda rows: lin[rows]
+    )
+
+
+def _kept_canonical(canon: CanonicalObjective, keep: np.ndarray) -> CanonicalObjective:
+    """`canon` on the taxis `keep` (its load part is a uniform square or none)."""
+    w = canon.is_uniform_square if canon.loads else 0.0
+    assert w is not None
+    return linear_load(canon.linear[keep], w, canon.constant)
+
+
+def _solve_canonical(
+    problem: AssignmentProblem,
+    canon: CanonicalObjective,
+    settings: AssignmentSettings,
+    t0: float,
+) -> AssignmentResult:
+    """Level 1 on a step's canonical objective by the route its structure allows."""
+    npas = problem.n_passengers
     route, reason = choose_route(canon, settings.method)
     info: dict[str, Any] = {"route": route, "route_reason": reason, "limited": False}
     info.update(canon.size())

@@ -25,12 +25,18 @@ def _costs(x: np.ndarray) -> np.ndarray:
     return np.asarray(x, dtype=np.float64)
 
 
+def _zone_table(p: AssignmentProblem, zones: np.ndarray) -> np.ndarray:
+    """TR[start_v][zones_q] as a taxis x len(zones) matrix (columns first: one small gather,
+    then whole rows; the same entries as `tt[start[:, None], zones[None, :]]`)."""
+    return np.asarray(p.tt[:, zones][p.start])
+
+
 def c1_pickup_distance(p: AssignmentProblem) -> np.ndarray:
-    return _costs(p.tt[p.start[:, None], p.origin[None, :]])
+    return _costs(_zone_table(p, p.origin))
 
 
 def c2_destination_distance(p: AssignmentProblem) -> np.ndarray:
-    return _costs(p.tt[p.start[:, None], p.destination[None, :]])
+    return _costs(_zone_table(p, p.destination))
 
 
 def c3_temporal(p: AssignmentProblem) -> np.ndarray:
@@ -39,7 +45,7 @@ def c3_temporal(p: AssignmentProblem) -> np.ndarray:
 
 def first_job_wait(p: AssignmentProblem) -> np.ndarray:
     """The wait each passenger would have as its taxi's next job."""
-    arrive = p.available[:, None] + p.tt[p.start[:, None], p.origin[None, :]]
+    arrive = p.available[:, None] + _zone_table(p, p.origin)
     return _costs(np.maximum(arrive - p.request[None, :], 0))
 
 

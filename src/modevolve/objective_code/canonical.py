@@ -137,6 +137,9 @@ class CanonicalObjective:
         """Every taxi's total load function has non-decreasing increments on 0..k_max."""
         if not self.loads:
             return True
+        w = self.is_uniform_square
+        if w is not None and w >= 0:  # w * k^2: increments w (2k - 1), non-decreasing
+            return True
         table = self.load_table(k_max)
         if table.shape[1] < 3:
             return True

@@ -1,0 +1,113 @@
+"""Level 1 on the taxis an optimum can use, chosen before a step's big arrays are built.
+
+Issue 23. A large step (more than `FLEET_LIMIT` taxis x passengers) of an objective `linear
+cost + the same convex load function for every taxi` (a uniform load square w * load^2 with
+w >= 0, or none) is solved on a subset of the fleet with the same optimal value.
+The argument has two parts.
+
+Dominance. Order the taxis of each start zone by available time (then index): a *chain*. When
+cost[s, p] <= cost[u, p] for every passenger p whenever s comes before u in u's chain, a
+passenger p on a later taxi u can move to an empty earlier one s at a change of
+cost[s, p] + m(1) - cost[u, p] - m(load_u) <= 0 (m(k) = w (2k - 1), non-decreasing): the result
+is again optimal. The manual objectives' components (c1, c2: the start zone only; c3 and the
+first-job wait: non-decreasing in the available time) with non-negative weights have this by
+construction (`structural_chains`); for objective code it is checked on the step's linear costs
+(`checked_chains`, one pass over them).
+
+How many of each chain. Let T[p] = (P+1)-th smallest cost[., p] + m(1) (`slot_bounds`' level
+j = 1: among the P + 1 cheapest taxis one other than p's own is empty, so every optimum gives p
+a cost + marginal of at most T[p]). The P + 1 smallest costs of a passenger lie in the first
+P + 1 taxis of the chains (each chain is sorted for every p), so T is computed exactly on those
+alone. A passenger q that sits on a taxi of zone z in an optimum has cost[head_z, q] + m(1) <=
+cost[v, q] + m(load_v) <= T[q] (head_z: the chain's first taxi), so at most n_z = #{q :
+cost[head_z, q] + m(1) <= T[q]} passengers sit on zone z's taxis. Keep the first n_z taxis of
+each chain: a passenger p on a later taxi of zone z leaves at most n_z - 1 others for the n_z
+kept ones, so one of them is empty and p moves there without loss. Repeating, some optimum uses
+kept taxis only: the problem on them has the full problem's optimal value (dropped taxis are
+empty and add f(0) = 0). Among equal optima the choice may differ from the full problem's
+(docs/city-day.md, "Level 1 at scale"). Everything is array work on at most Z x (P + 1) taxis
+(Z zones) for the manual objectives; no wall clock decides anything.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+
+import numpy as np
+
+from modevolve.objective_code.canonical import CanonicalObjective
+
+#: Steps with more taxis x passengers than this are solved on the taxis `kept_taxis` keeps
+#: (smaller steps exactly as before).
+FLEET_LIMIT = 50_000
+
+#: Manual cost components that depend on a taxi only through its start zone and, non-decreasing,
+#: its available time (`dispatch.objectives`).
+MONOTONE_COMPONENTS = frozenset({"c1", "c2", "c3", "first_job_wait"})
+
+
+def chains(start: np.ndarray, available: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The taxis ordered by (start zone, available time, index) and each one's rank in its zone."""
+    order = np.lexsort((available, start))
+    zs = start[order]
+    rank = np.arange(order.size) - np.searchsorted(zs, zs, side="left")
+    return order, rank
+
+
+def structural_chains(weights: Mapping[str, float], load_weight: float) -> bool:
+    """A manual objective whose costs are sorted along every chain by construction."""
+    return (
+        load_weight >= 0
+        and set(weights) <= MONOTONE_COMPONENTS
+        and all(w >= 0 for w in weights.values())
+    )
+
+
+def kept_taxis(
+    start: np.ndarray,
+    available: np.ndarray,
+    n_passengers: int,
+    first_marginal: float,
+    costs_of: Callable[[np.ndarray], np.ndarray],
+) -> np.ndarray | None:
+    """The taxis (sorted indices) whose problem has the full problem's optimal value, given
+    chains along which the costs are sorted (see the module docstring); `costs_of(rows)` gives
+    the cost rows of those taxis. None when nothing is dropped."""
+    nv, npas = start.size, n_passengers
+    if npas == 0:
+        return None
+    order, rank = chains(start, available)
+    first = rank <= npas  # the first P + 1 of each chain hold every passenger's P + 1 cheapest
+    rows, rank1 = order[first], rank[first]
+    if rows.size <= npas:
+        keep = rows
+    else:
+        cost = costs_of(rows)
+        bound = np.partition(cost, npas, axis=0)[npas] + first_marginal
+        tol = 1e-9 * max(1.0, float(np.abs(bound).max()))
+        heads = np.flatnonzero(rank1 == 0)
+        n_zone = (cost[heads] + first_marginal <= bound[None, :] + tol).sum(axis=1)
+        zone_of = np.cumsum(rank1 == 0) - 1
+        keep = rows[rank1 < n_zone[zone_of]]
+    if keep.size >= nv:
+        return None
+    return np.sort(keep)
+
+
+def checked_chains(canon: CanonicalObjective, start: np.ndarray, available: np.ndarray) -> bool:
+    """The canonical linear costs are non-decreasing along every chain (checked, all pairs)."""
+    order, rank = chains(start, available)
+    lin = canon.linear[order]
+    later = rank[1:] > 0  # consecutive taxis of one zone
+    return bool((lin[1:][later] >= lin[:-1][later]).all())
+
+
+def uniform_first_marginal(canon: CanonicalObjective) -> float | None:
+    """m(1) when the load part is the same convex function for every taxi (w * load^2, w >= 0,
+    or none), else None; only separable objectives qualify."""
+    if not canon.is_separable:
+        return None
+    if not canon.loads:
+        return 0.0
+    w = canon.is_uniform_square
+    return w if w is not None and w >= 0 else None

@@ -1,0 +1,111 @@
+"""Level 1 on the kept taxis (`dispatch.fleet_pruning`) has the whole fleet's optimal value."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import modevolve.dispatch.assignment as level1
+from modevolve.dispatch.assignment import AssignmentSettings, assignment_matrix, solve_assignment
+from modevolve.dispatch.code_objective import CodeObjective
+from modevolve.dispatch.fleet_pruning import chains, kept_taxis
+from modevolve.dispatch.objectives import (
+    MANUAL_OBJECTIVE_CODE,
+    LinearLoadObjective,
+    manual_objective,
+)
+from modevolve.dispatch.problem import AssignmentProblem
+
+OBJECTIVES = ["default", "first-job-wait", "distance", "temporal-utilization", "code:default"]
+
+
+def problem_of(seed: int, nv: int, npas: int, nz: int, ties: bool) -> AssignmentProblem:
+    """Few zones and available times (long chains, many equal taxis) or spread ones."""
+    rng = np.random.default_rng(seed)
+    tt = rng.integers(1, 900, size=(nz, nz))
+    np.fill_diagonal(tt, 0)
+    avail = rng.integers(0, 4, nv) * 60 if ties else rng.integers(0, 2000, nv)
+    return AssignmentProblem(
+        taxi_ids=np.arange(nv) + 10,
+        start=rng.integers(0, nz, nv),
+        available=avail,
+        passenger_ids=np.arange(npas) + 100,
+        origin=rng.integers(0, nz, npas),
+        destination=rng.integers(0, nz, npas),
+        request=rng.integers(0, 600, npas),
+        tt=tt,
+        zone_ids=tuple(range(nz)),
+    )
+
+
+def objective_of(name: str):  # type: ignore[no-untyped-def]
+    if name.startswith("code:"):
+        return CodeObjective.from_text(MANUAL_OBJECTIVE_CODE[name[5:]], name)
+    return manual_objective(name)
+
+
+def full_value(problem: AssignmentProblem, objective, taxi_of: np.ndarray) -> float:  # type: ignore[no-untyped-def]
+    canon = level1.canonical_objective(objective, problem)
+    return canon.value(assignment_matrix(taxi_of, problem.n_taxis))
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    st.integers(0, 10**6),
+    st.integers(1, 60),
+    st.integers(0, 25),
+    st.integers(1, 6),
+    st.booleans(),
+    st.sampled_from(OBJECTIVES),
+)
+def test_kept_taxis_keep_the_optimal_value(seed, nv, npas, nz, ties, name) -> None:
+    """Pruned (FLEET_LIMIT 0) and unpruned: the same optimal value of the whole problem, the
+    reported value is the whole problem's value of the assignment, every taxi index is valid."""
+    problem = problem_of(seed, nv, npas, nz, ties)
+    objective = objective_of(name)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(level1, "FLEET_LIMIT", 10**12)
+        full = solve_assignment(problem, objective, AssignmentSettings())
+        mp.setattr(level1, "FLEET_LIMIT", 0)
+        pruned = solve_assignment(problem, objective, AssignmentSettings())
+    assert pruned.status == full.status == "optimal"
+    assert "fleet_kept" not in full.info
+    assert pruned.taxi_of.shape == (npas,) and ((pruned.taxi_of >= 0) & (pruned.taxi_of < nv)).all()
+    value = full_value(problem, objective, pruned.taxi_of)
+    assert value == pytest.approx(full.objective, abs=1e-6)
+    assert pruned.objective == pytest.approx(value, abs=1e-6)
+
+
+def test_a_busy_step_keeps_few_taxis() -> None:
+    """Many equal idle taxis per zone: at most P + 1 of each zone survive, far fewer in all."""
+    problem = problem_of(3, 4000, 40, 19, True)
+    keep = level1.manual_kept_taxis(problem, manual_objective("default"))
+    assert keep is not None and keep.size <= 19 * 41
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(level1, "FLEET_LIMIT", 10**12)
+        full = solve_assignment(problem, manual_objective("default"), AssignmentSettings())
+    pruned = solve_assignment(problem, manual_objective("default"), AssignmentSettings())
+    assert pruned.info["fleet_kept"] == keep.size
+    assert pruned.objective == pytest.approx(full.objective, abs=1e-6)
+
+
+def test_unsorted_costs_are_not_pruned() -> None:
+    """A negative weight on the temporal cost (cheaper when later) breaks the chains: no
+    pruning for the manual objective, and the check refuses it as objective code."""
+    problem = problem_of(5, 300, 30, 3, False)
+    later_is_cheaper = LinearLoadObjective("neg", {"c1": 1.0, "c3": -1.0}, 100.0)
+    assert level1.manual_kept_taxis(problem, later_is_cheaper) is None
+    code = MANUAL_OBJECTIVE_CODE["temporal-utilization"].replace("1 * c3", "-1 * c3")
+    assert "-1 * c3" in code
+    canon = level1.canonical_objective(CodeObjective.from_text(code, "neg"), problem)
+    assert level1.code_kept_taxis(canon, problem) is None
+
+
+def test_chains_order_each_zone_by_available_time() -> None:
+    start, avail = np.array([1, 0, 1, 0, 1]), np.array([5, 7, 5, 3, 1])
+    order, rank = chains(start, avail)
+    assert order.tolist() == [3, 1, 4, 0, 2] and rank.tolist() == [0, 1, 0, 1, 2]
+    costs = np.array([[0.0], [9.0], [0.0], [9.0], [0.0]])
+    assert kept_taxis(start, avail, 0, 0.0, lambda r: costs[r]) is None
