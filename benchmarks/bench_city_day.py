@@ -2,7 +2,8 @@
 
 Each run is a fresh `modevolve simulate --json` process (the installed console script), so its
 wall time is the whole process: start-up, generating the day, every decision, the invariant check
-and writing the summary. Printed per city and objective: wall time, decisions per second of it,
+and writing the summary. Objectives: the default, first-job-wait and an evolved code
+objective (`evolved`, `EVOLVED`). Printed per city and objective: wall time, decisions per second of it,
 p50 / p99 / max wall time of one decision (planner included, from the summary), the process's
 peak resident memory, mean and p90 wait, against the goals of issue 23 (a day within 60 s, p99
 decision within 100 ms, max within 1 s, peak memory within 1 GB; they are for the full day on a
@@ -23,6 +24,11 @@ import tempfile
 import time
 from pathlib import Path
 from typing import Any
+
+#: The evolved code objective of the table (`evolved`): the offline search's best on NYC S9
+#: (objective code in the paper's format; weights 13 c1 + 44 late + 8.5 first-job wait + 8600
+#: c4), compiled by the vectorising compiler at every step.
+EVOLVED = Path(__file__).parent / "data" / "offline_best_nyc_s9.txt"
 
 #: Goals of issue 23 for a full day (whole process, this machine).
 GOALS = {"wall_s": 60.0, "decision_p99_s": 0.1, "decision_max_s": 1.0, "peak_rss_mb": 1024.0}
@@ -45,7 +51,8 @@ def run_day(
     out = Path(cwd) / f"{city}-{objective}.json"
     cmd = [
         mv, "simulate", "--city", city, "--scenario", f"DAY_P{args.requests}_C{args.taxis}",
-        "--semantics", "online", "--interval", str(args.interval), "--objective", objective,
+        "--semantics", "online", "--interval", str(args.interval),
+        "--objective", str(EVOLVED) if objective == "evolved" else objective,
         "--seed", str(args.seed), "--json", str(out),
     ]  # fmt: skip
     if args.hours < 24:
@@ -97,7 +104,9 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0, help="scenario seed")
     parser.add_argument("--cities", default="nyc,chicago", help="comma-separated cities")
     parser.add_argument(
-        "--objectives", default="default,first-job-wait", help="comma-separated objectives"
+        "--objectives",
+        default="default,first-job-wait,evolved",
+        help="comma-separated objectives (`evolved`: the code objective in EVOLVED)",
     )
     parser.add_argument("--timeout", type=float, help="stop a run after this many seconds")
     parser.add_argument("--out", type=Path, help="also write the rows as JSON here")

@@ -109,3 +109,18 @@ def test_chains_order_each_zone_by_available_time() -> None:
     assert order.tolist() == [3, 1, 4, 0, 2] and rank.tolist() == [0, 1, 0, 1, 2]
     costs = np.array([[0.0], [9.0], [0.0], [9.0], [0.0]])
     assert kept_taxis(start, avail, 0, 0.0, lambda r: costs[r]) is None
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 10**6), st.integers(1, 30), st.integers(1, 30), st.booleans())
+def test_assignment_value_is_the_matrix_value(seed, nv, npas, fractions) -> None:
+    """The value without the matrix is bit-identical (integer costs), and equal otherwise."""
+    rng = np.random.default_rng(seed)
+    cost = rng.integers(-500, 900, size=(nv, npas)).astype(float)
+    if fractions:
+        cost += rng.random((nv, npas))
+    canon = level1.linear_load(cost, float(rng.integers(0, 200)), float(rng.integers(-9, 9)))
+    taxi_of = rng.integers(0, nv, npas)
+    want = canon.value(assignment_matrix(taxi_of, nv))
+    got = level1.assignment_value(canon, taxi_of)
+    assert got == want if not fractions else got == pytest.approx(want)

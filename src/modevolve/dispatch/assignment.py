@@ -270,8 +270,26 @@ def _done(
     t1: float,
     info: dict[str, Any],
 ) -> AssignmentResult:
-    value = canon.value(assignment_matrix(taxi_of, canon.n_taxis))
+    value = assignment_value(canon, taxi_of)
     return AssignmentResult(taxi_of, status, value, build_s, time.perf_counter() - t1, None, info)
+
+
+def assignment_value(canon: CanonicalObjective, taxi_of: np.ndarray) -> float:
+    """`canon.value` of an assignment, without its taxis x passengers matrix when that is the
+    very same number: a separable objective whose chosen linear costs are integers (with a
+    total below 2^52 every order of summing them is exact, so the P chosen entries add up to
+    what the matrix's zeros and entries do)."""
+    nv = canon.n_taxis
+    if canon.is_separable and taxi_of.size:
+        chosen = canon.linear[taxi_of, np.arange(taxi_of.size)]
+        if bool((chosen == np.round(chosen)).all()) and float(np.abs(chosen).sum()) < 2.0**52:
+            value = canon.constant + float(chosen.sum())
+            if canon.loads:
+                load = np.bincount(taxi_of, minlength=nv)
+                table = canon.load_table(int(load.max()))
+                value += float(table[np.arange(nv), load].sum())
+            return value
+    return canon.value(assignment_matrix(taxi_of, nv))
 
 
 def assignment_matrix(taxi_of: np.ndarray, n_taxis: int) -> np.ndarray:

@@ -35,6 +35,7 @@ from collections.abc import Callable, Mapping
 
 import numpy as np
 
+from modevolve.dispatch.slot_pruning import column_partition
 from modevolve.objective_code.canonical import CanonicalObjective
 
 #: Steps with more taxis x passengers than this are solved on the taxis `kept_taxis` keeps
@@ -83,7 +84,7 @@ def kept_taxis(
         keep = rows
     else:
         cost = costs_of(rows)
-        bound = np.partition(cost, npas, axis=0)[npas] + first_marginal
+        bound = column_partition(cost, npas)[:, npas] + first_marginal
         tol = 1e-9 * max(1.0, float(np.abs(bound).max()))
         heads = np.flatnonzero(rank1 == 0)
         n_zone = (cost[heads] + first_marginal <= bound[None, :] + tol).sum(axis=1)

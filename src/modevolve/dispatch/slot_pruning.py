@@ -56,9 +56,9 @@ def slot_bounds(cost: np.ndarray, marg: np.ndarray) -> tuple[np.ndarray, np.ndar
     cols = [j - 1 for j, _ in levels]
     if levels and (marg.strides[0] == 0 or bool((marg[:, cols] == marg[:1, cols]).all())):
         # the same marginals for every taxi: one partition of the costs serves every level
-        part = np.partition(cost, sorted({r for _, r in levels}), axis=0)
+        part = column_partition(cost, sorted({r for _, r in levels}))
         for j, rank in levels:
-            bound = np.minimum(bound, part[rank] + marg[0, j - 1])
+            bound = np.minimum(bound, part[:, rank] + marg[0, j - 1])
     else:
         for j, rank in levels:
             vals = cost + marg[:, j - 1 : j]
@@ -75,6 +75,13 @@ def slot_bounds(cost: np.ndarray, marg: np.ndarray) -> tuple[np.ndarray, np.ndar
     cap = np.zeros(nv, dtype=np.int64)
     np.maximum.at(cap, v_s[ok], rank_in[ok] + 1)
     return bound, cap
+
+
+def column_partition(cost: np.ndarray, kth: int | list[int]) -> np.ndarray:
+    """`np.partition` of every column (passenger) of `cost`, as rows of its contiguous transpose
+    (the same order statistics as partitioning along axis 0; a third of its time: no strided
+    passes)."""
+    return np.partition(np.ascontiguousarray(cost.T), kth, axis=1)
 
 
 def _within(
