@@ -81,8 +81,9 @@ def test_kept_taxis_keep_the_optimal_value(seed, nv, npas, nz, ties, name) -> No
 def test_a_busy_step_keeps_few_taxis() -> None:
     """Many equal idle taxis per zone: at most P + 1 of each zone survive, far fewer in all."""
     problem = problem_of(3, 4000, 40, 19, True)
-    keep = level1.manual_kept_taxis(problem, manual_objective("default"))
-    assert keep is not None and keep.size <= 19 * 41
+    kept = level1.manual_kept_taxis(problem, manual_objective("default"))
+    assert kept is not None and kept[0].size <= 19 * 41
+    keep = kept[0]
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(level1, "FLEET_LIMIT", 10**12)
         full = solve_assignment(problem, manual_objective("default"), AssignmentSettings())

@@ -172,10 +172,15 @@ def solve_assignment(
     nv, npas = problem.n_taxis, problem.n_passengers
     check_level1_size(npas, nv)
     reduce = settings.tie_seed is None and settings.method == "auto" and nv * npas > FLEET_LIMIT
-    keep = manual_kept_taxis(problem, objective) if reduce else None
-    if keep is not None:  # the manual objective is built on the kept taxis only
-        problem = taxi_subset(problem, keep)
-        canon = canonical_objective(objective, problem)
+    kept = manual_kept_taxis(problem, objective) if reduce else None
+    keep = None if kept is None else kept[0]
+    if kept is not None:  # the manual objective is built on the kept taxis only
+        assert isinstance(objective, LinearLoadObjective)
+        problem = taxi_subset(problem, kept[0])
+        if kept[1] is None:
+            canon = canonical_objective(objective, problem)
+        else:  # its rows, already computed (the same entries as on the subset)
+            canon = linear_load(kept[1], objective.load_weight)
     else:
         canon = canonical_objective(objective, problem)
         if reduce and not isinstance(objective, LinearLoadObjective):
@@ -203,9 +208,11 @@ def taxi_subset(problem: AssignmentProblem, rows: np.ndarray) -> AssignmentProbl
     )
 
 
-def manual_kept_taxis(problem: AssignmentProblem, objective: Objective) -> np.ndarray | None:
+def manual_kept_taxis(
+    problem: AssignmentProblem, objective: Objective
+) -> tuple[np.ndarray, np.ndarray | None] | None:
     """The taxis `fleet_pruning.kept_taxis` keeps for a manual objective (costs sorted along
-    the chains by construction), or None."""
+    the chains by construction) and their cost rows if computed, or None."""
     if not isinstance(objective, LinearLoadObjective):
         return None
     if not structural_chains(objective.weights, objective.load_weight):
@@ -226,9 +233,10 @@ def code_kept_taxis(canon: CanonicalObjective, problem: AssignmentProblem) -> np
     if m1 is None or not checked_chains(canon, problem.start, problem.available):
         return None
     lin = canon.linear
-    return kept_taxis(
+    kept = kept_taxis(
         problem.start, problem.available, problem.n_passengers, m1, lambda rows: lin[rows]
     )
+    return None if kept is None else kept[0]
 
 
 def _kept_canonical(canon: CanonicalObjective, keep: np.ndarray) -> CanonicalObjective:

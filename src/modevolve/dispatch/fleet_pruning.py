@@ -70,10 +70,11 @@ def kept_taxis(
     n_passengers: int,
     first_marginal: float,
     costs_of: Callable[[np.ndarray], np.ndarray],
-) -> np.ndarray | None:
+) -> tuple[np.ndarray, np.ndarray | None] | None:
     """The taxis (sorted indices) whose problem has the full problem's optimal value, given
-    chains along which the costs are sorted (see the module docstring); `costs_of(rows)` gives
-    the cost rows of those taxis. None when nothing is dropped."""
+    chains along which the costs are sorted (see the module docstring), and their cost rows
+    when they were computed (None: not needed); `costs_of(rows)` gives the cost rows of those
+    taxis. None when nothing is dropped."""
     nv, npas = start.size, n_passengers
     if npas == 0:
         return None
@@ -81,7 +82,7 @@ def kept_taxis(
     first = rank <= npas  # the first P + 1 of each chain hold every passenger's P + 1 cheapest
     rows, rank1 = order[first], rank[first]
     if rows.size <= npas:
-        keep = rows
+        keep, cost = rows, None
     else:
         cost = costs_of(rows)
         bound = column_partition(cost, npas)[:, npas] + first_marginal
@@ -89,10 +90,12 @@ def kept_taxis(
         heads = np.flatnonzero(rank1 == 0)
         n_zone = (cost[heads] + first_marginal <= bound[None, :] + tol).sum(axis=1)
         zone_of = np.cumsum(rank1 == 0) - 1
-        keep = rows[rank1 < n_zone[zone_of]]
+        kept = rank1 < n_zone[zone_of]
+        keep, cost = rows[kept], cost[kept]
     if keep.size >= nv:
         return None
-    return np.sort(keep)
+    by_index = np.argsort(keep)
+    return keep[by_index], (None if cost is None else cost[by_index])
 
 
 def checked_chains(canon: CanonicalObjective, start: np.ndarray, available: np.ndarray) -> bool:
