@@ -2,14 +2,15 @@
 
 Each run is a fresh `modevolve simulate --json` process (the installed console script), so its
 wall time is the whole process: start-up, generating the day, every decision, the invariant check
-and writing the summary. Objectives: the default, first-job-wait and an evolved code
-objective (`evolved`, `EVOLVED`). Printed per city and objective: wall time, decisions per second of it,
-p50 / p99 / max wall time of one decision (planner included, from the summary), the process's
-peak resident memory, mean and p90 wait, against the goals of issue 23 (a day within 60 s, p99
-decision within 100 ms, max within 1 s, peak memory within 1 GB; they are for the full day on a
-2-core machine). `--requests/--taxis` make the day smaller; `--hours H` simulates only the
-first H hours of that day (its requests in them, `--horizon`); `--timeout S` stops a run after S
-seconds (reported as such). Run by hand:
+and writing the summary. Objectives: the default, first-job-wait and an evolved code objective
+(`evolved`, `EVOLVED`). Printed per city and objective: wall time, CPU time (user + system of
+the process: the machine is shared, see the load average printed beside each row), decisions
+per second of it, p50 / p99 / max wall time of one decision (planner included, from the
+summary), the process's peak resident memory, mean and p90 wait, against the goals of issue 23
+(a day within 60 s, p99 decision within 100 ms, max within 1 s, peak memory within 1 GB; they
+are for the full day on a 2-core machine). `--requests/--taxis` make the day smaller; `--hours H`
+simulates only the first H hours of that day (its requests in them, `--horizon`); `--timeout S`
+stops a run after S seconds (reported as such). Run by hand:
 `python benchmarks/bench_city_day.py [--requests 20000 --taxis 400] [--hours 6] [--timeout 600]`.
 """
 
@@ -18,6 +19,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -58,6 +60,7 @@ def run_day(
     if args.hours < 24:
         cmd += ["--horizon", str(args.hours * 3600)]
     env = {**os.environ, "COLUMNS": "100"}
+    cpu0 = _children_cpu()
     t0 = time.perf_counter()
     try:
         proc = subprocess.run(
@@ -66,12 +69,20 @@ def run_day(
     except subprocess.TimeoutExpired:
         return None
     wall = time.perf_counter() - t0
+    cpu = _children_cpu() - cpu0
     if proc.returncode != 0:
         lines = [s for s in proc.stderr.splitlines() if s and not s.startswith("simulating: ")]
         why = lines[-1] if lines else f"exit {proc.returncode}"
         return {"city": city, "objective": objective, "process_wall_s": wall, "failed": why}
     summary: dict[str, Any] = json.loads(out.read_text())
-    return {"city": city, "objective": objective, "process_wall_s": wall, **summary}
+    return {"city": city, "objective": objective, "process_wall_s": wall, "cpu_s": cpu, **summary}
+
+
+def _children_cpu() -> float:
+    """User + system CPU seconds of the finished child processes (the machine is shared: CPU
+    time says what a run costs whatever else runs beside it)."""
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return ru.ru_utime + ru.ru_stime
 
 
 def _mark(value: float, key: str) -> str:
@@ -83,7 +94,7 @@ def report(row: dict[str, Any]) -> str:
     wall, n = row["process_wall_s"], row["n_decisions"]
     cells = [
         f"{row['city']:8} {row['objective']:15} {row['n_requests']:>7} {row['n_vehicles']:>5}",
-        f"{wall:7.1f}{_mark(wall, 'wall_s')}",
+        f"{wall:7.1f}{_mark(wall, 'wall_s')} {row['cpu_s']:6.1f}",
         f"{n:>5} {n / wall:7.1f}",
         f"{1000 * row['decision_p50_s']:6.1f} {1000 * row['decision_p99_s']:6.1f}"
         f"{_mark(row['decision_p99_s'], 'decision_p99_s')}",
@@ -119,8 +130,8 @@ def main() -> None:
         f"{args.interval} s; each run a fresh `modevolve simulate` process"
     )
     print(
-        f"{'city':8} {'objective':15} {'reqs':>7} {'taxis':>5} {'wall_s':>7} {'decs':>5} "
-        f"{'decs/s':>7} {'p50_ms':>6} {'p99_ms':>6} {'max_ms':>7} {'RSS_MB':>6} "
+        f"{'city':8} {'objective':15} {'reqs':>7} {'taxis':>5} {'wall_s':>7} {'cpu_s':>6} "
+        f"{'decs':>5} {'decs/s':>7} {'p50_ms':>6} {'p99_ms':>6} {'max_ms':>7} {'RSS_MB':>6} "
         f"{'mean_m':>6} {'p90_m':>6} {'ms/req':>6}"
     )
     rows = []
@@ -136,7 +147,7 @@ def main() -> None:
                     wall = row["process_wall_s"]
                     print(f"{city:8} {objective:15} failed after {wall:.0f} s: {row['failed']}")
                     continue
-                print(report(row), flush=True)
+                print(report(row), f" load {os.getloadavg()[0]:.1f}", flush=True)
     print(
         "goals (issue 23, a full day of >= 150,000 requests and 4,000 taxis): wall <= 60 s, "
         "p99 decision <= 100 ms, max <= 1 s, peak memory <= 1 GB; (over) marks a miss"
