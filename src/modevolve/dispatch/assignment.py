@@ -21,6 +21,7 @@ how much the choice among equal optima moves the result (`docs/paper-semantics.m
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,6 +29,13 @@ from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from modevolve.dispatch.fleet_pruning import (
+    FLEET_LIMIT,
+    checked_chains,
+    kept_taxis,
+    structural_chains,
+    uniform_first_marginal,
+)
 from modevolve.dispatch.objectives import LinearLoadObjective
 from modevolve.dispatch.problem import AssignmentProblem
 from modevolve.dispatch.slot_pruning import (
@@ -163,9 +171,89 @@ def solve_assignment(
     t0 = time.perf_counter()
     nv, npas = problem.n_taxis, problem.n_passengers
     check_level1_size(npas, nv)
-    canon = canonical_objective(objective, problem)
+    reduce = settings.tie_seed is None and settings.method == "auto" and nv * npas > FLEET_LIMIT
+    kept = manual_kept_taxis(problem, objective) if reduce else None
+    keep = None if kept is None else kept[0]
+    if kept is not None:  # the manual objective is built on the kept taxis only
+        assert isinstance(objective, LinearLoadObjective)
+        problem = taxi_subset(problem, kept[0])
+        if kept[1] is None:
+            canon = canonical_objective(objective, problem)
+        else:  # its rows, already computed (the same entries as on the subset)
+            canon = linear_load(kept[1], objective.load_weight)
+    else:
+        canon = canonical_objective(objective, problem)
+        if reduce and not isinstance(objective, LinearLoadObjective):
+            keep = code_kept_taxis(canon, problem)
+            if keep is not None:
+                canon = _kept_canonical(canon, keep)
+                problem = taxi_subset(problem, keep)
     if settings.tie_seed is not None:
         canon = canon.with_linear(tie_perturbation(nv, npas, settings.tie_seed))
+    res = _solve_canonical(problem, canon, settings, t0)
+    if keep is None:
+        return res
+    res.info["fleet_kept"] = int(keep.size)
+    taxi_of = keep[res.taxi_of] if (res.taxi_of >= 0).all() else res.taxi_of
+    return dataclasses.replace(res, taxi_of=taxi_of)
+
+
+def taxi_subset(problem: AssignmentProblem, rows: np.ndarray) -> AssignmentProblem:
+    """The step with only the taxis `rows` (indices, in order)."""
+    return dataclasses.replace(
+        problem,
+        taxi_ids=problem.taxi_ids[rows],
+        start=problem.start[rows],
+        available=problem.available[rows],
+    )
+
+
+def manual_kept_taxis(
+    problem: AssignmentProblem, objective: Objective
+) -> tuple[np.ndarray, np.ndarray | None] | None:
+    """The taxis `fleet_pruning.kept_taxis` keeps for a manual objective (costs sorted along
+    the chains by construction) and their cost rows if computed, or None."""
+    if not isinstance(objective, LinearLoadObjective):
+        return None
+    if not structural_chains(objective.weights, objective.load_weight):
+        return None
+    return kept_taxis(
+        problem.start,
+        problem.available,
+        problem.n_passengers,
+        float(objective.load_weight),
+        lambda rows: objective.cost_matrix(taxi_subset(problem, rows)),
+    )
+
+
+def code_kept_taxis(canon: CanonicalObjective, problem: AssignmentProblem) -> np.ndarray | None:
+    """The taxis kept for a compiled objective whose costs are checked sorted along the chains
+    and whose load part is the same convex function for every taxi, or None."""
+    m1 = uniform_first_marginal(canon)
+    if m1 is None or not checked_chains(canon, problem.start, problem.available):
+        return None
+    lin = canon.linear
+    kept = kept_taxis(
+        problem.start, problem.available, problem.n_passengers, m1, lambda rows: lin[rows]
+    )
+    return None if kept is None else kept[0]
+
+
+def _kept_canonical(canon: CanonicalObjective, keep: np.ndarray) -> CanonicalObjective:
+    """`canon` on the taxis `keep` (its load part is a uniform square or none)."""
+    w = canon.is_uniform_square if canon.loads else 0.0
+    assert w is not None
+    return linear_load(canon.linear[keep], w, canon.constant)
+
+
+def _solve_canonical(
+    problem: AssignmentProblem,
+    canon: CanonicalObjective,
+    settings: AssignmentSettings,
+    t0: float,
+) -> AssignmentResult:
+    """Level 1 on a step's canonical objective by the route its structure allows."""
+    npas = problem.n_passengers
     route, reason = choose_route(canon, settings.method)
     info: dict[str, Any] = {"route": route, "route_reason": reason, "limited": False}
     info.update(canon.size())
@@ -190,8 +278,26 @@ def _done(
     t1: float,
     info: dict[str, Any],
 ) -> AssignmentResult:
-    value = canon.value(assignment_matrix(taxi_of, canon.n_taxis))
+    value = assignment_value(canon, taxi_of)
     return AssignmentResult(taxi_of, status, value, build_s, time.perf_counter() - t1, None, info)
+
+
+def assignment_value(canon: CanonicalObjective, taxi_of: np.ndarray) -> float:
+    """`canon.value` of an assignment, without its taxis x passengers matrix when that is the
+    very same number: a separable objective whose chosen linear costs are integers (with a
+    total below 2^52 every order of summing them is exact, so the P chosen entries add up to
+    what the matrix's zeros and entries do)."""
+    nv = canon.n_taxis
+    if canon.is_separable and taxi_of.size:
+        chosen = canon.linear[taxi_of, np.arange(taxi_of.size)]
+        if bool((chosen == np.round(chosen)).all()) and float(np.abs(chosen).sum()) < 2.0**52:
+            value = canon.constant + float(chosen.sum())
+            if canon.loads:
+                load = np.bincount(taxi_of, minlength=nv)
+                table = canon.load_table(int(load.max()))
+                value += float(table[np.arange(nv), load].sum())
+            return value
+    return canon.value(assignment_matrix(taxi_of, nv))
 
 
 def assignment_matrix(taxi_of: np.ndarray, n_taxis: int) -> np.ndarray:
