@@ -24,7 +24,7 @@ from modevolve.evolve.executor import Executor, LocalExecutor
 from modevolve.experiments.ray_executor import RayExecutor
 from modevolve.experiments.report import report_dir
 from modevolve.experiments.runner import RunOptions, SuiteOutcome, run_suite
-from modevolve.experiments.suites import SUITES, RunFilter, get_suite, unique_runs
+from modevolve.experiments.suites import SUITES, RunFilter, get_suite, heldout_at, unique_runs
 from modevolve.llm import load_settings
 
 console = Console()
@@ -88,6 +88,14 @@ def bench_cmd(
         bool,
         typer.Option(help="Run the selected runs again even when done (an evolution afresh)."),
     ] = False,
+    budget: Annotated[
+        int | None,
+        typer.Option(
+            help="heldout only: every search at this budget (simulations of one training "
+            "instance; suite heldout-b<N>, reported beside the budget-55 runs; heldout-8x is "
+            "--budget 440)."
+        ),
+    ] = None,
 ) -> None:
     """Run an experiment suite (the paper's tables, ablations, studies); skip what is done.
 
@@ -102,8 +110,12 @@ def bench_cmd(
         raise ModevolveError("name a suite (modevolve bench --list shows them)")
 
     spec = get_suite(suite)
+    if budget is not None:
+        if suite != "heldout":
+            raise ModevolveError(f"--budget: only the heldout suite takes a budget, not {suite}")
+        spec = heldout_at(budget)
     chosen = RunFilter.of(method or (), scenario or (), city or ())
-    chosen.check(suite, spec.runs(quick=quick, proposer=proposer))
+    chosen.check(spec.name, spec.runs(quick=quick, proposer=proposer))
     check_output_dir(out, "--out")
     if proposer == "llm":
         _preflight_llm(llm_config)

@@ -11,6 +11,7 @@ import numpy as np
 from modevolve.experiments import analysis as an
 from modevolve.experiments import figures as fg
 from modevolve.experiments import paper_values as pv
+from modevolve.experiments.report_budgets import render_budgets
 from modevolve.experiments.report_cells import (
     SuiteCtx,
     best_per_column,
@@ -691,4 +692,5 @@ RENDERERS: dict[str, Callable[[SuiteCtx], list[str]]] = {
     "seeds": _render_seeds,
     "transfer": _render_transfer,
     "heldout": render_heldout,
+    "heldout-budgets": render_budgets,
 }

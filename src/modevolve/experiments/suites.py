@@ -563,6 +563,35 @@ def _heldout(quick: bool, proposer: str) -> list[RunSpec]:
     return heldout_runs(HELDOUT_QUICK if quick else HELDOUT_FULL, proposer)
 
 
+#: `modevolve bench heldout-8x`: the held-out suite with every search at 8x the paper's budget.
+HELDOUT_BUDGET_FACTOR = 8
+
+
+def heldout_at(budget: int, name: str | None = None) -> Suite:
+    """The `heldout` suite with every search at `budget` simulations of one training instance
+    (`bench heldout --budget N`: suite `heldout-b<N>`; `heldout-8x`: budget 440). Its other runs
+    are heldout's own (the same run ids), so one bench directory holds several budgets; its
+    report sets them beside the paper budget's runs (`report_budgets`)."""
+
+    def build(quick: bool, proposer: str) -> list[RunSpec]:
+        cfg = HELDOUT_QUICK if quick else HELDOUT_FULL
+        return heldout_runs(replace(cfg, budget=budget), proposer)
+
+    factor = f" ({budget / HELDOUT_FULL.budget:g}x the paper's {HELDOUT_FULL.budget})"
+    return Suite(
+        name or f"heldout-b{budget}",
+        1,
+        "heldout-budgets",
+        f"Held-out test instances at budget {budget}" + factor,
+        f"The heldout suite with every search at budget {budget}{factor} simulations of one "
+        "training instance (the other runs are heldout's own); its report sets each search "
+        f"method's budget-{HELDOUT_FULL.budget} runs, where the bench directory has them, "
+        "beside these.",
+        f"NYC and Chicago S2, online semantics, test seeds 10-19, budget {budget}; no RL-Seq.",
+        build,
+    )
+
+
 SUITES: dict[str, Suite] = {
     s.name: s
     for s in (
@@ -669,6 +698,7 @@ SUITES: dict[str, Suite] = {
             "NYC and Chicago S2, online semantics, test seeds 10-19, budget 55; no RL-Seq.",
             _heldout,
         ),
+        heldout_at(HELDOUT_FULL.budget * HELDOUT_BUDGET_FACTOR, "heldout-8x"),
     )
 }
 
