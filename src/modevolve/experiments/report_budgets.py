@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
+from statistics import fmean
 from typing import Any
 
 from modevolve.experiments.report_cells import SuiteCtx
@@ -67,8 +68,6 @@ def base_specs(specs: Sequence[RunSpec], base: int = HELDOUT_FULL.budget) -> lis
 def rank(methods: Mapping[str, Mapping[int, float]], method: str) -> int | None:
     """The 1-based position of `method` by mean wait among the cell's policies (the
     clairvoyant reference and the lower bound aside); None when it has no result."""
-    from statistics import fmean
-
     if method not in methods:
         return None
     means = {m: fmean(v.values()) for m, v in methods.items() if m not in NOT_RANKED and v}
@@ -103,8 +102,6 @@ def _vs_ref(table: Table, m: str) -> tuple[float | None, float | None]:
 
 
 def _mean(table: Table, m: str) -> float | None:
-    from statistics import fmean
-
     v = table.get(m)
     return fmean(v.values()) if v else None
 
