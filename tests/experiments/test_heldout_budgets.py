@@ -46,13 +46,15 @@ def test_8x_suite_shares_heldout_runs_but_its_searches() -> None:
 
 def _write(root: Path, name: str, specs: list[Any], waits: dict[tuple[str, int, int], Any]) -> None:
     """Hand-made results: `waits[(method, budget, run)]` a search's {seed: wait},
-    `waits[(method, 0, seed)]` a per-instance run's wait."""
+    `waits[(method, 0, seed)]` a per-instance run's wait (absent: the run has no result)."""
     bd = BenchDir(root)
     manifest = {"suite": name, "version": 1, "kind": "heldout-budgets", "title": "t"}
     manifest |= {"description": "d", "quick": False, "proposer": "offline"}
     bd.write_manifest(name, {**manifest, "runs": [s.to_dict() for s in specs]})
     for s in specs:
         result: dict[str, Any] = {"run_id": s.run_id, "status": "ok", "method": s.method}
+        if (s.method, s.budget or 0, s.run if s.sets else s.scenario_seed) not in waits:
+            continue  # not run
         if s.sets is not None:
             test = waits[(s.method, s.budget, s.run)]
             mean = sum(test.values()) / len(test)
@@ -100,7 +102,7 @@ def test_report_sets_both_budgets_side_by_side(tmp_path: Path) -> None:
     lines = render_budgets(ctx, base_b=4)
     text = "\n".join(lines)
     assert "budget 32 simulations" in text and "8x the paper's 4" in text
-    assert "Ours (best) ranks 3 of 3 policies at budget 4 and 1 at budget 32" in text
+    assert "Ours (best) ranks 3 of 3 policies at budget 4 and 1 of 3 at budget 32" in text
     with b.dir.table_file("heldout-b32", "heldout_budgets").open() as fh:
         rows = {r["method"]: r for r in csv.DictReader(fh)}
     ours, eoh, ins = rows["ours-best"], rows["eoh"], rows["insertion"]
@@ -117,20 +119,26 @@ def test_report_sets_both_budgets_side_by_side(tmp_path: Path) -> None:
     assert (ours["ours_best_rank_base"], ours["ours_best_rank_8x"]) == ("3", "1")
 
 
-def test_report_without_base_runs_shows_dashes(tmp_path: Path) -> None:
+def test_report_marks_what_a_budget_lacks(tmp_path: Path) -> None:
     cfg = HeldoutConfig(
         cities=("nyc",), shapes=("S2",), semantics=("online",), train=(0,), validate=()
     )
-    cfg = replace(cfg, test=(10, 11), budget=8, runs=1, methods=("ours-best", "insertion"))
-    big = heldout_runs(cfg)
+    cfg = replace(cfg, test=(10, 11), budget=8, runs=1, methods=("ours-best", "eoh", "insertion"))
+    big = heldout_runs(cfg)  # EoH at budget 8 not run
+    only_base = heldout_runs(replace(cfg, budget=1, methods=("eoh",)))
     waits: dict[tuple[str, int, int], Any] = {
         ("ours-best", 8, 0): {10: 1.0, 11: 2.0},
+        ("eoh", 1, 0): {10: 4.0, 11: 5.0},
         **{("insertion", 0, k): 3.0 for k in (10, 11)},
     }
     _write(tmp_path, "heldout-b8", big, waits)
+    _write(tmp_path, "heldout", only_base, waits)
     b = load_bench(tmp_path)
-    lines = render_budgets(SuiteCtx(b, b.manifests[0], big), base_b=1)
+    ctx = SuiteCtx(b, next(m for m in b.manifests if m["suite"] == "heldout-b8"), big)
+    lines = render_budgets(ctx, base_b=1)
     assert any(line.startswith("| Ours (best) | - | 1.50 | - |") for line in lines)
+    assert any(line.startswith("| EoH | 4.50 | - | - | - |") for line in lines)
+    assert any("ranks - of 2 policies at budget 1 and 1 of 2 at budget 8" in x for x in lines)
 
 
 @pytest.mark.skipif(not SCRIPT.exists(), reason="console script not installed")
@@ -152,6 +160,7 @@ def test_bench_heldout_budget_runs_the_searches_at_that_budget(tmp_path: Path) -
         rows = {r["method"]: r for r in csv.DictReader(fh)}
     assert rows["ours-best"]["budget_8x"] == "5" and rows["ours-best"]["mean_wait_base_min"] == ""
     assert "budget 55 vs 5" in (out / "report.md").read_text()
+    assert (out / "tables" / "heldout-b5-quick_heldout_budgets.csv").exists()
     bad = subprocess.run(
         [str(SCRIPT), "bench", "table1", "--budget", "5", "--out", "c"],
         cwd=tmp_path,

@@ -54,7 +54,8 @@ COLUMNS = (
     "p_vs_ours_best_8x",
     "ours_best_rank_base",
     "ours_best_rank_8x",
-    "ranked_methods",
+    "ranked_base",
+    "ranked_8x",
 )
 Table = dict[str, dict[int, float]]  # method -> scenario seed -> mean wait over runs
 
@@ -107,16 +108,18 @@ def _mean(table: Table, m: str) -> float | None:
 
 
 def budget_rows(base: Table, big: Table, cell: Cell) -> list[BudgetRow]:
-    """The rows of one cell: every method of the 8x table, in its order."""
+    """The rows of one cell: every method of the suite's table in its order, then those with
+    results at the base budget only."""
     out = []
-    for m, by_seed in big.items():
+    for m in [*big, *(m for m in base if m not in big)]:
         searched = method_info(m).searches if m not in NOT_RANKED else False
-        p_change = paired_p(by_seed, base[m])[1] if searched and m in base else None
+        both = searched and m in base and m in big
+        p_change = paired_p(big[m], base[m])[1] if both else None
         out.append(
             BudgetRow(
                 cell,
                 m,
-                len(by_seed),
+                len(big.get(m) or base[m]),
                 _mean(base, m),
                 _mean(big, m),
                 p_change,
@@ -168,7 +171,8 @@ def render_budgets(ctx: SuiteCtx, base_b: int = HELDOUT_FULL.budget) -> list[str
     for cell, (base, big) in cells.items():
         rows = budget_rows(base, big, cell)
         r_base, r_big = rank(base, HELDOUT_REFERENCE), rank(big, HELDOUT_REFERENCE)
-        ranked = sum(1 for m in big if m not in NOT_RANKED)
+        n_base = sum(1 for m in base if m not in NOT_RANKED)
+        n_big = sum(1 for m in big if m not in NOT_RANKED)
         csv_rows += [
             [
                 *cell,
@@ -186,7 +190,8 @@ def render_budgets(ctx: SuiteCtx, base_b: int = HELDOUT_FULL.budget) -> list[str
                 r.p_big,
                 r_base,
                 r_big,
-                ranked,
+                n_base,
+                n_big,
                 ctx.proposer,
             ]
             for r in rows
@@ -195,8 +200,9 @@ def render_budgets(ctx: SuiteCtx, base_b: int = HELDOUT_FULL.budget) -> list[str
         lines += [
             f"### {cell[0]} {cell[1]}, {cell[2]} semantics: budget {base_b} vs {big_b}",
             "",
-            f"Ours (best) ranks {_rank(r_base)} of {ranked} policies at budget {base_b} and "
-            f"{_rank(r_big)} at budget {big_b} (1: lowest mean wait).",
+            f"Ours (best) ranks {_rank(r_base)} of {n_base} policies at budget {base_b} and "
+            f"{_rank(r_big)} of {n_big} at budget {big_b} (1: lowest mean wait; a method "
+            "without runs at a budget is not ranked there).",
             "",
         ]
         header = (
