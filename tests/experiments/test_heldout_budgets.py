@@ -15,7 +15,7 @@ from typing import Any
 import pytest
 
 from modevolve.experiments.benchdir import BenchDir, load_bench
-from modevolve.experiments.report_budgets import base_specs, render_budgets
+from modevolve.experiments.report_budgets import base_specs, budget_rows, render_budgets
 from modevolve.experiments.report_cells import SuiteCtx
 from modevolve.experiments.suites import (
     HELDOUT_BUDGET_FACTOR,
@@ -34,8 +34,11 @@ def test_8x_suite_shares_heldout_runs_but_its_searches() -> None:
     assert HELDOUT_BUDGET_FACTOR == 8
     assert {s.budget for s in base if s.sets} == {55}
     assert {s.budget for s in big if s.sets} == {440}
-    fixed = {s.run_id for s in big if s.sets is None}
-    assert fixed == {s.run_id for s in base if s.sets is None} and len(fixed) == 10 * 2 * 8
+    fixed = {s.run_id for s in big if s.sets is None and s.source is None}
+    assert fixed == {s.run_id for s in base if s.sets is None and s.source is None}
+    assert len(fixed) == 10 * 2 * (8 + 3)  # 8 methods and 3 repositioning rows, no search
+    policies = {s.run_id for s in big if s.source is not None}
+    assert len(policies) == 10 * 2 * 3 and not policies & {s.run_id for s in base}
     assert not {s.run_id for s in big if s.sets} & {s.run_id for s in base}
     assert [s.run_id for s in base_specs(big)] == [s.run_id for s in base]
     assert [s.run_id for s in heldout_at(440).runs(quick=True)] == [s.run_id for s in big]
@@ -170,3 +173,18 @@ def test_bench_heldout_budget_runs_the_searches_at_that_budget(tmp_path: Path) -
         check=False,
     )
     assert bad.returncode != 0 and "only the heldout suite" in bad.stdout + bad.stderr
+
+
+def test_a_search_policy_with_repositioning_gets_a_change_test_shared_runs_do_not() -> None:
+    seeds = range(10, 16)
+    base = {
+        "ours-best": {k: 3.0 + 0.1 * k for k in seeds},
+        "ours-best+reposition-lp": {k: 2.0 + 0.1 * k for k in seeds},
+        "first-job-wait+reposition-lp": {k: 2.5 for k in seeds},
+    }
+    big = {m: dict(v) for m, v in base.items()}
+    big["ours-best+reposition-lp"] = {k: 2.3 + 0.1 * k for k in seeds}
+    rows = {r.method: r for r in budget_rows(base, big, ("nyc", "S2", "online"))}
+    assert rows["ours-best+reposition-lp"].p_change == pytest.approx(0.03125)
+    assert rows["ours-best"].p_change == 1.0  # a search: tested even when nothing moved
+    assert rows["first-job-wait+reposition-lp"].p_change is None  # the same runs at both

@@ -33,7 +33,7 @@ from modevolve.experiments.report_heldout import (
     render_heldout,
 )
 from modevolve.experiments.report_tables import fmt, md_table, write_csv
-from modevolve.experiments.suites import HELDOUT_FULL, RunSpec, shape_of
+from modevolve.experiments.suites import HELDOUT_FULL, REPOSITION_ROW, RunSpec, shape_of
 from modevolve.registry import method_info
 
 COLUMNS = (
@@ -62,8 +62,17 @@ Table = dict[str, dict[int, float]]  # method -> scenario seed -> mean wait over
 
 def base_specs(specs: Sequence[RunSpec], base: int = HELDOUT_FULL.budget) -> list[RunSpec]:
     """The `base`-budget counterparts of `specs`: each search run at budget `base` (the
-    `heldout` suite's run of the same method, seed and sets), the rest as is."""
-    return [replace(s, budget=base) if s.sets is not None else s for s in specs]
+    `heldout` suite's run of the same method, seed and sets), a run of a search's policy
+    (`ours-best+reposition-lp`) with its source at `base`, the rest as is."""
+
+    def at_base(s: RunSpec) -> RunSpec:
+        if s.sets is not None:
+            return replace(s, budget=base)
+        if s.source is not None and s.source.sets is not None:
+            return replace(s, source=at_base(s.source))
+        return s
+
+    return [at_base(s) for s in specs]
 
 
 def rank(methods: Mapping[str, Mapping[int, float]], method: str) -> int | None:
@@ -112,7 +121,8 @@ def budget_rows(base: Table, big: Table, cell: Cell) -> list[BudgetRow]:
     results at the base budget only."""
     out = []
     for m in [*big, *(m for m in base if m not in big)]:
-        searched = method_info(m).searches if m not in NOT_RANKED else False
+        # a search's row, or its policy's with repositioning (`ours-best+reposition-lp`)
+        searched = method_info(m.partition(REPOSITION_ROW)[0]).searches and m not in NOT_RANKED
         both = searched and m in base and m in big
         p_change = paired_p(big[m], base[m])[1] if both else None
         out.append(
