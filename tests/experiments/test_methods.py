@@ -38,10 +38,13 @@ def test_search_methods_get_the_budget(monkeypatch) -> None:
         "method": "eoh",
         "semantics": "paper",
         "seed": 2,
+        "reposition": "none",  # no repositioning: the paper's behaviour
         "population": 4,
         "iterations": 3,
         "proposer": "offline",
     }
+    run_planner_method(method_info("eoh"), sc, 2, SearchBudget(4, 3), "paper", "offline", "lp")
+    assert seen["reposition"] == "lp"
 
 
 def test_missing_dependency_is_unavailable(monkeypatch) -> None:
