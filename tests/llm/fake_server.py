@@ -278,13 +278,16 @@ class _Handler(BaseHTTPRequestHandler):
             self._send(404, _error_body(f"The model `{model}` does not exist.", 404))
             return
         step = self.owner._next_step()
+        # in flight while the request is being answered, up to (not including) the response's
+        # bytes: a client sends its next request only once it has read this one's response, and
+        # this thread may run `_leave` after that, which must not count as three in flight
         self.owner._enter()
         try:
             if step.delay_s:
                 self.owner._stopping.wait(step.delay_s)
-            self._play(step, str(model))
         finally:
             self.owner._leave()
+        self._play(step, str(model))
 
     def _play(self, step: Step, model: str) -> None:
         if step.drop:
