@@ -13,11 +13,13 @@ Run by hand: `python benchmarks/bench_reposition_evolved.py [--seeds 0,1,2,3,4]
 [--cities nyc,chicago] [--population 5] [--iterations 4]`.
 
 Held out: `--test-seeds 20-39` evolves once per city on the first of `--seeds` (the training
-instance) and applies the run's policy (`simulate --objective RUN_DIR --scenario S2
+instance) and applies the run's policy (`simulate --objective RUN_DIR --scenario SHAPE
 --scenario-seed k`: its assignment genes re-queried on the new instance and its repositioning
 gene) to each test instance it never saw, beside first-job-wait with `none` and with `lp` on the
 same instances: mean wait with a 95% interval, empty driving per served request, and the
-Wilcoxon signed-rank p of evolved against fjw+lp over the test instances.
+Wilcoxon signed-rank p of evolved against fjw+lp over the test instances. `--shape` picks the
+shape (default S2; S6, S9, or a day window such as `DAY_P50000_C1000_H08-09_S`, the morning
+peak hour of a day with taxis spread by demand).
 """
 
 from __future__ import annotations
@@ -56,7 +58,7 @@ def held_out(args: argparse.Namespace) -> None:
     lo, _, hi = args.test_seeds.partition("-")
     tests = list(range(int(lo), int(hi or lo) + 1))
     train = int(args.seeds.split(",")[0])
-    print(f"S2 shape {SHAPE}, online; evolved on scenario seed {train} (offline proposer, "
+    print(f"shape {args.shape}, online; evolved on scenario seed {train} (offline proposer, "
           f"population {args.population}, {args.iterations} iterations), tested on seeds "
           f"{tests[0]}-{tests[-1]}; wait in min, empty per served in s\n")  # fmt: skip
     print("| city | fjw none wait | fjw+lp wait | evolved policy wait | evolved vs fjw+lp | "
@@ -67,17 +69,18 @@ def held_out(args: argparse.Namespace) -> None:
             t = Path(tmp) / city
             t.mkdir()
             rd = t / "run"
-            run_cli("evolve", "--city", city, "--scenario", "S2", "--scenario-seed", str(train),
-                "--semantics", "online", "--proposer", "offline", "--population",
+            run_cli("evolve", "--city", city, "--scenario", args.shape, "--scenario-seed",
+                str(train), "--semantics", "online", "--proposer", "offline", "--population",
                 args.population, "--iterations", args.iterations, "--reposition", "evolved",
                 "--run-dir", str(rd), "--workers", "1")  # fmt: skip
             cols: list[list[dict[str, float]]] = [[], [], []]
             for k in tests:
                 sc = ["--scenario-seed", str(k)]
-                fjw = ["--scenario", "S2", *sc, "--objective", "first-job-wait"]
+                fjw = ["--scenario", args.shape, *sc, "--objective", "first-job-wait"]
                 cols[0].append(simulate_args(city, t / f"n{k}.json", *fjw))
                 cols[1].append(simulate_args(city, t / f"l{k}.json", *fjw, "--reposition", "lp"))
-                cols[2].append(simulate_args(city, t / f"e{k}.json", "--objective", str(rd), *sc))
+                ev = ["--objective", str(rd), "--scenario", args.shape, *sc]
+                cols[2].append(simulate_args(city, t / f"e{k}.json", *ev))
             waits = [[c["mean_wait_min"] for c in col] for col in cols]
             empty = [fmean(c["empty_per_served_s"] for c in col) for col in cols]
             gain = 100 * (fmean(waits[2]) / fmean(waits[1]) - 1)
@@ -94,6 +97,7 @@ def main() -> None:
     ap.add_argument("--population", default="5")
     ap.add_argument("--iterations", default="4")
     ap.add_argument("--test-seeds", default=None, help="A-B: the held-out table")
+    ap.add_argument("--shape", default="S2", help="held-out table: the scenario shape")
     args = ap.parse_args()
     if args.test_seeds:
         held_out(args)

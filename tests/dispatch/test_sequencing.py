@@ -10,6 +10,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from modevolve.dispatch.sequencing import (
+    LOCAL_SEARCH_LIMIT,
     SequenceJob,
     evaluate_order,
     sequence,
@@ -190,6 +191,21 @@ def test_local_search_large_and_near_exact() -> None:
     res = sequence(*big)
     assert res.method == "local-search"
     check_consistent(res, big)
+
+
+def test_a_huge_queue_is_sequenced_by_the_construction() -> None:
+    # A degenerate objective can queue a whole step on one taxi; the full neighbourhood would
+    # take minutes per call there (O(n^2) moves of n entries, hundreds of rounds).
+    rng = np.random.default_rng(11)
+    edge = nyc_like(rng, LOCAL_SEARCH_LIMIT)
+    assert sequence(*edge).method == "local-search"
+    huge = nyc_like(rng, 300)
+    res = sequence(*huge)
+    assert res.method == "construction"
+    check_consistent(res, huge)
+    r = huge[4]
+    by_request = sorted(range(300), key=lambda j: (int(r[j]), j))
+    assert res.total_wait <= evaluate_order(*huge, by_request).total_wait
 
 
 def test_local_search_restarts_from_taxi_start() -> None:

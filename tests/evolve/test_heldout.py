@@ -30,18 +30,15 @@ def _held_out(train: str, validate: str | None = None, test: str | None = None) 
 def test_every_candidate_sees_the_same_instances_and_tie_seeds(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    seen: dict[int, tuple[Any, ...]] = {}
-    real = run_module.evaluate_on
+    calls: dict[int, list[tuple[str, tuple[int, int]]]] = {}
+    real = run_module.evaluate_instance
 
-    def spy(scenarios, instances, task, proposer, settings):  # type: ignore[no-untyped-def]
-        key = (
-            tuple(scenario_fingerprint(sc) for sc in scenarios),
-            tuple((i.scenario_seed, i.tie_seed) for i in instances),
-        )
-        seen.setdefault(task.individual, key)
-        return real(scenarios, instances, task, proposer, settings)
+    def spy(scenario, instance, task, proposer, settings):  # type: ignore[no-untyped-def]
+        pair = (scenario_fingerprint(scenario), (instance.scenario_seed, instance.tie_seed))
+        calls.setdefault(task.individual, []).append(pair)
+        return real(scenario, instance, task, proposer, settings)
 
-    monkeypatch.setattr(run_module, "evaluate_on", spy)
+    monkeypatch.setattr(run_module, "evaluate_instance", spy)
     held = _held_out("0-2")
     settings = EvolveSettings(population=2, iterations=1, workers=1)
     result = evolve(
@@ -52,6 +49,8 @@ def test_every_candidate_sees_the_same_instances_and_tie_seeds(
         executor=LocalExecutor("serial"),
         held_out=held,
     )
+    # The serial executor runs a candidate's instances in the set's order, one item each.
+    seen = {ind: tuple(zip(*pairs, strict=True)) for ind, pairs in calls.items()}
     assert len(seen) == 4  # every candidate was scored through the sets
     assert len(set(seen.values())) == 1  # ... on the very same instances and tie seeds
     fingerprints, instances = next(iter(seen.values()))
@@ -100,3 +99,31 @@ def test_a_budget_run_stops_at_its_budget(tmp_path: Path) -> None:
     assert test == s["test_per_instance"][0]["mean_wait_min"]
     first = apply_policy(policy, held.train[0], OfflineProposer(0)).result.total_wait_s
     assert first == result.best.instances[0].fitness
+
+
+def test_instance_items_on_two_processes_give_the_serial_run(tmp_path: Path) -> None:
+    # Each (candidate, training instance) is its own executor item; the pieces are merged back
+    # in the set's order, so the workers' finishing order changes nothing.
+    held = _held_out("0-2", validate="3-4", test="5")
+    settings = EvolveSettings(population=3, iterations=1, workers=2)
+    runs = {
+        kind: evolve(
+            held.train[0],
+            OfflineProposer(0),
+            settings,
+            tmp_path / kind,
+            executor=LocalExecutor(kind, workers=2),
+            held_out=held,
+        )
+        for kind in ("serial", "process")
+    }
+    serial, parallel = runs["serial"], runs["process"]
+
+    def brief(ind: Any) -> tuple[Any, ...]:
+        return (ind.id, ind.fitness, ind.mean_wait_min, ind.instances, ind.waits)
+
+    assert [brief(i) for i in serial.population] == [brief(i) for i in parallel.population]
+    assert brief(serial.best) == brief(parallel.best)
+    assert [i.scenario_seed for i in serial.best.instances] == [0, 1, 2]
+    keys = ("train_mean_wait_min", "validate_mean_wait_min", "test_per_instance")
+    assert {k: serial.summary[k] for k in keys} == {k: parallel.summary[k] for k in keys}

@@ -49,15 +49,20 @@ def test_ray_address_needs_the_ray_executor(tmp_path: Path) -> None:
     assert proc.returncode == 2 and "--ray-address needs --executor ray" in proc.stderr
 
 
-def test_ray_cluster_and_local_processes_give_the_same_best(tmp_path: Path) -> None:
+@pytest.mark.parametrize("sets", [(), ("--train-seeds", "0-2", "--validate-seeds", "3-4")])
+def test_ray_cluster_and_local_processes_give_the_same_best(
+    tmp_path: Path, sets: tuple[str, ...]
+) -> None:
+    # With training instances each (candidate, instance) is a Ray task of its own.
     ray = pytest.importorskip("ray")
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     try:
         address = ray.get_runtime_context().gcs_address
-        on_ray, ray_dir = _evolve(tmp_path, "ray", "--executor", "ray", "--ray-address", address)
+        ray_args = ("--executor", "ray", "--ray-address", address, *sets)
+        on_ray, ray_dir = _evolve(tmp_path, "ray", *ray_args)
     finally:
         ray.shutdown()
     assert on_ray.returncode == 0, on_ray.stderr
-    local, local_dir = _evolve(tmp_path, "local", "--workers", "2")
+    local, local_dir = _evolve(tmp_path, "local", "--workers", "2", *sets)
     assert local.returncode == 0, local.stderr
     assert _best(ray_dir) == _best(local_dir)

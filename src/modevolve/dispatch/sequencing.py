@@ -30,6 +30,7 @@ import numpy as np
 
 __all__ = [
     "DEFAULT_EXACT_LIMIT",
+    "LOCAL_SEARCH_LIMIT",
     "IntVec",
     "Matrix",
     "SequenceJob",
@@ -48,6 +49,13 @@ DEFAULT_EXACT_LIMIT = 12
 """Largest n solved exactly by `sequence`. Measured on the NYC matrix (benchmarks/
 bench_sequencing.py, CPU time): n=12 median ~15 ms, max ~55 ms; n=13-15 medians 25-65 ms but
 tails of 0.15-0.4 s, n>=16 tails of seconds; above 12 local search is within ~0.2% on average."""
+
+LOCAL_SEARCH_LIMIT = 40
+"""Largest n that `sequence` improves by local search; above it the construction alone (cheapest
+insertion or request order, O(n^2) array passes). The full neighbourhood has O(n^2) moves of n
+entries each, evaluated per round: at n = 130 a round is ~0.1 s and 80 MB and a descent hundreds
+of rounds, so a degenerate objective that queues a whole step's passengers on one taxi would stall
+the simulation (seen: an offline individual on a day window). Only such objectives go above 40."""
 
 IntVec = Sequence[int] | np.ndarray
 """Per-passenger integers: zone indices or request times (s)."""
@@ -526,7 +534,8 @@ def sequence(
     *,
     exact_limit: int = DEFAULT_EXACT_LIMIT,
 ) -> SequenceResult:
-    """Exact sequencing for n <= exact_limit, local search above."""
+    """Exact sequencing for n <= exact_limit, local search up to `LOCAL_SEARCH_LIMIT`, the
+    construction above."""
     if len(origins) == 1 and exact_limit >= 1:
         one = _single(start, t0, origins[0], dests[0], requests[0], tt)
         if one is not None:
@@ -534,6 +543,8 @@ def sequence(
     inst = _Inst(start, t0, origins, dests, requests, tt)
     if inst.n <= exact_limit:
         return _result(inst, _solve_exact(inst), "exact")
+    if inst.n > LOCAL_SEARCH_LIMIT:
+        return _result(inst, _construct(inst), "construction")
     return _result(inst, _local_search(inst, 5, 1000), "local-search")
 
 
@@ -582,11 +593,13 @@ def sequence_milp(
 def estimate_work(n: int, exact_limit: int = DEFAULT_EXACT_LIMIT) -> float:
     """Rough CPU seconds of `sequence` on n passengers (fitted to benchmarks/bench_sequencing.py:
     enumeration / branch and bound ~6e-5 * 1.5^n, label DP ~1.3e-4 * 1.53^n, local search
-    ~3.5e-7 * n^4)."""
+    ~3.5e-7 * n^4, the construction ~2e-5 * n^2)."""
     if n <= 2:
         return 7e-5
     if n <= exact_limit:
         return 6e-5 * 1.5**n if n <= _DFS_LIMIT else 1.3e-4 * 1.53**n
+    if n > LOCAL_SEARCH_LIMIT:
+        return 2e-5 * float(n) ** 2
     return 3.5e-7 * float(n) ** 4
 
 

@@ -365,6 +365,49 @@ def evaluate(
     )
 
 
+def evaluate_instance(
+    scenario: Scenario,
+    instance: TrainingInstance,
+    task: Task,
+    proposer: ObjectiveProposer,
+    settings: EvolveSettings,
+) -> Individual:
+    """Simulate one individual on one instance of a set with its tie seed; the individual
+    carries that instance's score (`merge_runs` combines several)."""
+    ind = evaluate(scenario, task, proposer, settings, instance.tie_seed)
+    score = InstanceScore(
+        instance.scenario_seed,
+        ind.fitness,
+        ind.mean_wait_min,
+        queries=sum(s.queried for s in ind.steps),
+        llm_calls=count_llm_calls(ind.steps, OFFLINE_LABEL),
+        tokens=sum(s.prompt_tokens + s.completion_tokens for s in ind.steps),
+        errors=sum(s.queried and not s.ok for s in ind.steps),
+        cached=sum(s.queried and s.cached for s in ind.steps),
+    )
+    return replace(ind, instances=(score,))
+
+
+def merge_runs(runs: Sequence[Individual]) -> Individual:
+    """One individual's `evaluate_instance` runs, in the set's order, as one individual: the
+    fitness is the mean of the total waits; steps and waits are the first instance's; a run
+    that broke on any instance has no fitness."""
+    first = runs[0]
+    broken = next((ind for ind in runs if ind.fitness is None), None)
+    fitness = mean_wait = None
+    if broken is None:
+        fitness = statistics.fmean(float(ind.fitness or 0.0) for ind in runs)
+        mean_wait = statistics.fmean(float(ind.mean_wait_min or 0.0) for ind in runs)
+    return replace(
+        first,
+        fitness=fitness,
+        mean_wait_min=mean_wait,
+        error=broken.error if broken is not None else None,
+        wall_s=sum(ind.wall_s for ind in runs),
+        instances=tuple(score for ind in runs for score in ind.instances),
+    )
+
+
 def evaluate_on(
     scenarios: Sequence[Scenario],
     instances: Sequence[TrainingInstance],
@@ -372,43 +415,11 @@ def evaluate_on(
     proposer: ObjectiveProposer,
     settings: EvolveSettings,
 ) -> Individual:
-    """Simulate one individual on every instance of a set, each with its tie seed: the fitness
-    is the mean of the total waits (the same instances and tie seeds for every candidate:
-    common random numbers); steps and waits are the first instance's. A run that breaks on
-    any instance has no fitness."""
-    t0 = time.perf_counter()
-    runs = [
-        evaluate(sc, task, proposer, settings, inst.tie_seed)
-        for sc, inst in zip(scenarios, instances, strict=True)
-    ]
-    scores = tuple(
-        InstanceScore(
-            inst.scenario_seed,
-            ind.fitness,
-            ind.mean_wait_min,
-            queries=sum(s.queried for s in ind.steps),
-            llm_calls=count_llm_calls(ind.steps, OFFLINE_LABEL),
-            tokens=sum(s.prompt_tokens + s.completion_tokens for s in ind.steps),
-            errors=sum(s.queried and not s.ok for s in ind.steps),
-            cached=sum(s.queried and s.cached for s in ind.steps),
-        )
-        for inst, ind in zip(instances, runs, strict=True)
-    )
-    broken = next((ind for ind in runs if ind.fitness is None), None)
-    first = runs[0]
-    fitness = mean_wait = None
-    if broken is None:
-        fitness = statistics.fmean(float(ind.fitness or 0.0) for ind in runs)
-        mean_wait = statistics.fmean(float(ind.mean_wait_min or 0.0) for ind in runs)
-    return Individual(
-        id=task.individual,
-        generation=task.generation,
-        fitness=fitness,
-        mean_wait_min=mean_wait,
-        steps=first.steps,
-        error=broken.error if broken is not None else None,
-        wall_s=time.perf_counter() - t0,
-        waits=first.waits,
-        instances=scores,
-        reposition=first.reposition,
+    """Simulate one individual on every instance of a set, each with its tie seed (the same
+    instances and tie seeds for every candidate: common random numbers); `merge_runs`."""
+    return merge_runs(
+        [
+            evaluate_instance(sc, inst, task, proposer, settings)
+            for sc, inst in zip(scenarios, instances, strict=True)
+        ]
     )

@@ -14,7 +14,7 @@ import json
 import logging
 import statistics
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -24,7 +24,7 @@ from modevolve.dispatch.objectives import manual_objective
 from modevolve.dispatch.replay_manifest import ReplayManifest, scenario_spec
 from modevolve.dispatch.two_level import TwoLevelDispatcher
 from modevolve.errors import ModevolveError, RunStopped
-from modevolve.evolve.evaluate import Task, evaluate, evaluate_on
+from modevolve.evolve.evaluate import Task, evaluate, evaluate_instance, merge_runs
 from modevolve.evolve.executor import Executor, LocalExecutor, map_keeping
 from modevolve.evolve.harmony import plan_individual, ranked, rng_for, survivors
 from modevolve.evolve.heldout import HeldOut, budget_settings, generation_sizes
@@ -61,14 +61,43 @@ def _evaluate_task(
     return evaluate(scenario, task, proposer, settings)
 
 
-def _evaluate_set_task(
-    scenarios: tuple[Scenario, ...],
-    instances: tuple[TrainingInstance, ...],
+def _evaluate_instance_task(
+    scenario: Scenario,
+    instance: TrainingInstance,
     task: Task,
     proposer: ObjectiveProposer,
     settings: EvolveSettings,
 ) -> Individual:
-    return evaluate_on(scenarios, instances, task, proposer, settings)
+    return evaluate_instance(scenario, instance, task, proposer, settings)
+
+
+def map_on_set(
+    executor: Executor,
+    scenarios: Sequence[Scenario],
+    instances: Sequence[TrainingInstance],
+    tasks: Sequence[Task],
+    proposer: ObjectiveProposer,
+    settings: EvolveSettings,
+    keep: Callable[[int, Individual], None],
+) -> None:
+    """Every task on every instance of a set, one executor item per (task, instance), so that
+    the workers share a generation's simulations evenly whatever each candidate costs;
+    `keep(i, individual)` once task i's instances are all in (`merge_runs`, in the set's order:
+    the individual `evaluate_on` gives). On Ctrl-C a task with an instance left is not kept."""
+    n = len(instances)
+    items = [
+        (scenarios[k], instances[k], task, proposer, settings) for task in tasks for k in range(n)
+    ]
+    parts: dict[int, dict[int, Individual]] = {}
+
+    def keep_part(j: int, ind: Individual) -> None:
+        i, k = divmod(j, n)
+        got = parts.setdefault(i, {})
+        got[k] = ind
+        if len(got) == n:
+            keep(i, merge_runs([got[m] for m in range(n)]))
+
+    map_keeping(executor, _evaluate_instance_task, items, keep_part)
 
 
 def scenario_fingerprint(scenario: Scenario) -> str:
@@ -276,12 +305,7 @@ def _evolve(
             for ind in new:
                 if ind is not None:
                     emit({"kind": "loaded", "generation": gen, "individual": ind})
-            items: list[tuple[Any, ...]] = [(scenario, tasks[s], proposer, settings) for s in todo]
-            evaluate_one: Callable[..., Individual] = _evaluate_task
-            if held_out is not None:
-                train = (held_out.train, held_out.training())
-                items = [(*train, tasks[s], proposer, settings) for s in todo]
-                evaluate_one = _evaluate_set_task
+            items = [(scenario, tasks[s], proposer, settings) for s in todo]
 
             def keep(
                 k: int,
@@ -296,7 +320,11 @@ def _evolve(
                 evaluated.append(ind)
                 emit({"kind": "individual", "generation": gen, "individual": ind})
 
-            map_keeping(executor, evaluate_one, items, keep)  # Ctrl-C: the finished are kept
+            if held_out is None:  # Ctrl-C: the finished are kept
+                map_keeping(executor, _evaluate_task, items, keep)
+            else:
+                train, todo_tasks = held_out.training(), [tasks[s] for s in todo]
+                map_on_set(executor, held_out.train, train, todo_tasks, proposer, settings, keep)
             finished = [ind for ind in new if ind is not None]
             population = survivors(population, finished, n)
             row = _generation_row(gen, population, finished)
@@ -388,10 +416,13 @@ def _run_on(
 ) -> list[Individual]:
     """Each individual's policy run on every instance of a held-out set, in order."""
     instances = tuple(TrainingInstance(s) for s in seeds)
-    items = [(scenarios, instances, tasks[ind.id], proposer, settings) for ind in individuals]
-    out: list[Individual | None] = [None] * len(items)
-    for i, ind in executor.map_unordered(_evaluate_set_task, items):
+    out: list[Individual | None] = [None] * len(individuals)
+
+    def keep(i: int, ind: Individual) -> None:
         out[i] = ind
+
+    todo = [tasks[ind.id] for ind in individuals]
+    map_on_set(executor, scenarios, instances, todo, proposer, settings, keep)
     return [ind for ind in out if ind is not None]
 
 
