@@ -19,7 +19,8 @@ gene) to each test instance it never saw, beside first-job-wait with `none` and 
 same instances: mean wait with a 95% interval, empty driving per served request, and the
 Wilcoxon signed-rank p of evolved against fjw+lp over the test instances. `--shape` picks the
 shape (default S2; S6, S9, or a day window such as `DAY_P50000_C1000_H08-09_S`, the morning
-peak hour of a day with taxis spread by demand).
+peak hour of a day with taxis spread by demand), `--preset` the evolution's preset (default
+paper; `best` solves level 1 in rounds, pricing a taxi's later passengers from its real state).
 """
 
 from __future__ import annotations
@@ -59,6 +60,7 @@ def held_out(args: argparse.Namespace) -> None:
     tests = list(range(int(lo), int(hi or lo) + 1))
     train = int(args.seeds.split(",")[0])
     print(f"shape {args.shape}, online; evolved on scenario seed {train} (offline proposer, "
+          f"preset {args.preset}, "
           f"population {args.population}, {args.iterations} iterations), tested on seeds "
           f"{tests[0]}-{tests[-1]}; wait in min, empty per served in s\n")  # fmt: skip
     print("| city | fjw none wait | fjw+lp wait | evolved policy wait | evolved vs fjw+lp | "
@@ -70,7 +72,8 @@ def held_out(args: argparse.Namespace) -> None:
             t.mkdir()
             rd = t / "run"
             run_cli("evolve", "--city", city, "--scenario", args.shape, "--scenario-seed",
-                str(train), "--semantics", "online", "--proposer", "offline", "--population",
+                str(train), "--semantics", "online", "--proposer", "offline", "--preset",
+                args.preset, "--population",
                 args.population, "--iterations", args.iterations, "--reposition", "evolved",
                 "--run-dir", str(rd), "--workers", "1")  # fmt: skip
             cols: list[list[dict[str, float]]] = [[], [], []]
@@ -98,6 +101,7 @@ def main() -> None:
     ap.add_argument("--iterations", default="4")
     ap.add_argument("--test-seeds", default=None, help="A-B: the held-out table")
     ap.add_argument("--shape", default="S2", help="held-out table: the scenario shape")
+    ap.add_argument("--preset", default="paper", help="held-out table: evolve's preset")
     args = ap.parse_args()
     if args.test_seeds:
         held_out(args)

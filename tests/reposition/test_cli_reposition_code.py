@@ -145,3 +145,9 @@ def test_evolved_repositioning_on_instance_sets_is_a_policy(tmp_path: Path) -> N
     )
     assert applied["reposition"] == "evolved" and applied["reposition_moves"] > 0
     assert applied["mean_wait_min"] == pytest.approx(first["mean_wait_min"], abs=1e-12)
+    # The policy applies with its gene; an explicit `--reposition none` (or lp) contradicts it.
+    for other in ("none", "lp"):
+        line = one_line_error(
+            run("simulate", "--objective", "run", "--reposition", other, cwd=tmp_path)
+        )
+        assert f"--reposition {other}: a policy applies as its run evolved it" in line

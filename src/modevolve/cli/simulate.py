@@ -113,12 +113,13 @@ def simulate_cmd(
     ] = None,
     check: Annotated[bool, typer.Option(help="Verify the run's invariants.")] = True,
     reposition: Annotated[
-        str,
+        str | None,
         typer.Option(
             help=f"Move idle taxis: {', '.join(REPOSITIONS)}, or a FILE of repositioning "
-            "objective code (docs/repositioning.md)."
+            "objective code (docs/repositioning.md). Default: none, or the evolved "
+            "repositioning of a run's policy (--objective RUN_DIR)."
         ),
-    ] = "none",
+    ] = None,
     train_seeds: TrainSeedsOpt = None,
     validate_seeds: ValidateSeedsOpt = None,
     test_seeds: TestSeedsOpt = None,
@@ -157,6 +158,7 @@ def simulate_cmd(
         if method == "two-level" and is_priority_policy(objective)
         else None
     )
+    given_reposition, reposition = reposition, reposition or "none"
     if policy is not None and (
         preset
         or backend != "highs"
@@ -182,7 +184,7 @@ def simulate_cmd(
 
         taken: dict[str, object] = {"--semantics": semantics, "--preset": preset}
         taken.update({"--interval": interval, "--backend": backend, "--level1": level1})
-        taken["--reposition"] = None if reposition == "none" else reposition
+        taken["--reposition"] = given_reposition  # an explicit `none` must agree with the run
         simulate_policy(
             objective,
             city=city,
