@@ -406,20 +406,3 @@ def merge_runs(runs: Sequence[Individual]) -> Individual:
         wall_s=sum(ind.wall_s for ind in runs),
         instances=tuple(score for ind in runs for score in ind.instances),
     )
-
-
-def evaluate_on(
-    scenarios: Sequence[Scenario],
-    instances: Sequence[TrainingInstance],
-    task: Task,
-    proposer: ObjectiveProposer,
-    settings: EvolveSettings,
-) -> Individual:
-    """Simulate one individual on every instance of a set, each with its tie seed (the same
-    instances and tie seeds for every candidate: common random numbers); `merge_runs`."""
-    return merge_runs(
-        [
-            evaluate_instance(sc, inst, task, proposer, settings)
-            for sc, inst in zip(scenarios, instances, strict=True)
-        ]
-    )

@@ -61,16 +61,6 @@ def _evaluate_task(
     return evaluate(scenario, task, proposer, settings)
 
 
-def _evaluate_instance_task(
-    scenario: Scenario,
-    instance: TrainingInstance,
-    task: Task,
-    proposer: ObjectiveProposer,
-    settings: EvolveSettings,
-) -> Individual:
-    return evaluate_instance(scenario, instance, task, proposer, settings)
-
-
 def map_on_set(
     executor: Executor,
     scenarios: Sequence[Scenario],
@@ -82,8 +72,8 @@ def map_on_set(
 ) -> None:
     """Every task on every instance of a set, one executor item per (task, instance), so that
     the workers share a generation's simulations evenly whatever each candidate costs;
-    `keep(i, individual)` once task i's instances are all in (`merge_runs`, in the set's order:
-    the individual `evaluate_on` gives). On Ctrl-C a task with an instance left is not kept."""
+    `keep(i, individual)` once task i's instances are all in (`merge_runs`, in the set's order,
+    so the serial result). On Ctrl-C a task with an instance left is not kept."""
     n = len(instances)
     items = [
         (scenarios[k], instances[k], task, proposer, settings) for task in tasks for k in range(n)
@@ -97,7 +87,7 @@ def map_on_set(
         if len(got) == n:
             keep(i, merge_runs([got[m] for m in range(n)]))
 
-    map_keeping(executor, _evaluate_instance_task, items, keep_part)
+    map_keeping(executor, evaluate_instance, items, keep_part)
 
 
 def scenario_fingerprint(scenario: Scenario) -> str:
@@ -305,7 +295,6 @@ def _evolve(
             for ind in new:
                 if ind is not None:
                     emit({"kind": "loaded", "generation": gen, "individual": ind})
-            items = [(scenario, tasks[s], proposer, settings) for s in todo]
 
             def keep(
                 k: int,
@@ -321,6 +310,7 @@ def _evolve(
                 emit({"kind": "individual", "generation": gen, "individual": ind})
 
             if held_out is None:  # Ctrl-C: the finished are kept
+                items = [(scenario, tasks[s], proposer, settings) for s in todo]
                 map_keeping(executor, _evaluate_task, items, keep)
             else:
                 train, todo_tasks = held_out.training(), [tasks[s] for s in todo]
