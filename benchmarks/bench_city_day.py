@@ -27,9 +27,14 @@ import time
 from pathlib import Path
 from typing import Any
 
+from modevolve.dispatch.objectives import MANUAL_OBJECTIVE_CODE
+
 #: The evolved code objective of the table (`evolved`): the offline search's best on NYC S9
 #: (objective code in the paper's format; weights 13 c1 + 44 late + 8.5 first-job wait + 8600
-#: c4), compiled by the vectorising compiler at every step.
+#: c4), compiled by the vectorising compiler at every step, on the kept taxis only (its
+#: `objective_code.chain_proof`). `code-default` is the built-in default written as objective
+#: code (`MANUAL_OBJECTIVE_CODE`): the same steps as `default`, so the two rows compare only
+#: the compiler's cost with the built-in's.
 EVOLVED = Path(__file__).parent / "data" / "offline_best_nyc_s9.txt"
 
 #: Goals of issue 23 for a full day (whole process, this machine).
@@ -54,7 +59,7 @@ def run_day(
     cmd = [
         mv, "simulate", "--city", city, "--scenario", f"DAY_P{args.requests}_C{args.taxis}",
         "--semantics", "online", "--interval", str(args.interval),
-        "--objective", str(EVOLVED) if objective == "evolved" else objective,
+        "--objective", objective_arg(objective, cwd),
         "--seed", str(args.seed), "--json", str(out),
     ]  # fmt: skip
     if args.hours < 24:
@@ -76,6 +81,31 @@ def run_day(
         return {"city": city, "objective": objective, "process_wall_s": wall, "failed": why}
     summary: dict[str, Any] = json.loads(out.read_text())
     return {"city": city, "objective": objective, "process_wall_s": wall, "cpu_s": cpu, **summary}
+
+
+def objective_arg(objective: str, cwd: str) -> str:
+    """What `--objective` gets for a row's objective name."""
+    if objective == "evolved":
+        return str(EVOLVED)
+    if objective == "code-default":
+        path = Path(cwd) / "code_default.txt"
+        path.write_text(MANUAL_OBJECTIVE_CODE["default"])
+        return str(path)
+    return objective
+
+
+def ratios(rows: list[dict[str, Any]]) -> list[str]:
+    """Per city, each code objective's CPU time over the built-in default's (goal <= 1.3)."""
+    out = []
+    for city in dict.fromkeys(r["city"] for r in rows):
+        by = {r["objective"]: r for r in rows if r["city"] == city and "failed" not in r}
+        if "default" not in by:
+            continue
+        for name in ("evolved", "code-default"):
+            if name in by:
+                ratio = by[name]["cpu_s"] / by["default"]["cpu_s"]
+                out.append(f"{city}: {name} / default CPU {ratio:.2f}x (goal <= 1.3x)")
+    return out
 
 
 def _children_cpu() -> float:
@@ -117,7 +147,8 @@ def main() -> None:
     parser.add_argument(
         "--objectives",
         default="default,first-job-wait,evolved",
-        help="comma-separated objectives (`evolved`: the code objective in EVOLVED)",
+        help="comma-separated objectives (`evolved`: the code objective in EVOLVED; "
+        "`code-default`: the default objective as objective code)",
     )
     parser.add_argument("--timeout", type=float, help="stop a run after this many seconds")
     parser.add_argument("--out", type=Path, help="also write the rows as JSON here")
@@ -148,6 +179,8 @@ def main() -> None:
                     print(f"{city:8} {objective:15} failed after {wall:.0f} s: {row['failed']}")
                     continue
                 print(report(row), f" load {os.getloadavg()[0]:.1f}", flush=True)
+    for line in ratios(rows):
+        print(line)
     print(
         "goals (issue 23, a full day of >= 150,000 requests and 4,000 taxis): wall <= 60 s, "
         "p99 decision <= 100 ms, max <= 1 s, peak memory <= 1 GB; (over) marks a miss"

@@ -8,6 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import modevolve.dispatch.assignment as level1
+import modevolve.dispatch.fleet_pruning as pruning
 from modevolve.dispatch.assignment import AssignmentSettings, assignment_matrix, solve_assignment
 from modevolve.dispatch.code_objective import CodeObjective
 from modevolve.dispatch.fleet_pruning import chains, kept_taxis
@@ -18,7 +19,12 @@ from modevolve.dispatch.objectives import (
 )
 from modevolve.dispatch.problem import AssignmentProblem
 
-OBJECTIVES = ["default", "first-job-wait", "distance", "temporal-utilization", "code:default"]
+OBJECTIVES = [
+    "default", "first-job-wait", "distance", "temporal-utilization", "code:default", "code:evolved",
+]  # fmt: skip
+#: The benchmarks' evolved objective (c1, a busy-taxi indicator, first-job wait, load square):
+#: proven by `chain_proof`, so compiled on the kept taxis only.
+EVOLVED = "benchmarks/data/offline_best_nyc_s9.txt"
 
 
 def problem_of(seed: int, nv: int, npas: int, nz: int, ties: bool) -> AssignmentProblem:
@@ -41,6 +47,8 @@ def problem_of(seed: int, nv: int, npas: int, nz: int, ties: bool) -> Assignment
 
 
 def objective_of(name: str):  # type: ignore[no-untyped-def]
+    if name == "code:evolved":
+        return CodeObjective.from_file(EVOLVED)
     if name.startswith("code:"):
         return CodeObjective.from_text(MANUAL_OBJECTIVE_CODE[name[5:]], name)
     return manual_objective(name)
@@ -125,3 +133,50 @@ def test_assignment_value_is_the_matrix_value(seed, nv, npas, fractions) -> None
     want = canon.value(assignment_matrix(taxi_of, nv))
     got = level1.assignment_value(canon, taxi_of)
     assert got == want if not fractions else got == pytest.approx(want)
+
+
+def test_proven_code_is_compiled_on_the_kept_taxis_only() -> None:
+    """A busy step of the evolved code objective: the program is compiled on a sample and the
+    taxis its bound adds, never on the whole fleet, and the optimum is the whole fleet's."""
+    problem = problem_of(11, 4000, 150, 19, False)
+    objective = CodeObjective.from_file(EVOLVED)
+    assert objective.chain_proof is not None
+    sizes: list[int] = []
+    compile_step = objective.canonical
+
+    def spy(p: AssignmentProblem):  # type: ignore[no-untyped-def]
+        sizes.append(p.n_taxis)
+        return compile_step(p)
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(objective, "canonical", spy)
+        pruned = solve_assignment(problem, objective, AssignmentSettings())
+        compiled = list(sizes)
+        mp.setattr(level1, "FLEET_LIMIT", 10**12)
+        full = solve_assignment(problem, objective, AssignmentSettings())
+    assert max(compiled) < 4000 and sum(compiled) < 4000, compiled
+    assert pruned.info["fleet_kept"] < sum(compiled)
+    assert full_value(problem, objective, pruned.taxi_of) == pytest.approx(full.objective, abs=1e-6)
+
+
+def test_the_sample_bound_computes_fewer_rows_than_the_exact_one() -> None:
+    """`kept_taxis` bounds T on a sample first: fewer cost rows than the first P + 1 of each
+    chain, at least the taxis the exact T keeps, and the same optimal value."""
+    problem = problem_of(12, 4000, 120, 19, False)
+    objective = manual_objective("first-job-wait")
+    cost = objective.cost_matrix(problem)
+    asked: list[int] = []
+
+    def costs_of(rows: np.ndarray) -> np.ndarray:
+        asked.append(rows.size)
+        return cost[rows]
+
+    kept = kept_taxis(problem.start, problem.available, 120, 1e4, costs_of)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(pruning, "SAMPLE_FACTOR", 10**9)  # never smaller: the exact T
+        exact = kept_taxis(problem.start, problem.available, 120, 1e4, lambda r: cost[r])
+    _, rank = chains(problem.start, problem.available)
+    assert kept is not None and exact is not None and len(asked) == 2
+    assert sum(asked) < int((rank <= 120).sum())
+    assert set(exact[0]) <= set(kept[0])
+    assert np.array_equal(kept[1], cost[kept[0]])

@@ -181,6 +181,10 @@ def solve_assignment(
             canon = canonical_objective(objective, problem)
         else:  # its rows, already computed (the same entries as on the subset)
             canon = linear_load(kept[1], objective.load_weight)
+    elif reduce and (pre := code_prekept_taxis(problem, objective)) is not None:
+        keep, canon = pre  # proven objective code, compiled on the kept taxis only
+        if keep is not None:
+            problem = taxi_subset(problem, keep)
     else:
         canon = canonical_objective(objective, problem)
         if reduce and not isinstance(objective, LinearLoadObjective):
@@ -237,6 +241,70 @@ def code_kept_taxis(canon: CanonicalObjective, problem: AssignmentProblem) -> np
         problem.start, problem.available, problem.n_passengers, m1, lambda rows: lin[rows]
     )
     return None if kept is None else kept[0]
+
+
+def code_prekept_taxis(
+    problem: AssignmentProblem, objective: Objective
+) -> tuple[np.ndarray | None, CanonicalObjective] | None:
+    """Objective code with a `chain_proof` (row-local costs sorted along the chains, finite on
+    this step), compiled on the taxis `kept_taxis` keeps without compiling it on the others:
+    (the kept taxis or None for all, the step's canonical form on them), or None where the
+    proof is missing or its compiled form disagrees with it (the caller then compiles on the
+    whole fleet and checks there)."""
+    proof = getattr(objective, "chain_proof", None)
+    if proof is None or proof.load_weight < 0 or not proof.finite_on(step_bound(problem)):
+        return None
+    assert isinstance(objective, ObjectiveBuilder)
+    got: dict[str, Any] = {}
+
+    def compiled(rows: np.ndarray) -> CanonicalObjective:
+        canon = objective.canonical(taxi_subset(problem, rows))
+        if getattr(objective, "last_compile", ("vectorized",))[0] != "vectorized":
+            raise _Disagrees  # the scalar interpreter's limits depend on the fleet's size
+        m1 = uniform_first_marginal(canon)
+        if m1 is None or abs(m1 - proof.load_weight) > 1e-9 * max(1.0, abs(m1)):
+            raise _Disagrees
+        return canon
+
+    def costs_of(rows: np.ndarray) -> np.ndarray:
+        got["rows"], got["canon"] = rows, compiled(rows)
+        return np.asarray(got["canon"].linear)
+
+    npas = problem.n_passengers
+    try:
+        kept = kept_taxis(problem.start, problem.available, npas, proof.load_weight, costs_of)
+        if kept is None:  # nothing dropped: the whole fleet, compiled in chain order
+            if "canon" not in got:
+                return None
+            canon, order = got["canon"], np.argsort(got["rows"])
+            return None, _with_rows(canon, np.asarray(canon.linear)[order])
+        keep, rows = kept
+        if rows is None:
+            return keep, compiled(keep)
+        return keep, _with_rows(got["canon"], rows)
+    except _Disagrees:
+        return None
+
+
+class _Disagrees(Exception):
+    """A compiled form that does not match its chain proof (never seen: a guard)."""
+
+
+def _with_rows(canon: CanonicalObjective, linear: np.ndarray) -> CanonicalObjective:
+    """`canon`'s uniform load square and constant over the taxi rows `linear`."""
+    w = canon.is_uniform_square if canon.loads else 0.0
+    assert w is not None
+    return linear_load(linear, w, canon.constant)
+
+
+def step_bound(problem: AssignmentProblem) -> float:
+    """The largest magnitude of any number objective code can read in `problem` (the `B` of
+    `objective_code.chain_proof.ChainProof.finite_on`)."""
+    parts = [problem.available, problem.request, problem.tt, np.asarray(problem.zone_ids)]
+    return max(
+        (float(np.abs(np.asarray(a, dtype=np.float64)).max()) for a in parts if np.size(a)),
+        default=0.0,
+    )
 
 
 def _kept_canonical(canon: CanonicalObjective, keep: np.ndarray) -> CanonicalObjective:

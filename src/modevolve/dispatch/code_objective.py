@@ -37,6 +37,7 @@ from modevolve.objective_code.canonical import (
     from_expression,
     too_many_pairs,
 )
+from modevolve.objective_code.chain_proof import chain_proof
 from modevolve.objective_code.vectorize import NotVectorizable, vectorize
 from modevolve.objective_code.verdict import Verdict
 from modevolve.sim.state import PlanningState
@@ -72,6 +73,9 @@ class CodeObjective:
         self.on_build = on_build
         self.last_compile: tuple[str, str] = ("", "")
         self.origin = ""
+        #: The static proof that level 1 may compile it on the kept taxis alone (None: not
+        #: proven; `objective_code.chain_proof`).
+        self.chain_proof = chain_proof(program)
 
     @classmethod
     def from_text(cls, text: str, name: str = "code") -> CodeObjective:

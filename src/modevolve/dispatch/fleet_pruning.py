@@ -74,28 +74,87 @@ def kept_taxis(
     """The taxis (sorted indices) whose problem has the full problem's optimal value, given
     chains along which the costs are sorted (see the module docstring), and their cost rows
     when they were computed (None: not needed); `costs_of(rows)` gives the cost rows of those
-    taxis. None when nothing is dropped."""
+    taxis. None when nothing is dropped.
+
+    The costs are computed on as few taxis as the argument allows. Any upper bound on T serves
+    (it only keeps more taxis), so T is first bounded on a sample, the first few taxis of each
+    chain (`SAMPLE_FACTOR` (P + 1) in all), which also holds the chains' heads; the bound gives
+    each zone's count n_z, only those taxis are added, and T is bounded again on everything
+    computed (still an upper bound, never above the first one), which can only lower each n_z.
+    On small steps (`SAMPLE_MIN_ENTRIES`), or where the sample would not be at most half of the
+    first P + 1 of each chain, T is computed exactly on those."""
     nv, npas = start.size, n_passengers
     if npas == 0:
         return None
     order, rank = chains(start, available)
     first = rank <= npas  # the first P + 1 of each chain hold every passenger's P + 1 cheapest
-    rows, rank1 = order[first], rank[first]
-    if rows.size <= npas:
-        keep, cost = rows, None
+    n_first = int(first.sum())
+    if n_first <= npas:
+        keep, cost = order[first], None
     else:
-        cost = costs_of(rows)
-        bound = column_partition(cost, npas)[:, npas] + first_marginal
-        tol = 1e-9 * max(1.0, float(np.abs(bound).max()))
-        heads = np.flatnonzero(rank1 == 0)
-        n_zone = (cost[heads] + first_marginal <= bound[None, :] + tol).sum(axis=1)
-        zone_of = np.cumsum(rank1 == 0) - 1
-        kept = rank1 < n_zone[zone_of]
-        keep, cost = rows[kept], cost[kept]
+        heads = rank == 0
+        depth = -(-SAMPLE_FACTOR * (npas + 1) // int(heads.sum()))
+        sample = rank < depth
+        n_sample = int(sample.sum())
+        if n_first * npas >= SAMPLE_MIN_ENTRIES and npas < n_sample <= n_first // 2:
+            known = _Known(nv, order[sample], costs_of)
+            n_zone = known.zone_counts(order, rank, npas, first_marginal)
+            more = (rank < n_zone) & ~sample
+            if more.any():
+                known.add(order[more], costs_of)
+                n_zone = known.zone_counts(order, rank, npas, first_marginal)
+            keep = order[rank < n_zone]
+            cost = known.rows(keep)
+        else:
+            rows, rank1 = order[first], rank[first]
+            cost = costs_of(rows)
+            bound = column_partition(cost, npas)[:, npas] + first_marginal
+            tol = 1e-9 * max(1.0, float(np.abs(bound).max()))
+            head_rows = np.flatnonzero(rank1 == 0)
+            n_head = (cost[head_rows] + first_marginal <= bound[None, :] + tol).sum(axis=1)
+            zone_of = np.cumsum(rank1 == 0) - 1
+            kept = rank1 < n_head[zone_of]
+            keep, cost = rows[kept], cost[kept]
     if keep.size >= nv:
         return None
     by_index = np.argsort(keep)
     return keep[by_index], (None if cost is None else cost[by_index])
+
+
+#: The sample that first bounds T holds about this many times P + 1 taxis (the first
+#: ceil(factor (P + 1) / zones) of each chain).
+SAMPLE_FACTOR = 4
+#: ... and is taken only where the first P + 1 of each chain have this many taxis x passengers
+#: and the sample is at most half of them (below that the second pass costs more than it saves).
+SAMPLE_MIN_ENTRIES = 200_000
+
+
+class _Known:
+    """The cost rows computed so far, by taxi index."""
+
+    def __init__(
+        self, n_taxis: int, rows: np.ndarray, costs_of: Callable[[np.ndarray], np.ndarray]
+    ) -> None:
+        self.at = np.full(n_taxis, -1, dtype=np.int64)
+        self.at[rows] = np.arange(rows.size)
+        self.cost = np.asarray(costs_of(rows))
+
+    def add(self, rows: np.ndarray, costs_of: Callable[[np.ndarray], np.ndarray]) -> None:
+        self.at[rows] = self.cost.shape[0] + np.arange(rows.size)
+        self.cost = np.concatenate([self.cost, np.asarray(costs_of(rows))])
+
+    def rows(self, taxis: np.ndarray) -> np.ndarray:
+        return np.asarray(self.cost[self.at[taxis]])
+
+    def zone_counts(
+        self, order: np.ndarray, rank: np.ndarray, npas: int, first_marginal: float
+    ) -> np.ndarray:
+        """Per position of `order`, its chain's n_z with T bounded on the rows known so far."""
+        bound = column_partition(self.cost, npas)[:, npas] + first_marginal
+        tol = 1e-9 * max(1.0, float(np.abs(bound).max()))
+        heads = self.rows(order[rank == 0])
+        n_head = (heads + first_marginal <= bound[None, :] + tol).sum(axis=1)
+        return np.asarray(n_head[np.cumsum(rank == 0) - 1])
 
 
 def checked_chains(canon: CanonicalObjective, start: np.ndarray, available: np.ndarray) -> bool:

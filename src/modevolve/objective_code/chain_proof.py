@@ -1,0 +1,670 @@
+"""A static proof that objective code may be compiled on a subset of the fleet (issue 23).
+
+Level 1 keeps only the taxis an optimum can use (`dispatch.fleet_pruning`). For a manual
+objective that is known before anything is computed; for objective code it used to be checked
+on the whole fleet's compiled costs, so every step paid for compiling the program over all
+taxis. `chain_proof(program)` reads the checked syntax tree (nothing runs) and proves, or
+refuses to prove, three facts that let the program be compiled on the kept taxis alone:
+
+* **Row-local.** Every cost term is `y[v, p] * coef` summed over `self.taxi` x
+  `self.passenger`, or the load square `sum_v (sum_p y[v, p])^2`, combined with numeric
+  weights; `coef` reads a taxi only through `self.taxi[v].start_pos` and `.arrival_time`
+  (never its id, `len(self.taxi)` or another taxi). The step's cost of a taxi is then the same
+  whichever other taxis are in the step, so compiling on a subset gives that subset's rows.
+* **Sorted along the chains.** Along a chain (the taxis of one start zone ordered by
+  available time) `start_pos` is fixed and `arrival_time` grows; each `coef` is shown
+  non-decreasing in it by monotonicity rules (sums, products with a constant of known sign,
+  max/min, odd or non-negative powers, comparisons as 0/1, `a if cond else b` with literal
+  branches), and the weighted sum too.
+* **Finite.** Each coefficient is bounded by `10**c * B**k` with `B` the step's largest
+  number (`finite_on`), so a dropped taxi cannot overflow to inf where a kept one does not.
+
+Anything the rules do not cover is simply not proven (None): the step is then compiled over the
+whole fleet and checked there, as before. Rules err on the side of refusing.
+"""
+
+from __future__ import annotations
+
+import ast
+import itertools
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from modevolve.objective_code.context import DEFAULT_M
+from modevolve.objective_code.program import ObjectiveProgram
+
+#: Largest literal accepted (a larger one, or an inf, is not proven).
+MAX_LITERAL = 1e15
+#: log10 of the largest coefficient bound `finite_on` accepts (float64 overflows near 308).
+MAX_LOG10 = 300.0
+#: Integer powers accepted (higher ones are not proven).
+PROVEN_POWER = 3
+
+
+class Unproven(Exception):
+    """The program is outside the rules (the message says where)."""
+
+
+@dataclass(frozen=True)
+class ChainProof:
+    """What `chain_proof` established: the weight of the load square (0 without one) and the
+    coefficients' bound |coef| <= 10**log10_scale * B**data_power."""
+
+    load_weight: float
+    data_power: int
+    log10_scale: float
+
+    def finite_on(self, bound: float) -> bool:
+        """No coefficient can overflow when every number of the step is at most `bound`."""
+        b = max(1.0, float(bound))
+        return self.log10_scale + self.data_power * math.log10(b) <= MAX_LOG10
+
+
+@dataclass(frozen=True)
+class Num:
+    """A per-pair number: `mono` along a chain (+1 non-decreasing, -1 non-increasing, 0
+    constant), `sign` (+1 >= 0, -1 <= 0, 0 unknown), the literal `value` if known, `zone` for
+    a raw zone field, and its bound 10**c * B**k."""
+
+    mono: int
+    sign: int
+    value: float | None = None
+    zone: bool = False
+    k: int = 0
+    c: float = 0.0
+
+
+@dataclass(frozen=True)
+class Key:
+    """A loop variable over `self.taxi` or `self.passenger` (identity = one binding)."""
+
+    record: str
+    serial: int
+
+
+@dataclass(frozen=True)
+class Record:
+    """`self.taxi[v]` or `self.passenger[p]` for the loop variable `key`."""
+
+    key: Key
+
+
+@dataclass(frozen=True)
+class YTerm:
+    """`coef * y[taxi, passenger]`, summed over the loop variables in `over`."""
+
+    coef: Num
+    taxi: Key
+    passenger: Key
+    over: frozenset[Key] = frozenset()
+
+
+@dataclass(frozen=True)
+class LoadSquare:
+    """`(sum_p y[taxi, p]) ** 2` for one taxi loop variable."""
+
+    taxi: Key
+
+
+@dataclass(frozen=True)
+class Obj:
+    """A whole objective expression: the chain direction of its linear part (None: no linear
+    part), its load-square weight, its coefficient bound."""
+
+    mono: int | None
+    load: float
+    k: int = 0
+    c: float = 0.0
+
+
+@dataclass(frozen=True)
+class Lst:
+    items: tuple[Any, ...]
+
+
+def chain_proof(program: ObjectiveProgram) -> ChainProof | None:
+    """The proof for `program` (see the module docstring), or None where the rules stop."""
+    try:
+        return _Prover(program).prove()
+    except Unproven:
+        return None
+
+
+def why_unproven(program: ObjectiveProgram) -> str:
+    """Where the rules stopped ("" when proven): for tests and diagnostics."""
+    try:
+        _Prover(program).prove()
+    except Unproven as e:
+        return str(e)
+    return ""
+
+
+_serials = itertools.count()
+
+
+def _lit(value: float) -> Num:
+    if not math.isfinite(value) or abs(value) > MAX_LITERAL:
+        raise Unproven(f"the literal {value!r} is outside +-{MAX_LITERAL:g}")
+    sign = 1 if value > 0 else -1 if value < 0 else 1
+    return Num(0, sign if value else 1, float(value), c=math.log10(max(abs(value), 1.0)))
+
+
+def _flip(n: Num) -> Num:
+    value = None if n.value is None else -n.value
+    return Num(-n.mono, -n.sign, value, k=n.k, c=n.c)
+
+
+def _join(a: int, b: int) -> int:
+    """The direction of a sum of two terms (or of either branch)."""
+    if a == 0 or a == b:
+        return b
+    if b == 0:
+        return a
+    raise Unproven("a term that grows with the taxi's available time meets one that shrinks")
+
+
+def _add(a: Num, b: Num) -> Num:
+    if a.value is not None and b.value is not None:
+        return _lit(a.value + b.value)
+    sign = a.sign if a.sign == b.sign else 0
+    return Num(_join(a.mono, b.mono), sign, k=max(a.k, b.k), c=max(a.c, b.c) + math.log10(2))
+
+
+def _mul(a: Num, b: Num) -> Num:
+    if a.value is not None and b.value is not None:
+        return _lit(a.value * b.value)
+    if a.mono == 0 and b.mono == 0:
+        mono = 0
+    elif a.mono == 0 or b.mono == 0:
+        const, other = (a, b) if a.mono == 0 else (b, a)
+        if const.sign == 0:
+            raise Unproven("a varying term is multiplied by a constant of unknown sign")
+        mono = other.mono * const.sign if const.value != 0 else 0
+    elif a.sign == b.sign == 1 and a.mono == b.mono:
+        mono = a.mono  # a product of non-negative factors moving the same way
+    else:
+        raise Unproven("a product of two terms that vary with the available time")
+    return Num(mono, a.sign * b.sign, k=a.k + b.k, c=a.c + b.c)
+
+
+def _power(a: Num, n: float | None) -> Num:
+    if a.value is not None and n is not None:
+        try:
+            value = a.value**n
+        except (OverflowError, ZeroDivisionError):
+            raise Unproven("a power of literals that overflows") from None
+        if isinstance(value, complex):
+            raise Unproven("a complex power of literals")
+        return _lit(float(value))
+    if n is None or n != int(n) or not 0 <= n <= PROVEN_POWER:
+        raise Unproven(f"a power other than 0..{PROVEN_POWER}")
+    e = int(n)
+    if e == 0:
+        return _lit(1.0)
+    if a.mono == 0 or e == 1 or e % 2 == 1:
+        mono, sign = a.mono, a.sign
+    elif a.sign != 0:
+        mono, sign = a.mono * a.sign, 1  # x^2 grows with x >= 0, shrinks with x <= 0
+    else:
+        raise Unproven("an even power of a term of unknown sign")
+    if e % 2 == 0:
+        sign = 1
+    return Num(mono, sign, k=a.k * e, c=a.c * e)
+
+
+def _extreme(args: list[Num], largest: bool) -> Num:
+    values = [a.value for a in args if a.value is not None]
+    if len(values) == len(args):
+        return _lit(max(values) if largest else min(values))
+    mono = 0
+    for a in args:
+        mono = _join(mono, a.mono)
+    pos = [a.sign == 1 or (a.value is not None and a.value >= 0) for a in args]
+    neg = [a.sign == -1 or (a.value is not None and a.value <= 0) for a in args]
+    if largest:
+        sign = 1 if any(pos) else -1 if all(neg) else 0
+    else:
+        sign = -1 if any(neg) else 1 if all(pos) else 0
+    return Num(mono, sign, k=max(a.k for a in args), c=max(a.c for a in args))
+
+
+def _compare(op: ast.cmpop, a: Num, b: Num) -> Num:
+    """`a op b` as 0/1: [a - b > 0] grows with a - b, [a - b < 0] shrinks."""
+    d = _join(a.mono, -b.mono)
+    if isinstance(op, ast.Gt | ast.GtE):
+        mono = d
+    elif isinstance(op, ast.Lt | ast.LtE):
+        mono = -d
+    elif d == 0:
+        mono = 0
+    else:
+        raise Unproven("== or != on a term that varies with the available time")
+    return Num(mono, 1)
+
+
+class _Prover:
+    """One pass over the function body (straight-line statements only)."""
+
+    def __init__(self, program: ObjectiveProgram) -> None:
+        checked = program.compiled.checked
+        if checked.params:
+            raise Unproven("not an objective function")
+        self.fn = checked.function
+        self.globals = checked.globals
+        self.assigned = checked.assigned
+        self.env: dict[str, Any] = {}
+        self.final: Obj | None = None
+
+    def prove(self) -> ChainProof:
+        body = self.fn.body
+        for i, stmt in enumerate(body):
+            self.statement(stmt, last=i == len(body) - 1)
+        obj = self.final
+        if obj is None:
+            raise Unproven("no final setObjective call")
+        if obj.mono == -1:
+            raise Unproven("the costs shrink with the available time")
+        return ChainProof(obj.load, obj.k, obj.c)
+
+    # -- statements -------------------------------------------------------------------------
+    def statement(self, stmt: ast.stmt, last: bool) -> None:
+        if self.final is not None:
+            raise Unproven("a statement after setObjective")
+        if isinstance(stmt, ast.Pass):
+            return
+        if isinstance(stmt, ast.Expr):
+            if isinstance(stmt.value, ast.Constant) and isinstance(stmt.value.value, str):
+                return
+            if last and isinstance(stmt.value, ast.Call) and self.is_set_objective(stmt.value):
+                self.final = self.objective(stmt.value)
+                return
+            raise Unproven(f"line {stmt.lineno}: an expression statement")
+        if isinstance(stmt, ast.Assign):
+            if len(stmt.targets) != 1 or not isinstance(stmt.targets[0], ast.Name):
+                raise Unproven(f"line {stmt.lineno}: an assignment to something but a name")
+            self.env[stmt.targets[0].id] = self.top(stmt.value)
+            return
+        if isinstance(stmt, ast.AugAssign) and isinstance(stmt.target, ast.Name):
+            name = stmt.target.id
+            if name not in self.env:
+                raise Unproven(f"line {stmt.lineno}: {name} is updated before it is set")
+            self.env[name] = self.top_binop(stmt.op, self.env[name], self.top(stmt.value))
+            return
+        raise Unproven(f"line {stmt.lineno}: a {type(stmt).__name__} statement")
+
+    def is_set_objective(self, node: ast.Call) -> bool:
+        f = node.func
+        return (
+            isinstance(f, ast.Attribute)
+            and f.attr == "setObjective"
+            and isinstance(f.value, ast.Attribute)
+            and f.value.attr == "model"
+            and self.is_self(f.value.value)
+        )
+
+    def objective(self, call: ast.Call) -> Obj:
+        if call.keywords or len(call.args) != 2 or not self.is_minimize(call.args[1]):
+            raise Unproven("setObjective without gb.GRB.MINIMIZE as its second argument")
+        value = self.top(call.args[0])
+        if isinstance(value, Num) and value.value is not None:
+            return Obj(None, 0.0)
+        if not isinstance(value, Obj):
+            raise Unproven("the objective is not a weighted sum of cost terms")
+        return value
+
+    def is_minimize(self, node: ast.expr) -> bool:
+        if not (isinstance(node, ast.Attribute) and node.attr == "MINIMIZE"):
+            return False
+        base = node.value
+        if isinstance(base, ast.Name):
+            return self.meaning(base.id) == "GRB"
+        return (
+            isinstance(base, ast.Attribute)
+            and base.attr == "GRB"
+            and isinstance(base.value, ast.Name)
+            and self.meaning(base.value.id) == "gurobi"
+        )
+
+    # -- names ------------------------------------------------------------------------------
+    def meaning(self, name: str) -> str:
+        """What a free name denotes ("" for a local or an unknown name)."""
+        return "" if name in self.env or name in self.assigned else self.globals.get(name, "")
+
+    def is_self(self, node: ast.expr) -> bool:
+        return isinstance(node, ast.Name) and self.meaning(node.id) == "self"
+
+    def function(self, node: ast.expr) -> str:
+        """`builtin.max`, `gurobi.quicksum`, ... for a called name, else ""."""
+        if isinstance(node, ast.Name):
+            return self.meaning(node.id)
+        if (
+            isinstance(node, ast.Attribute)
+            and isinstance(node.value, ast.Name)
+            and self.meaning(node.value.id) == "gurobi"
+        ):
+            return f"gurobi.{node.attr}"
+        return ""
+
+    def self_member(self, node: ast.expr) -> str:
+        if isinstance(node, ast.Attribute) and self.is_self(node.value):
+            return node.attr
+        return ""
+
+    # -- top-level values -------------------------------------------------------------------
+    def top(self, node: ast.expr) -> Any:
+        if isinstance(node, ast.Constant) and type(node.value) in (int, float):
+            return _lit(float(node.value))  # type: ignore[arg-type]
+        if isinstance(node, ast.Name):
+            if node.id not in self.env:
+                raise Unproven(f"the name {node.id} at the top level")
+            return self.env[node.id]
+        if isinstance(node, ast.List | ast.Tuple):
+            return Lst(tuple(self.top(e) for e in node.elts))
+        if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub | ast.UAdd):
+            v = self.top(node.operand)
+            return v if isinstance(node.op, ast.UAdd) else self.scale(v, -1.0)
+        if isinstance(node, ast.BinOp):
+            return self.top_binop(node.op, self.top(node.left), self.top(node.right))
+        if self.self_member(node) == "M":
+            return _lit(float(DEFAULT_M))
+        if isinstance(node, ast.Call):
+            return self.top_call(node)
+        raise Unproven(f"line {getattr(node, 'lineno', '?')}: {type(node).__name__}")
+
+    def scale(self, v: Any, w: float) -> Any:
+        if isinstance(v, Num) and v.value is not None:
+            return _lit(v.value * w)
+        if isinstance(v, Obj):
+            mono = None if v.mono is None else (v.mono * (1 if w > 0 else -1) if w else 0)
+            return Obj(mono, v.load * w, v.k, v.c + math.log10(max(abs(w), 1.0)))
+        raise Unproven("a weight times something but a number or a cost term")
+
+    def top_binop(self, op: ast.operator, a: Any, b: Any) -> Any:
+        lit_a = isinstance(a, Num) and a.value is not None
+        lit_b = isinstance(b, Num) and b.value is not None
+        if lit_a and lit_b:
+            return self.pair_binop(op, a, b)
+        if isinstance(op, ast.Mult):
+            if lit_a:
+                return self.scale(b, a.value)
+            if lit_b:
+                return self.scale(a, b.value)
+        if isinstance(op, ast.Div) and lit_b and b.value:
+            return self.scale(a, 1.0 / b.value)
+        if isinstance(op, ast.Add | ast.Sub):
+            if isinstance(op, ast.Sub):
+                b = self.scale(b, -1.0)
+            if lit_a:
+                return b if isinstance(b, Obj) else self.fail_sum()
+            if lit_b:
+                return a if isinstance(a, Obj) else self.fail_sum()
+            if isinstance(a, Obj) and isinstance(b, Obj):
+                mono = b.mono if a.mono is None else a.mono if b.mono is None else None
+                if mono is None and a.mono is not None and b.mono is not None:
+                    mono = _join(a.mono, b.mono)
+                return Obj(mono, a.load + b.load, max(a.k, b.k), max(a.c, b.c) + math.log10(2))
+        raise Unproven("an operation on cost terms other than a weighted sum")
+
+    def fail_sum(self) -> Any:
+        raise Unproven("a sum of a number and something but a cost term")
+
+    def top_call(self, node: ast.Call) -> Any:
+        f = self.function(node.func)
+        if f not in ("builtin.sum", "gurobi.quicksum") or node.keywords or len(node.args) != 1:
+            raise Unproven(f"line {node.lineno}: a call of {f or 'something'} at the top level")
+        arg = node.args[0]
+        if isinstance(arg, ast.GeneratorExp | ast.ListComp):
+            gen = arg.generators
+            if len(gen) == 1 and self.is_zip(gen[0].iter):
+                return self.zip_sum(arg)
+            value = self.summation(arg, {})
+            if not isinstance(value, Obj):
+                raise Unproven(f"line {node.lineno}: a sum that is not over taxis and passengers")
+            return value
+        items = self.top(arg)
+        if not isinstance(items, Lst) or not items.items:
+            raise Unproven(f"line {node.lineno}: a sum of something but a list")
+        total = items.items[0]
+        for item in items.items[1:]:
+            total = self.top_binop(ast.Add(), total, item)
+        return total
+
+    def is_zip(self, node: ast.expr) -> bool:
+        return isinstance(node, ast.Call) and self.function(node.func) == "builtin.zip"
+
+    def zip_sum(self, gen: ast.GeneratorExp | ast.ListComp) -> Any:
+        """`sum(w * c for w, c in zip(weights, costs))` over literal lists."""
+        comp = gen.generators[0]
+        assert isinstance(comp.iter, ast.Call)
+        target = comp.target
+        if comp.ifs or comp.iter.keywords or not isinstance(target, ast.Tuple):
+            raise Unproven("a zip loop with filters or keywords")
+        names = [t.id if isinstance(t, ast.Name) else "" for t in target.elts]
+        lists = [self.top(a) for a in comp.iter.args]
+        if "" in names or len(names) != len(lists) or not all(isinstance(x, Lst) for x in lists):
+            raise Unproven("a zip over something but named lists")
+        saved = dict(self.env)
+        total: Any = None
+        for row in zip(*(x.items for x in lists), strict=False):
+            self.env.update(dict(zip(names, row, strict=True)))
+            value = self.top(gen.elt)
+            total = value if total is None else self.top_binop(ast.Add(), total, value)
+        self.env = saved
+        if total is None:
+            raise Unproven("an empty zip")
+        return total
+
+    # -- sums over taxis and passengers ---------------------------------------------------
+    def summation(self, gen: ast.GeneratorExp | ast.ListComp, scope: dict[str, Any]) -> Any:
+        """quicksum(elt for ... in self.taxi / self.passenger): a YTerm, a LoadSquare summed,
+        or an Obj once every loop of the y term is summed."""
+        inner = dict(scope)
+        keys: list[Key] = []
+        for comp in gen.generators:
+            if comp.ifs or comp.is_async:
+                raise Unproven(f"line {gen.lineno}: a filtered loop")
+            keys.append(self.bind(comp.target, comp.iter, inner))
+        value = self.inner(gen.elt, inner)
+        if isinstance(value, YTerm):
+            over = value.over | frozenset(keys)
+            if len(over) != len(value.over) + len(keys) or not over <= {
+                value.taxi,
+                value.passenger,
+            }:
+                raise Unproven(f"line {gen.lineno}: a loop that is not the y term's taxi/passenger")
+            if over == {value.taxi, value.passenger}:
+                return Obj(value.coef.mono, 0.0, value.coef.k, value.coef.c)
+            return YTerm(value.coef, value.taxi, value.passenger, over)
+        if isinstance(value, LoadSquare) and keys == [value.taxi]:
+            return Obj(None, 1.0)
+        raise Unproven(f"line {gen.lineno}: a sum of something but y terms or a load square")
+
+    def bind(self, target: ast.expr, it: ast.expr, scope: dict[str, Any]) -> Key:
+        base, method = it, ""
+        if isinstance(it, ast.Call) and isinstance(it.func, ast.Attribute) and not it.args:
+            base, method = it.func.value, it.func.attr
+        record = {"taxi": "taxi", "passenger": "passenger"}.get(self.self_member(base), "")
+        if not record or method not in ("", "keys", "items"):
+            raise Unproven("a loop over something but self.taxi or self.passenger")
+        key = Key(record, next(_serials))
+        if method == "items":
+            if not (isinstance(target, ast.Tuple) and len(target.elts) == 2):
+                raise Unproven("an .items() loop without a (key, record) target")
+            k, r = target.elts
+            if not (isinstance(k, ast.Name) and isinstance(r, ast.Name)):
+                raise Unproven("an .items() loop target that is not two names")
+            scope[k.id], scope[r.id] = key, Record(key)
+        elif isinstance(target, ast.Name):
+            scope[target.id] = key
+        else:
+            raise Unproven("a loop target that is not a name")
+        return key
+
+    def inner(self, node: ast.expr, scope: dict[str, Any]) -> Any:
+        """An expression holding y: y[v, p], coef * y, nested sums, a load squared."""
+        if isinstance(node, ast.Subscript) and self.self_member(node.value) == "y":
+            idx = node.slice
+            if not (isinstance(idx, ast.Tuple) and len(idx.elts) == 2):
+                raise Unproven("self.y not indexed by [v, p]")
+            v, p = (scope.get(e.id) if isinstance(e, ast.Name) else None for e in idx.elts)
+            if not (isinstance(v, Key) and v.record == "taxi"):
+                raise Unproven("self.y's first index is not a taxi loop variable")
+            if not (isinstance(p, Key) and p.record == "passenger"):
+                raise Unproven("self.y's second index is not a passenger loop variable")
+            return YTerm(_lit(1.0), v, p)
+        if isinstance(node, ast.BinOp) and isinstance(node.op, ast.Mult):
+            for y_side, other in ((node.left, node.right), (node.right, node.left)):
+                if self.holds_y(y_side) and not self.holds_y(other):
+                    term = self.inner(y_side, scope)
+                    if not isinstance(term, YTerm) or term.over:
+                        raise Unproven("a factor times something but an unsummed y term")
+                    return YTerm(
+                        _mul(term.coef, self.pair(other, scope)), term.taxi, term.passenger
+                    )
+            raise Unproven("a product of two y terms")
+        if isinstance(node, ast.BinOp) and isinstance(node.op, ast.Pow):
+            base = self.inner(node.left, scope)
+            exponent = self.pair(node.right, scope)
+            unit = isinstance(base, YTerm) and base.coef.value == 1.0
+            if unit and exponent.value == 2.0 and base.over == {base.passenger}:
+                return LoadSquare(base.taxi)
+            raise Unproven("a power of y terms other than a taxi's load squared")
+        if isinstance(node, ast.Call) and self.function(node.func) in (
+            "builtin.sum",
+            "gurobi.quicksum",
+        ):
+            if node.keywords or len(node.args) != 1:
+                raise Unproven("a sum with keywords")
+            arg = node.args[0]
+            if not isinstance(arg, ast.GeneratorExp | ast.ListComp):
+                raise Unproven("a sum of something but a loop")
+            value = self.summation(arg, scope)
+            if isinstance(value, Obj):
+                raise Unproven("a complete sum inside another sum")
+            return value
+        raise Unproven(f"line {getattr(node, 'lineno', '?')}: {type(node).__name__} with y")
+
+    def holds_y(self, node: ast.expr) -> bool:
+        return any(self.self_member(n) == "y" for n in ast.walk(node) if isinstance(n, ast.expr))
+
+    # -- per-pair numbers -------------------------------------------------------------------
+    def pair(self, node: ast.expr, scope: dict[str, Any]) -> Num:
+        value = self.pair_value(node, scope)
+        if not isinstance(value, Num):
+            raise Unproven(f"line {getattr(node, 'lineno', '?')}: not a number")
+        return value
+
+    def pair_value(self, node: ast.expr, scope: dict[str, Any]) -> Any:
+        if isinstance(node, ast.Constant) and type(node.value) in (int, float):
+            return _lit(float(node.value))  # type: ignore[arg-type]
+        if isinstance(node, ast.Name):
+            if node.id in scope:
+                return scope[node.id]
+            value = self.env.get(node.id)
+            if isinstance(value, Num) and value.value is not None:
+                return value
+            raise Unproven(f"the name {node.id} in a cost")
+        if self.self_member(node) == "M":
+            return _lit(float(DEFAULT_M))
+        if isinstance(node, ast.Attribute):
+            return self.field(self.pair_value(node.value, scope), node.attr)
+        if isinstance(node, ast.Subscript):
+            return self.subscript(node, scope)
+        if isinstance(node, ast.UnaryOp):
+            if isinstance(node.op, ast.USub):
+                return _flip(self.pair(node.operand, scope))
+            if isinstance(node.op, ast.UAdd):
+                return self.pair(node.operand, scope)
+            if isinstance(node.op, ast.Not) and isinstance(node.operand, ast.Compare):
+                return Num(-self.pair(node.operand, scope).mono, 1)
+            raise Unproven("a unary operator other than -, + or not")
+        if isinstance(node, ast.BinOp):
+            return self.pair_binop(
+                node.op, self.pair(node.left, scope), self.pair(node.right, scope)
+            )
+        if isinstance(node, ast.Compare):
+            if len(node.ops) != 1:
+                raise Unproven("a chained comparison")
+            a, b = self.pair(node.left, scope), self.pair(node.comparators[0], scope)
+            return _compare(node.ops[0], a, b)
+        if isinstance(node, ast.IfExp):
+            return self.if_exp(node, scope)
+        if isinstance(node, ast.Call):
+            f = self.function(node.func)
+            if node.keywords or not node.args:
+                raise Unproven(f"a call of {f or 'something'} in a cost")
+            args = [self.pair(a, scope) for a in node.args]
+            if f in ("builtin.max", "builtin.min") and len(args) >= 2:
+                return _extreme(args, f == "builtin.max")
+            if f == "builtin.abs" and len(args) == 1:
+                a = args[0]
+                if a.mono == 0 or a.sign != 0:
+                    return Num(a.mono * (a.sign or 1), 1, None if a.value is None else abs(a.value),
+                               k=a.k, c=a.c)  # fmt: skip
+                raise Unproven("abs of a varying term of unknown sign")
+            raise Unproven(f"a call of {f or 'something'} in a cost")
+        raise Unproven(f"line {getattr(node, 'lineno', '?')}: {type(node).__name__} in a cost")
+
+    def pair_binop(self, op: ast.operator, a: Num, b: Num) -> Num:
+        if isinstance(op, ast.Add):
+            return _add(a, b)
+        if isinstance(op, ast.Sub):
+            return _add(a, _flip(b))
+        if isinstance(op, ast.Mult):
+            return _mul(a, b)
+        if isinstance(op, ast.Div):
+            if b.value is None or b.value == 0:
+                raise Unproven("a division by something but a non-zero literal")
+            if a.value is not None:
+                return _lit(a.value / b.value)
+            s = 1 if b.value > 0 else -1
+            return Num(a.mono * s, a.sign * s, k=a.k, c=a.c - math.log10(min(abs(b.value), 1.0)))
+        if isinstance(op, ast.Pow):
+            return _power(a, b.value)
+        raise Unproven(f"the operator {type(op).__name__}")
+
+    def if_exp(self, node: ast.IfExp, scope: dict[str, Any]) -> Num:
+        if not isinstance(node.test, ast.Compare | ast.UnaryOp):
+            raise Unproven("a condition that is not a comparison")
+        test = self.pair(node.test, scope)
+        a, b = self.pair(node.body, scope), self.pair(node.orelse, scope)
+        bound = {"k": max(a.k, b.k), "c": max(a.c, b.c)}
+        if test.mono == 0:  # the same branch along a whole chain
+            sign = a.sign if a.sign == b.sign else 0
+            return Num(_join(a.mono, b.mono), sign, **bound)  # type: ignore[arg-type]
+        if a.value is None or b.value is None:
+            raise Unproven("a varying condition choosing between non-literal values")
+        step = 0 if a.value == b.value else (1 if a.value > b.value else -1)
+        sign = 1 if min(a.value, b.value) >= 0 else -1 if max(a.value, b.value) <= 0 else 0
+        return Num(test.mono * step, sign, **bound)  # type: ignore[arg-type]
+
+    def field(self, record: Any, name: str) -> Num:
+        if not isinstance(record, Record):
+            raise Unproven(f"the attribute .{name} of something but a taxi or passenger")
+        if record.key.record == "taxi":
+            if name == "start_pos":
+                return Num(0, 0, zone=True, k=1)
+            if name == "arrival_time":
+                return Num(1, 0, k=1)
+            raise Unproven(f"the taxi field .{name}")
+        if name in ("origin", "destination"):
+            return Num(0, 0, zone=True, k=1)
+        if name == "arrTime":
+            return Num(0, 0, k=1)
+        raise Unproven(f"the passenger field .{name}")
+
+    def subscript(self, node: ast.Subscript, scope: dict[str, Any]) -> Any:
+        member = self.self_member(node.value)
+        if member in ("taxi", "passenger"):
+            key = self.pair_value(node.slice, scope)
+            if not (isinstance(key, Key) and key.record == member):
+                raise Unproven(f"self.{member}[...] not indexed by its loop variable")
+            return Record(key)
+        inner = node.value
+        if isinstance(inner, ast.Subscript) and self.self_member(inner.value) == "distMatrix":
+            a, b = self.pair(inner.slice, scope), self.pair(node.slice, scope)
+            if not (a.zone and b.zone):
+                raise Unproven("self.distMatrix indexed by something but zone fields")
+            return Num(0, 0, k=1)
+        raise Unproven("a subscript other than self.taxi[v], self.passenger[p], distMatrix[a][b]")
