@@ -255,7 +255,7 @@ def code_prekept_taxis(
     if proof is None or proof.load_weight < 0 or not proof.finite_on(step_bound(problem)):
         return None
     assert isinstance(objective, ObjectiveBuilder)
-    got: dict[str, Any] = {}
+    got: list[tuple[np.ndarray, CanonicalObjective]] = []
 
     def compiled(rows: np.ndarray) -> CanonicalObjective:
         canon = objective.canonical(taxi_subset(problem, rows))
@@ -267,21 +267,21 @@ def code_prekept_taxis(
         return canon
 
     def costs_of(rows: np.ndarray) -> np.ndarray:
-        got["rows"], got["canon"] = rows, compiled(rows)
-        return np.asarray(got["canon"].linear)
+        got.append((rows, compiled(rows)))
+        return np.asarray(got[-1][1].linear)
 
     npas = problem.n_passengers
     try:
         kept = kept_taxis(problem.start, problem.available, npas, proof.load_weight, costs_of)
-        if kept is None:  # nothing dropped: the whole fleet, compiled in chain order
-            if "canon" not in got:
+        if kept is None:  # nothing dropped: the whole fleet, if compiled in one piece
+            if len(got) != 1 or got[0][0].size != problem.n_taxis:
                 return None
-            canon, order = got["canon"], np.argsort(got["rows"])
-            return None, _with_rows(canon, np.asarray(canon.linear)[order])
-        keep, rows = kept
-        if rows is None:
+            rows, canon = got[0]
+            return None, _with_rows(canon, np.asarray(canon.linear)[np.argsort(rows)])
+        keep, linear = kept
+        if linear is None:
             return keep, compiled(keep)
-        return keep, _with_rows(got["canon"], rows)
+        return keep, _with_rows(got[-1][1], linear)
     except _Disagrees:
         return None
 
