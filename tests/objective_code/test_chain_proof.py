@@ -94,6 +94,7 @@ def test_the_manual_objectives_and_the_benchmarks_evolved_code() -> None:
         one_term(f"gb.quicksum(self.y[v, p] * ({REQ} - 300) * {AVAIL} {TAXI})"),
         one_term(f"gb.quicksum(self.y[v, p] * {AVAIL} ** 5 {TAXI})"),
         one_term(f"gb.quicksum(self.y[v, p] * 1e400 {TAXI})"),
+        one_term(f"gb.quicksum(self.y[v, p] * (1 if {AVAIL} ** 3 * 1e15 ** 9 > 5 else 0) {TAXI})"),
         one_term(f"gb.quicksum(self.y[v, p] * {AVAIL} / {REQ} {TAXI})"),
         # filters, non-loop statements, a load that is not the load square
         one_term(f"gb.quicksum(self.y[v, p] * {PICKUP} {TAXI} if {PICKUP} < 600)"),
@@ -108,6 +109,16 @@ def test_the_manual_objectives_and_the_benchmarks_evolved_code() -> None:
 )
 def test_what_the_rules_refuse(body: str) -> None:
     assert program(body).chain_proof is None
+
+
+def test_an_overflow_behind_a_comparison_is_seen() -> None:
+    """A comparison's 0/1 value is small, but its operands' bound counts too."""
+    obj = program(
+        one_term(f"gb.quicksum(self.y[v, p] * (1 if {AVAIL} ** 3 * 1e14 > 5 else 0) {TAXI})")
+    )
+    assert obj.chain_proof is not None
+    assert obj.chain_proof.data_power == 3 and obj.chain_proof.finite_on(1e6)
+    assert not obj.chain_proof.finite_on(1e96)
 
 
 def test_the_forms_an_answer_takes() -> None:

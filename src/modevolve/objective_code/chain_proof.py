@@ -255,6 +255,9 @@ class _Prover:
         self.assigned = checked.assigned
         self.env: dict[str, Any] = {}
         self.final: Obj | None = None
+        #: The largest bound of any per-pair value met (a comparison's 0/1 result has bound 1
+        #: but its operands must not overflow either).
+        self.seen = (0, 0.0)
 
     def prove(self) -> ChainProof:
         body = self.fn.body
@@ -265,7 +268,7 @@ class _Prover:
             raise Unproven("no final setObjective call")
         if obj.mono == -1:
             raise Unproven("the costs shrink with the available time")
-        return ChainProof(obj.load, obj.k, obj.c)
+        return ChainProof(obj.load, max(obj.k, self.seen[0]), max(obj.c, self.seen[1]))
 
     # -- statements -------------------------------------------------------------------------
     def statement(self, stmt: ast.stmt, last: bool) -> None:
@@ -553,6 +556,7 @@ class _Prover:
         value = self.pair_value(node, scope)
         if not isinstance(value, Num):
             raise Unproven(f"line {getattr(node, 'lineno', '?')}: not a number")
+        self.seen = (max(self.seen[0], value.k), max(self.seen[1], value.c))
         return value
 
     def pair_value(self, node: ast.expr, scope: dict[str, Any]) -> Any:
