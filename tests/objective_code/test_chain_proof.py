@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -117,8 +119,9 @@ def test_an_overflow_behind_a_comparison_is_seen() -> None:
         one_term(f"gb.quicksum(self.y[v, p] * (1 if {AVAIL} ** 3 * 1e14 > 5 else 0) {TAXI})")
     )
     assert obj.chain_proof is not None
-    assert obj.chain_proof.data_power == 3 and obj.chain_proof.finite_on(1e6)
-    assert not obj.chain_proof.finite_on(1e96)
+    assert obj.chain_proof.data_power == 3 and obj.chain_proof.holds_on(1e6, 0.0)
+    assert not obj.chain_proof.holds_on(1e96, 0.0)
+    assert not obj.chain_proof.holds_on(1e6, -1.0)  # a negative travel time
 
 
 def test_the_forms_an_answer_takes() -> None:
@@ -161,10 +164,43 @@ def test_a_proof_holds_on_the_compiled_costs(seed: int, nv: int, npas: int, nz: 
     if obj.chain_proof is None:
         return
     problem = problem_of(seed, nv, npas, nz)
-    assert obj.chain_proof.finite_on(step_bound(problem))
+    assert obj.chain_proof.holds_on(step_bound(problem), float(problem.tt.min()))
     whole = obj.canonical(problem)
     assert checked_chains(whole, problem.start, problem.available)
     rows = np.sort(rng.choice(nv, size=int(rng.integers(1, nv + 1)), replace=False))
     part = obj.canonical(taxi_subset(problem, rows))
     assert np.array_equal(part.linear, np.asarray(whole.linear)[rows])
     assert part.is_uniform_square == whole.is_uniform_square
+
+
+DATA = Path(__file__).resolve().parents[1] / "data"
+CORPUS = sorted((DATA / "level1_corpus").glob("*.txt")) + sorted((DATA / "objectives").iterdir())
+
+
+@pytest.mark.parametrize("path", CORPUS, ids=lambda p: p.name)
+def test_the_level1_corpus(path: Path) -> None:
+    """Answers in the forms LLMs write: the prover never raises, and what it proves holds
+    (sorted along the chains, the same rows on a subset of taxis) on random steps."""
+    obj = CodeObjective.from_text(path.read_text(encoding="utf-8"), path.stem)
+    if obj.chain_proof is None:
+        return
+    for seed in range(4):
+        problem = problem_of(seed, 30, 7, 4)
+        whole = obj.canonical(problem)
+        assert checked_chains(whole, problem.start, problem.available)
+        rows = np.arange(0, 30, 3)
+        part = obj.canonical(taxi_subset(problem, rows))
+        assert np.array_equal(part.linear, np.asarray(whole.linear)[rows])
+
+
+def test_the_corpus_answers_in_the_papers_form_are_proven() -> None:
+    """The corpus is built of hard forms (loops, dicts, maximise, pair products) that the rules
+    leave to the whole-fleet compile; the answers in the paper's own form are proven."""
+    proven = {
+        p.name
+        for p in CORPUS
+        if CodeObjective.from_text(p.read_text(encoding="utf-8"), p.stem).chain_proof
+    }
+    paper_form = {"01_default_blueprint.txt", "02_first_job_wait.txt", "10_ride_length.txt"}
+    assert paper_form | {"28_ternary_scale.txt"} <= proven  # a distance times a 0.5/1.5 factor
+    assert "23_quicksum_from_import.txt" not in proven  # prices a later taxi cheaper

@@ -252,7 +252,10 @@ def code_prekept_taxis(
     proof is missing or its compiled form disagrees with it (the caller then compiles on the
     whole fleet and checks there)."""
     proof = getattr(objective, "chain_proof", None)
-    if proof is None or proof.load_weight < 0 or not proof.finite_on(step_bound(problem)):
+    if proof is None or proof.load_weight < 0:
+        return None
+    least = float(np.min(problem.tt)) if np.size(problem.tt) else 0.0
+    if not proof.holds_on(step_bound(problem), least):
         return None
     assert isinstance(objective, ObjectiveBuilder)
     got: list[tuple[np.ndarray, CanonicalObjective]] = []
@@ -299,7 +302,7 @@ def _with_rows(canon: CanonicalObjective, linear: np.ndarray) -> CanonicalObject
 
 def step_bound(problem: AssignmentProblem) -> float:
     """The largest magnitude of any number objective code can read in `problem` (the `B` of
-    `objective_code.chain_proof.ChainProof.finite_on`)."""
+    `objective_code.chain_proof.ChainProof.holds_on`)."""
     parts = [problem.available, problem.request, problem.tt, np.asarray(problem.zone_ids)]
     return max(
         (float(np.abs(np.asarray(a, dtype=np.float64)).max()) for a in parts if np.size(a)),

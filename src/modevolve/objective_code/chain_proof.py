@@ -17,7 +17,10 @@ refuses to prove, three facts that let the program be compiled on the kept taxis
   max/min, odd or non-negative powers, comparisons as 0/1, `a if cond else b` with literal
   branches), and the weighted sum too.
 * **Finite.** Each coefficient is bounded by `10**c * B**k` with `B` the step's largest
-  number (`finite_on`), so a dropped taxi cannot overflow to inf where a kept one does not.
+  number (`holds_on`), so a dropped taxi cannot overflow to inf where a kept one does not.
+
+Travel times are taken as non-negative (every city's loader refuses a negative one);
+`holds_on` checks it on the step.
 
 Anything the rules do not cover is simply not proven (None): the step is then compiled over the
 whole fleet and checked there, as before. Rules err on the side of refusing.
@@ -36,7 +39,7 @@ from modevolve.objective_code.program import ObjectiveProgram
 
 #: Largest literal accepted (a larger one, or an inf, is not proven).
 MAX_LITERAL = 1e15
-#: log10 of the largest coefficient bound `finite_on` accepts (float64 overflows near 308).
+#: log10 of the largest coefficient bound `holds_on` accepts (float64 overflows near 308).
 MAX_LOG10 = 300.0
 #: Integer powers accepted (higher ones are not proven).
 PROVEN_POWER = 3
@@ -55,10 +58,13 @@ class ChainProof:
     data_power: int
     log10_scale: float
 
-    def finite_on(self, bound: float) -> bool:
-        """No coefficient can overflow when every number of the step is at most `bound`."""
+    def holds_on(self, bound: float, least_travel_time: float) -> bool:
+        """The proof applies to a step whose numbers are at most `bound` in magnitude (no
+        coefficient can overflow) and whose travel times are non-negative (the rules take
+        `self.distMatrix` entries as >= 0, as every city's loader checks)."""
         b = max(1.0, float(bound))
-        return self.log10_scale + self.data_power * math.log10(b) <= MAX_LOG10
+        finite = self.log10_scale + self.data_power * math.log10(b) <= MAX_LOG10
+        return finite and least_travel_time >= 0
 
 
 @dataclass(frozen=True)
@@ -670,5 +676,5 @@ class _Prover:
             a, b = self.pair(inner.slice, scope), self.pair(node.slice, scope)
             if not (a.zone and b.zone):
                 raise Unproven("self.distMatrix indexed by something but zone fields")
-            return Num(0, 0, k=1)
+            return Num(0, 1, k=1)  # >= 0: `holds_on` checks the step's travel times
         raise Unproven("a subscript other than self.taxi[v], self.passenger[p], distMatrix[a][b]")
