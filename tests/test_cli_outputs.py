@@ -5,6 +5,7 @@ finished, idle time costs nothing and a long simulation says how far it is."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -115,9 +116,11 @@ def test_a_regular_file_is_replaced_whole_and_nothing_else_is_left(tmp_path: Pat
 
 # -- run directory locks --------------------------------------------------------------------------
 
-#: 14 individuals of about a second each (a run that is still running when checked).
+#: 30 individuals of about half a second each on an idle 2-core machine (a run that is still
+#: running when checked: the two refused runs beside it take a few seconds under load).
 SLOW = ["evolve", "--proposer", "offline", "--scenario", "P300_C30_T1800"]
-LONG = [*SLOW, "--population", "2", "--iterations", "6", "--workers", "1", "--run-dir", "r"]
+LONG = [*SLOW, "--population", "2", "--iterations", "14", "--workers", "1", "--run-dir", "r"]
+LONG_INDIVIDUALS = 30
 
 
 def _wait_for(cond, timeout: float = 90) -> None:
@@ -137,13 +140,16 @@ def test_a_second_writer_is_refused_and_a_killed_run_resumes(tmp_path: Path) -> 
             assert first.poll() is None, "the first run ended before the check"
             one_line_error(proc, 2, "r: this run directory is in use", f"pid {first.pid}")
     finally:
-        os.killpg(first.pid, signal.SIGKILL)  # as a kill -9: the kernel drops the lock
+        with contextlib.suppress(ProcessLookupError):  # ended early: the assertion says so
+            os.killpg(first.pid, signal.SIGKILL)  # as a kill -9: the kernel drops the lock
         first.wait(30)
     done = len(_ind_files(tmp_path / "r"))
-    assert 1 <= done < 14
+    assert 1 <= done < LONG_INDIVIDUALS
     resumed = run(*LONG, "--resume", cwd=tmp_path, timeout=300)
     assert resumed.returncode == 0, resumed.stderr
-    assert json.loads((tmp_path / "r" / "summary.json").read_text())["evaluations"] == 14
+    assert (
+        json.loads((tmp_path / "r" / "summary.json").read_text())["evaluations"] == LONG_INDIVIDUALS
+    )
     assert not (tmp_path / "r" / ".lock").exists()
 
 
