@@ -59,56 +59,32 @@ def full_value(problem: AssignmentProblem, objective, taxi_of: np.ndarray) -> fl
     return canon.value(assignment_matrix(taxi_of, problem.n_taxis))
 
 
-@settings(max_examples=150, deadline=None)
+#: (taxis, passengers, zones): short chains (many steps skip the sample) and long ones (the
+#: path big steps take: T first bounded on a sample of each chain).
+SIZES = st.tuples(st.integers(1, 90), st.integers(0, 25), st.integers(1, 6)) | st.tuples(
+    st.integers(100, 400), st.integers(5, 40), st.integers(3, 8)
+)
+
+
+@settings(max_examples=200, deadline=None)
 @given(
     st.integers(0, 10**6),
-    st.integers(1, 90),
-    st.integers(0, 25),
-    st.integers(1, 6),
+    SIZES,
     st.booleans(),
     st.sampled_from(OBJECTIVES),
     st.sampled_from([1, 2, 4]),
 )
-def test_kept_taxis_keep_the_optimal_value(seed, nv, npas, nz, ties, name, sample) -> None:
+def test_kept_taxis_keep_the_optimal_value(seed, sizes, ties, name, sample) -> None:
     """Pruned (FLEET_LIMIT 0; T bounded on a sample of `sample` (P + 1) taxis wherever that is
-    at most half of the first P + 1 of each chain) and unpruned: the same optimal value of the
-    whole problem, the reported value is the whole problem's value of the assignment, every
-    taxi index is valid."""
-    problem = problem_of(seed, nv, npas, nz, ties)
-    objective = objective_of(name)
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(level1, "FLEET_LIMIT", 10**12)
-        full = solve_assignment(problem, objective, AssignmentSettings())
-        mp.setattr(level1, "FLEET_LIMIT", 0)
-        mp.setattr(pruning, "SAMPLE_MIN_ENTRIES", 0)
-        mp.setattr(pruning, "SAMPLE_FACTOR", sample)
-        pruned = solve_assignment(problem, objective, AssignmentSettings())
-    assert pruned.status == full.status == "optimal"
-    assert "fleet_kept" not in full.info
-    assert pruned.taxi_of.shape == (npas,) and ((pruned.taxi_of >= 0) & (pruned.taxi_of < nv)).all()
-    value = full_value(problem, objective, pruned.taxi_of)
-    assert value == pytest.approx(full.objective, abs=1e-6)
-    assert pruned.objective == pytest.approx(value, abs=1e-6)
-
-
-@settings(max_examples=60, deadline=None)
-@given(
-    st.integers(0, 10**6),
-    st.integers(100, 400),
-    st.integers(5, 40),
-    st.integers(3, 8),
-    st.booleans(),
-    st.sampled_from(["default", "first-job-wait", "code:evolved"]),
-)
-def test_the_sampled_bound_keeps_the_optimal_value(seed, nv, npas, nz, ties, name) -> None:
-    """Long chains, so that T is bounded on a sample (the path big steps take): the pruned
-    optimum has the whole fleet's value, and the sample path was taken."""
+    at most half of the first P + 1 of each chain, and that path taken there) and unpruned: the
+    same optimal value of the whole problem, the reported value is the whole problem's value
+    of the assignment, every taxi index is valid."""
+    nv, npas, nz = sizes
     problem = problem_of(seed, nv, npas, nz, ties)
     objective = objective_of(name)
     taken: list[int] = []
-    known = pruning._Known
 
-    class Spy(known):  # type: ignore[misc, valid-type]
+    class Spy(pruning._Known):
         def __init__(self, *args, **kwargs) -> None:  # type: ignore[no-untyped-def]
             taken.append(1)
             super().__init__(*args, **kwargs)
@@ -118,14 +94,20 @@ def test_the_sampled_bound_keeps_the_optimal_value(seed, nv, npas, nz, ties, nam
         full = solve_assignment(problem, objective, AssignmentSettings())
         mp.setattr(level1, "FLEET_LIMIT", 0)
         mp.setattr(pruning, "SAMPLE_MIN_ENTRIES", 0)
-        mp.setattr(pruning, "SAMPLE_FACTOR", 1)
+        mp.setattr(pruning, "SAMPLE_FACTOR", sample)
         mp.setattr(pruning, "_Known", Spy)
         pruned = solve_assignment(problem, objective, AssignmentSettings())
+    assert pruned.status == full.status == "optimal"
+    assert "fleet_kept" not in full.info
+    assert pruned.taxi_of.shape == (npas,) and ((pruned.taxi_of >= 0) & (pruned.taxi_of < nv)).all()
+    value = full_value(problem, objective, pruned.taxi_of)
+    assert value == pytest.approx(full.objective, abs=1e-6)
+    assert pruned.objective == pytest.approx(value, abs=1e-6)
     _, rank = chains(problem.start, problem.available)
-    depth = -(-(npas + 1) // int((rank == 0).sum()))
-    if npas < int((rank < depth).sum()) <= int((rank <= npas).sum()) // 2:
-        assert taken
-    assert full_value(problem, objective, pruned.taxi_of) == pytest.approx(full.objective, abs=1e-6)
+    if npas and nv > 0:
+        depth = -(-sample * (npas + 1) // int((rank == 0).sum()))
+        if npas < int((rank < depth).sum()) <= int((rank <= npas).sum()) // 2:
+            assert taken
 
 
 def test_a_busy_step_keeps_few_taxis() -> None:
