@@ -137,6 +137,9 @@ def test_the_forms_an_answer_takes() -> None:
         "for p in self.passenger)\n"
         "    obj += 5 * gb.quicksum(gb.quicksum(self.y[v, p] * self.M for p in self.passenger) "
         "for v in self.taxi)\n    self.model.setObjective(obj / 2 + 7, gb.GRB.MINIMIZE)\n",
+        "    taxis = list(self.taxi.keys())\n    passengers = list(self.passenger)\n"
+        f"    c = gb.quicksum(self.y[v, p] * {PICKUP} for v in taxis for p in passengers)\n"
+        "    self.model.setObjective(c, gb.GRB.MINIMIZE)\n",
         one_term(f"gb.quicksum(abs(max({AVAIL} - {REQ}, 0)) * self.y[v, p] * 10 ** 6 {TAXI})"),
         one_term(f"gb.quicksum(self.y[v, p] * -abs(min({REQ} - {AVAIL}, 0)) {TAXI})", "-1"),
     ]
@@ -203,4 +206,5 @@ def test_the_corpus_answers_in_the_papers_form_are_proven() -> None:
     }
     paper_form = {"01_default_blueprint.txt", "02_first_job_wait.txt", "10_ride_length.txt"}
     assert paper_form | {"28_ternary_scale.txt"} <= proven  # a distance times a 0.5/1.5 factor
+    assert "06_weights_list_zip.txt" in proven  # loops over `list(self.taxi.keys())`
     assert "23_quicksum_from_import.txt" not in proven  # prices a later taxi cheaper

@@ -129,6 +129,13 @@ class Lst:
     items: tuple[Any, ...]
 
 
+@dataclass(frozen=True)
+class Keys:
+    """All keys of `self.taxi` or `self.passenger` (`taxis = list(self.taxi.keys())`)."""
+
+    record: str
+
+
 def chain_proof(program: ObjectiveProgram) -> ChainProof | None:
     """The proof for `program` (see the module docstring), or None where the rules stop."""
     try:
@@ -378,8 +385,27 @@ class _Prover:
         if self.self_member(node) == "M":
             return _lit(float(DEFAULT_M))
         if isinstance(node, ast.Call):
-            return self.top_call(node)
+            keys = self.all_keys(node)
+            return keys if keys is not None else self.top_call(node)
         raise Unproven(f"line {getattr(node, 'lineno', '?')}: {type(node).__name__}")
+
+    def all_keys(self, node: ast.expr) -> Keys | None:
+        """`self.taxi.keys()`, `list(self.taxi)` or `list(self.taxi.keys())` (and passengers)."""
+        if (
+            isinstance(node, ast.Call)
+            and self.function(node.func) == "builtin.list"
+            and len(node.args) == 1
+            and not node.keywords
+        ):
+            node = node.args[0]
+        base = node
+        if isinstance(node, ast.Call):
+            f = node.func
+            if node.args or node.keywords or not isinstance(f, ast.Attribute) or f.attr != "keys":
+                return None
+            base = f.value
+        record = self.self_member(base)
+        return Keys(record) if record in ("taxi", "passenger") else None
 
     def scale(self, v: Any, w: float) -> Any:
         if isinstance(v, Num) and v.value is not None:
@@ -490,6 +516,11 @@ class _Prover:
         raise Unproven(f"line {gen.lineno}: a sum of something but y terms or a load square")
 
     def bind(self, target: ast.expr, it: ast.expr, scope: dict[str, Any]) -> Key:
+        alias = self.env.get(it.id) if isinstance(it, ast.Name) and it.id not in scope else None
+        if isinstance(alias, Keys) and isinstance(target, ast.Name):
+            key = Key(alias.record, next(_serials))
+            scope[target.id] = key
+            return key
         base, method = it, ""
         if isinstance(it, ast.Call) and isinstance(it.func, ast.Attribute) and not it.args:
             base, method = it.func.value, it.func.attr
