@@ -82,12 +82,14 @@ def test_kept_taxis_keep_the_optimal_value(seed, sizes, ties, name, sample) -> N
     nv, npas, nz = sizes
     problem = problem_of(seed, nv, npas, nz, ties)
     objective = objective_of(name)
+    _, rank = chains(problem.start, problem.available)
     taken: list[int] = []
 
     class Spy(pruning._Known):
-        def __init__(self, *args, **kwargs) -> None:  # type: ignore[no-untyped-def]
-            taken.append(1)
-            super().__init__(*args, **kwargs)
+        def __init__(self, n_taxis, rows, costs_of) -> None:  # type: ignore[no-untyped-def]
+            if rows.size < int((rank <= npas).sum()):  # a sample, not the first P + 1
+                taken.append(1)
+            super().__init__(n_taxis, rows, costs_of)
 
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(level1, "FLEET_LIMIT", 10**12)
@@ -103,7 +105,6 @@ def test_kept_taxis_keep_the_optimal_value(seed, sizes, ties, name, sample) -> N
     value = full_value(problem, objective, pruned.taxi_of)
     assert value == pytest.approx(full.objective, abs=1e-6)
     assert pruned.objective == pytest.approx(value, abs=1e-6)
-    _, rank = chains(problem.start, problem.available)
     if npas and nv > 0:
         depth = -(-sample * (npas + 1) // int((rank == 0).sum()))
         if npas < int((rank < depth).sum()) <= int((rank <= npas).sum()) // 2:

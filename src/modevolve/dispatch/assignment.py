@@ -190,7 +190,7 @@ def solve_assignment(
         if reduce and not isinstance(objective, LinearLoadObjective):
             keep = code_kept_taxis(canon, problem)
             if keep is not None:
-                canon = _kept_canonical(canon, keep)
+                canon = _with_rows(canon, np.asarray(canon.linear)[keep])
                 problem = taxi_subset(problem, keep)
     if settings.tie_seed is not None:
         canon = canon.with_linear(tie_perturbation(nv, npas, settings.tie_seed))
@@ -308,13 +308,6 @@ def step_bound(problem: AssignmentProblem) -> float:
         (float(np.abs(np.asarray(a, dtype=np.float64)).max()) for a in parts if np.size(a)),
         default=0.0,
     )
-
-
-def _kept_canonical(canon: CanonicalObjective, keep: np.ndarray) -> CanonicalObjective:
-    """`canon` on the taxis `keep` (its load part is a uniform square or none)."""
-    w = canon.is_uniform_square if canon.loads else 0.0
-    assert w is not None
-    return linear_load(canon.linear[keep], w, canon.constant)
 
 
 def _solve_canonical(

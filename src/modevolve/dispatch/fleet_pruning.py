@@ -92,29 +92,17 @@ def kept_taxis(
     if n_first <= npas:
         keep, cost = order[first], None
     else:
-        heads = rank == 0
-        depth = -(-SAMPLE_FACTOR * (npas + 1) // int(heads.sum()))
+        depth = -(-SAMPLE_FACTOR * (npas + 1) // int((rank == 0).sum()))
         sample = rank < depth
         n_sample = int(sample.sum())
-        if n_first * npas >= SAMPLE_MIN_ENTRIES and npas < n_sample <= n_first // 2:
-            known = _Known(nv, order[sample], costs_of)
+        sampled = n_first * npas >= SAMPLE_MIN_ENTRIES and npas < n_sample <= n_first // 2
+        known = _Known(nv, order[sample if sampled else first], costs_of)
+        n_zone = known.zone_counts(order, rank, npas, first_marginal)
+        if sampled and (more := (rank < n_zone) & ~sample).any():
+            known.add(order[more], costs_of)
             n_zone = known.zone_counts(order, rank, npas, first_marginal)
-            more = (rank < n_zone) & ~sample
-            if more.any():
-                known.add(order[more], costs_of)
-                n_zone = known.zone_counts(order, rank, npas, first_marginal)
-            keep = order[rank < n_zone]
-            cost = known.rows(keep)
-        else:
-            rows, rank1 = order[first], rank[first]
-            cost = costs_of(rows)
-            bound = column_partition(cost, npas)[:, npas] + first_marginal
-            tol = 1e-9 * max(1.0, float(np.abs(bound).max()))
-            head_rows = np.flatnonzero(rank1 == 0)
-            n_head = (cost[head_rows] + first_marginal <= bound[None, :] + tol).sum(axis=1)
-            zone_of = np.cumsum(rank1 == 0) - 1
-            kept = rank1 < n_head[zone_of]
-            keep, cost = rows[kept], cost[kept]
+        keep = order[rank < n_zone]
+        cost = known.rows(keep)
     if keep.size >= nv:
         return None
     by_index = np.argsort(keep)
