@@ -55,12 +55,6 @@ class EvolveResult:
     summary: RunSummary
 
 
-def _evaluate_task(
-    scenario: Scenario, task: Task, proposer: ObjectiveProposer, settings: EvolveSettings
-) -> Individual:
-    return evaluate(scenario, task, proposer, settings)
-
-
 def map_on_set(
     executor: Executor,
     scenarios: Sequence[Scenario],
@@ -311,7 +305,7 @@ def _evolve(
 
             if held_out is None:  # Ctrl-C: the finished are kept
                 items = [(scenario, tasks[s], proposer, settings) for s in todo]
-                map_keeping(executor, _evaluate_task, items, keep)
+                map_keeping(executor, evaluate, items, keep)
             else:
                 train, todo_tasks = held_out.training(), [tasks[s] for s in todo]
                 map_on_set(executor, held_out.train, train, todo_tasks, proposer, settings, keep)
