@@ -43,6 +43,7 @@ from modevolve.dispatch.slot_pruning import (
     pruned_slot_assignment,
     slot_bounds,
 )
+from modevolve.dispatch.zone_flow import manual_zone_rows, zone_flow, zone_flow_assignment
 from modevolve.errors import ModevolveError, SettingsError
 from modevolve.objective_code.canonical import CanonicalObjective, linear_load
 
@@ -172,6 +173,8 @@ def solve_assignment(
     nv, npas = problem.n_taxis, problem.n_passengers
     check_level1_size(npas, nv)
     reduce = settings.tie_seed is None and settings.method == "auto" and nv * npas > FLEET_LIMIT
+    if reduce and (by_zone := manual_zone_flow(problem, objective, t0)) is not None:
+        return by_zone
     kept = manual_kept_taxis(problem, objective) if reduce else None
     keep = None if kept is None else kept[0]
     if kept is not None:  # the manual objective is built on the kept taxis only
@@ -194,12 +197,42 @@ def solve_assignment(
                 problem = taxi_subset(problem, keep)
     if settings.tie_seed is not None:
         canon = canon.with_linear(tie_perturbation(nv, npas, settings.tie_seed))
-    res = _solve_canonical(problem, canon, settings, t0)
+    res = _solve_canonical(problem, canon, settings, t0, zones=reduce)
     if keep is None:
         return res
     res.info["fleet_kept"] = int(keep.size)
     taxi_of = keep[res.taxi_of] if (res.taxi_of >= 0).all() else res.taxi_of
     return dataclasses.replace(res, taxi_of=taxi_of)
+
+
+def manual_zone_flow(
+    problem: AssignmentProblem, objective: Objective, t0: float
+) -> AssignmentResult | None:
+    """A manual objective with a load square on a step where its costs are zone-separable
+    (`zone_flow.manual_zone_rows`: always online), solved as a flow over the zones from the
+    step's zone tables, without any taxis x passengers matrix; None otherwise."""
+    if not isinstance(objective, LinearLoadObjective):
+        return None
+    w = float(objective.load_weight)
+    rows = manual_zone_rows(problem, objective.weights, w)
+    if rows is None:
+        return None
+    t1 = time.perf_counter()
+    taxi_of = zone_flow(*rows, w)
+    if taxi_of is None:
+        return None
+    a, b, pos = rows
+    load = np.bincount(taxi_of, minlength=problem.n_taxis)
+    chosen = a[pos[taxi_of], np.arange(taxi_of.size)] + b[taxi_of]
+    value = float(chosen.sum()) + w * float((load.astype(np.float64) ** 2).sum())
+    info: dict[str, Any] = {
+        "route": "load-assignment",
+        "route_reason": "linear + convex functions of taxi loads",
+        "limited": False,
+        "zone_flow": True,
+    }
+    solve_s = time.perf_counter() - t1
+    return AssignmentResult(taxi_of, "optimal", value, t1 - t0, solve_s, None, info)
 
 
 def taxi_subset(problem: AssignmentProblem, rows: np.ndarray) -> AssignmentProblem:
@@ -315,8 +348,10 @@ def _solve_canonical(
     canon: CanonicalObjective,
     settings: AssignmentSettings,
     t0: float,
+    zones: bool = False,
 ) -> AssignmentResult:
-    """Level 1 on a step's canonical objective by the route its structure allows."""
+    """Level 1 on a step's canonical objective by the route its structure allows; `zones`: a
+    load assignment may be solved as a flow over the taxis' start zones (`zone_flow`)."""
     npas = problem.n_passengers
     route, reason = choose_route(canon, settings.method)
     info: dict[str, Any] = {"route": route, "route_reason": reason, "limited": False}
@@ -329,7 +364,7 @@ def _solve_canonical(
         taxi_of = spread_argmin(canon.linear)
         return _done(canon, taxi_of, "optimal", t1 - t0, t1, info)
     if route == "load-assignment":
-        taxi_of = load_assignment(canon)
+        taxi_of = load_assignment(canon, problem.start if zones else None)
         return _done(canon, taxi_of, "optimal", t1 - t0, t1, info)
     return _solve_milp(problem, canon, settings, info, t0)
 
@@ -510,11 +545,13 @@ def max_useful_load(cost: np.ndarray, weight: float) -> int:
     return int(min(npas, npas // nv + 2 + int(np.ceil(spread / (2 * weight)))))
 
 
-def load_assignment(canon: CanonicalObjective) -> np.ndarray:
+def load_assignment(canon: CanonicalObjective, zones: np.ndarray | None = None) -> np.ndarray:
     """Linear + convex loads exactly: passengers to (taxi, slot) pairs by linear assignment.
 
     Exact when each taxi's marginal slot costs are non-decreasing; for other load functions the
-    answer is still a feasible assignment (used as the MILP route's warm start)."""
+    answer is still a feasible assignment (used as the MILP route's warm start). With `zones`
+    (each taxi's start zone), a uniform load square over zone-separable costs is solved as a
+    flow over the zones instead (`zone_flow`: the same optimal value)."""
     cost = canon.linear
     nv, npas = cost.shape
     if npas == 0:
@@ -522,6 +559,10 @@ def load_assignment(canon: CanonicalObjective) -> np.ndarray:
     if not canon.loads:
         return spread_argmin(cost)
     w = canon.is_uniform_square
+    if w is not None and w > 0 and zones is not None and npas * nv > ZONE_FLOW_MIN_ENTRIES:
+        by_zone = zone_flow_assignment(cost, zones, w)
+        if by_zone is not None:
+            return by_zone
     if w is not None and w > 0:
         k = max_useful_load(cost, w)
         slots = np.broadcast_to(w * (2 * np.arange(1, k + 1) - 1), (nv, k))
@@ -657,6 +698,10 @@ def _block_transportation(
     taxi_of[p_idx[chosen]] = taxi_b[b_idx[chosen]]
     return taxi_of if (taxi_of >= 0).all() else None
 
+
+#: Above this many taxis x passengers a step's uniform load square over zone-separable costs is
+#: solved as a flow over the zones (`zone_flow`); up to it the slot assignment is cheaper.
+ZONE_FLOW_MIN_ENTRIES = 20_000
 
 #: Above this many (passenger, taxi, slot) entries the slot assignment is solved on the columns
 #: an optimum can use (`modevolve.dispatch.slot_pruning`); up to it, on the full matrix.

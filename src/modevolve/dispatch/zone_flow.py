@@ -1,0 +1,241 @@
+"""Level 1's load assignment as a flow over zones, where a taxi's costs are its zone's plus a
+constant (issue 23).
+
+A step's linear costs are *zone-separable* when cost[v, p] = A[z(v), p] + b[v] for every taxi v
+and passenger p: what a taxi adds to a passenger's cost beyond its start zone's does not depend
+on the passenger. The built-in objectives are, in online semantics, where every taxi is
+available no earlier than the decision and every passenger has already asked (so
+c3 = available_v - request_p and the first-job wait = available_v + TR[z(v)][o_p] - request_p:
+the max(., 0) never binds). It is checked on the step's numbers, exactly (`separable_rows`).
+
+With the load square w * load^2 (w > 0) on every taxi, the slot assignment (passengers to
+(taxi, k-th slot) columns priced cost[v, p] + w (2k - 1)) then has columns that differ within a
+zone only by a constant b[v] + w (2k - 1): the k-th passenger a zone takes pays the k-th
+smallest of those constants, whoever it is. The problem is a transportation problem from the P
+passengers to the Z zones with convex costs per zone, solved exactly by successive shortest
+augmenting paths, one passenger at a time (the row-by-row Hungarian method): the passengers
+already placed stay optimally placed among themselves, so the residual graph has no negative
+cycle and the shortest path from the new passenger to a zone's next slot, through reassignments
+of placed passengers between zones (arc z -> z': min over q in z of A[z', q] - A[z, q]), is
+found by Bellman-Ford over the Z zones. A path ends by taking the cheapest next slot of its last
+zone (one heap per zone over its taxis' next slots). A step of 340 passengers on 19 zones is 340
+searches over a 19 x 19 matrix instead of one assignment over 340 x 3,600 (taxi, slot) columns.
+
+The optimal value is the slot assignment's (tested against it); among equal optima the choice
+may differ (docs/city-day.md, "Level 1 at scale").
+"""
+
+from __future__ import annotations
+
+import heapq
+from collections.abc import Mapping
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from modevolve.dispatch.problem import AssignmentProblem
+
+
+def separable_rows(
+    cost: np.ndarray, start: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """(A, b, pos) with cost[v] == A[pos[v]] + b[v] exactly, or None: A holds one row per start
+    zone (in `np.unique(start)` order: the zone's first taxi's row), pos each taxi's row of A
+    and b the taxis' offsets."""
+    nv, npas = cost.shape
+    if nv == 0 or npas == 0:
+        return None
+    _, first, pos = np.unique(start, return_index=True, return_inverse=True)
+    head = first[pos]
+    b = cost[:, 0] - cost[head, 0]
+    if not bool((cost == cost[head] + b[:, None]).all()):
+        return None
+    return cost[first], b, pos
+
+
+def zone_flow_assignment(cost: np.ndarray, start: np.ndarray, weight: float) -> np.ndarray | None:
+    """Each passenger's taxi (row index per column) minimising sum cost + weight * sum load^2,
+    exactly, when the costs are zone-separable and weight > 0; None otherwise (the caller then
+    solves the slot assignment)."""
+    if weight <= 0 or not np.isfinite(cost).all():
+        return None
+    rows = separable_rows(cost, start)
+    return None if rows is None else zone_flow(*rows, weight)
+
+
+#: The manual cost components that are zone-separable once no max(., 0) binds
+#: (`dispatch.objectives`).
+SEPARABLE_COMPONENTS = frozenset({"c1", "c2", "c3", "first_job_wait"})
+
+
+def manual_zone_rows(
+    problem: AssignmentProblem, weights: Mapping[str, float], load_weight: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """`separable_rows` of a manual objective's costs, built from the step's zones without its
+    taxis x passengers matrix, or None. Where every taxi is available no earlier than the last
+    request (always so online), c3 = available_v - request_p and the first-job wait is
+    available_v + TR[z(v)][o_p] - request_p (travel times are non-negative), so the costs are
+    A[z, p] + b[v]; integer-valued parts keep every sum exact, the very numbers of
+    `LinearLoadObjective.cost_matrix`."""
+    if load_weight <= 0 or set(weights) - SEPARABLE_COMPONENTS or not problem.n_passengers:
+        return None
+    if not problem.n_taxis or int(problem.available.min()) < int(problem.request.max()):
+        return None
+    zones, pos = np.unique(problem.start, return_inverse=True)
+    tt = np.asarray(problem.tt, dtype=np.float64)[zones]
+    if (tt < 0).any():
+        return None
+    w1, w2, w3, w4 = (float(weights.get(k, 0.0)) for k in ("c1", "c2", "c3", "first_job_wait"))
+    request = problem.request.astype(np.float64)
+    a = (w1 + w4) * tt[:, problem.origin] + w2 * tt[:, problem.destination]
+    a -= (w3 + w4) * request[None, :]
+    b = (w3 + w4) * problem.available.astype(np.float64)
+    exact = all(
+        bool((x == np.round(x)).all()) and float(np.abs(x).max(initial=0.0)) < 2.0**50
+        for x in (a, b)
+    )
+    return (a, b, pos) if exact else None
+
+
+def zone_flow(a: np.ndarray, b: np.ndarray, pos: np.ndarray, weight: float) -> np.ndarray | None:
+    """The flow over zones for costs a[pos[v], p] + b[v] and the load square weight * load^2
+    (weight > 0): each passenger's taxi, or None when a search meets a cycle of negative length
+    (rounding in non-integer costs; never seen). Only the first P taxis of each zone by b can
+    take a passenger (a later one's first slot is dearer than theirs)."""
+    nz, npas = a.shape
+    order = np.lexsort((b, pos))
+    zs = pos[order]
+    rank = np.arange(order.size) - np.searchsorted(zs, zs, side="left")
+    heaps: list[list[tuple[float, int, int]]] = [[] for _ in range(nz)]
+    for v, z in zip(order[rank < npas].tolist(), zs[rank < npas].tolist(), strict=True):
+        heaps[z].append((float(b[v]) + weight, v, 0))  # sorted by b: already a heap
+    nxt = np.array([h[0][0] if h else np.inf for h in heaps])
+    zone_of = np.full(npas, -1, dtype=np.int64)
+    reach = np.full((nz, nz), np.inf)  # reach[z, z']: cheapest move of a passenger of z to z'
+    mover = np.full((nz, nz), -1, dtype=np.int64)
+    np.fill_diagonal(reach, 0.0)
+    every = np.arange(nz)
+    taken: list[list[int]] = [[] for _ in range(nz)]  # each zone's slots taken, as taxi rows
+    closure: np.ndarray | None = None  # shortest move chains between zones, while known
+    second = np.partition(a, 1, axis=0)[:2] if nz > 1 else np.zeros((2, npas))
+    for p in np.argsort(second[0] - second[1], kind="stable").tolist():
+        if closure is None:
+            closure = _closure(reach)
+        path = _path_by_closure(a[:, p], reach, closure, nxt)
+        if path is None:
+            path = _shortest_path(a[:, p], reach, nxt)
+        if path is None:
+            return None
+        last = path[-1]
+        heap = heaps[last]
+        _, v, j = heapq.heappop(heap)
+        heapq.heappush(heap, (float(b[v]) + weight * (2 * j + 3), v, j + 1))
+        nxt[last] = heap[0][0]
+        taken[last].append(v)
+        moved, prev = p, path[0]
+        zone_of[p] = prev
+        for z in path[1:]:
+            moved = int(mover[prev, z])
+            zone_of[moved] = z
+            prev = z
+        if len(path) > 1:  # members left zones: their rows anew, the closure with them
+            for z in path:
+                _reach_from(z, a, zone_of, reach, mover, every)
+            closure = None
+            continue
+        gain = a[:, p] - a[last, p]  # one member more: only its own moves can be cheaper
+        better = gain < reach[last]
+        if better.any():
+            reach[last, better] = gain[better]
+            mover[last, better] = p
+            if closure is not None:
+                row = np.minimum(closure[last], (reach[last][:, None] + closure).min(axis=0))
+                np.minimum(closure, closure[:, last, None] + row[None, :], out=closure)
+    taxi_of = np.empty(npas, dtype=np.int64)
+    for z in range(nz):
+        taxi_of[np.flatnonzero(zone_of == z)] = taken[z]
+    return taxi_of
+
+
+def _closure(reach: np.ndarray) -> np.ndarray:
+    """The cheapest chain of moves between every two zones (Floyd-Warshall over `reach`)."""
+    out = reach.copy()
+    for k in range(out.shape[0]):
+        np.minimum(out, out[:, k, None] + out[None, k, :], out=out)
+    return out
+
+
+def _path_by_closure(
+    first: np.ndarray, reach: np.ndarray, closure: np.ndarray, nxt: np.ndarray
+) -> list[int] | None:
+    """`_shortest_path` read off the closure: the best last zone and entry zone in one step, the
+    chain between them by following moves whose cost plus the rest's closure is exact; None when
+    that walk fails (non-integer rounding, a cycle of zero length), and the caller searches."""
+    via = first[:, None] + closure
+    entry = via.argmin(axis=0)
+    dist = via[entry, np.arange(first.size)]
+    last = int((dist + nxt).argmin())
+    cur = int(entry[last])
+    if first[last] <= dist[last]:
+        return [last]
+    path = [cur]
+    while cur != last:
+        if reach[cur, last] == closure[cur, last]:
+            cur = last  # the last move itself is a cheapest rest: no zero-length detour
+        else:
+            step = reach[cur] + closure[:, last]
+            step[path] = np.inf
+            cur = int(step.argmin())
+            if step[cur] != closure[path[-1], last]:
+                return None
+        path.append(cur)
+    return path
+
+
+def _reach_from(
+    z: int,
+    a: np.ndarray,
+    zone_of: np.ndarray,
+    reach: np.ndarray,
+    mover: np.ndarray,
+    every: np.ndarray,
+) -> None:
+    """Zone z's row of the move costs, from its members anew."""
+    members = np.flatnonzero(zone_of == z)
+    if not members.size:
+        reach[z] = np.inf
+        reach[z, z] = 0.0
+        return
+    gain = a[:, members] - a[z, members]
+    k = gain.argmin(axis=1)
+    reach[z] = gain[every, k]
+    mover[z] = members[k]
+    reach[z, z] = 0.0
+
+
+def _shortest_path(first: np.ndarray, reach: np.ndarray, nxt: np.ndarray) -> list[int] | None:
+    """The zones of a shortest path from a new passenger (cost `first[z]` to enter zone z) through
+    moves of placed passengers to the cheapest next slot `nxt` of its last zone (Bellman-Ford
+    over the zones), or None on a cycle."""
+    nz = first.size
+    dist = first.astype(np.float64, copy=True)
+    pred = np.full(nz, -1, dtype=np.int64)
+    for _ in range(nz):
+        via = dist[:, None] + reach
+        best = via.min(axis=0)
+        better = best < dist
+        if not better.any():
+            break
+        dist[better] = best[better]
+        pred[better] = via[:, better].argmin(axis=0)
+    else:
+        return None
+    last = int((dist + nxt).argmin())
+    path = [last]
+    while pred[path[-1]] >= 0:
+        path.append(int(pred[path[-1]]))
+        if len(path) > nz:
+            return None
+    path.reverse()
+    return path

@@ -1,0 +1,123 @@
+"""Level 1's load assignment as a flow over zones has the slot assignment's optimal value."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import modevolve.dispatch.assignment as level1
+from modevolve.dispatch.assignment import AssignmentSettings, load_assignment, solve_assignment
+from modevolve.dispatch.objectives import MANUAL_OBJECTIVES, manual_objective
+from modevolve.dispatch.problem import AssignmentProblem
+from modevolve.dispatch.zone_flow import manual_zone_rows, separable_rows, zone_flow_assignment
+from modevolve.objective_code.canonical import linear_load
+from tests.dispatch.test_fleet_pruning import full_value, objective_of
+
+
+def slot_optimum(cost: np.ndarray, weight: float) -> float:
+    """The optimal value by the plain slot assignment over every (taxi, slot) column."""
+    canon = linear_load(cost, weight)
+    return value(cost, weight, load_assignment(canon))
+
+
+def value(cost: np.ndarray, weight: float, taxi_of: np.ndarray) -> float:
+    load = np.bincount(taxi_of, minlength=cost.shape[0])
+    return float(cost[taxi_of, np.arange(taxi_of.size)].sum() + weight * (load**2).sum())
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    zones=st.integers(1, 6),
+    nv=st.integers(1, 14),
+    npas=st.integers(1, 18),
+    weight=st.sampled_from([0.5, 1.0, 3.0, 40.0, 100.0]),
+    spread=st.sampled_from([3, 50, 2000]),
+)
+def test_the_zone_flow_has_the_slot_assignments_optimum(seed, zones, nv, npas, weight, spread):
+    rng = np.random.default_rng(seed)
+    start = rng.integers(0, zones, nv)
+    a = rng.integers(0, spread, (zones, npas)).astype(float)
+    b = rng.integers(0, spread, nv).astype(float)
+    cost = a[start] + b[:, None]
+    taxi_of = zone_flow_assignment(cost, start, weight)
+    assert taxi_of is not None
+    assert taxi_of.shape == (npas,) and ((taxi_of >= 0) & (taxi_of < nv)).all()
+    assert value(cost, weight, taxi_of) == pytest.approx(slot_optimum(cost, weight), abs=1e-9)
+
+
+def test_costs_that_are_not_zone_separable_are_declined():
+    start = np.array([0, 0, 1])
+    cost = np.array([[1.0, 2.0], [2.0, 4.0], [0.0, 0.0]])  # taxi 1 is not taxi 0 plus a constant
+    assert separable_rows(cost, start) is None
+    assert zone_flow_assignment(cost, start, 10.0) is None
+    assert zone_flow_assignment(cost[[0, 2]], start[[0, 2]], 0.0) is None  # no load square
+    a, b, pos = separable_rows(cost[[0, 2]] + np.array([[0.0], [5.0]]), start[[0, 2]])
+    assert a.tolist() == [[1.0, 2.0], [5.0, 5.0]] and b.tolist() == [0.0, 0.0]
+    assert pos.tolist() == [0, 1]
+
+
+def online_step(rng: np.random.Generator, nv: int, npas: int, zones: int) -> AssignmentProblem:
+    """A busy online step: every passenger has asked by `time`, every taxi is free from it on."""
+    tt = rng.integers(200, 900, (zones, zones))
+    np.fill_diagonal(tt, 0)
+    time = 36_000
+    return AssignmentProblem(
+        taxi_ids=np.arange(nv, dtype=np.int64),
+        start=rng.integers(0, zones, nv),
+        available=time + rng.integers(0, 1200, nv),
+        passenger_ids=np.arange(npas, dtype=np.int64),
+        origin=rng.integers(0, zones, npas),
+        destination=rng.integers(0, zones, npas),
+        request=time - rng.integers(0, 900, npas),
+        tt=tt,
+        zone_ids=tuple(range(zones)),
+        time=time,
+    )
+
+
+@pytest.mark.parametrize(
+    "name", ["default", "first-job-wait", "temporal-utilization", "code:default", "code:evolved"]
+)
+def test_a_big_online_step_is_solved_by_zones_with_the_whole_fleets_value(name, monkeypatch):
+    """The built-in objectives (from the zone tables) and objective code of their form (from its
+    compiled costs on the kept taxis) are zone-separable online; the step's level-1 value is the
+    one of the slot assignment over the whole fleet (no fleet pruning, no zone flow)."""
+    rng = np.random.default_rng(7)
+    problem = online_step(rng, nv=600, npas=120, zones=8)
+    objective = objective_of(name)
+    calls: list[str] = []
+    for what in ("zone_flow", "zone_flow_assignment"):
+        real = getattr(level1, what)
+
+        def spy(*args, real=real, what=what):  # type: ignore[no-untyped-def]
+            out = real(*args)
+            calls.append(what if out is not None else "declined")
+            return out
+
+        monkeypatch.setattr(level1, what, spy)
+    fast = solve_assignment(problem, objective, AssignmentSettings())
+    assert calls == ["zone_flow" if name in MANUAL_OBJECTIVES else "zone_flow_assignment"]
+    assert fast.info["route"] == "load-assignment"
+    monkeypatch.setattr(level1, "FLEET_LIMIT", 10**12)
+    whole = solve_assignment(problem, objective, AssignmentSettings())
+    assert len(calls) == 1
+    assert fast.objective == pytest.approx(whole.objective, rel=1e-12)
+    assert full_value(problem, objective, fast.taxi_of) == pytest.approx(whole.objective, rel=1e-12)
+
+
+def test_a_step_where_a_taxi_is_free_before_a_request_is_not_taken_from_the_zone_tables():
+    """Paper semantics shows future requests: c3's max(., 0) can bind, so the zone tables would
+    be wrong and are not used (the step is solved as before, with the same value)."""
+    rng = np.random.default_rng(3)
+    problem = online_step(rng, nv=600, npas=120, zones=8)
+    problem = dataclasses.replace(problem, request=problem.request + 1500)
+    objective = manual_objective("default")
+    assert manual_zone_rows(problem, objective.weights, objective.load_weight) is None
+    res = solve_assignment(problem, objective, AssignmentSettings())
+    assert "zone_flow" not in res.info
+    assert full_value(problem, objective, res.taxi_of) == pytest.approx(res.objective)
