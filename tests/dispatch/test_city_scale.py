@@ -12,8 +12,13 @@ from hypothesis import strategies as st
 
 from modevolve.dispatch.assignment import spread_argmin
 from modevolve.dispatch.problem import AssignmentProblem
-from modevolve.dispatch.sequencing import sequence, sequence_local_search
-from modevolve.dispatch.two_level import level2_jobs
+from modevolve.dispatch.sequencing import sequence, sequence_local_search, sequence_many
+from modevolve.dispatch.two_level import (
+    SequencingSettings,
+    level2_jobs,
+    level2_plan,
+    level2_routes,
+)
 from modevolve.scenarios import make_scenario
 from modevolve.sim import Plan, PlanningState, VehicleView, simulate
 from modevolve.sim.state import Fleet
@@ -79,6 +84,29 @@ def test_level2_jobs_group_each_taxis_columns_in_order() -> None:
         assert (job.start, job.t0) == (int(problem.start[v]), int(problem.available[v]))
         assert job.origins == tuple(problem.origin[cols].tolist())
     assert level2_jobs(problem, np.zeros(0, dtype=np.int64)) == ([], [])
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 10**6), st.integers(1, 12), st.integers(0, 30))
+def test_level2_plan_is_every_taxi_sequenced(seed, nv, npas) -> None:
+    """One-passenger taxis computed at once: the same routes (in taxi order), planned wait and
+    longest route as sequencing every taxi's job."""
+    rng = np.random.default_rng(seed)
+    tt = rng.integers(0, 500, size=(5, 5))
+    problem = AssignmentProblem(
+        taxi_ids=rng.permutation(nv) + 30, start=rng.integers(0, 5, nv),
+        available=rng.integers(0, 900, nv), passenger_ids=rng.permutation(npas) + 7,
+        origin=rng.integers(0, 5, npas), destination=rng.integers(0, 5, npas),
+        request=rng.integers(0, 900, npas), tt=tt, zone_ids=tuple(range(5)),
+    )  # fmt: skip
+    taxi_of = rng.integers(0, nv, npas)
+    jobs, taxis = level2_jobs(problem, taxi_of)
+    seqs = sequence_many(jobs, tt)
+    routes = level2_routes(problem, taxis, seqs)
+    got = level2_plan(problem, taxi_of, SequencingSettings())
+    assert list(got[0].items()) == list(routes.items())
+    assert got[1] == sum(q.total_wait for q in seqs)
+    assert got[2] == max((len(q.order) for q in seqs), default=0)
 
 
 def test_fleet_is_a_sequence_of_views() -> None:

@@ -63,14 +63,18 @@ TaxiColumns = list[tuple[int, np.ndarray]]
 
 
 def level2_jobs(
-    problem: AssignmentProblem, taxi_of: np.ndarray
+    problem: AssignmentProblem, taxi_of: np.ndarray, columns: np.ndarray | None = None
 ) -> tuple[list[SequenceJob], TaxiColumns]:
-    """One sequencing job per taxi that level 1 gave passengers, and its (taxi id, columns)."""
+    """One sequencing job per taxi that level 1 gave passengers (only those of `columns`, all
+    taxis' by default), and its (taxi id, columns)."""
     jobs: list[SequenceJob] = []
     taxis: TaxiColumns = []
-    if not taxi_of.size:
+    if columns is not None:
+        by_taxi = columns[np.argsort(taxi_of[columns], kind="stable")]
+    else:
+        by_taxi = np.argsort(taxi_of, kind="stable")  # each taxi's columns in increasing order
+    if not by_taxi.size:
         return jobs, taxis
-    by_taxi = np.argsort(taxi_of, kind="stable")  # each taxi's columns in increasing order
     vs, firsts = np.unique(taxi_of[by_taxi], return_index=True)
     o, d, r = (a.tolist() for a in (problem.origin, problem.destination, problem.request))
     groups = np.split(by_taxi, firsts[1:])
@@ -90,6 +94,41 @@ def level2_jobs(
         )
         taxis.append((vid, cols))
     return jobs, taxis
+
+
+def level2_plan(
+    problem: AssignmentProblem, taxi_of: np.ndarray, settings: SequencingSettings
+) -> tuple[dict[int, tuple[int, ...]], int, int]:
+    """Level 2 for a step: (per taxi id, in taxi order, its passenger ids in the order chosen;
+    the planned wait; the longest route). A taxi with one passenger has one order, and its wait
+    max(available + TR[start][origin] - request, 0) is what `sequence` gives it; those are
+    computed at once (most taxis of a city day's step), the others sequenced."""
+    if not taxi_of.size:
+        return {}, 0, 0
+    counts = np.bincount(taxi_of, minlength=problem.n_taxis)
+    alone = counts[taxi_of] == 1
+    tt = np.asarray(problem.tt, dtype=np.int64)
+    reach = tt[problem.start[taxi_of[alone]], problem.origin[alone]]
+    if (reach < 0).any() or (tt[problem.origin[alone], problem.destination[alone]] < 0).any():
+        alone[:] = False  # `sequence` says what is wrong with such data
+        reach = reach[:0]
+    waits = np.maximum(problem.available[taxi_of[alone]] + reach - problem.request[alone], 0)
+    rest = np.flatnonzero(~alone)
+    jobs, taxis = level2_jobs(problem, taxi_of, rest)
+    seqs = sequence_many(
+        jobs, problem.tt, workers=settings.workers, exact_limit=settings.exact_limit
+    )
+    pids = problem.passenger_ids.tolist()
+    rows = taxi_of.tolist()
+    items = [(rows[c], (pids[c],)) for c in np.flatnonzero(alone).tolist()]
+    sequenced = level2_routes(problem, taxis, seqs).values()
+    items += [(rows[int(cols[0])], r) for (_, cols), r in zip(taxis, sequenced, strict=True)]
+    items.sort(key=lambda item: item[0])
+    ids = problem.taxi_ids.tolist()
+    routes = {ids[v]: route for v, route in items}
+    wait = int(waits.sum()) + sum(q.total_wait for q in seqs)
+    longest = max((len(q.order) for q in seqs), default=1 if routes else 0)
+    return routes, wait, longest
 
 
 def level2_routes(
@@ -225,22 +264,15 @@ class TwoLevelDispatcher:
         t0 = time.perf_counter()
         a = self.assign(state, problem)
         t1 = time.perf_counter()
-        jobs, taxis = level2_jobs(problem, a.taxi_of)
-        seqs = sequence_many(
-            jobs,
-            problem.tt,
-            workers=self.sequencing.workers,
-            exact_limit=self.sequencing.exact_limit,
-        )
-        routes = level2_routes(problem, taxis, seqs)
+        routes, planned_wait, longest = level2_plan(problem, a.taxi_of, self.sequencing)
         t2 = time.perf_counter()
         stats: dict[str, Any] = {
             "level1_s": t1 - t0,
             "level2_s": t2 - t1,
             "level1_status": a.status,
             "level1_objective": a.objective,
-            "planned_wait_s": sum(s.total_wait for s in seqs),
-            "max_route_len": max((len(s.order) for s in seqs), default=0),
+            "planned_wait_s": planned_wait,
+            "max_route_len": longest,
             "fallbacks": int(a.fallback is not None),
             "level1_route": a.info.get("route", ""),
             "level1_route_reason": a.info.get("route_reason", ""),
