@@ -13,8 +13,15 @@ import modevolve.dispatch.assignment as level1
 from modevolve.dispatch.assignment import AssignmentSettings, load_assignment, solve_assignment
 from modevolve.dispatch.objectives import MANUAL_OBJECTIVES, manual_objective
 from modevolve.dispatch.problem import AssignmentProblem
-from modevolve.dispatch.zone_flow import manual_zone_rows, separable_rows, zone_flow_assignment
+from modevolve.dispatch.zone_flow import (
+    manual_zone_rows,
+    separable_rows,
+    zone_flow,
+    zone_flow_assignment,
+)
 from modevolve.objective_code.canonical import linear_load
+from modevolve.scenarios import make_scenario
+from modevolve.sim import Plan, PlanningState, simulate
 from tests.dispatch.test_fleet_pruning import full_value, objective_of
 
 
@@ -121,3 +128,61 @@ def test_a_step_where_a_taxi_is_free_before_a_request_is_not_taken_from_the_zone
     res = solve_assignment(problem, objective, AssignmentSettings())
     assert "zone_flow" not in res.info
     assert full_value(problem, objective, res.taxi_of) == pytest.approx(res.objective)
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    zones=st.integers(1, 6),
+    nv=st.integers(1, 14),
+    npas=st.integers(1, 18),
+    weight=st.sampled_from([0.5, 1.0, 40.0]),
+)
+def test_a_warm_start_from_any_hint_has_the_same_optimum(seed, zones, nv, npas, weight):
+    """Passengers placed anywhere first (a hint that is wrong, partial or out of range) and the
+    placement's paying cycles cancelled: still the slot assignment's optimum."""
+    rng = np.random.default_rng(seed)
+    start = rng.integers(0, zones, nv)
+    a = rng.integers(0, 40, (zones, npas)).astype(float)
+    b = rng.integers(0, 40, nv).astype(float)
+    cost = a[start] + b[:, None]
+    rows = separable_rows(cost, start)
+    assert rows is not None
+    hint = rng.integers(-1, rows[0].shape[0] + 1, npas)
+    taxi_of = zone_flow(*rows, weight, hint)
+    assert taxi_of is not None
+    assert value(cost, weight, taxi_of) == pytest.approx(slot_optimum(cost, weight), abs=1e-9)
+
+
+class _Recording:
+    """A planner that gives every passenger to one taxi chosen by step, and remembers where
+    that taxi stood and what the next state says of it."""
+
+    name = "recording"
+
+    def __init__(self) -> None:
+        self.stood: dict[int, int] = {}  # passenger id -> zone id of its taxi at assignment
+        self.checked = 0
+
+    def plan(self, state: PlanningState) -> Plan:
+        for pid in state.replan_ids:
+            assert state.previous_zones[pid] == self.stood[pid]
+            self.checked += 1
+        assert set(state.previous_zones) == set(state.replan_ids)
+        problem = AssignmentProblem.from_state(state)
+        if state.replan_ids:
+            assert problem.previous_zone is not None
+            for pid, z in zip(problem.passenger_ids.tolist(), problem.previous_zone.tolist()):
+                want = state.city.index[self.stood[pid]] if pid in state.replan_ids else -1
+                assert z == want
+        fleet = list(state.vehicles)
+        taxi = fleet[state.step % len(fleet)]
+        route = tuple(q.id for q in state.requests)
+        self.stood.update((pid, taxi.zone) for pid in route)
+        return Plan({taxi.id: route} if route else {})
+
+
+def test_each_replanned_passenger_comes_with_its_taxis_zone_at_the_last_decision():
+    planner = _Recording()
+    simulate(make_scenario("nyc", 60, 5, 900, seed=4), planner, "online")
+    assert planner.checked > 20

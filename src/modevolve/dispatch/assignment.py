@@ -43,7 +43,12 @@ from modevolve.dispatch.slot_pruning import (
     pruned_slot_assignment,
     slot_bounds,
 )
-from modevolve.dispatch.zone_flow import manual_zone_rows, zone_flow, zone_flow_assignment
+from modevolve.dispatch.zone_flow import (
+    hint_rows,
+    manual_zone_rows,
+    zone_flow,
+    zone_flow_assignment,
+)
 from modevolve.errors import ModevolveError, SettingsError
 from modevolve.objective_code.canonical import CanonicalObjective, linear_load
 
@@ -218,7 +223,7 @@ def manual_zone_flow(
     if rows is None:
         return None
     t1 = time.perf_counter()
-    taxi_of = zone_flow(*rows, w)
+    taxi_of = zone_flow(*rows, w, hint_rows(problem.start, problem.previous_zone))
     if taxi_of is None:
         return None
     a, b, pos = rows
@@ -364,7 +369,10 @@ def _solve_canonical(
         taxi_of = spread_argmin(canon.linear)
         return _done(canon, taxi_of, "optimal", t1 - t0, t1, info)
     if route == "load-assignment":
-        taxi_of = load_assignment(canon, problem.start if zones else None)
+        if zones:
+            taxi_of = load_assignment(canon, problem.start, problem.previous_zone)
+        else:
+            taxi_of = load_assignment(canon)
         return _done(canon, taxi_of, "optimal", t1 - t0, t1, info)
     return _solve_milp(problem, canon, settings, info, t0)
 
@@ -545,13 +553,18 @@ def max_useful_load(cost: np.ndarray, weight: float) -> int:
     return int(min(npas, npas // nv + 2 + int(np.ceil(spread / (2 * weight)))))
 
 
-def load_assignment(canon: CanonicalObjective, zones: np.ndarray | None = None) -> np.ndarray:
+def load_assignment(
+    canon: CanonicalObjective,
+    zones: np.ndarray | None = None,
+    previous: np.ndarray | None = None,
+) -> np.ndarray:
     """Linear + convex loads exactly: passengers to (taxi, slot) pairs by linear assignment.
 
     Exact when each taxi's marginal slot costs are non-decreasing; for other load functions the
     answer is still a feasible assignment (used as the MILP route's warm start). With `zones`
     (each taxi's start zone), a uniform load square over zone-separable costs is solved as a
-    flow over the zones instead (`zone_flow`: the same optimal value)."""
+    flow over the zones instead (`zone_flow`: the same optimal value; `previous`, each
+    passenger's previous zone, is its warm start)."""
     cost = canon.linear
     nv, npas = cost.shape
     if npas == 0:
@@ -560,7 +573,7 @@ def load_assignment(canon: CanonicalObjective, zones: np.ndarray | None = None) 
         return spread_argmin(cost)
     w = canon.is_uniform_square
     if w is not None and w > 0 and zones is not None and npas * nv > ZONE_FLOW_MIN_ENTRIES:
-        by_zone = zone_flow_assignment(cost, zones, w)
+        by_zone = zone_flow_assignment(cost, zones, w, previous)
         if by_zone is not None:
             return by_zone
     if w is not None and w > 0:

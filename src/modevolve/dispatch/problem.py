@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from modevolve.objective_code.vectorize_step import StepProblem
+from modevolve.scenarios import Request
 from modevolve.sim.state import Fleet, PlanningState
 
 
@@ -18,10 +19,14 @@ class AssignmentProblem(StepProblem):
     `self.taxi[v].start_pos` / `.arrival_time`); `origin`/`destination`/`request` the passengers'
     (`self.passenger[p].origin` / `.destination` / `.arrTime`); `objective_code/step_fields.py`
     names each value in every shape of a step. Ids keep the caller's labels.
-    The step's fields are `StepProblem`'s (what the vectorising compiler reads), then `time`.
+    The step's fields are `StepProblem`'s (what the vectorising compiler reads), then `time`
+    and `previous_zone`: per passenger, the zone index of the taxi the previous decision gave
+    it, as it stood then (-1: none; `PlanningState.previous_zones`), a warm start for level 1
+    that no optimal value depends on.
     """
 
     time: int = 0
+    previous_zone: np.ndarray | None = None
 
     @classmethod
     def from_state(cls, state: PlanningState) -> AssignmentProblem:
@@ -32,9 +37,11 @@ class AssignmentProblem(StepProblem):
         vs = sorted(state.vehicles, key=lambda v: v.id)
         qs = sorted(state.requests, key=lambda q: (q.time, q.id))
         i64 = np.int64
+        taxi_ids = np.array([v.id for v in vs], dtype=i64)
+        start = np.array([idx[v.zone] for v in vs], dtype=i64)
         return cls(
-            taxi_ids=np.array([v.id for v in vs], dtype=i64),
-            start=np.array([idx[v.zone] for v in vs], dtype=i64),
+            taxi_ids=taxi_ids,
+            start=start,
             available=np.array([v.available for v in vs], dtype=i64),
             passenger_ids=np.array([q.id for q in qs], dtype=i64),
             origin=np.array([idx[q.origin] for q in qs], dtype=i64),
@@ -43,6 +50,7 @@ class AssignmentProblem(StepProblem):
             tt=state.city.tt,
             zone_ids=state.city.zone_ids,
             time=state.time,
+            previous_zone=_previous_zone(state, qs),
         )
 
     @classmethod
@@ -52,9 +60,11 @@ class AssignmentProblem(StepProblem):
         qs = sorted(state.requests, key=lambda q: (q.time, q.id))
         i64 = np.int64
         order = np.argsort(fleet.ids, kind="stable")
+        taxi_ids = fleet.ids[order].astype(i64)
+        start = _city_index(state, fleet)[fleet.zone[order]]
         return cls(
-            taxi_ids=fleet.ids[order].astype(i64),
-            start=_city_index(state, fleet)[fleet.zone[order]],
+            taxi_ids=taxi_ids,
+            start=start,
             available=fleet.available[order].astype(i64),
             passenger_ids=np.array([q.id for q in qs], dtype=i64),
             origin=np.array([idx[q.origin] for q in qs], dtype=i64),
@@ -63,7 +73,17 @@ class AssignmentProblem(StepProblem):
             tt=state.city.tt,
             zone_ids=state.city.zone_ids,
             time=state.time,
+            previous_zone=_previous_zone(state, qs),
         )
+
+
+def _previous_zone(state: PlanningState, qs: list[Request]) -> np.ndarray | None:
+    """Per passenger (in `qs` order) the zone index `state.previous_zones` names, -1 where
+    none; None without any."""
+    if not state.previous_zones:
+        return None
+    idx, prev = state.city.index, state.previous_zones
+    return np.array([idx.get(prev.get(q.id, -1), -1) for q in qs], dtype=np.int64)
 
 
 def _city_index(state: PlanningState, fleet: Fleet) -> np.ndarray:

@@ -48,6 +48,7 @@ def round_problem(
         origin=problem.origin[cols],
         destination=problem.destination[cols],
         request=problem.request[cols],
+        previous_zone=None if problem.previous_zone is None else problem.previous_zone[cols],
     )
 
 

@@ -28,6 +28,7 @@ may differ (docs/city-day.md, "Level 1 at scale").
 from __future__ import annotations
 
 import heapq
+import itertools
 from collections.abc import Mapping
 from typing import TYPE_CHECKING
 
@@ -54,14 +55,28 @@ def separable_rows(
     return cost[first], b, pos
 
 
-def zone_flow_assignment(cost: np.ndarray, start: np.ndarray, weight: float) -> np.ndarray | None:
+def zone_flow_assignment(
+    cost: np.ndarray, start: np.ndarray, weight: float, previous: np.ndarray | None = None
+) -> np.ndarray | None:
     """Each passenger's taxi (row index per column) minimising sum cost + weight * sum load^2,
     exactly, when the costs are zone-separable and weight > 0; None otherwise (the caller then
-    solves the slot assignment)."""
+    solves the slot assignment). `previous`: `hint_rows`' input, a warm start."""
     if weight <= 0 or not np.isfinite(cost).all():
         return None
     rows = separable_rows(cost, start)
-    return None if rows is None else zone_flow(*rows, weight)
+    return None if rows is None else zone_flow(*rows, weight, hint_rows(start, previous))
+
+
+def hint_rows(start: np.ndarray, previous: np.ndarray | None) -> np.ndarray | None:
+    """Each passenger's previous start zone index (`AssignmentProblem.previous_zone`, -1 none)
+    as a row of the zone tables (`np.unique(start)` order), -1 where that zone has no taxi."""
+    if previous is None:
+        return None
+    zones = np.unique(start)
+    if not zones.size:
+        return None
+    at = np.minimum(np.searchsorted(zones, previous), zones.size - 1)
+    return np.where((previous >= 0) & (zones[at] == previous), at, -1)
 
 
 #: The manual cost components that are zone-separable once no max(., 0) binds
@@ -98,64 +113,155 @@ def manual_zone_rows(
     return (a, b, pos) if exact else None
 
 
-def zone_flow(a: np.ndarray, b: np.ndarray, pos: np.ndarray, weight: float) -> np.ndarray | None:
+def zone_flow(
+    a: np.ndarray,
+    b: np.ndarray,
+    pos: np.ndarray,
+    weight: float,
+    hint: np.ndarray | None = None,
+) -> np.ndarray | None:
     """The flow over zones for costs a[pos[v], p] + b[v] and the load square weight * load^2
     (weight > 0): each passenger's taxi, or None when a search meets a cycle of negative length
-    (rounding in non-integer costs; never seen). Only the first P taxis of each zone by b can
-    take a passenger (a later one's first slot is dearer than theirs)."""
-    nz, npas = a.shape
-    order = np.lexsort((b, pos))
-    zs = pos[order]
-    rank = np.arange(order.size) - np.searchsorted(zs, zs, side="left")
-    heaps: list[list[tuple[float, int, int]]] = [[] for _ in range(nz)]
-    for v, z in zip(order[rank < npas].tolist(), zs[rank < npas].tolist(), strict=True):
-        heaps[z].append((float(b[v]) + weight, v, 0))  # sorted by b: already a heap
-    nxt = np.array([h[0][0] if h else np.inf for h in heaps])
-    zone_of = np.full(npas, -1, dtype=np.int64)
-    reach = np.full((nz, nz), np.inf)  # reach[z, z']: cheapest move of a passenger of z to z'
-    mover = np.full((nz, nz), -1, dtype=np.int64)
-    np.fill_diagonal(reach, 0.0)
-    every = np.arange(nz)
-    taken: list[list[int]] = [[] for _ in range(nz)]  # each zone's slots taken, as taxi rows
-    closure: np.ndarray | None = None  # shortest move chains between zones, while known
-    second = np.partition(a, 1, axis=0)[:2] if nz > 1 else np.zeros((2, npas))
-    for p in np.argsort(second[0] - second[1], kind="stable").tolist():
-        if closure is None:
-            closure = _closure(reach)
-        path = _path_by_closure(a[:, p], reach, closure, nxt)
-        if path is None:
-            path = _shortest_path(a[:, p], reach, nxt)
-        if path is None:
-            return None
-        last = path[-1]
-        heap = heaps[last]
-        _, v, j = heapq.heappop(heap)
-        heapq.heappush(heap, (float(b[v]) + weight * (2 * j + 3), v, j + 1))
-        nxt[last] = heap[0][0]
-        taken[last].append(v)
-        moved, prev = p, path[0]
-        zone_of[p] = prev
-        for z in path[1:]:
-            moved = int(mover[prev, z])
-            zone_of[moved] = z
-            prev = z
-        if len(path) > 1:  # members left zones: their rows anew, the closure with them
-            for z in path:
-                _reach_from(z, a, zone_of, reach, mover, every)
-            closure = None
-            continue
-        gain = a[:, p] - a[last, p]  # one member more: only its own moves can be cheaper
-        better = gain < reach[last]
-        if better.any():
-            reach[last, better] = gain[better]
-            mover[last, better] = p
-            if closure is not None:
+    (rounding in non-integer costs; never seen). `hint` (a row of `a` per passenger, -1 for
+    none: where the previous decision put it) is a warm start: those passengers are placed
+    there first and the placement is made optimal by cancelling the cycles that pay (release a
+    zone's dearest slot, move passengers along the cheapest chain, take another zone's next
+    slot), so the result is as exact as without it."""
+    flow = _Flow(a, b, pos, weight)
+    if hint is not None and hint.shape == (a.shape[1],) and (hint >= 0).any():
+        if flow.warm(np.where((hint >= 0) & (hint < a.shape[0]), hint, -1)):
+            return flow.finish()
+        flow = _Flow(a, b, pos, weight)
+    return flow.finish()
+
+
+class _Flow:
+    """The state of `zone_flow`: each passenger's zone, each zone's taken slots (the cheapest
+    count[z] of its taxis' slots b[v] + w (2j + 1), generated in order as needed), the move
+    costs between zones and their closure."""
+
+    def __init__(self, a: np.ndarray, b: np.ndarray, pos: np.ndarray, weight: float) -> None:
+        nz, npas = a.shape
+        self.a, self.b, self.w, self.nz, self.npas = a, b, weight, nz, npas
+        order = np.lexsort((b, pos))
+        zs = pos[order]
+        rank = np.arange(order.size) - np.searchsorted(zs, zs, side="left")
+        self.heaps: list[list[tuple[float, int, int]]] = [[] for _ in range(nz)]
+        for v, z in zip(order[rank < npas].tolist(), zs[rank < npas].tolist(), strict=True):
+            self.heaps[z].append((float(b[v]) + weight, v, 0))  # sorted by b: already a heap
+        self.values: list[list[float]] = [[] for _ in range(nz)]  # each zone's slots in order
+        self.taxis: list[list[int]] = [[] for _ in range(nz)]
+        self.count = [0] * nz
+        self.nxt = np.array([self._slot(z, 0) for z in range(nz)])
+        self.zone_of = np.full(npas, -1, dtype=np.int64)
+        self.reach = np.full((nz, nz), np.inf)  # cheapest move of a passenger of z to z'
+        np.fill_diagonal(self.reach, 0.0)
+        self.mover = np.full((nz, nz), -1, dtype=np.int64)
+        self.every = np.arange(nz)
+        self.closure: np.ndarray | None = None
+
+    def _slot(self, z: int, k: int) -> float:
+        """Zone z's k-th cheapest slot value (inf for a zone without taxis)."""
+        values, heap = self.values[z], self.heaps[z]
+        while len(values) <= k:
+            if not heap:
+                return np.inf
+            value, v, j = heapq.heappop(heap)
+            heapq.heappush(heap, (float(self.b[v]) + self.w * (2 * j + 3), v, j + 1))
+            values.append(value)
+            self.taxis[z].append(v)
+        return values[k]
+
+    def _take(self, z: int) -> None:
+        self.count[z] += 1
+        self.nxt[z] = self._slot(z, self.count[z])
+
+    def _release(self, z: int) -> None:
+        self.count[z] -= 1
+        self.nxt[z] = self._slot(z, self.count[z])
+
+    def _rows_anew(self, zones: list[int]) -> None:
+        for z in zones:
+            _reach_from(z, self.a, self.zone_of, self.reach, self.mover, self.every)
+        self.closure = _closure(self.reach)
+
+    def _move_along(self, path: list[int]) -> None:
+        for prev, z in itertools.pairwise(path):
+            self.zone_of[int(self.mover[prev, z])] = z
+
+    def warm(self, hint: np.ndarray) -> bool:
+        """Place the hinted passengers, then cancel every cycle through a released slot that
+        pays; False when a cycle of negative length among the zones is met (start cold)."""
+        placed = np.flatnonzero(hint >= 0)
+        self.zone_of[placed] = hint[placed]
+        for z, n in enumerate(np.bincount(hint[placed], minlength=self.nz).tolist()):
+            if n and not np.isfinite(self._slot(z, n - 1)):
+                return False
+            self.count[z] = n
+            self.nxt[z] = self._slot(z, n)
+        self._rows_anew(list(range(self.nz)))
+        for _ in range(4 * self.npas + self.nz):
+            assert self.closure is not None
+            if (np.diag(self.closure) < 0).any():
+                return False
+            dearest = np.array(
+                [self.values[z][n - 1] if n else -np.inf for z, n in enumerate(self.count)]
+            )
+            gain = dearest[:, None] - self.closure - self.nxt[None, :]
+            z, z2 = divmod(int(gain.argmax()), self.nz)
+            if not gain[z, z2] > 0:
+                return True
+            path = _walk(z, z2, self.reach, self.closure)
+            if path is None:  # a zero-length detour: search the chain instead
+                only = np.full(self.nz, np.inf)
+                only[z2] = 0.0
+                path = _shortest_path(np.where(self.every == z, 0.0, np.inf), self.reach, only)
+            if path is None or path[0] != z or path[-1] != z2:
+                return False
+            self._move_along(path)
+            self._release(z)
+            self._take(z2)
+            self._rows_anew(path)
+        return False
+
+    def finish(self) -> np.ndarray | None:
+        """Every unplaced passenger by a shortest augmenting path (largest regret first), then
+        each zone's members on its taken slots."""
+        a, nz = self.a, self.nz
+        second = np.partition(a, 1, axis=0)[:2] if nz > 1 else np.zeros((2, self.npas))
+        todo = np.flatnonzero(self.zone_of < 0)
+        todo = todo[np.argsort((second[0] - second[1])[todo], kind="stable")]
+        reach, mover = self.reach, self.mover
+        for p in todo.tolist():
+            if self.closure is None:
+                self.closure = _closure(reach)
+            closure = self.closure
+            path = _path_by_closure(a[:, p], reach, closure, self.nxt)
+            if path is None:
+                path = _shortest_path(a[:, p], reach, self.nxt)
+            if path is None:
+                return None
+            last = path[-1]
+            self._take(last)
+            self.zone_of[p] = path[0]
+            self._move_along(path)
+            if len(path) > 1:  # members left zones: their rows anew, the closure with them
+                for z in path:
+                    _reach_from(z, a, self.zone_of, reach, mover, self.every)
+                self.closure = None
+                continue
+            gain = a[:, p] - a[last, p]  # one member more: only its own moves can be cheaper
+            better = gain < reach[last]
+            if better.any():
+                reach[last, better] = gain[better]
+                mover[last, better] = p
                 row = np.minimum(closure[last], (reach[last][:, None] + closure).min(axis=0))
                 np.minimum(closure, closure[:, last, None] + row[None, :], out=closure)
-    taxi_of = np.empty(npas, dtype=np.int64)
-    for z in range(nz):
-        taxi_of[np.flatnonzero(zone_of == z)] = taken[z]
-    return taxi_of
+        taxi_of = np.empty(self.npas, dtype=np.int64)
+        for z in range(nz):
+            members = np.flatnonzero(self.zone_of == z)
+            taxi_of[members] = self.taxis[z][: members.size]
+        return taxi_of
 
 
 def _closure(reach: np.ndarray) -> np.ndarray:
@@ -179,10 +285,17 @@ def _path_by_closure(
     cur = int(entry[last])
     if first[last] <= dist[last]:
         return [last]
+    return _walk(cur, last, reach, closure)
+
+
+def _walk(cur: int, last: int, reach: np.ndarray, closure: np.ndarray) -> list[int] | None:
+    """The zones of a cheapest chain of moves from `cur` to `last`, each move one whose cost
+    plus the rest's closure is the closure (the last move first where it is one: no zero-length
+    detour); None where no move is exact (rounding, a cycle of zero length)."""
     path = [cur]
     while cur != last:
         if reach[cur, last] == closure[cur, last]:
-            cur = last  # the last move itself is a cheapest rest: no zero-length detour
+            cur = last
         else:
             step = reach[cur] + closure[:, last]
             step[path] = np.inf

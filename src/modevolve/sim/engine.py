@@ -286,6 +286,7 @@ def simulate(
     watcher = _watcher.get()
     if watcher is not None:
         watcher.start(n_steps, settings.step_s)
+    planned_zone = [-1] * len(reqs)  # each request's taxi's zone index when last assigned
     step = -1
     while step + 1 < n_steps:
         step += 1
@@ -325,6 +326,7 @@ def simulate(
             semantics=settings.semantics,
             horizon=scenario.horizon,
             lookahead=settings.lookahead_s,
+            previous_zones={reqs[k].id: city.zone_ids[planned_zone[k]] for k in replan},
         )
         t0 = _time.perf_counter()
         plan = planner.plan(state)
@@ -344,6 +346,8 @@ def simulate(
                 run.assigned_at.setdefault(k, t)
                 run.events.append(Event(t, "assigned", vid, pid, reqs[k].origin))
             ks = [k_of[pid] for pid in route]
+            for k in ks:
+                planned_zone[k] = taxi.zone
             if taxi.head is None:
                 run.start_head(taxi, ks[0], max(t, taxi.free_at))
                 taxi.queue.extend(ks[1:])

@@ -110,7 +110,10 @@ class PlanningState:
     `requests` are the passengers to plan now: the new ones (`new_ids`) and the assigned ones whose
     pickup has not started (`replan_ids`), re-planned as in the authors' code. A request is
     visible once its time is below `time + lookahead` (paper: the decision interval; online: 1).
-    The simulator's `vehicles` are a `Fleet` (arrays, views made on reading).
+    The simulator's `vehicles` are a `Fleet` (arrays, views made on reading). `previous_zones`
+    holds, for each replanned passenger, the zone id where the taxi the previous decision gave
+    it stood then: the dispatcher's own last plan, which a planner may use as a warm start
+    (level 1's zone flow does; no optimal value depends on it).
     """
 
     time: int
@@ -124,6 +127,7 @@ class PlanningState:
     semantics: Semantics
     horizon: int
     lookahead: int = 1
+    previous_zones: Mapping[int, int] = field(default_factory=dict)
 
 
 @dataclass(frozen=True, eq=False)
