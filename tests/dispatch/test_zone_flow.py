@@ -172,7 +172,8 @@ class _Recording:
         problem = AssignmentProblem.from_state(state)
         if state.replan_ids:
             assert problem.previous_zone is not None
-            for pid, z in zip(problem.passenger_ids.tolist(), problem.previous_zone.tolist()):
+            pairs = zip(problem.passenger_ids.tolist(), problem.previous_zone.tolist(), strict=True)
+            for pid, z in pairs:
                 want = state.city.index[self.stood[pid]] if pid in state.replan_ids else -1
                 assert z == want
         fleet = list(state.vehicles)
