@@ -176,10 +176,12 @@ def solve_assignment(
     """Solve level 1 by the route the objective's structure allows; report everything."""
     t0 = time.perf_counter()
     nv, npas = problem.n_taxis, problem.n_passengers
-    check_level1_size(npas, nv)
     reduce = settings.tie_seed is None and settings.method == "auto" and nv * npas > FLEET_LIMIT
-    if reduce and (by_zone := manual_zone_flow(problem, objective, t0)) is not None:
-        return by_zone
+    if reduce and npas <= ZONE_FLOW_MAX_PASSENGERS:
+        by_zone = manual_zone_flow(problem, objective, t0)
+        if by_zone is not None:
+            return by_zone  # from the zone tables: no taxis x passengers matrix is built
+    check_level1_size(npas, nv)
     kept = manual_kept_taxis(problem, objective) if reduce else None
     keep = None if kept is None else kept[0]
     if kept is not None:  # the manual objective is built on the kept taxis only
@@ -572,7 +574,8 @@ def load_assignment(
     if not canon.loads:
         return spread_argmin(cost)
     w = canon.is_uniform_square
-    if w is not None and w > 0 and zones is not None and npas * nv > ZONE_FLOW_MIN_ENTRIES:
+    by_zones = zones is not None and npas * nv > ZONE_FLOW_MIN_ENTRIES
+    if w is not None and w > 0 and by_zones and npas <= ZONE_FLOW_MAX_PASSENGERS:
         by_zone = zone_flow_assignment(cost, zones, w, previous)
         if by_zone is not None:
             return by_zone
@@ -711,6 +714,12 @@ def _block_transportation(
     taxi_of[p_idx[chosen]] = taxi_b[b_idx[chosen]]
     return taxi_of if (taxi_of >= 0).all() else None
 
+
+#: A step of up to this many passengers whose costs the zone tables give exactly is solved from
+#: them (`manual_zone_flow`) whatever `MAX_LEVEL1_ENTRIES` says of its taxis x passengers matrix,
+#: which is never built (a Chicago day's evening: 5,002 queued passengers x 4,000 taxis); more
+#: passengers than this in one step are refused as before.
+ZONE_FLOW_MAX_PASSENGERS = 50_000
 
 #: Above this many taxis x passengers a step's uniform load square over zone-separable costs is
 #: solved as a flow over the zones (`zone_flow`); up to it the slot assignment is cheaper.

@@ -122,7 +122,8 @@ def zone_flow(
 ) -> np.ndarray | None:
     """The flow over zones for costs a[pos[v], p] + b[v] and the load square weight * load^2
     (weight > 0): each passenger's taxi, or None when a search meets a cycle of negative length
-    (rounding in non-integer costs; never seen). `hint` (a row of `a` per passenger, -1 for
+    (rounding in non-integer costs; never seen). A zone's slots are generated cheapest first,
+    only as far as they are taken. `hint` (a row of `a` per passenger, -1 for
     none: where the previous decision put it) is a warm start: those passengers are placed
     there first and the placement is made optimal by cancelling the cycles that pay (release a
     zone's dearest slot, move passengers along the cheapest chain, take another zone's next
@@ -144,11 +145,12 @@ class _Flow:
         nz, npas = a.shape
         self.a, self.b, self.w, self.nz, self.npas = a, b, weight, nz, npas
         order = np.lexsort((b, pos))
-        zs = pos[order]
-        rank = np.arange(order.size) - np.searchsorted(zs, zs, side="left")
-        self.heaps: list[list[tuple[float, int, int]]] = [[] for _ in range(nz)]
-        for v, z in zip(order[rank < npas].tolist(), zs[rank < npas].tolist(), strict=True):
-            self.heaps[z].append((float(b[v]) + weight, v, 0))  # sorted by b: already a heap
+        cuts = np.searchsorted(pos[order], np.arange(1, nz))
+        self.order = [z.tolist() for z in np.split(order, cuts)]  # each zone's taxis by b
+        self.bl: list[float] = b.tolist()
+        # each zone's next slots: (value, rank of the taxi in its zone, slot j); a taxi's first
+        # slot enters when the one before it in the zone leaves (theirs is no dearer)
+        self.heaps = [[(self.bl[z[0]] + weight, 0, 0)] if z else [] for z in self.order]
         self.values: list[list[float]] = [[] for _ in range(nz)]  # each zone's slots in order
         self.taxis: list[list[int]] = [[] for _ in range(nz)]
         self.count = [0] * nz
@@ -166,8 +168,12 @@ class _Flow:
         while len(values) <= k:
             if not heap:
                 return np.inf
-            value, v, j = heapq.heappop(heap)
-            heapq.heappush(heap, (float(self.b[v]) + self.w * (2 * j + 3), v, j + 1))
+            value, r, j = heapq.heappop(heap)
+            taxis = self.order[z]
+            v = taxis[r]
+            heapq.heappush(heap, (self.bl[v] + self.w * (2 * j + 3), r, j + 1))
+            if j == 0 and r + 1 < len(taxis):
+                heapq.heappush(heap, (self.bl[taxis[r + 1]] + self.w, r + 1, 0))
             values.append(value)
             self.taxis[z].append(v)
         return values[k]
