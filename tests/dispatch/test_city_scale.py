@@ -14,6 +14,7 @@ from modevolve.dispatch.assignment import spread_argmin
 from modevolve.dispatch.problem import AssignmentProblem
 from modevolve.dispatch.sequencing import sequence, sequence_local_search, sequence_many
 from modevolve.dispatch.two_level import (
+    Level2Memo,
     SequencingSettings,
     level2_jobs,
     level2_plan,
@@ -107,6 +108,13 @@ def test_level2_plan_is_every_taxi_sequenced(seed, nv, npas) -> None:
     assert list(got[0].items()) == list(routes.items())
     assert got[1] == sum(q.total_wait for q in seqs)
     assert got[2] == max((len(q.order) for q in seqs), default=0)
+    memo = Level2Memo()
+    again = replace(problem, available=problem.available + (problem.taxi_ids % 2) * 60)
+    for step in (problem, problem, again, problem):
+        want = level2_plan(step, taxi_of, SequencingSettings())
+        assert level2_plan(step, taxi_of, SequencingSettings(), memo) == want
+    assert bool(memo.results) == any(len(job.origins) > 1 for job in jobs)
+    assert memo.known(tt.copy()) == {}  # other travel times: nothing known
 
 
 def test_fleet_is_a_sequence_of_views() -> None:

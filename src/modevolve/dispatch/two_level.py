@@ -96,13 +96,33 @@ def level2_jobs(
     return jobs, taxis
 
 
+class Level2Memo:
+    """The sequencing results of a dispatcher's previous step, by job: a queued taxi keeps its
+    start, free time and passengers from one step to the next, and `sequence` is a
+    deterministic function of them (and of the travel times, which the memo is kept for)."""
+
+    def __init__(self) -> None:
+        self.tt: np.ndarray | None = None
+        self.results: dict[SequenceJob, SequenceResult] = {}
+
+    def known(self, tt: np.ndarray) -> dict[SequenceJob, SequenceResult]:
+        return self.results if self.tt is tt else {}
+
+    def keep(self, tt: np.ndarray, results: dict[SequenceJob, SequenceResult]) -> None:
+        self.tt, self.results = tt, results
+
+
 def level2_plan(
-    problem: AssignmentProblem, taxi_of: np.ndarray, settings: SequencingSettings
+    problem: AssignmentProblem,
+    taxi_of: np.ndarray,
+    settings: SequencingSettings,
+    memo: Level2Memo | None = None,
 ) -> tuple[dict[int, tuple[int, ...]], int, int]:
     """Level 2 for a step: (per taxi id, in taxi order, its passenger ids in the order chosen;
     the planned wait; the longest route). A taxi with one passenger has one order, and its wait
     max(available + TR[start][origin] - request, 0) is what `sequence` gives it; those are
-    computed at once (most taxis of a city day's step), the others sequenced."""
+    computed at once (most taxis of a city day's step), the others sequenced, or taken from
+    `memo` where the previous step sequenced the very same job."""
     if not taxi_of.size:
         return {}, 0, 0
     counts = np.bincount(taxi_of, minlength=problem.n_taxis)
@@ -115,9 +135,15 @@ def level2_plan(
     waits = np.maximum(problem.available[taxi_of[alone]] + reach - problem.request[alone], 0)
     rest = np.flatnonzero(~alone)
     jobs, taxis = level2_jobs(problem, taxi_of, rest)
-    seqs = sequence_many(
-        jobs, problem.tt, workers=settings.workers, exact_limit=settings.exact_limit
+    known = memo.known(problem.tt) if memo is not None else {}
+    todo = [job for job in jobs if job not in known]
+    done = sequence_many(
+        todo, problem.tt, workers=settings.workers, exact_limit=settings.exact_limit
     )
+    fresh = dict(zip(todo, done, strict=True))
+    seqs = [known[job] if job in known else fresh[job] for job in jobs]
+    if memo is not None:
+        memo.keep(problem.tt, dict(zip(jobs, seqs, strict=True)))
     pids = problem.passenger_ids.tolist()
     rows = taxi_of.tolist()
     items = [(rows[c], (pids[c],)) for c in np.flatnonzero(alone).tolist()]
@@ -184,6 +210,7 @@ class TwoLevelDispatcher:
         self.objective = objective if objective is not None else manual_objective("default")
         self.assignment = assignment or AssignmentSettings()
         self.sequencing = sequencing or SequencingSettings()
+        self._level2_memo = Level2Memo()
         self.fallback = fallback if fallback is not None else manual_objective("default")
         self.name = name or f"two-level[{getattr(self.objective, 'name', 'dynamic')}]"
         slot_solver()  # imported now, not inside the first decision step's timing
@@ -264,7 +291,9 @@ class TwoLevelDispatcher:
         t0 = time.perf_counter()
         a = self.assign(state, problem)
         t1 = time.perf_counter()
-        routes, planned_wait, longest = level2_plan(problem, a.taxi_of, self.sequencing)
+        routes, planned_wait, longest = level2_plan(
+            problem, a.taxi_of, self.sequencing, self._level2_memo
+        )
         t2 = time.perf_counter()
         stats: dict[str, Any] = {
             "level1_s": t1 - t0,
