@@ -11,7 +11,8 @@ from hypothesis import strategies as st
 
 import modevolve.dispatch.assignment as level1
 from modevolve.dispatch.assignment import AssignmentSettings, load_assignment, solve_assignment
-from modevolve.dispatch.objectives import MANUAL_OBJECTIVES, manual_objective
+from modevolve.dispatch.code_objective import CodeObjective
+from modevolve.dispatch.objectives import manual_objective
 from modevolve.dispatch.problem import AssignmentProblem
 from modevolve.dispatch.zone_flow import (
     manual_zone_rows,
@@ -87,16 +88,39 @@ def online_step(rng: np.random.Generator, nv: int, npas: int, zones: int) -> Ass
     )
 
 
-@pytest.mark.parametrize(
-    "name", ["default", "first-job-wait", "temporal-utilization", "code:default", "code:evolved"]
+#: Objective code whose weights are not multiples of 1/1024: no zone tables from its proof, but
+#: its compiled costs on the kept taxis are checked zone-separable.
+INEXACT = (
+    "def dynamic_obj_func(self):\n"
+    "    c = gb.quicksum(self.y[v, p] * (0.1 * self.distMatrix[self.taxi[v].start_pos]"
+    "[self.passenger[p].origin] + self.taxi[v].arrival_time) for v in self.taxi"
+    " for p in self.passenger)\n"
+    "    load = gb.quicksum(gb.quicksum(self.y[v, p] for p in self.passenger) ** 2"
+    " for v in self.taxi)\n"
+    "    self.model.setObjective(c + 300 * load, gb.GRB.MINIMIZE)\n"
 )
-def test_a_big_online_step_is_solved_by_zones_with_the_whole_fleets_value(name, monkeypatch):
-    """The built-in objectives (from the zone tables) and objective code of their form (from its
-    compiled costs on the kept taxis) are zone-separable online; the step's level-1 value is the
-    one of the slot assignment over the whole fleet (no fleet pruning, no zone flow)."""
+
+
+@pytest.mark.parametrize(
+    ("name", "route"),
+    [
+        ("default", "zone_flow"),
+        ("first-job-wait", "zone_flow"),
+        ("temporal-utilization", "zone_flow"),
+        ("code:default", "zone_flow"),
+        ("code:evolved", "zone_flow"),
+        ("code:inexact", "zone_flow_assignment"),
+    ],
+)
+def test_a_big_online_step_is_solved_by_zones_with_the_whole_fleets_value(name, route, monkeypatch):
+    """The built-in objectives and proven objective code of their form are solved from the zone
+    tables; other code from its compiled costs on the kept taxis, checked zone-separable. The
+    step's level-1 value is the one of the slot assignment over the whole fleet (no fleet
+    pruning, no zone flow)."""
     rng = np.random.default_rng(7)
     problem = online_step(rng, nv=600, npas=120, zones=8)
-    objective = objective_of(name)
+    inexact = name == "code:inexact"
+    objective = CodeObjective.from_text(INEXACT, "x") if inexact else objective_of(name)
     calls: list[str] = []
     for what in ("zone_flow", "zone_flow_assignment"):
         real = getattr(level1, what)
@@ -108,7 +132,7 @@ def test_a_big_online_step_is_solved_by_zones_with_the_whole_fleets_value(name, 
 
         monkeypatch.setattr(level1, what, spy)
     fast = solve_assignment(problem, objective, AssignmentSettings())
-    assert calls == ["zone_flow" if name in MANUAL_OBJECTIVES else "zone_flow_assignment"]
+    assert calls == [route]
     assert fast.info["route"] == "load-assignment"
     monkeypatch.setattr(level1, "FLEET_LIMIT", 10**12)
     whole = solve_assignment(problem, objective, AssignmentSettings())

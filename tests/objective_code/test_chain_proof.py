@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from modevolve.dispatch.assignment import step_bound, taxi_subset
+from modevolve.dispatch.assignment import code_zone_rows, step_bound, taxi_subset
 from modevolve.dispatch.code_objective import CodeObjective
 from modevolve.dispatch.fleet_pruning import checked_chains
 from modevolve.dispatch.objectives import MANUAL_OBJECTIVE_CODE
@@ -72,7 +72,49 @@ def test_the_manual_objectives_and_the_benchmarks_evolved_code() -> None:
     for code in MANUAL_OBJECTIVE_CODE.values():
         assert chain_proof(parse_answer(code)) is not None
     evolved = CodeObjective.from_file("benchmarks/data/offline_best_nyc_s9.txt")
-    assert evolved.chain_proof == ChainProof(8600.0, 1, pytest.approx(4.2355, abs=1e-3))
+    assert evolved.chain_proof == ChainProof(
+        8600.0, 1, pytest.approx(4.2355, abs=1e-3), zone_slope=8.5, zone_strict=True
+    )  # 8.5 first-job wait; its busy-taxi indicator is 1 where arrival > every request
+
+
+@pytest.mark.parametrize(
+    ("name", "slope"),
+    [("default", 1.0), ("first-job-wait", 1.0), ("temporal-utilization", 1.0), ("distance", 0.0)],
+)
+def test_the_manual_objectives_as_code_are_zone_separable(name: str, slope: float) -> None:
+    proof = chain_proof(parse_answer(MANUAL_OBJECTIVE_CODE[name]))
+    assert proof is not None and proof.zone_slope == slope and not proof.zone_strict
+
+
+@pytest.mark.parametrize(
+    ("coef", "slope", "strict"),
+    [
+        (f"max({AVAIL} + {PICKUP} - {REQ}, 0)", 1.0, False),
+        (f"2 * max({AVAIL} - {REQ}, 0) + {PICKUP}", 2.0, False),
+        (f"(1 if {AVAIL} > {REQ} else 0)", 0.0, True),
+        (f"(3 if {AVAIL} >= {REQ} else 1)", 0.0, False),
+        (f"max({PICKUP} - {REQ}, 0) + max({AVAIL} - {REQ}, 0) / 4", 0.25, False),
+        (f"{PICKUP} * {PICKUP} + {AVAIL} * 0.5", 0.5, False),
+        # not shown: the slope depends on the zone, a max that can switch, inexact values
+        (f"{PICKUP} * {AVAIL}", None, False),
+        (f"max({AVAIL} - {REQ} - {PICKUP}, 0)", None, False),
+        (f"max({AVAIL} - 600, 0)", None, False),
+        (f"0.1 * {AVAIL}", None, False),
+        (f"{AVAIL} / 3", None, False),
+        (f"max({AVAIL} - {REQ}, 0) ** 2", None, False),
+        (f"(1 if {AVAIL} > {REQ} + {PICKUP} else 0)", None, False),
+    ],
+)
+def test_zone_separable_forms(coef: str, slope: float | None, strict: bool) -> None:
+    """`zone_slope`: g(zone, passenger) + slope * arrival_time on steps where every taxi is
+    available no earlier than every request, shown by rules; refused where it is not so."""
+    obj = program(f"    c = gb.quicksum(self.y[v, p] * ({coef}) {TAXI})\n"
+                  "    self.model.setObjective(c, gb.GRB.MINIMIZE)\n")  # fmt: skip
+    proof = obj.chain_proof
+    assert proof is not None, why_unproven(obj.program)
+    assert proof.zone_slope == slope
+    if slope is not None:
+        assert proof.zone_strict == strict
 
 
 @pytest.mark.parametrize(
@@ -208,3 +250,47 @@ def test_the_corpus_answers_in_the_papers_form_are_proven() -> None:
     assert paper_form | {"28_ternary_scale.txt"} <= proven  # a distance times a 0.5/1.5 factor
     assert "06_weights_list_zip.txt" in proven  # loops over `list(self.taxi.keys())`
     assert "23_quicksum_from_import.txt" not in proven  # prices a later taxi cheaper
+
+
+def online_problem(seed: int, nv: int, npas: int, nz: int) -> AssignmentProblem:
+    """An online step at t = 3600: requests up to t (some at t), taxis idle at t or busy."""
+    rng = np.random.default_rng(seed)
+    tt = rng.integers(1, 900, size=(nz, nz))
+    np.fill_diagonal(tt, 0)
+    idle = rng.random(nv) < 0.3
+    return AssignmentProblem(
+        taxi_ids=np.arange(nv) + 10, start=rng.integers(0, nz, nv),
+        available=np.where(idle, 3600, 3600 + rng.integers(0, 1500, nv)),
+        passenger_ids=np.arange(npas) + 100, origin=rng.integers(0, nz, npas),
+        destination=rng.integers(0, nz, npas),
+        request=3600 - rng.integers(0, 3, npas) * rng.integers(0, 400, npas),
+        tt=tt, zone_ids=tuple(range(nz)), time=3600,
+    )  # fmt: skip
+
+
+SEPARABLE = [c.name for c in COMPONENTS if c.name not in {"load_square"}]
+
+
+@settings(max_examples=120, deadline=None)
+@given(st.integers(0, 10**6), st.integers(2, 40), st.integers(1, 12), st.integers(1, 5))
+def test_zone_tables_are_the_compiled_costs(seed: int, nv: int, npas: int, nz: int) -> None:
+    """Where a proof shows the zone-separable form and the step allows it, the zone tables
+    (one compiled row per group, plus slope * available) are bit for bit the whole fleet's
+    compiled costs; weights are multiples of 1/2 of either sign."""
+    rng = np.random.default_rng(seed)
+    names = rng.choice(SEPARABLE, size=int(rng.integers(1, 4)))
+    lines = [f"    c{i} = {component_code(n)}" for i, n in enumerate(names)]
+    lines.append(f"    c9 = {component_code('load_square')}")
+    weights = [float(rng.integers(-40, 400)) / 2 for _ in names]
+    total = " + ".join(f"{w!r} * c{i}" for i, w in enumerate(weights)) + " + 50 * c9"
+    obj = program("\n".join(lines) + f"\n    self.model.setObjective({total}, gb.GRB.MINIMIZE)\n")
+    problem = online_problem(seed, nv, npas, nz)
+    tables = code_zone_rows(problem, obj)
+    if obj.chain_proof is None or obj.chain_proof.zone_slope is None:
+        assert tables is None
+        return
+    assert tables is not None  # online: every taxi available no earlier than every request
+    (a, b, pos), w, constant, _ = tables
+    whole = obj.canonical(problem)
+    assert np.array_equal(np.asarray(whole.linear), a[pos] + b[:, None])
+    assert w == whole.is_uniform_square == 50.0 and constant == whole.constant

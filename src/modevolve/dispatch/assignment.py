@@ -178,7 +178,7 @@ def solve_assignment(
     nv, npas = problem.n_taxis, problem.n_passengers
     reduce = settings.tie_seed is None and settings.method == "auto" and nv * npas > FLEET_LIMIT
     if reduce and npas <= ZONE_FLOW_MAX_PASSENGERS:
-        by_zone = manual_zone_flow(problem, objective, t0)
+        by_zone = zone_table_flow(problem, objective, t0)
         if by_zone is not None:
             return by_zone  # from the zone tables: no taxis x passengers matrix is built
     check_level1_size(npas, nv)
@@ -212,26 +212,32 @@ def solve_assignment(
     return dataclasses.replace(res, taxi_of=taxi_of)
 
 
-def manual_zone_flow(
+def zone_table_flow(
     problem: AssignmentProblem, objective: Objective, t0: float
 ) -> AssignmentResult | None:
-    """A manual objective with a load square on a step where its costs are zone-separable
-    (`zone_flow.manual_zone_rows`: always online), solved as a flow over the zones from the
+    """A step whose costs are zone-separable by what is known before any matrix (a manual
+    objective with a load square, `zone_flow.manual_zone_rows`; objective code whose
+    `chain_proof` shows the form, `code_zone_rows`), solved as a flow over the zones from the
     step's zone tables, without any taxis x passengers matrix; None otherwise."""
-    if not isinstance(objective, LinearLoadObjective):
-        return None
-    w = float(objective.load_weight)
-    rows = manual_zone_rows(problem, objective.weights, w)
+    if isinstance(objective, LinearLoadObjective):
+        w = float(objective.load_weight)
+        rows = manual_zone_rows(problem, objective.weights, w)
+        constant, hint = 0.0, hint_rows(problem.start, problem.previous_zone)
+    else:
+        code = code_zone_rows(problem, objective)
+        if code is None:
+            return None
+        rows, w, constant, hint = code
     if rows is None:
         return None
     t1 = time.perf_counter()
-    taxi_of = zone_flow(*rows, w, hint_rows(problem.start, problem.previous_zone))
+    taxi_of = zone_flow(*rows, w, hint)
     if taxi_of is None:
         return None
     a, b, pos = rows
     load = np.bincount(taxi_of, minlength=problem.n_taxis)
     chosen = a[pos[taxi_of], np.arange(taxi_of.size)] + b[taxi_of]
-    value = float(chosen.sum()) + w * float((load.astype(np.float64) ** 2).sum())
+    value = constant + float(chosen.sum()) + w * float((load.astype(np.float64) ** 2).sum())
     info: dict[str, Any] = {
         "route": "load-assignment",
         "route_reason": "linear + convex functions of taxi loads",
@@ -240,6 +246,60 @@ def manual_zone_flow(
     }
     solve_s = time.perf_counter() - t1
     return AssignmentResult(taxi_of, "optimal", value, t1 - t0, solve_s, None, info)
+
+
+def code_zone_rows(
+    problem: AssignmentProblem, objective: Objective
+) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray], float, float, np.ndarray | None] | None:
+    """Objective code whose `chain_proof` shows it zone-separable (every cost
+    g(zone, passenger) + slope * arrival_time, every value exact, for a taxi available no
+    earlier than every request, strictly later where `zone_strict`) on a step: ((A, b, pos)
+    as `zone_flow.zone_flow` takes them, the load weight, the constant, the warm start), or
+    None. The taxis are grouped by start zone and by whether the form applies to them; the
+    others must all be available at one time (the idle taxis of an online step, available at
+    the decision, when some request was made at that very second), and form groups of their
+    own whose rows are identical. A holds one row per group, compiled on one taxi of the group
+    made available at the group's least available time t, and b = slope * (available - t) (0
+    in the other groups). Row-local costs (the proof) make A the very rows those taxis have."""
+    proof = getattr(objective, "chain_proof", None)
+    if proof is None or proof.zone_slope is None or proof.load_weight <= 0:
+        return None
+    if not problem.n_taxis or not problem.n_passengers or not np.size(problem.tt):
+        return None
+    bound = step_bound(problem)
+    avail = problem.available.astype(np.int64)
+    latest = int(problem.request.max())
+    formed = avail > latest if proof.zone_strict else avail >= latest
+    others = avail[~formed]
+    if others.size and (others != others[0]).any():
+        return None
+    t_formed = int(avail[formed].min()) if formed.any() else latest + 1
+    requests = (int(problem.request.min()), latest)
+    if not proof.holds_on(bound, float(np.min(problem.tt))):
+        return None
+    if not proof.zone_tables_on(bound, t_formed, requests):
+        return None
+    assert isinstance(objective, ObjectiveBuilder)
+    group = problem.start.astype(np.int64) * 2 + (~formed).astype(np.int64)
+    keys, first, pos = np.unique(group, return_index=True, return_inverse=True)
+    made = np.where(keys % 2 == 0, t_formed, others[0] if others.size else t_formed)
+    heads = dataclasses.replace(taxi_subset(problem, first), available=made.astype(np.int64))
+    canon = objective.canonical(heads)
+    if getattr(objective, "last_compile", ("vectorized",))[0] != "vectorized":
+        return None
+    w = canon.is_uniform_square if canon.loads else None
+    if w is None or abs(w - proof.load_weight) > 1e-9 * max(1.0, abs(w)):
+        return None
+    a = np.asarray(canon.linear, dtype=np.float64)
+    b = np.where(formed, proof.zone_slope * (avail - t_formed).astype(np.float64), 0.0)
+    hint = None
+    if problem.previous_zone is not None:  # a previous zone's first group (its busy taxis)
+        at = np.searchsorted(keys, problem.previous_zone * 2)
+        near = np.minimum(at, keys.size - 1)
+        hint = np.where(
+            (problem.previous_zone >= 0) & (keys[near] // 2 == problem.previous_zone), near, -1
+        )
+    return (a, b, pos), float(w), float(canon.constant), hint
 
 
 def taxi_subset(problem: AssignmentProblem, rows: np.ndarray) -> AssignmentProblem:
@@ -716,7 +776,7 @@ def _block_transportation(
 
 
 #: A step of up to this many passengers whose costs the zone tables give exactly is solved from
-#: them (`manual_zone_flow`) whatever `MAX_LEVEL1_ENTRIES` says of its taxis x passengers matrix,
+#: them (`zone_table_flow`) whatever `MAX_LEVEL1_ENTRIES` says of its taxis x passengers matrix,
 #: which is never built (a Chicago day's evening: 5,002 queued passengers x 4,000 taxis); more
 #: passengers than this in one step are refused as before.
 ZONE_FLOW_MAX_PASSENGERS = 50_000

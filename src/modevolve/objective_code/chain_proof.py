@@ -43,6 +43,13 @@ MAX_LITERAL = 1e15
 MAX_LOG10 = 300.0
 #: Integer powers accepted (higher ones are not proven).
 PROVEN_POWER = 3
+#: `Num.form`'s sign of a rest that is exactly 0.
+ZERO = 2
+#: Literals that are multiples of 2**-EXACT_BITS keep zone tables exact (`Num.exact`).
+EXACT_BITS = 10
+#: log10 of the largest magnitude the zone tables accept: below 2**42, a multiple of 2**-10
+#: is exact in float64.
+EXACT_LOG10 = 42 * math.log10(2)
 
 
 class Unproven(Exception):
@@ -57,6 +64,11 @@ class ChainProof:
     load_weight: float
     data_power: int
     log10_scale: float
+    #: Zone-separable with this slope in arrival_time (None: not shown): every cost is
+    #: g(start zone, passenger) + zone_slope * arrival_time, every value exact, on a step where
+    #: each taxi is available no earlier than each request (strictly later if `zone_strict`).
+    zone_slope: float | None = None
+    zone_strict: bool = False
 
     def holds_on(self, bound: float, least_travel_time: float) -> bool:
         """The proof applies to a step whose numbers are at most `bound` in magnitude (no
@@ -65,6 +77,19 @@ class ChainProof:
         b = max(1.0, float(bound))
         finite = self.log10_scale + self.data_power * math.log10(b) <= MAX_LOG10
         return finite and least_travel_time >= 0
+
+    def zone_tables_on(self, bound: float, least_available: int, requests: tuple[int, int]) -> bool:
+        """The zone-separable form applies to a step: `holds_on`'s conditions, every value
+        below 2**42 (exact), requests (least, latest) >= 0 and no later than the least
+        available time (strictly before it if `zone_strict`)."""
+        if self.zone_slope is None:
+            return False
+        b = max(1.0, float(bound))
+        if self.log10_scale + self.data_power * math.log10(b) > EXACT_LOG10:
+            return False
+        first, latest = requests
+        later = least_available > latest if self.zone_strict else least_available >= latest
+        return first >= 0 and later
 
 
 @dataclass(frozen=True)
@@ -79,6 +104,16 @@ class Num:
     zone: bool = False
     k: int = 0
     c: float = 0.0
+    #: zone-separable: the value is g(zone, passenger) + slope * arrival_time on a step where
+    #: every taxi is available no earlier than every request (None: not shown)
+    slope: float | None = None
+    #: (alpha, rho, sign): the value is alpha * arrival_time + rho * arrTime + R with R free of
+    #: both and of sign `sign` (+1 >= 0, -1 <= 0, ZERO = 0, 0 unknown); None: not of that form
+    form: tuple[float, float, int] | None = None
+    #: every value is a multiple of 2**-EXACT_BITS, so sums and products stay exact
+    exact: bool = False
+    #: a comparison's answer on every step where arr >= req (None: not known)
+    given: float | None = None
 
 
 @dataclass(frozen=True)
@@ -122,6 +157,8 @@ class Obj:
     load: float
     k: int = 0
     c: float = 0.0
+    slope: float | None = 0.0  # of its linear part (`Num.slope`), exact values only
+    exact: bool = True
 
 
 @dataclass(frozen=True)
@@ -160,12 +197,52 @@ def _lit(value: float) -> Num:
     if not math.isfinite(value) or abs(value) > MAX_LITERAL:
         raise Unproven(f"the literal {value!r} is outside +-{MAX_LITERAL:g}")
     sign = 1 if value > 0 else -1 if value < 0 else 1
-    return Num(0, sign if value else 1, float(value), c=math.log10(max(abs(value), 1.0)))
+    return Num(
+        0, sign if value else 1, float(value), c=math.log10(max(abs(value), 1.0)),
+        slope=0.0, form=(0.0, 0.0, sign if value else ZERO), exact=_dyadic(value),
+    )  # fmt: skip
+
+
+def _dyadic(value: float) -> bool:
+    scaled = value * 2**EXACT_BITS
+    return math.isfinite(scaled) and scaled == round(scaled)
+
+
+def _nonneg(form: tuple[float, float, int] | None) -> bool:
+    """alpha * arr + rho * req + R >= 0 on a step with arr >= req >= 0: alpha (arr - req) +
+    (alpha + rho) req + R with every part >= 0."""
+    return form is not None and form[0] >= 0 and form[0] + form[1] >= 0 and form[2] in (1, ZERO)
+
+
+def _negate(form: tuple[float, float, int] | None) -> tuple[float, float, int] | None:
+    return None if form is None else (-form[0], -form[1], form[2] if form[2] == ZERO else -form[2])
+
+
+def _form_sum(
+    a: tuple[float, float, int] | None, b: tuple[float, float, int] | None
+) -> tuple[float, float, int] | None:
+    if a is None or b is None:
+        return None
+    sign = b[2] if a[2] == ZERO else a[2] if b[2] == ZERO or a[2] == b[2] else 0
+    return (a[0] + b[0], a[1] + b[1], sign)
+
+
+def _scaled(a: Num, w: float) -> dict[str, Any]:
+    """The separable fields of w * a (w a literal)."""
+    form = None
+    if a.form is not None:
+        s = 1 if w > 0 else -1 if w < 0 else 0
+        rest = ZERO if a.form[2] == ZERO or not s else a.form[2] * s
+        form = (a.form[0] * w, a.form[1] * w, rest)
+    slope = None if a.slope is None else a.slope * w
+    return {"slope": slope, "form": form, "exact": a.exact and _dyadic(w)}
 
 
 def _flip(n: Num) -> Num:
     value = None if n.value is None else -n.value
-    return Num(-n.mono, -n.sign, value, k=n.k, c=n.c)
+    slope = None if n.slope is None else -n.slope
+    return Num(-n.mono, -n.sign, value, k=n.k, c=n.c, slope=slope, form=_negate(n.form),
+               exact=n.exact)  # fmt: skip
 
 
 def _join(a: int, b: int) -> int:
@@ -181,7 +258,9 @@ def _add(a: Num, b: Num) -> Num:
     if a.value is not None and b.value is not None:
         return _lit(a.value + b.value)
     sign = a.sign if a.sign == b.sign else 0
-    return Num(_join(a.mono, b.mono), sign, k=max(a.k, b.k), c=max(a.c, b.c) + math.log10(2))
+    slope = None if a.slope is None or b.slope is None else a.slope + b.slope
+    return Num(_join(a.mono, b.mono), sign, k=max(a.k, b.k), c=max(a.c, b.c) + math.log10(2),
+               slope=slope, form=_form_sum(a.form, b.form), exact=a.exact and b.exact)  # fmt: skip
 
 
 def _mul(a: Num, b: Num) -> Num:
@@ -198,7 +277,14 @@ def _mul(a: Num, b: Num) -> Num:
         mono = a.mono  # a product of non-negative factors moving the same way
     else:
         raise Unproven("a product of two terms that vary with the available time")
-    return Num(mono, a.sign * b.sign, k=a.k + b.k, c=a.c + b.c)
+    sep: dict[str, Any] = {"exact": a.exact and b.exact}
+    if a.value is not None or b.value is not None:
+        lit, other = (a, b) if a.value is not None else (b, a)
+        assert lit.value is not None
+        sep = _scaled(other, lit.value)
+    elif a.slope == 0 and b.slope == 0:
+        sep["slope"] = 0.0
+    return Num(mono, a.sign * b.sign, k=a.k + b.k, c=a.c + b.c, **sep)
 
 
 def _power(a: Num, n: float | None) -> Num:
@@ -223,7 +309,10 @@ def _power(a: Num, n: float | None) -> Num:
         raise Unproven("an even power of a term of unknown sign")
     if e % 2 == 0:
         sign = 1
-    return Num(mono, sign, k=a.k * e, c=a.c * e)
+    if e == 1:
+        return a
+    return Num(mono, sign, k=a.k * e, c=a.c * e, slope=0.0 if a.slope == 0 else None,
+               exact=a.exact)  # fmt: skip
 
 
 def _extreme(args: list[Num], largest: bool) -> Num:
@@ -239,11 +328,20 @@ def _extreme(args: list[Num], largest: bool) -> Num:
         sign = 1 if any(pos) else -1 if all(neg) else 0
     else:
         sign = -1 if any(neg) else 1 if all(pos) else 0
-    return Num(mono, sign, k=max(a.k for a in args), c=max(a.c for a in args))
+    bound = {"k": max(a.k for a in args), "c": max(a.c for a in args)}
+    if all(a.slope == 0 for a in args):
+        return Num(mono, sign, slope=0.0, exact=all(a.exact for a in args), **bound)  # type: ignore[arg-type]
+    for a in args:  # one argument that is the extreme on every step where arr >= req
+        gaps = [_form_sum(a.form, _negate(b.form)) for b in args if b is not a]
+        if all(_nonneg(g if largest else _negate(g)) for g in gaps):
+            return Num(mono, sign, slope=a.slope, form=a.form, exact=a.exact, **bound)  # type: ignore[arg-type]
+    return Num(mono, sign, **bound)  # type: ignore[arg-type]
 
 
-def _compare(op: ast.cmpop, a: Num, b: Num) -> Num:
-    """`a op b` as 0/1: [a - b > 0] grows with a - b, [a - b < 0] shrinks."""
+def _compare(op: ast.cmpop, a: Num, b: Num, strict: list[bool]) -> Num:
+    """`a op b` as 0/1: [a - b > 0] grows with a - b, [a - b < 0] shrinks. Zone-separable when
+    neither side reads the available time, or when the answer is the same on every step where
+    arr >= req (arr > req where that needs it: `strict[0]` is then set)."""
     d = _join(a.mono, -b.mono)
     if isinstance(op, ast.Gt | ast.GtE):
         mono = d
@@ -253,7 +351,26 @@ def _compare(op: ast.cmpop, a: Num, b: Num) -> Num:
         mono = 0
     else:
         raise Unproven("== or != on a term that varies with the available time")
-    return Num(mono, 1)
+    if a.slope == 0 and b.slope == 0:
+        return Num(mono, 1, slope=0.0, exact=True)
+    gap = _form_sum(a.form, _negate(b.form))
+    if isinstance(op, ast.Lt | ast.LtE):
+        gap = _negate(gap)  # a < b is b > a
+    positive = _nonneg(gap) and gap is not None and gap[0] > 0  # > 0 where arr > req
+    answer: float | None = None
+    if isinstance(op, ast.Gt | ast.Lt):
+        if _nonneg(_negate(gap)):
+            answer = 0.0
+        elif positive:
+            answer, strict[0] = 1.0, True
+    elif isinstance(op, ast.GtE | ast.LtE):
+        if _nonneg(gap):
+            answer = 1.0
+        elif _nonneg(_negate(gap)) and _negate(gap)[0] > 0:  # type: ignore[index]
+            answer, strict[0] = 0.0, True
+    if answer is None:
+        return Num(mono, 1)
+    return Num(mono, 1, slope=0.0, form=(0.0, 0.0, 1), exact=True, given=answer)
 
 
 class _Prover:
@@ -271,6 +388,8 @@ class _Prover:
         #: The largest bound of any per-pair value met (a comparison's 0/1 result has bound 1
         #: but its operands must not overflow either).
         self.seen = (0, 0.0)
+        #: set when the zone tables need every taxi available strictly after every request
+        self.strict = [False]
 
     def prove(self) -> ChainProof:
         body = self.fn.body
@@ -281,7 +400,10 @@ class _Prover:
             raise Unproven("no final setObjective call")
         if obj.mono == -1:
             raise Unproven("the costs shrink with the available time")
-        return ChainProof(obj.load, max(obj.k, self.seen[0]), max(obj.c, self.seen[1]))
+        slope = obj.slope if obj.exact and obj.slope is not None else None
+        return ChainProof(
+            obj.load, max(obj.k, self.seen[0]), max(obj.c, self.seen[1]), slope, self.strict[0]
+        )
 
     # -- statements -------------------------------------------------------------------------
     def statement(self, stmt: ast.stmt, last: bool) -> None:
@@ -412,7 +534,9 @@ class _Prover:
             return _lit(v.value * w)
         if isinstance(v, Obj):
             mono = None if v.mono is None else (v.mono * (1 if w > 0 else -1) if w else 0)
-            return Obj(mono, v.load * w, v.k, v.c + math.log10(max(abs(w), 1.0)))
+            slope = None if v.slope is None else v.slope * w
+            return Obj(mono, v.load * w, v.k, v.c + math.log10(max(abs(w), 1.0)), slope,
+                       v.exact and _dyadic(w))  # fmt: skip
         raise Unproven("a weight times something but a number or a cost term")
 
     def top_binop(self, op: ast.operator, a: Any, b: Any) -> Any:
@@ -438,7 +562,9 @@ class _Prover:
                 mono = b.mono if a.mono is None else a.mono if b.mono is None else None
                 if mono is None and a.mono is not None and b.mono is not None:
                     mono = _join(a.mono, b.mono)
-                return Obj(mono, a.load + b.load, max(a.k, b.k), max(a.c, b.c) + math.log10(2))
+                slope = None if a.slope is None or b.slope is None else a.slope + b.slope
+                return Obj(mono, a.load + b.load, max(a.k, b.k), max(a.c, b.c) + math.log10(2),
+                           slope, a.exact and b.exact)  # fmt: skip
         raise Unproven("an operation on cost terms other than a weighted sum")
 
     def fail_sum(self) -> Any:
@@ -509,7 +635,8 @@ class _Prover:
             }:
                 raise Unproven(f"line {gen.lineno}: a loop that is not the y term's taxi/passenger")
             if over == {value.taxi, value.passenger}:
-                return Obj(value.coef.mono, 0.0, value.coef.k, value.coef.c)
+                coef = value.coef
+                return Obj(coef.mono, 0.0, coef.k, coef.c, coef.slope, coef.exact)
             return YTerm(value.coef, value.taxi, value.passenger, over)
         if isinstance(value, LoadSquare) and keys == [value.taxi]:
             return Obj(None, 1.0)
@@ -618,7 +745,9 @@ class _Prover:
             if isinstance(node.op, ast.UAdd):
                 return self.pair(node.operand, scope)
             if isinstance(node.op, ast.Not) and isinstance(node.operand, ast.Compare):
-                return Num(-self.pair(node.operand, scope).mono, 1)
+                inner = self.pair(node.operand, scope)
+                given = None if inner.given is None else 1.0 - inner.given
+                return Num(-inner.mono, 1, slope=inner.slope, exact=inner.exact, given=given)
             raise Unproven("a unary operator other than -, + or not")
         if isinstance(node, ast.BinOp):
             return self.pair_binop(
@@ -628,7 +757,7 @@ class _Prover:
             if len(node.ops) != 1:
                 raise Unproven("a chained comparison")
             a, b = self.pair(node.left, scope), self.pair(node.comparators[0], scope)
-            return _compare(node.ops[0], a, b)
+            return _compare(node.ops[0], a, b, self.strict)
         if isinstance(node, ast.IfExp):
             return self.if_exp(node, scope)
         if isinstance(node, ast.Call):
@@ -641,8 +770,15 @@ class _Prover:
             if f == "builtin.abs" and len(args) == 1:
                 a = args[0]
                 if a.mono == 0 or a.sign != 0:
+                    sep: dict[str, Any] = {}
+                    if a.slope == 0:
+                        sep = {"slope": 0.0, "exact": a.exact}
+                    elif _nonneg(a.form):
+                        sep = {"slope": a.slope, "form": a.form, "exact": a.exact}
+                    elif _nonneg(_negate(a.form)):
+                        sep = _scaled(a, -1.0)
                     return Num(a.mono * (a.sign or 1), 1, None if a.value is None else abs(a.value),
-                               k=a.k, c=a.c)  # fmt: skip
+                               k=a.k, c=a.c, **sep)  # fmt: skip
                 raise Unproven("abs of a varying term of unknown sign")
             raise Unproven(f"a call of {f or 'something'} in a cost")
         raise Unproven(f"line {getattr(node, 'lineno', '?')}: {type(node).__name__} in a cost")
@@ -660,7 +796,10 @@ class _Prover:
             if a.value is not None:
                 return _lit(a.value / b.value)
             s = 1 if b.value > 0 else -1
-            return Num(a.mono * s, a.sign * s, k=a.k, c=a.c - math.log10(min(abs(b.value), 1.0)))
+            sep = _scaled(a, 1.0 / b.value)
+            sep["exact"] = sep["exact"] and math.frexp(b.value)[0] in (0.5, -0.5)  # 2**n only
+            return Num(a.mono * s, a.sign * s, k=a.k, c=a.c - math.log10(min(abs(b.value), 1.0)),
+                       **sep)  # fmt: skip
         if isinstance(op, ast.Pow):
             return _power(a, b.value)
         raise Unproven(f"the operator {type(op).__name__}")
@@ -671,28 +810,35 @@ class _Prover:
         test = self.pair(node.test, scope)
         a, b = self.pair(node.body, scope), self.pair(node.orelse, scope)
         bound = {"k": max(a.k, b.k), "c": max(a.c, b.c)}
+        sep: dict[str, Any] = {}
+        known = test.given
+        if known is not None:  # the same branch on every step where the zone tables apply
+            pick = a if known else b
+            sep = {"slope": pick.slope, "form": pick.form, "exact": pick.exact}
+        elif test.slope == 0 and a.slope is not None and a.slope == b.slope:
+            sep = {"slope": a.slope, "exact": a.exact and b.exact}
         if test.mono == 0:  # the same branch along a whole chain
             sign = a.sign if a.sign == b.sign else 0
-            return Num(_join(a.mono, b.mono), sign, **bound)  # type: ignore[arg-type]
+            return Num(_join(a.mono, b.mono), sign, **bound, **sep)  # type: ignore[arg-type]
         if a.value is None or b.value is None:
             raise Unproven("a varying condition choosing between non-literal values")
         step = 0 if a.value == b.value else (1 if a.value > b.value else -1)
         sign = 1 if min(a.value, b.value) >= 0 else -1 if max(a.value, b.value) <= 0 else 0
-        return Num(test.mono * step, sign, **bound)  # type: ignore[arg-type]
+        return Num(test.mono * step, sign, **bound, **sep)  # type: ignore[arg-type]
 
     def field(self, record: Any, name: str) -> Num:
         if not isinstance(record, Record):
             raise Unproven(f"the attribute .{name} of something but a taxi or passenger")
         if record.key.record == "taxi":
             if name == "start_pos":
-                return Num(0, 0, zone=True, k=1)
+                return Num(0, 0, zone=True, k=1, slope=0.0, exact=True)
             if name == "arrival_time":
-                return Num(1, 0, k=1)
+                return Num(1, 0, k=1, slope=1.0, form=(1.0, 0.0, ZERO), exact=True)
             raise Unproven(f"the taxi field .{name}")
         if name in ("origin", "destination"):
-            return Num(0, 0, zone=True, k=1)
+            return Num(0, 0, zone=True, k=1, slope=0.0, exact=True)
         if name == "arrTime":
-            return Num(0, 0, k=1)
+            return Num(0, 0, k=1, slope=0.0, form=(0.0, 1.0, ZERO), exact=True)
         raise Unproven(f"the passenger field .{name}")
 
     def subscript(self, node: ast.Subscript, scope: dict[str, Any]) -> Any:
@@ -707,5 +853,6 @@ class _Prover:
             a, b = self.pair(inner.slice, scope), self.pair(node.slice, scope)
             if not (a.zone and b.zone):
                 raise Unproven("self.distMatrix indexed by something but zone fields")
-            return Num(0, 1, k=1)  # >= 0: `holds_on` checks the step's travel times
+            # >= 0: `holds_on` checks the step's travel times
+            return Num(0, 1, k=1, slope=0.0, form=(0.0, 0.0, 1), exact=True)
         raise Unproven("a subscript other than self.taxi[v], self.passenger[p], distMatrix[a][b]")
