@@ -164,7 +164,8 @@ def test_a_step_where_a_taxi_is_free_before_a_request_is_not_taken_from_the_zone
 )
 def test_a_warm_start_from_any_hint_has_the_same_optimum(seed, zones, nv, npas, weight):
     """Passengers placed anywhere first (a hint that is wrong, partial or out of range) and the
-    placement's paying cycles cancelled: still the slot assignment's optimum."""
+    placement's paying cycles cancelled, previous taxis kept where they can be: still the slot
+    assignment's optimum; and the same step warm-started from its own answer keeps it."""
     rng = np.random.default_rng(seed)
     start = rng.integers(0, zones, nv)
     a = rng.integers(0, 40, (zones, npas)).astype(float)
@@ -173,9 +174,12 @@ def test_a_warm_start_from_any_hint_has_the_same_optimum(seed, zones, nv, npas, 
     rows = separable_rows(cost, start)
     assert rows is not None
     hint = rng.integers(-1, rows[0].shape[0] + 1, npas)
-    taxi_of = zone_flow(*rows, weight, hint)
+    keep = rng.integers(-1, nv, npas)
+    taxi_of = zone_flow(*rows, weight, hint, keep)
     assert taxi_of is not None
     assert value(cost, weight, taxi_of) == pytest.approx(slot_optimum(cost, weight), abs=1e-9)
+    again = zone_flow(*rows, weight, rows[2][taxi_of], taxi_of)  # the same step once more
+    assert again is not None and again.tolist() == taxi_of.tolist()
 
 
 class _Recording:
@@ -186,11 +190,13 @@ class _Recording:
 
     def __init__(self) -> None:
         self.stood: dict[int, int] = {}  # passenger id -> zone id of its taxi at assignment
+        self.taxi: dict[int, int] = {}  # passenger id -> that taxi's id
         self.checked = 0
 
     def plan(self, state: PlanningState) -> Plan:
         for pid in state.replan_ids:
             assert state.previous_zones[pid] == self.stood[pid]
+            assert state.previous_taxis[pid] == self.taxi[pid]
             self.checked += 1
         assert set(state.previous_zones) == set(state.replan_ids)
         problem = AssignmentProblem.from_state(state)
@@ -200,10 +206,16 @@ class _Recording:
             for pid, z in pairs:
                 want = state.city.index[self.stood[pid]] if pid in state.replan_ids else -1
                 assert z == want
+            assert problem.previous_taxi is not None
+            for pid, row in zip(problem.passenger_ids.tolist(), problem.previous_taxi.tolist(),
+                                strict=True):  # fmt: skip
+                want = self.taxi[pid] if pid in state.replan_ids else None
+                assert (int(problem.taxi_ids[row]) if row >= 0 else None) == want
         fleet = list(state.vehicles)
         taxi = fleet[state.step % len(fleet)]
         route = tuple(q.id for q in state.requests)
         self.stood.update((pid, taxi.zone) for pid in route)
+        self.taxi.update((pid, taxi.id) for pid in route)
         return Plan({taxi.id: route} if route else {})
 
 

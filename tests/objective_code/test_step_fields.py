@@ -57,8 +57,9 @@ def test_records_and_allow_list_have_the_table_fields() -> None:
 
 def test_arrays_have_the_table_fields() -> None:
     problem = {f.name for f in fields(AssignmentProblem)}
-    # `previous_zone` is level 1's warm start, never a field objective code can read
-    assert problem == {f.problem for f in STEP_FIELDS} | {"tt", "zone_ids", "time", "previous_zone"}
+    # `previous_zone`, `previous_taxi`: level 1's warm start, never fields objective code reads
+    hints = {"previous_zone", "previous_taxi"}
+    assert problem == {f.problem for f in STEP_FIELDS} | {"tt", "zone_ids", "time"} | hints
     arrays = {f.name for f in fields(StepArrays)}
     assert arrays == {f.array for f in STEP_FIELDS} | {"zone_ids", "tt", "M", "_cache"}
 

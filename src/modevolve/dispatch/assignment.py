@@ -231,7 +231,7 @@ def zone_table_flow(
     if rows is None:
         return None
     t1 = time.perf_counter()
-    taxi_of = zone_flow(*rows, w, hint)
+    taxi_of = zone_flow(*rows, w, hint, problem.previous_taxi)
     if taxi_of is None:
         return None
     a, b, pos = rows

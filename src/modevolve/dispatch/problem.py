@@ -21,12 +21,13 @@ class AssignmentProblem(StepProblem):
     names each value in every shape of a step. Ids keep the caller's labels.
     The step's fields are `StepProblem`'s (what the vectorising compiler reads), then `time`
     and `previous_zone`: per passenger, the zone index of the taxi the previous decision gave
-    it, as it stood then (-1: none; `PlanningState.previous_zones`), a warm start for level 1
-    that no optimal value depends on.
+    it, as it stood then (-1: none; `PlanningState.previous_zones`), and `previous_taxi` that
+    taxi's row (-1: none or gone): a warm start for level 1 that no optimal value depends on.
     """
 
     time: int = 0
     previous_zone: np.ndarray | None = None
+    previous_taxi: np.ndarray | None = None
 
     @classmethod
     def from_state(cls, state: PlanningState) -> AssignmentProblem:
@@ -51,6 +52,7 @@ class AssignmentProblem(StepProblem):
             zone_ids=state.city.zone_ids,
             time=state.time,
             previous_zone=_previous_zone(state, qs),
+            previous_taxi=_previous_taxi(state, qs, taxi_ids),
         )
 
     @classmethod
@@ -74,6 +76,7 @@ class AssignmentProblem(StepProblem):
             zone_ids=state.city.zone_ids,
             time=state.time,
             previous_zone=_previous_zone(state, qs),
+            previous_taxi=_previous_taxi(state, qs, taxi_ids),
         )
 
 
@@ -84,6 +87,18 @@ def _previous_zone(state: PlanningState, qs: list[Request]) -> np.ndarray | None
         return None
     idx, prev = state.city.index, state.previous_zones
     return np.array([idx.get(prev.get(q.id, -1), -1) for q in qs], dtype=np.int64)
+
+
+def _previous_taxi(
+    state: PlanningState, qs: list[Request], taxi_ids: np.ndarray
+) -> np.ndarray | None:
+    """Per passenger (in `qs` order) the row (in `taxi_ids`, sorted) of the taxi
+    `state.previous_taxis` names, -1 where none; None without any."""
+    if not state.previous_taxis or not taxi_ids.size:
+        return None
+    vids = np.array([state.previous_taxis.get(q.id, -1) for q in qs], dtype=np.int64)
+    rows = np.minimum(np.searchsorted(taxi_ids, vids), taxi_ids.size - 1)
+    return np.where((vids >= 0) & (taxi_ids[rows] == vids), rows, -1)
 
 
 def _city_index(state: PlanningState, fleet: Fleet) -> np.ndarray:

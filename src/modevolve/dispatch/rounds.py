@@ -49,6 +49,7 @@ def round_problem(
         destination=problem.destination[cols],
         request=problem.request[cols],
         previous_zone=None if problem.previous_zone is None else problem.previous_zone[cols],
+        previous_taxi=None if problem.previous_taxi is None else problem.previous_taxi[cols],
     )
 
 

@@ -119,6 +119,7 @@ def zone_flow(
     pos: np.ndarray,
     weight: float,
     hint: np.ndarray | None = None,
+    keep: np.ndarray | None = None,
 ) -> np.ndarray | None:
     """The flow over zones for costs a[pos[v], p] + b[v] and the load square weight * load^2
     (weight > 0): each passenger's taxi, or None when a search meets a cycle of negative length
@@ -127,13 +128,17 @@ def zone_flow(
     none: where the previous decision put it) is a warm start: those passengers are placed
     there first and the placement is made optimal by cancelling the cycles that pay (release a
     zone's dearest slot, move passengers along the cheapest chain, take another zone's next
-    slot), so the result is as exact as without it."""
+    slot), so the result is as exact as without it. Within a zone every matching of its
+    passengers to its taken slots costs the same: `keep` (each passenger's previous taxi row,
+    -1 none) keeps a passenger on its taxi where that taxi has a slot taken in its zone, so
+    that a queue that did not change keeps its taxis (and level 2 its sequences)."""
     flow = _Flow(a, b, pos, weight)
-    if hint is not None and hint.shape == (a.shape[1],) and (hint >= 0).any():
-        if flow.warm(np.where((hint >= 0) & (hint < a.shape[0]), hint, -1)):
-            return flow.finish()
+    hinted = hint is not None and hint.shape == (a.shape[1],) and bool((hint >= 0).any())
+    if hinted and not flow.warm(np.where((hint >= 0) & (hint < a.shape[0]), hint, -1)):  # type: ignore[operator]
         flow = _Flow(a, b, pos, weight)
-    return flow.finish()
+    if not flow.place_all():
+        return None
+    return flow.matching(keep if keep is not None and keep.shape == (a.shape[1],) else None)
 
 
 class _Flow:
@@ -230,9 +235,9 @@ class _Flow:
             self._rows_anew(path)
         return False
 
-    def finish(self) -> np.ndarray | None:
-        """Every unplaced passenger by a shortest augmenting path (largest regret first), then
-        each zone's members on its taken slots."""
+    def place_all(self) -> bool:
+        """Every unplaced passenger by a shortest augmenting path (largest regret first); False
+        on a cycle of negative length."""
         a, nz = self.a, self.nz
         second = np.partition(a, 1, axis=0)[:2] if nz > 1 else np.zeros((2, self.npas))
         todo = np.flatnonzero(self.zone_of < 0)
@@ -246,7 +251,7 @@ class _Flow:
             if path is None:
                 path = _shortest_path(a[:, p], reach, self.nxt)
             if path is None:
-                return None
+                return False
             last = path[-1]
             self._take(last)
             self.zone_of[p] = path[0]
@@ -263,10 +268,34 @@ class _Flow:
                 mover[last, better] = p
                 row = np.minimum(closure[last], (reach[last][:, None] + closure).min(axis=0))
                 np.minimum(closure, closure[:, last, None] + row[None, :], out=closure)
+        return True
+
+    def matching(self, keep: np.ndarray | None) -> np.ndarray:
+        """Each zone's members on its taken slots: first those whose previous taxi (`keep`)
+        holds a taken slot there, the others in order on the rest, in slot order."""
         taxi_of = np.empty(self.npas, dtype=np.int64)
-        for z in range(nz):
+        for z in range(self.nz):
             members = np.flatnonzero(self.zone_of == z)
-            taxi_of[members] = self.taxis[z][: members.size]
+            slots = self.taxis[z][: members.size]
+            if keep is None:
+                taxi_of[members] = slots
+                continue
+            free: dict[int, int] = {}
+            for v in slots:
+                free[v] = free.get(v, 0) + 1
+            rest = []
+            for m, v in zip(members.tolist(), keep[members].tolist(), strict=True):
+                if free.get(v, 0) > 0:
+                    taxi_of[m] = v
+                    free[v] -= 1
+                else:
+                    rest.append(m)
+            left = []
+            for v in slots:
+                if free[v] > 0:
+                    left.append(v)
+                    free[v] -= 1
+            taxi_of[rest] = left
         return taxi_of
 
 

@@ -287,6 +287,7 @@ def simulate(
     if watcher is not None:
         watcher.start(n_steps, settings.step_s)
     planned_zone = [-1] * len(reqs)  # each request's taxi's zone index when last assigned
+    taxi_of_k = [-1] * len(reqs)  # and that taxi's id
     step = -1
     while step + 1 < n_steps:
         step += 1
@@ -327,6 +328,7 @@ def simulate(
             horizon=scenario.horizon,
             lookahead=settings.lookahead_s,
             previous_zones={reqs[k].id: city.zone_ids[planned_zone[k]] for k in replan},
+            previous_taxis={reqs[k].id: taxi_of_k[k] for k in replan},
         )
         t0 = _time.perf_counter()
         plan = planner.plan(state)
@@ -348,6 +350,7 @@ def simulate(
             ks = [k_of[pid] for pid in route]
             for k in ks:
                 planned_zone[k] = taxi.zone
+                taxi_of_k[k] = vid
             if taxi.head is None:
                 run.start_head(taxi, ks[0], max(t, taxi.free_at))
                 taxi.queue.extend(ks[1:])

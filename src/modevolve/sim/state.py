@@ -112,8 +112,8 @@ class PlanningState:
     visible once its time is below `time + lookahead` (paper: the decision interval; online: 1).
     The simulator's `vehicles` are a `Fleet` (arrays, views made on reading). `previous_zones`
     holds, for each replanned passenger, the zone id where the taxi the previous decision gave
-    it stood then: the dispatcher's own last plan, which a planner may use as a warm start
-    (level 1's zone flow does; no optimal value depends on it).
+    it stood then, and `previous_taxis` that taxi's id: the dispatcher's own last plan, which a
+    planner may use as a warm start (level 1's zone flow does; no optimal value depends on it).
     """
 
     time: int
@@ -128,6 +128,7 @@ class PlanningState:
     horizon: int
     lookahead: int = 1
     previous_zones: Mapping[int, int] = field(default_factory=dict)
+    previous_taxis: Mapping[int, int] = field(default_factory=dict)
 
 
 @dataclass(frozen=True, eq=False)
