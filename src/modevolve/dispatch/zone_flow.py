@@ -17,9 +17,20 @@ augmenting paths, one passenger at a time (the row-by-row Hungarian method): the
 already placed stay optimally placed among themselves, so the residual graph has no negative
 cycle and the shortest path from the new passenger to a zone's next slot, through reassignments
 of placed passengers between zones (arc z -> z': min over q in z of A[z', q] - A[z, q]), is
-found by Bellman-Ford over the Z zones. A path ends by taking the cheapest next slot of its last
-zone (one heap per zone over its taxis' next slots). A step of 340 passengers on 19 zones is 340
-searches over a 19 x 19 matrix instead of one assignment over 340 x 3,600 (taxi, slot) columns.
+read off the closure of those arcs (Floyd-Warshall over the Z zones) or found by Bellman-Ford.
+A path ends by taking the cheapest next slot of its last zone (one heap per zone over its taxis'
+slots, generated as they are taken). A step of 1,262 passengers on 19 zones is 1,262 searches
+over a 19 x 19 matrix instead of one assignment over 1,262 x 3,600 (taxi, slot) columns.
+
+Warm start: where the previous decision put each replanned passenger (`hint`) is placed first,
+and every cycle through a released slot that pays is cancelled along the cheapest chain of
+moves. With the chain's distances d from the released zone as potentials every residual arc
+keeps a non-negative reduced cost (a passenger q moved u -> v on a tight arc has
+A[w, q] - A[v, q] >= d[w] - d[v] for every w), so no negative cycle among the zones appears;
+the placement is then optimal for its passengers and the new ones are added as above. A hint
+that does not fit (a negative cycle among the zones) starts cold. Within a zone any matching of
+its passengers to its taken slots costs the same: `keep` keeps each on its previous taxi where
+it can.
 
 The optimal value is the slot assignment's (tested against it); among equal optima the choice
 may differ (docs/city-day.md, "Level 1 at scale").

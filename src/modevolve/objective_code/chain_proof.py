@@ -19,6 +19,17 @@ refuses to prove, three facts that let the program be compiled on the kept taxis
 * **Finite.** Each coefficient is bounded by `10**c * B**k` with `B` the step's largest
   number (`holds_on`), so a dropped taxi cannot overflow to inf where a kept one does not.
 
+It also shows, or declines to show, a fourth fact that lets level 1 skip the matrix altogether
+(`dispatch.assignment.code_zone_rows`, `dispatch.zone_flow`):
+
+* **Zone-separable.** On a step where every taxi is available no earlier than every request
+  (strictly later if `zone_strict`), each cost is g(start zone, passenger) + `zone_slope` x
+  arrival_time with a literal slope, and every value is a multiple of 2**-EXACT_BITS below
+  2**42, so float64 sums and products are exact (`Num.slope`, `Num.form`, `Num.exact`;
+  `zone_tables_on` checks the step). max/min, comparisons and `a if c else b` are decided on
+  the form alpha * arrival + rho * arrTime + R (R free of both, of known sign), which is >= 0
+  where arrival >= arrTime >= 0 when alpha >= 0, alpha + rho >= 0 and R >= 0.
+
 Travel times are taken as non-negative (every city's loader refuses a negative one);
 `holds_on` checks it on the step.
 
