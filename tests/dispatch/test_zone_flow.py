@@ -47,6 +47,7 @@ def value(cost: np.ndarray, weight: float, taxi_of: np.ndarray) -> float:
     spread=st.sampled_from([3, 50, 2000]),
 )
 def test_the_zone_flow_has_the_slot_assignments_optimum(seed, zones, nv, npas, weight, spread):
+    """Cold, and warm from any hint; and warm from its own answer it returns that answer."""
     rng = np.random.default_rng(seed)
     start = rng.integers(0, zones, nv)
     a = rng.integers(0, spread, (zones, npas)).astype(float)
@@ -55,7 +56,17 @@ def test_the_zone_flow_has_the_slot_assignments_optimum(seed, zones, nv, npas, w
     taxi_of = zone_flow_assignment(cost, start, weight)
     assert taxi_of is not None
     assert taxi_of.shape == (npas,) and ((taxi_of >= 0) & (taxi_of < nv)).all()
-    assert value(cost, weight, taxi_of) == pytest.approx(slot_optimum(cost, weight), abs=1e-9)
+    best = slot_optimum(cost, weight)
+    assert value(cost, weight, taxi_of) == pytest.approx(best, abs=1e-9)
+    # warm: passengers placed anywhere first (a hint wrong, partial or out of range), the
+    # placement's paying cycles cancelled, previous taxis kept where they can be
+    rows = separable_rows(cost, start)
+    assert rows is not None
+    hint = rng.integers(-1, rows[0].shape[0] + 1, npas)
+    warm = zone_flow(*rows, weight, hint, rng.integers(-1, nv, npas))
+    assert warm is not None and value(cost, weight, warm) == pytest.approx(best, abs=1e-9)
+    again = zone_flow(*rows, weight, rows[2][warm], warm)  # the same step from its own answer
+    assert again is not None and again.tolist() == warm.tolist()
 
 
 def test_costs_that_are_not_zone_separable_are_declined():
@@ -152,34 +163,6 @@ def test_a_step_where_a_taxi_is_free_before_a_request_is_not_taken_from_the_zone
     res = solve_assignment(problem, objective, AssignmentSettings())
     assert "zone_flow" not in res.info
     assert full_value(problem, objective, res.taxi_of) == pytest.approx(res.objective)
-
-
-@settings(max_examples=150, deadline=None)
-@given(
-    seed=st.integers(0, 2**32 - 1),
-    zones=st.integers(1, 6),
-    nv=st.integers(1, 14),
-    npas=st.integers(1, 18),
-    weight=st.sampled_from([0.5, 1.0, 40.0]),
-)
-def test_a_warm_start_from_any_hint_has_the_same_optimum(seed, zones, nv, npas, weight):
-    """Passengers placed anywhere first (a hint that is wrong, partial or out of range) and the
-    placement's paying cycles cancelled, previous taxis kept where they can be: still the slot
-    assignment's optimum; and the same step warm-started from its own answer keeps it."""
-    rng = np.random.default_rng(seed)
-    start = rng.integers(0, zones, nv)
-    a = rng.integers(0, 40, (zones, npas)).astype(float)
-    b = rng.integers(0, 40, nv).astype(float)
-    cost = a[start] + b[:, None]
-    rows = separable_rows(cost, start)
-    assert rows is not None
-    hint = rng.integers(-1, rows[0].shape[0] + 1, npas)
-    keep = rng.integers(-1, nv, npas)
-    taxi_of = zone_flow(*rows, weight, hint, keep)
-    assert taxi_of is not None
-    assert value(cost, weight, taxi_of) == pytest.approx(slot_optimum(cost, weight), abs=1e-9)
-    again = zone_flow(*rows, weight, rows[2][taxi_of], taxi_of)  # the same step once more
-    assert again is not None and again.tolist() == taxi_of.tolist()
 
 
 class _Recording:

@@ -634,8 +634,8 @@ def load_assignment(
     if not canon.loads:
         return spread_argmin(cost)
     w = canon.is_uniform_square
-    by_zones = zones is not None and npas * nv > ZONE_FLOW_MIN_ENTRIES
-    if w is not None and w > 0 and by_zones and npas <= ZONE_FLOW_MAX_PASSENGERS:
+    big = npas * nv > ZONE_FLOW_MIN_ENTRIES and npas <= ZONE_FLOW_MAX_PASSENGERS
+    if w is not None and w > 0 and zones is not None and big:
         by_zone = zone_flow_assignment(cost, zones, w, previous)
         if by_zone is not None:
             return by_zone

@@ -146,7 +146,9 @@ def level2_plan(
         memo.keep(problem.tt, dict(zip(jobs, seqs, strict=True)))
     pids = problem.passenger_ids.tolist()
     rows = taxi_of.tolist()
-    items = [(rows[c], (pids[c],)) for c in np.flatnonzero(alone).tolist()]
+    items: list[tuple[int, tuple[int, ...]]] = [
+        (rows[c], (pids[c],)) for c in np.flatnonzero(alone).tolist()
+    ]
     sequenced = level2_routes(problem, taxis, seqs).values()
     items += [(rows[int(cols[0])], r) for (_, cols), r in zip(taxis, sequenced, strict=True)]
     items.sort(key=lambda item: item[0])

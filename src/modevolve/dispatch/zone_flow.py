@@ -144,9 +144,10 @@ def zone_flow(
     -1 none) keeps a passenger on its taxi where that taxi has a slot taken in its zone, so
     that a queue that did not change keeps its taxis (and level 2 its sequences)."""
     flow = _Flow(a, b, pos, weight)
-    hinted = hint is not None and hint.shape == (a.shape[1],) and bool((hint >= 0).any())
-    if hinted and not flow.warm(np.where((hint >= 0) & (hint < a.shape[0]), hint, -1)):  # type: ignore[operator]
-        flow = _Flow(a, b, pos, weight)
+    if hint is not None and hint.shape == (a.shape[1],) and bool((hint >= 0).any()):
+        placed = np.where((hint >= 0) & (hint < a.shape[0]), hint, -1)
+        if not flow.warm(placed):
+            flow = _Flow(a, b, pos, weight)
     if not flow.place_all():
         return None
     return flow.matching(keep if keep is not None and keep.shape == (a.shape[1],) else None)
