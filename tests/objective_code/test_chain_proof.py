@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -294,3 +295,19 @@ def test_zone_tables_are_the_compiled_costs(seed: int, nv: int, npas: int, nz: i
     whole = obj.canonical(problem)
     assert np.array_equal(np.asarray(whole.linear), a[pos] + b[:, None])
     assert w == whole.is_uniform_square == 50.0 and constant == whole.constant
+    # a later step: the taxis later, some passengers gone, new ones (columns met before reused)
+    keep = np.sort(rng.choice(npas, size=int(rng.integers(1, npas + 1)), replace=False))
+    fresh = online_problem(seed + 1, nv, npas, nz)
+    later = dataclasses.replace(
+        problem,
+        available=problem.available + 90,
+        passenger_ids=np.r_[problem.passenger_ids[keep], fresh.passenger_ids + 1000],
+        origin=np.r_[problem.origin[keep], fresh.origin],
+        destination=np.r_[problem.destination[keep], fresh.destination],
+        request=np.r_[problem.request[keep], fresh.request + 90],
+        time=3690,
+    )
+    tables = code_zone_rows(later, obj)
+    assert tables is not None
+    (a, b, pos), _, _, _ = tables
+    assert np.array_equal(np.asarray(obj.canonical(later).linear), a[pos] + b[:, None])
