@@ -284,12 +284,10 @@ def code_zone_rows(
     keys, first, pos = np.unique(group, return_index=True, return_inverse=True)
     made = np.where(keys % 2 == 0, t_formed, others[0] if others.size else t_formed)
     heads = dataclasses.replace(taxi_subset(problem, first), available=made.astype(np.int64))
-    canon = objective.canonical(heads)
-    if getattr(objective, "last_compile", ("vectorized",))[0] != "vectorized":
+    canon = proven_compile(objective, heads, proof.load_weight)
+    if canon is None:
         return None
-    w = canon.is_uniform_square if canon.loads else None
-    if w is None or abs(w - proof.load_weight) > 1e-9 * max(1.0, abs(w)):
-        return None
+    w = float(proof.load_weight)
     a = np.asarray(canon.linear, dtype=np.float64)
     b = np.where(formed, proof.zone_slope * (avail - t_formed).astype(np.float64), 0.0)
     hint = None
@@ -299,7 +297,22 @@ def code_zone_rows(
         hint = np.where(
             (problem.previous_zone >= 0) & (keys[near] // 2 == problem.previous_zone), near, -1
         )
-    return (a, b, pos), float(w), float(canon.constant), hint
+    return (a, b, pos), w, float(canon.constant), hint
+
+
+def proven_compile(
+    objective: ObjectiveBuilder, problem: AssignmentProblem, load_weight: float
+) -> CanonicalObjective | None:
+    """`objective` compiled on `problem` where the compile agrees with its chain proof: the
+    vectorising compiler (the scalar interpreter's limits depend on the fleet's size) and a
+    uniform load square of the proof's weight; None otherwise."""
+    canon = objective.canonical(problem)
+    if getattr(objective, "last_compile", ("vectorized",))[0] != "vectorized":
+        return None
+    m1 = uniform_first_marginal(canon)
+    if m1 is None or abs(m1 - load_weight) > 1e-9 * max(1.0, abs(m1)):
+        return None
+    return canon
 
 
 def taxi_subset(problem: AssignmentProblem, rows: np.ndarray) -> AssignmentProblem:
@@ -361,11 +374,8 @@ def code_prekept_taxis(
     got: list[tuple[np.ndarray, CanonicalObjective]] = []
 
     def compiled(rows: np.ndarray) -> CanonicalObjective:
-        canon = objective.canonical(taxi_subset(problem, rows))
-        if getattr(objective, "last_compile", ("vectorized",))[0] != "vectorized":
-            raise _Disagrees  # the scalar interpreter's limits depend on the fleet's size
-        m1 = uniform_first_marginal(canon)
-        if m1 is None or abs(m1 - proof.load_weight) > 1e-9 * max(1.0, abs(m1)):
+        canon = proven_compile(objective, taxi_subset(problem, rows), proof.load_weight)
+        if canon is None:
             raise _Disagrees
         return canon
 
@@ -431,10 +441,7 @@ def _solve_canonical(
         taxi_of = spread_argmin(canon.linear)
         return _done(canon, taxi_of, "optimal", t1 - t0, t1, info)
     if route == "load-assignment":
-        if zones:
-            taxi_of = load_assignment(canon, problem.start, problem.previous_zone)
-        else:
-            taxi_of = load_assignment(canon)
+        taxi_of = load_assignment(canon, problem.start if zones else None, problem.previous_zone)
         return _done(canon, taxi_of, "optimal", t1 - t0, t1, info)
     return _solve_milp(problem, canon, settings, info, t0)
 

@@ -160,7 +160,7 @@ class _Flow:
 
     def __init__(self, a: np.ndarray, b: np.ndarray, pos: np.ndarray, weight: float) -> None:
         nz, npas = a.shape
-        self.a, self.b, self.w, self.nz, self.npas = a, b, weight, nz, npas
+        self.a, self.w, self.nz, self.npas = a, weight, nz, npas
         order = np.lexsort((b, pos))
         cuts = np.searchsorted(pos[order], np.arange(1, nz))
         self.order = [z.tolist() for z in np.split(order, cuts)]  # each zone's taxis by b
@@ -203,9 +203,22 @@ class _Flow:
         self.count[z] -= 1
         self.nxt[z] = self._slot(z, self.count[z])
 
+    def _row_anew(self, z: int) -> None:
+        """Zone z's row of the move costs, from its members anew."""
+        members = np.flatnonzero(self.zone_of == z)
+        if not members.size:
+            self.reach[z] = np.inf
+            self.reach[z, z] = 0.0
+            return
+        gain = self.a[:, members] - self.a[z, members]
+        k = gain.argmin(axis=1)
+        self.reach[z] = gain[self.every, k]
+        self.mover[z] = members[k]
+        self.reach[z, z] = 0.0
+
     def _rows_anew(self, zones: list[int]) -> None:
         for z in zones:
-            _reach_from(z, self.a, self.zone_of, self.reach, self.mover, self.every)
+            self._row_anew(z)
         self.closure = _closure(self.reach)
 
     def _move_along(self, path: list[int]) -> None:
@@ -270,7 +283,7 @@ class _Flow:
             self._move_along(path)
             if len(path) > 1:  # members left zones: their rows anew, the closure with them
                 for z in path:
-                    _reach_from(z, a, self.zone_of, reach, mover, self.every)
+                    self._row_anew(z)
                 self.closure = None
                 continue
             gain = a[:, p] - a[last, p]  # one member more: only its own moves can be cheaper
@@ -351,27 +364,6 @@ def _walk(cur: int, last: int, reach: np.ndarray, closure: np.ndarray) -> list[i
                 return None
         path.append(cur)
     return path
-
-
-def _reach_from(
-    z: int,
-    a: np.ndarray,
-    zone_of: np.ndarray,
-    reach: np.ndarray,
-    mover: np.ndarray,
-    every: np.ndarray,
-) -> None:
-    """Zone z's row of the move costs, from its members anew."""
-    members = np.flatnonzero(zone_of == z)
-    if not members.size:
-        reach[z] = np.inf
-        reach[z, z] = 0.0
-        return
-    gain = a[:, members] - a[z, members]
-    k = gain.argmin(axis=1)
-    reach[z] = gain[every, k]
-    mover[z] = members[k]
-    reach[z, z] = 0.0
 
 
 def _shortest_path(first: np.ndarray, reach: np.ndarray, nxt: np.ndarray) -> list[int] | None:
