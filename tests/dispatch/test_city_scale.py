@@ -12,7 +12,12 @@ from hypothesis import strategies as st
 
 from modevolve.dispatch.assignment import spread_argmin
 from modevolve.dispatch.problem import AssignmentProblem
-from modevolve.dispatch.sequencing import sequence, sequence_local_search, sequence_many
+from modevolve.dispatch.sequencing import (
+    ENUMERATION_LIMIT,
+    sequence,
+    sequence_local_search,
+    sequence_many,
+)
 from modevolve.dispatch.two_level import (
     Level2Memo,
     SequencingSettings,
@@ -88,10 +93,11 @@ def test_level2_jobs_group_each_taxis_columns_in_order() -> None:
 
 
 @settings(max_examples=60, deadline=None)
-@given(st.integers(0, 10**6), st.integers(1, 12), st.integers(0, 30))
-def test_level2_plan_is_every_taxi_sequenced(seed, nv, npas) -> None:
-    """One-passenger taxis computed at once: the same routes (in taxi order), planned wait and
-    longest route as sequencing every taxi's job."""
+@given(st.integers(0, 10**6), st.integers(1, 12), st.integers(0, 30), st.sampled_from([12, 3, 0]))
+def test_level2_plan_is_every_taxi_sequenced(seed, nv, npas, exact_limit) -> None:
+    """Taxis of up to ENUMERATION_LIMIT passengers sequenced together: the same routes (in taxi
+    order), planned wait and longest route as sequencing every taxi's job, whatever the exact
+    limit; the memo holds only the jobs sequenced one by one."""
     rng = np.random.default_rng(seed)
     tt = rng.integers(0, 500, size=(5, 5))
     problem = AssignmentProblem(
@@ -102,18 +108,22 @@ def test_level2_plan_is_every_taxi_sequenced(seed, nv, npas) -> None:
     )  # fmt: skip
     taxi_of = rng.integers(0, nv, npas)
     jobs, taxis = level2_jobs(problem, taxi_of)
-    seqs = sequence_many(jobs, tt)
+    seqs = sequence_many(jobs, tt, exact_limit=exact_limit)
     routes = level2_routes(problem, taxis, seqs)
-    got = level2_plan(problem, taxi_of, SequencingSettings())
+    chosen = SequencingSettings(exact_limit=exact_limit)
+    got = level2_plan(problem, taxi_of, chosen)
     assert list(got[0].items()) == list(routes.items())
     assert got[1] == sum(q.total_wait for q in seqs)
     assert got[2] == max((len(q.order) for q in seqs), default=0)
     memo = Level2Memo()
     again = replace(problem, available=problem.available + (problem.taxi_ids % 2) * 60)
     for step in (problem, problem, again, problem):
-        want = level2_plan(step, taxi_of, SequencingSettings())
-        assert level2_plan(step, taxi_of, SequencingSettings(), memo) == want
-    assert bool(memo.results) == any(len(job.origins) > 1 for job in jobs)
+        want = level2_plan(step, taxi_of, chosen)
+        assert level2_plan(step, taxi_of, chosen, memo) == want
+    upto = max(1, min(exact_limit, ENUMERATION_LIMIT))
+    assert {len(job.origins) for job in memo.results} == {
+        len(job.origins) for job in jobs if len(job.origins) > upto
+    }
     assert memo.known(tt.copy()) == {}  # other travel times: nothing known
 
 

@@ -10,6 +10,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from modevolve.dispatch.sequencing import (
+    ENUMERATION_LIMIT,
     LOCAL_SEARCH_LIMIT,
     SequenceJob,
     evaluate_order,
@@ -19,6 +20,7 @@ from modevolve.dispatch.sequencing import (
     sequence_local_search,
     sequence_many,
     sequence_milp,
+    sequence_same_size,
 )
 
 # 3 zones, not symmetric, no triangle inequality (0 -> 2 = 200 but 0 -> 1 -> 2 = 150)
@@ -132,6 +134,46 @@ def test_exact_equals_brute_force(inst) -> None:
         exact = sequence_exact(*inst, algorithm=algorithm)
         assert (exact.total_wait, exact.order) == (brute.total_wait, brute.order), algorithm
         check_consistent(exact, inst)
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    st.integers(0, 2**32 - 1),
+    st.integers(1, ENUMERATION_LIMIT),
+    st.integers(1, 40),
+    st.sampled_from([3, 40, 1500]),
+)
+def test_same_size_is_sequence_taxi_by_taxi(seed, n, jobs, hi) -> None:
+    """Many taxis' jobs of n passengers at once: per taxi the order and total wait `sequence`
+    gives (ties likely with small travel times), also across chunks of the array passes."""
+    rng = np.random.default_rng(seed)
+    zones = int(rng.integers(1, 6))
+    tt = rng.integers(0, hi, (zones, zones))
+    start, t0 = rng.integers(0, zones, jobs), rng.integers(0, 600, jobs)
+    o, d = rng.integers(0, zones, (jobs, n)), rng.integers(0, zones, (jobs, n))
+    r = rng.integers(0, 1200, (jobs, n))
+    orders, waits = sequence_same_size(start, t0, o, d, r, tt)
+    for k in range(jobs):
+        want = sequence(int(start[k]), int(t0[k]), o[k], d[k], r[k], tt)
+        assert (tuple(orders[k].tolist()), int(waits[k])) == (want.order, want.total_wait)
+
+
+def test_same_size_chunks_and_refusals(monkeypatch) -> None:
+    import modevolve.dispatch.sequencing as seq
+
+    rng = np.random.default_rng(5)
+    o, d = rng.integers(0, 3, (50, 4)), rng.integers(0, 3, (50, 4))
+    r = rng.integers(0, 900, (50, 4))
+    start, t0 = rng.integers(0, 3, 50), rng.integers(0, 300, 50)
+    whole = sequence_same_size(start, t0, o, d, r, TT3)
+    monkeypatch.setattr(seq, "_ENUMERATION_CHUNK", 24 * 7)  # 7 taxis a pass, the last of 1
+    parts = sequence_same_size(start, t0, o, d, r, TT3)
+    assert all((a == b).all() for a, b in zip(whole, parts, strict=True))
+    big = np.zeros((1, ENUMERATION_LIMIT + 1), dtype=np.int64)
+    with pytest.raises(ValueError, match="limited to n <= 6"):
+        sequence_same_size(start[:1], t0[:1], big, big, big, TT3)
+    with pytest.raises(ValueError, match="non-negative"):
+        sequence_same_size(start, t0, o, d, r, TT3 - 60)
 
 
 def test_exact_equals_brute_force_nyc_like() -> None:

@@ -30,6 +30,7 @@ import numpy as np
 
 __all__ = [
     "DEFAULT_EXACT_LIMIT",
+    "ENUMERATION_LIMIT",
     "LOCAL_SEARCH_LIMIT",
     "IntVec",
     "Matrix",
@@ -43,6 +44,7 @@ __all__ = [
     "sequence_local_search",
     "sequence_many",
     "sequence_milp",
+    "sequence_same_size",
 ]
 
 DEFAULT_EXACT_LIMIT = 12
@@ -56,6 +58,10 @@ insertion or request order, O(n^2) array passes). The full neighbourhood has O(n
 entries each, evaluated per round: at n = 130 a round is ~0.1 s and 80 MB and a descent hundreds
 of rounds, so a degenerate objective that queues a whole step's passengers on one taxi would stall
 the simulation (seen: an offline individual on a day window). Only such objectives go above 40."""
+
+ENUMERATION_LIMIT = 6
+"""Largest n that `sequence_same_size` solves for many taxis at once by enumerating all n!
+orders in array passes (720 orders of 6 per taxi); larger jobs go through `sequence`."""
 
 IntVec = Sequence[int] | np.ndarray
 """Per-passenger integers: zone indices or request times (s)."""
@@ -417,6 +423,56 @@ def sequence_brute_force(
         if best_w is None or w < best_w:
             best_w, best = w, perm
     return _result(inst, best, "brute-force")
+
+
+@lru_cache(maxsize=ENUMERATION_LIMIT + 1)
+def _orders(n: int) -> np.ndarray:
+    """All orders of n passengers, lexicographic, as rows (read-only)."""
+    out = np.array(list(itertools.permutations(range(n))), dtype=np.intp).reshape(-1, n)
+    out.flags.writeable = False
+    return out
+
+
+_ENUMERATION_CHUNK = 1 << 18  # (taxi, order) pairs per array pass: a few MB per array
+
+
+def sequence_same_size(
+    start: np.ndarray,
+    t0: np.ndarray,
+    origins: np.ndarray,
+    dests: np.ndarray,
+    requests: np.ndarray,
+    tt: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Optimal orders of J taxis' jobs of n <= `ENUMERATION_LIMIT` passengers each, at once:
+    every order of each job is scheduled as `evaluate_order` does (eq:2nd_b..eq:2nd_l) in array
+    passes over (taxi, order), and the first of least total wait (eq:2nd_0) in lexicographic
+    order is kept, which is the order `sequence` returns. `start`, `t0`: (J,); `origins`,
+    `dests`, `requests`: (J, n); `tt` non-negative. Returns (orders (J, n), total waits (J,))."""
+    jobs, n = origins.shape
+    if n > ENUMERATION_LIMIT:
+        raise ValueError(f"enumeration is limited to n <= {ENUMERATION_LIMIT}, got {n}")
+    if tt.size and tt.min() < 0:
+        raise ValueError("travel times must be non-negative")
+    perms = _orders(n)
+    best_order = np.empty((jobs, n), dtype=np.intp)
+    best_wait = np.empty(jobs, dtype=np.int64)
+    step = max(1, _ENUMERATION_CHUNK // len(perms))
+    for lo in range(0, jobs, step):
+        hi = min(jobs, lo + step)
+        o, d, r = (a[lo:hi][:, perms] for a in (origins, dests, requests))  # (J', n!, n)
+        t = np.repeat(t0[lo:hi, None].astype(np.int64), len(perms), axis=1)
+        prev = np.repeat(start[lo:hi, None], len(perms), axis=1)
+        wait = np.zeros_like(t)
+        for k in range(n):
+            dep = np.maximum(t + tt[prev, o[:, :, k]], r[:, :, k])
+            wait += dep - r[:, :, k]
+            t = dep + tt[o[:, :, k], d[:, :, k]]
+            prev = d[:, :, k]
+        pick = wait.argmin(axis=1)  # the first least wait: the lexicographically smallest order
+        best_order[lo:hi] = perms[pick]
+        best_wait[lo:hi] = wait[np.arange(hi - lo), pick]
+    return best_order, best_wait
 
 
 # ---------------------------------------------------------------------------------------------

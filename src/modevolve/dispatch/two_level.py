@@ -34,9 +34,11 @@ from modevolve.dispatch.problem import AssignmentProblem
 from modevolve.dispatch.rounds import LEVEL1_MODES, assign_in_rounds
 from modevolve.dispatch.sequencing import (
     DEFAULT_EXACT_LIMIT,
+    ENUMERATION_LIMIT,
     SequenceJob,
     SequenceResult,
     sequence_many,
+    sequence_same_size,
 )
 from modevolve.errors import ModevolveError
 from modevolve.objective_code.canonical import CanonicalObjective
@@ -119,21 +121,39 @@ def level2_plan(
     memo: Level2Memo | None = None,
 ) -> tuple[dict[int, tuple[int, ...]], int, int]:
     """Level 2 for a step: (per taxi id, in taxi order, its passenger ids in the order chosen;
-    the planned wait; the longest route). A taxi with one passenger has one order, and its wait
-    max(available + TR[start][origin] - request, 0) is what `sequence` gives it; those are
-    computed at once (most taxis of a city day's step), the others sequenced, or taken from
-    `memo` where the previous step sequenced the very same job."""
+    the planned wait; the longest route). The taxis with n passengers, for each n up to
+    `ENUMERATION_LIMIT` that `sequence` solves exactly, are sequenced together by
+    `sequence_same_size`, which returns the very orders `sequence` would (most taxis of a city
+    day's step hold one to five); the others are sequenced one by one, or taken from `memo`
+    where the previous step sequenced the very same job."""
     if not taxi_of.size:
         return {}, 0, 0
     counts = np.bincount(taxi_of, minlength=problem.n_taxis)
-    alone = counts[taxi_of] == 1
     tt = np.asarray(problem.tt, dtype=np.int64)
-    reach = tt[problem.start[taxi_of[alone]], problem.origin[alone]]
-    if (reach < 0).any() or (tt[problem.origin[alone], problem.destination[alone]] < 0).any():
-        alone[:] = False  # `sequence` says what is wrong with such data
-        reach = reach[:0]
-    waits = np.maximum(problem.available[taxi_of[alone]] + reach - problem.request[alone], 0)
-    rest = np.flatnonzero(~alone)
+    # enumerated: one passenger (one order) and the sizes `sequence` solves exactly; with a
+    # negative travel time, nothing, so that `sequence` says what is wrong with the data
+    upto = max(1, min(settings.exact_limit, ENUMERATION_LIMIT)) if tt.min() >= 0 else 0
+    by_taxi = np.argsort(taxi_of, kind="stable")  # each taxi's columns in increasing order
+    size = counts[taxi_of[by_taxi]]
+    pids = problem.passenger_ids
+    rows: list[int] = []
+    planned: list[tuple[int, ...]] = []
+    wait = 0
+    for n in np.unique(size[size <= upto]).tolist():
+        cols = by_taxi[size == n].reshape(-1, n)
+        v = taxi_of[cols[:, 0]]
+        orders, waits = sequence_same_size(
+            problem.start[v],
+            problem.available[v],
+            problem.origin[cols],
+            problem.destination[cols],
+            problem.request[cols],
+            tt,
+        )
+        rows += v.tolist()
+        planned += map(tuple, pids[np.take_along_axis(cols, orders, axis=1)].tolist())
+        wait += int(waits.sum())
+    rest = by_taxi[size > upto]
     jobs, taxis = level2_jobs(problem, taxi_of, rest)
     known = memo.known(problem.tt) if memo is not None else {}
     todo = [job for job in jobs if job not in known]
@@ -144,19 +164,12 @@ def level2_plan(
     seqs = [known[job] if job in known else fresh[job] for job in jobs]
     if memo is not None:
         memo.keep(problem.tt, dict(zip(jobs, seqs, strict=True)))
-    pids = problem.passenger_ids.tolist()
-    rows = taxi_of.tolist()
-    items: list[tuple[int, tuple[int, ...]]] = [
-        (rows[c], (pids[c],)) for c in np.flatnonzero(alone).tolist()
-    ]
-    sequenced = level2_routes(problem, taxis, seqs).values()
-    items += [(rows[int(cols[0])], r) for (_, cols), r in zip(taxis, sequenced, strict=True)]
-    items.sort(key=lambda item: item[0])
+    rows += [int(taxi_of[cols[0]]) for _, cols in taxis]
+    planned += level2_routes(problem, taxis, seqs).values()
+    wait += sum(q.total_wait for q in seqs)
     ids = problem.taxi_ids.tolist()
-    routes = {ids[v]: route for v, route in items}
-    wait = int(waits.sum()) + sum(q.total_wait for q in seqs)
-    longest = max((len(q.order) for q in seqs), default=1 if routes else 0)
-    return routes, wait, longest
+    routes = {ids[v]: route for v, route in sorted(zip(rows, planned, strict=True))}
+    return routes, wait, int(counts.max())
 
 
 def level2_routes(
