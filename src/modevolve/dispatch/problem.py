@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from operator import attrgetter
 
 import numpy as np
 
 from modevolve.objective_code.vectorize_step import StepProblem
-from modevolve.scenarios import Request
 from modevolve.sim.state import Fleet, PlanningState
 
 
@@ -36,7 +36,7 @@ class AssignmentProblem(StepProblem):
             return cls._from_fleet(state, fleet)
         idx = state.city.index
         vs = sorted(state.vehicles, key=lambda v: v.id)
-        qs = sorted(state.requests, key=lambda q: (q.time, q.id))
+        pas = _passengers(state)
         i64 = np.int64
         taxi_ids = np.array([v.id for v in vs], dtype=i64)
         start = np.array([idx[v.zone] for v in vs], dtype=i64)
@@ -44,59 +44,69 @@ class AssignmentProblem(StepProblem):
             taxi_ids=taxi_ids,
             start=start,
             available=np.array([v.available for v in vs], dtype=i64),
-            passenger_ids=np.array([q.id for q in qs], dtype=i64),
-            origin=np.array([idx[q.origin] for q in qs], dtype=i64),
-            destination=np.array([idx[q.destination] for q in qs], dtype=i64),
-            request=np.array([q.time for q in qs], dtype=i64),
+            passenger_ids=pas[0],
+            origin=pas[1],
+            destination=pas[2],
+            request=pas[3],
             tt=state.city.tt,
             zone_ids=state.city.zone_ids,
             time=state.time,
-            previous_zone=_previous_zone(state, qs),
-            previous_taxi=_previous_taxi(state, qs, taxi_ids),
+            previous_zone=_previous_zone(state, pas[0]),
+            previous_taxi=_previous_taxi(state, pas[0], taxi_ids),
         )
 
     @classmethod
     def _from_fleet(cls, state: PlanningState, fleet: Fleet) -> AssignmentProblem:
         """As `from_state`, reading the simulator's taxi arrays (no object per taxi)."""
-        idx = state.city.index
-        qs = sorted(state.requests, key=lambda q: (q.time, q.id))
         i64 = np.int64
         order = np.argsort(fleet.ids, kind="stable")
         taxi_ids = fleet.ids[order].astype(i64)
         start = _city_index(state, fleet)[fleet.zone[order]]
+        pas = _passengers(state)
         return cls(
             taxi_ids=taxi_ids,
             start=start,
             available=fleet.available[order].astype(i64),
-            passenger_ids=np.array([q.id for q in qs], dtype=i64),
-            origin=np.array([idx[q.origin] for q in qs], dtype=i64),
-            destination=np.array([idx[q.destination] for q in qs], dtype=i64),
-            request=np.array([q.time for q in qs], dtype=i64),
+            passenger_ids=pas[0],
+            origin=pas[1],
+            destination=pas[2],
+            request=pas[3],
             tt=state.city.tt,
             zone_ids=state.city.zone_ids,
             time=state.time,
-            previous_zone=_previous_zone(state, qs),
-            previous_taxi=_previous_taxi(state, qs, taxi_ids),
+            previous_zone=_previous_zone(state, pas[0]),
+            previous_taxi=_previous_taxi(state, pas[0], taxi_ids),
         )
 
 
-def _previous_zone(state: PlanningState, qs: list[Request]) -> np.ndarray | None:
-    """Per passenger (in `qs` order) the zone index `state.previous_zones` names, -1 where
-    none; None without any."""
+def _passengers(state: PlanningState) -> list[np.ndarray]:
+    """The ids, origin and destination zone indices and request times of the step's requests,
+    by (request time, id)."""
+    idx = state.city.index
+    qs = sorted(state.requests, key=attrgetter("time", "id"))
+    rows = [(q.id, idx[q.origin], idx[q.destination], q.time) for q in qs]
+    table = np.array(rows, dtype=np.int64).reshape(-1, 4).T
+    return [np.ascontiguousarray(column) for column in table]
+
+
+def _previous_zone(state: PlanningState, pids: np.ndarray) -> np.ndarray | None:
+    """Per passenger (of `pids`) the zone index `state.previous_zones` names, -1 where none;
+    None without any."""
     if not state.previous_zones:
         return None
     idx, prev = state.city.index, state.previous_zones
-    return np.array([idx.get(prev.get(q.id, -1), -1) for q in qs], dtype=np.int64)
+    return np.array([idx.get(prev.get(q, -1), -1) for q in pids.tolist()], dtype=np.int64)
 
 
 def _previous_taxi(
-    state: PlanningState, qs: list[Request], taxi_ids: np.ndarray
+    state: PlanningState, pids: np.ndarray, taxi_ids: np.ndarray
 ) -> np.ndarray | None:
-    """Per passenger (in `qs` order) the row (in `taxi_ids`, sorted) of the taxi
+    """Per passenger (of `pids`) the row (in `taxi_ids`, sorted) of the taxi
     `state.previous_taxis` names, -1 where none; None without any."""
     if not state.previous_taxis or not taxi_ids.size:
         return None
-    vids = np.array([state.previous_taxis.get(q.id, -1) for q in qs], dtype=np.int64)
+    prev = state.previous_taxis
+    vids = np.array([prev.get(q, -1) for q in pids.tolist()], dtype=np.int64)
     rows = np.minimum(np.searchsorted(taxi_ids, vids), taxi_ids.size - 1)
     return np.where((vids >= 0) & (taxi_ids[rows] == vids), rows, -1)
 

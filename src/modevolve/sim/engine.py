@@ -14,6 +14,7 @@ meanwhile departs from the target at that arrival.
 
 from __future__ import annotations
 
+import itertools
 import math
 import time as _time
 from collections import deque
@@ -276,7 +277,11 @@ def simulate(
     ids = np.array([v.id for v in scenario.vehicles], dtype=np.int64)
     by_vid = {t.id: t for t in taxis}
     k_of = {q.id: k for k, q in enumerate(reqs)}
+    rid = [q.id for q in reqs]
     order = sorted(range(len(reqs)), key=lambda k: (reqs[k].time, reqs[k].id))
+    rank = np.empty(len(reqs), dtype=np.int64)  # each request's position in `order`
+    rank[order] = np.arange(len(reqs))
+    order_np = np.array(order, dtype=np.int64)
     released = 0  # requests in `order[:released]` have been handed to a planner
     n_steps = n_decisions(scenario, settings)
     steps: list[dict[str, Any]] = []
@@ -286,8 +291,10 @@ def simulate(
     watcher = _watcher.get()
     if watcher is not None:
         watcher.start(n_steps, settings.step_s)
-    planned_zone = [-1] * len(reqs)  # each request's taxi's zone index when last assigned
-    taxi_of_k = [-1] * len(reqs)  # and that taxi's id
+    planned_zone = np.full(len(reqs), -1, dtype=np.int64)  # each request's taxi's zone index
+    taxi_of_k = np.full(len(reqs), -1, dtype=np.int64)  # when last assigned, and its id
+    queued: list[_Taxi] = []  # the taxis given a queue by the last plan (no other has one)
+    zone_ids_np = np.array(city.zone_ids, dtype=np.int64)
     step = -1
     while step + 1 < n_steps:
         step += 1
@@ -303,18 +310,23 @@ def simulate(
             new.append(order[released])
             released += 1
         replan: list[int] = []
-        for taxi in taxis:
-            if taxi.queue:
-                replan.extend(taxi.queue)
-                taxi.queue.clear()
+        for taxi in queued:
+            replan.extend(taxi.queue)
+            taxi.queue.clear()
+        queued.clear()
         if not new and not replan and not every_step:  # nothing happens before a request
             if skip_idle:
                 rest = released < len(order)
                 nxt = _first_step_seeing(reqs[order[released]].time, settings) if rest else n_steps
                 step = max(step, nxt - 1)
             continue
-        pool = sorted(new + replan, key=lambda k: (reqs[k].time, reqs[k].id))
+        # by (request time, id): the replanned were released before the new, in `order`
+        back = np.array(replan, dtype=np.int64)
+        back = order_np[np.sort(rank[back])]
+        pool = back.tolist() + new
+        back_ids = [rid[k] for k in back.tolist()]
         views = _fleet(arrays, ids, t, city.zone_ids)
+        zone_before = views.zone  # where each taxi is planned from (its copy of the zones)
         state = PlanningState(
             time=t,
             step=step,
@@ -322,40 +334,48 @@ def simulate(
             city=city,
             vehicles=views,
             requests=tuple(reqs[k] for k in pool),
-            new_ids=frozenset(reqs[k].id for k in new),
-            replan_ids=frozenset(reqs[k].id for k in replan),
+            new_ids=frozenset(rid[k] for k in new),
+            replan_ids=frozenset(back_ids),
             semantics=settings.semantics,
             horizon=scenario.horizon,
             lookahead=settings.lookahead_s,
-            previous_zones={reqs[k].id: city.zone_ids[planned_zone[k]] for k in replan},
-            previous_taxis={reqs[k].id: taxi_of_k[k] for k in replan},
+            previous_zones=dict(
+                zip(back_ids, zone_ids_np[planned_zone[back]].tolist(), strict=True)
+            ),
+            previous_taxis=dict(zip(back_ids, taxi_of_k[back].tolist(), strict=True)),
         )
         t0 = _time.perf_counter()
         plan = planner.plan(state)
         planner_s += _time.perf_counter() - t0
         _check_plan(plan, state, by_vid)
         _check_moves(plan, state, by_vid, idx)
+        routed: list[int] = []  # every routed request index, route after route
+        route_taxi: list[int] = []  # and its taxi's position
         for vid in sorted(plan.routes):
             route = plan.routes[vid]
             if not route:
                 continue
             taxi = by_vid[vid]
-            for pid in route:
-                k = k_of[pid]
-                if book is not None:
-                    book.assigned(k, vid, t)
-                    continue
-                run.assigned_at.setdefault(k, t)
-                run.events.append(Event(t, "assigned", vid, pid, reqs[k].origin))
             ks = [k_of[pid] for pid in route]
-            for k in ks:
-                planned_zone[k] = taxi.zone
-                taxi_of_k[k] = vid
+            if book is None:
+                for pid, k in zip(route, ks, strict=True):
+                    run.assigned_at.setdefault(k, t)
+                    run.events.append(Event(t, "assigned", vid, pid, reqs[k].origin))
+            routed += ks
+            route_taxi += [taxi.at] * len(ks)
             if taxi.head is None:
                 run.start_head(taxi, ks[0], max(t, taxi.free_at))
                 taxi.queue.extend(ks[1:])
             else:
                 taxi.queue.extend(ks)
+            if taxi.queue:
+                queued.append(taxi)
+        if routed:
+            ks_np, at_np = np.array(routed, dtype=np.int64), np.array(route_taxi, dtype=np.int64)
+            planned_zone[ks_np] = zone_before[at_np]
+            taxi_of_k[ks_np] = ids[at_np]
+            if book is not None:
+                book.assigned_many(ks_np, ids[at_np], t)
         for vid in sorted(plan.moves):
             run.start_move(by_vid[vid], idx[plan.moves[vid]], t)
         steps.append(
@@ -403,7 +423,18 @@ def _fleet(arrays: _Arrays, ids: np.ndarray, t: int, zone_ids: tuple[int, ...]) 
 
 
 def _check_plan(plan: Plan, state: PlanningState, by_vid: dict[int, _Taxi]) -> None:
-    """A plan must route every passenger handed over exactly once, to known taxis only."""
+    """A plan must route every passenger handed over exactly once, to known taxis only (checked
+    on sorted arrays; a plan that fails is walked through again to say how)."""
+    routed = np.sort(np.array(list(itertools.chain.from_iterable(plan.routes.values()))))
+    asked = np.sort(np.array([q.id for q in state.requests], dtype=np.int64))
+    if (
+        routed.dtype.kind == "i"
+        and routed.size == asked.size
+        and by_vid.keys() >= plan.routes.keys()
+        and (routed == asked).all()
+        and (routed[1:] != routed[:-1]).all()
+    ):
+        return
     expected = {q.id for q in state.requests}
     seen: set[int] = set()
     for vid, route in plan.routes.items():

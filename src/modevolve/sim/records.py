@@ -83,13 +83,13 @@ class RecordBook:
             dropoff=full(-1),
         )
 
-    def assigned(self, k: int, vehicle: int, t: int) -> None:
-        """Passenger k was assigned to `vehicle` at decision time t (the first time is kept)."""
+    def assigned_many(self, ks: np.ndarray, vehicles: np.ndarray, t: int) -> None:
+        """The distinct passengers `ks` were assigned to `vehicles` (one each) at decision time t
+        (the first time is kept)."""
         a = self.arrays
-        if a.n_assigned[k] == 0:
-            a.assigned[k] = t
-        a.n_assigned[k] += 1
-        a.last_assigned[k] = vehicle
+        a.assigned[ks[a.n_assigned[ks] == 0]] = t
+        a.n_assigned[ks] += 1
+        a.last_assigned[ks] = vehicles
 
     def finished(self, k: int, vehicle: int, arrive: int, pick: int, drop: int) -> None:
         """Passenger k was reached, picked up and dropped off by `vehicle` (its whole ride)."""
