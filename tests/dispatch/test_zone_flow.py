@@ -15,6 +15,7 @@ from modevolve.dispatch.code_objective import CodeObjective
 from modevolve.dispatch.objectives import manual_objective
 from modevolve.dispatch.problem import AssignmentProblem
 from modevolve.dispatch.zone_flow import (
+    _Flow,
     manual_zone_rows,
     separable_rows,
     zone_flow,
@@ -35,6 +36,38 @@ def slot_optimum(cost: np.ndarray, weight: float) -> float:
 def value(cost: np.ndarray, weight: float, taxi_of: np.ndarray) -> float:
     load = np.bincount(taxi_of, minlength=cost.shape[0])
     return float(cost[taxi_of, np.arange(taxi_of.size)].sum() + weight * (load**2).sum())
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.integers(0, 2**32 - 1),
+    st.integers(1, 30),
+    st.sampled_from([1.0, 0.5, 3.0, 2.0**-10, 7.25]),
+    st.sampled_from([2, 50, 4000]),
+    st.lists(st.integers(0, 300), min_size=1, max_size=6),
+)
+def test_zone_slots_come_in_value_then_taxi_order(seed, taxis, weight, spread, asks) -> None:
+    """Each zone's slots b[v] + w (2j + 1), generated in batches however they are asked for, are
+    the cheapest ones in (value, taxi's rank by (b, id), j) order (ties likely)."""
+    rng = np.random.default_rng(seed)
+    pos = rng.integers(0, 3, taxis)
+    b = rng.integers(0, spread, taxis).astype(float) * rng.choice([1.0, 0.25])
+    flow = _Flow(np.zeros((3, 1)), b, pos, weight)
+    for z in range(3):
+        own = np.flatnonzero(pos == z)
+        for k in asks:
+            if not own.size:
+                assert flow._slot(z, k) == np.inf
+                continue
+            rank = np.argsort(np.lexsort((own, b[own])))  # each taxi's rank by (b, id)
+            every = sorted(
+                (b[v] + weight * (2 * j + 1), int(rank[i]), j, int(v))
+                for i, v in enumerate(own)
+                for j in range(k + 1)
+            )
+            assert flow._slot(z, k) == every[k][0]
+            assert flow.values[z][: k + 1] == [e[0] for e in every[: k + 1]]
+            assert flow.taxis[z][: k + 1] == [e[3] for e in every[: k + 1]]
 
 
 @settings(max_examples=150, deadline=None)
