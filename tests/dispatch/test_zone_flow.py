@@ -47,7 +47,7 @@ def value(cost: np.ndarray, weight: float, taxi_of: np.ndarray) -> float:
     st.lists(st.integers(0, 300), min_size=1, max_size=6),
 )
 def test_zone_slots_come_in_value_then_taxi_order(seed, taxis, weight, spread, asks) -> None:
-    """Each zone's slots b[v] + w (2j + 1), generated in batches however they are asked for, are
+    """Each zone's slots b[v] + w (2j + 1), generated as they are asked for, are
     the cheapest ones in (value, taxi's rank by (b, id), j) order (ties likely)."""
     rng = np.random.default_rng(seed)
     pos = rng.integers(0, 3, taxis)

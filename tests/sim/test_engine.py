@@ -98,6 +98,12 @@ def test_plan_must_cover_batch(tiny) -> None:
         simulate(two_taxi(tiny), Scripted([{0: (2, 0), 1: (2,)}]))
     with pytest.raises(PlanError, match="unknown taxi"):
         simulate(two_taxi(tiny), Scripted([{7: (2, 0)}]))
+    # as many ids as asked, but not the ones asked: the array check sends them to the walk
+    with pytest.raises(PlanError, match="passenger 2 assigned twice"):
+        simulate(two_taxi(tiny), Scripted([{0: (2,), 1: (2,)}]))
+    for odd in (2.5, "0", True):
+        with pytest.raises(PlanError, match="not in this batch"):
+            simulate(two_taxi(tiny), Scripted([{0: (2, odd)}]))
 
 
 def test_zero_length_trip_completes(tiny) -> None:

@@ -18,8 +18,8 @@ already placed stay optimally placed among themselves, so the residual graph has
 cycle and the shortest path from the new passenger to a zone's next slot, through reassignments
 of placed passengers between zones (arc z -> z': min over q in z of A[z', q] - A[z, q]), is
 read off the closure of those arcs (Floyd-Warshall over the Z zones) or found by Bellman-Ford.
-A path ends by taking the cheapest next slot of its last zone (each zone's slots generated in
-order, in batches, as they are taken). A step of 1,262 passengers on 19 zones is 1,262 searches
+A path ends by taking the cheapest next slot of its last zone (one heap per zone over its taxis'
+slots, generated as they are taken). A step of 1,262 passengers on 19 zones is 1,262 searches
 over a 19 x 19 matrix instead of one assignment over 1,262 x 3,600 (taxi, slot) columns.
 
 Warm start: where the previous decision put each replanned passenger (`hint`) is placed first,
@@ -38,6 +38,7 @@ may differ (docs/city-day.md, "Level 1 at scale").
 
 from __future__ import annotations
 
+import heapq
 import itertools
 from collections.abc import Mapping
 from typing import TYPE_CHECKING
@@ -163,8 +164,11 @@ class _Flow:
         self.by_passenger = np.ascontiguousarray(a.T)
         order = np.lexsort((b, pos))
         cuts = np.searchsorted(pos[order], np.arange(1, nz))
-        self.order = np.split(order, cuts)  # each zone's taxis by (b, taxi)
-        self.b = b
+        self.order = [z.tolist() for z in np.split(order, cuts)]  # each zone's taxis by b
+        self.bl: list[float] = b.tolist()
+        # each zone's next slots: (value, rank of the taxi in its zone, slot j); a taxi's first
+        # slot enters when the one before it in the zone leaves (theirs is no dearer)
+        self.heaps = [[(self.bl[z[0]] + weight, 0, 0)] if z else [] for z in self.order]
         self.values: list[list[float]] = [[] for _ in range(nz)]  # each zone's slots in order
         self.taxis: list[list[int]] = [[] for _ in range(nz)]
         self.count = [0] * nz
@@ -178,42 +182,19 @@ class _Flow:
 
     def _slot(self, z: int, k: int) -> float:
         """Zone z's k-th cheapest slot value (inf for a zone without taxis)."""
-        values = self.values[z]
-        if len(values) <= k:
-            if not self.order[z].size:
+        values, heap = self.values[z], self.heaps[z]
+        while len(values) <= k:
+            if not heap:
                 return np.inf
-            self._generate(z, max(k + 1, 2 * len(values), 8))
-            values = self.values[z]
+            value, r, j = heapq.heappop(heap)
+            taxis = self.order[z]
+            v = taxis[r]
+            heapq.heappush(heap, (self.bl[v] + self.w * (2 * j + 3), r, j + 1))
+            if j == 0 and r + 1 < len(taxis):
+                heapq.heappush(heap, (self.bl[taxis[r + 1]] + self.w, r + 1, 0))
+            values.append(value)
+            self.taxis[z].append(v)
         return values[k]
-
-    def _generate(self, z: int, m: int) -> None:
-        """Zone z's cheapest m or more slots b[v] + w (2j + 1), in (value, rank of the taxi in
-        the zone, j) order, at once. In units of 2w a taxi's slots are c + j with c its first's;
-        every slot of level floor(c) + j <= L* is generated, L* the least level through which
-        there are m slots (plus a margin), and kept up to the cheapest slot not generated, which
-        must be dearer than the m-th: that check decides, not the rounding of the levels."""
-        taxis = self.order[z]
-        bz, w = self.b[taxis], self.w
-        c = np.floor((bz + w) / (2 * w))  # each taxi's first level, non-decreasing
-        k = np.arange(1, c.size + 1)
-        level = np.maximum(c, np.ceil((m + np.cumsum(c)) / k) - 1)  # with the k cheapest taxis
-        least = level[np.argmax(level < np.append(c[1:], np.inf))]
-        margin = 1
-        while True:
-            count = np.maximum(least + margin - c + 1, 0).astype(np.int64)
-            rank = np.repeat(np.arange(c.size), count)
-            j = np.arange(rank.size) - np.repeat(np.cumsum(count) - count, count)
-            value = bz[rank] + w * (2 * j + 1)
-            first = np.lexsort((j, rank, value))
-            beyond = (bz + w * (2 * count + 1)).min()  # the cheapest slot not generated
-            kept = first[value[first] < beyond]
-            if kept.size >= m:
-                break
-            if margin > 1 << 40:
-                raise ValueError("slot values do not grow: the load weight is lost in the costs")
-            margin *= 8
-        self.values[z] = value[kept].tolist()
-        self.taxis[z] = taxis[rank[kept]].tolist()
 
     def _take(self, z: int) -> None:
         self.count[z] += 1
