@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 from operator import attrgetter
 
@@ -82,11 +83,18 @@ class AssignmentProblem(StepProblem):
 def _passengers(state: PlanningState) -> list[np.ndarray]:
     """The ids, origin and destination zone indices and request times of the step's requests,
     by (request time, id)."""
-    idx = state.city.index
+    zone = state.city.index.__getitem__
     qs = sorted(state.requests, key=attrgetter("time", "id"))
-    rows = [(q.id, idx[q.origin], idx[q.destination], q.time) for q in qs]
-    table = np.array(rows, dtype=np.int64).reshape(-1, 4).T
-    return [np.ascontiguousarray(column) for column in table]
+
+    def column(values: Iterator[int]) -> np.ndarray:
+        return np.fromiter(values, dtype=np.int64, count=len(qs))
+
+    return [
+        column(map(attrgetter("id"), qs)),
+        column(map(zone, map(attrgetter("origin"), qs))),
+        column(map(zone, map(attrgetter("destination"), qs))),
+        column(map(attrgetter("time"), qs)),
+    ]
 
 
 def _previous_zone(state: PlanningState, pids: np.ndarray) -> np.ndarray | None:

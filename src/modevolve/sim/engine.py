@@ -324,7 +324,7 @@ def simulate(
         back = np.array(replan, dtype=np.int64)
         back = order_np[np.sort(rank[back])]
         pool = back.tolist() + new
-        back_ids = [rid[k] for k in back.tolist()]
+        back_ids = list(map(rid.__getitem__, back.tolist()))
         views = _fleet(arrays, ids, t, city.zone_ids)
         zone_before = views.zone  # where each taxi is planned from (its copy of the zones)
         state = PlanningState(
@@ -333,8 +333,8 @@ def simulate(
             n_steps=n_steps,
             city=city,
             vehicles=views,
-            requests=tuple(reqs[k] for k in pool),
-            new_ids=frozenset(rid[k] for k in new),
+            requests=tuple(map(reqs.__getitem__, pool)),
+            new_ids=frozenset(map(rid.__getitem__, new)),
             replan_ids=frozenset(back_ids),
             semantics=settings.semantics,
             horizon=scenario.horizon,
