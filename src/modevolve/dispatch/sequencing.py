@@ -433,7 +433,7 @@ def _orders(n: int) -> np.ndarray:
     return out
 
 
-_ENUMERATION_CHUNK = 1 << 18  # (taxi, order) pairs per array pass: a few MB per array
+_ENUMERATION_CHUNK = 1 << 16  # (taxi, order) pairs per array pass: at n = 6, 3 MB per array
 
 
 def sequence_same_size(
@@ -454,6 +454,9 @@ def sequence_same_size(
         raise ValueError(f"enumeration is limited to n <= {ENUMERATION_LIMIT}, got {n}")
     if tt.size and tt.min() < 0:
         raise ValueError("travel times must be non-negative")
+    if n == 1:  # one order: its wait max(t0 + TR[start][origin] - request, 0)
+        late = t0 + tt[start, origins[:, 0]] - requests[:, 0]
+        return np.zeros((jobs, 1), dtype=np.intp), np.maximum(late, 0).astype(np.int64)
     perms = _orders(n)
     best_order = np.empty((jobs, n), dtype=np.intp)
     best_wait = np.empty(jobs, dtype=np.int64)
@@ -461,9 +464,9 @@ def sequence_same_size(
     for lo in range(0, jobs, step):
         hi = min(jobs, lo + step)
         o, d, r = (a[lo:hi][:, perms] for a in (origins, dests, requests))  # (J', n!, n)
-        t = np.repeat(t0[lo:hi, None].astype(np.int64), len(perms), axis=1)
-        prev = np.repeat(start[lo:hi, None], len(perms), axis=1)
-        wait = np.zeros_like(t)
+        t = t0[lo:hi, None].astype(np.int64)  # broadcast over the orders
+        prev = start[lo:hi, None]
+        wait = np.zeros((hi - lo, len(perms)), dtype=np.int64)
         for k in range(n):
             dep = np.maximum(t + tt[prev, o[:, :, k]], r[:, :, k])
             wait += dep - r[:, :, k]

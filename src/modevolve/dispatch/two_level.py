@@ -136,7 +136,7 @@ def level2_plan(
     by_taxi = np.argsort(taxi_of, kind="stable")  # each taxi's columns in increasing order
     size = counts[taxi_of[by_taxi]]
     pids = problem.passenger_ids
-    rows: list[int] = []
+    rows: list[np.ndarray] = []  # the taxis (rows) of `planned`, group after group
     planned: list[tuple[int, ...]] = []
     wait = 0
     for n in np.unique(size[size <= upto]).tolist():
@@ -150,25 +150,31 @@ def level2_plan(
             problem.request[cols],
             tt,
         )
-        rows += v.tolist()
-        planned += map(tuple, pids[np.take_along_axis(cols, orders, axis=1)].tolist())
+        rows.append(v)
+        chosen = cols if n == 1 else cols[np.arange(v.size)[:, None], orders]
+        planned += map(tuple, pids[chosen].tolist())
         wait += int(waits.sum())
     rest = by_taxi[size > upto]
-    jobs, taxis = level2_jobs(problem, taxi_of, rest)
-    known = memo.known(problem.tt) if memo is not None else {}
-    todo = [job for job in jobs if job not in known]
-    done = sequence_many(
-        todo, problem.tt, workers=settings.workers, exact_limit=settings.exact_limit
-    )
-    fresh = dict(zip(todo, done, strict=True))
-    seqs = [known[job] if job in known else fresh[job] for job in jobs]
+    kept: dict[SequenceJob, SequenceResult] = {}  # what the memo keeps for the next step
+    if rest.size:
+        jobs, taxis = level2_jobs(problem, taxi_of, rest)
+        known = memo.known(problem.tt) if memo is not None else {}
+        todo = [job for job in jobs if job not in known]
+        done = sequence_many(
+            todo, problem.tt, workers=settings.workers, exact_limit=settings.exact_limit
+        )
+        fresh = dict(zip(todo, done, strict=True))
+        seqs = [known[job] if job in known else fresh[job] for job in jobs]
+        rows.append(taxi_of[[int(cols[0]) for _, cols in taxis]])
+        planned += level2_routes(problem, taxis, seqs).values()
+        wait += sum(q.total_wait for q in seqs)
+        kept = dict(zip(jobs, seqs, strict=True))
     if memo is not None:
-        memo.keep(problem.tt, dict(zip(jobs, seqs, strict=True)))
-    rows += [int(taxi_of[cols[0]]) for _, cols in taxis]
-    planned += level2_routes(problem, taxis, seqs).values()
-    wait += sum(q.total_wait for q in seqs)
-    ids = problem.taxi_ids.tolist()
-    routes = {ids[v]: route for v, route in sorted(zip(rows, planned, strict=True))}
+        memo.keep(problem.tt, kept)
+    every = np.concatenate(rows)
+    in_order = np.argsort(every).tolist()  # taxi order (each taxi once)
+    ids = problem.taxi_ids[every].tolist()
+    routes = {ids[k]: planned[k] for k in in_order}
     return routes, wait, int(counts.max())
 
 
