@@ -321,8 +321,7 @@ def simulate(
                 step = max(step, nxt - 1)
             continue
         # by (request time, id): the replanned were released before the new, in `order`
-        back = np.array(replan, dtype=np.int64)
-        back = order_np[np.sort(rank[back])]
+        back = order_np[np.sort(rank[np.array(replan, dtype=np.int64)])]
         pool = back.tolist() + new
         back_ids = list(map(rid.__getitem__, back.tolist()))
         views = _fleet(arrays, ids, t, city.zone_ids)
@@ -375,7 +374,7 @@ def simulate(
             planned_zone[ks_np] = zone_before[at_np]
             taxi_of_k[ks_np] = ids[at_np]
             if book is not None:
-                book.assigned_many(ks_np, ids[at_np], t)
+                book.assigned_many(ks_np, taxi_of_k[ks_np], t)
         for vid in sorted(plan.moves):
             run.start_move(by_vid[vid], idx[plan.moves[vid]], t)
         steps.append(
