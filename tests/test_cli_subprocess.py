@@ -18,6 +18,8 @@ from pathlib import Path
 
 import pytest
 
+from modevolve.optional import import_failure
+
 sys.path.insert(0, str(Path(__file__).parent / "llm"))
 from fake_server import FakeLLMServer, answer, drop
 
@@ -178,19 +180,15 @@ def test_instance_folder_runs_in_its_own_city(tmp_path: Path) -> None:
 
 
 def test_gurobi_backend_without_gurobi_is_an_error(tmp_path: Path) -> None:
-    try:
-        import gurobipy  # noqa: F401
-
+    if import_failure("gurobipy") != "not installed":
         pytest.skip("gurobipy is installed")
-    except ImportError:
-        pass
     proc = run("simulate", "--scenario", "P10_C5_T600", "--backend", "gurobi", cwd=tmp_path)
-    one_line_error(proc, 2, "gurobipy is not installed", "modevolve[gurobi]")
+    one_line_error(proc, 2, "gurobipy, which is not installed", "modevolve[gurobi]", "highs")
     proc = run(
         "simulate", "--scenario", "P10_C5_T600", "--backend", "gurobi", "--objective",
         "first-job-wait", cwd=tmp_path,
     )  # fmt: skip
-    one_line_error(proc, 2, "gurobipy is not installed")
+    one_line_error(proc, 2, "gurobipy, which is not installed")
 
 
 def test_unreachable_endpoint_stops_in_seconds_before_any_work(tmp_path: Path) -> None:
@@ -247,15 +245,38 @@ def test_user_text_is_printed_verbatim(tmp_path: Path) -> None:
     one_line_error(proc, 2, "'[llm]'")
 
 
-def test_missing_extra_names_the_pip_install(tmp_path: Path) -> None:
-    try:
-        import torch  # noqa: F401
+#: A `torch` package that shadows the installed one: missing (ModuleNotFoundError, as when it is
+#: not installed) or broken (the OSError of a wheel cut short, which CI once met).
+FAKE_TORCH = {
+    "missing": "raise ModuleNotFoundError(\"No module named 'torch'\", name='torch')\n",
+    "broken": "raise OSError('/x/torch/lib/libtorch_global_deps.so: cannot open shared object')\n",
+}
 
-        pytest.skip("PyTorch is installed")
-    except ImportError:
-        pass
-    proc = run("simulate", "--scenario", "P10_C5_T600", "--method", "rl-seq", cwd=tmp_path)
-    one_line_error(proc, 2, "pip install 'modevolve[rl]'")
+
+@pytest.mark.parametrize(
+    ("kind", "needles"),
+    [
+        ("missing", ("needs PyTorch (the `rl` extra), which is not installed", "[rl]'")),
+        ("broken", ("does not import: OSError", "pip install --force-reinstall torch")),
+    ],
+)
+def test_missing_or_broken_extra_names_the_pip_install(
+    tmp_path: Path, kind: str, needles: tuple[str, ...]
+) -> None:
+    fake = tmp_path / "fake" / "torch"
+    fake.mkdir(parents=True)
+    (fake / "__init__.py").write_text(FAKE_TORCH[kind])
+    env = _env(PYTHONPATH=str(fake.parent))
+    args = ("simulate", "--scenario", "P10_C5_T600", "--method", "rl-seq")
+    one_line_error(run(*args, cwd=tmp_path, env=env), 2, "'rl-seq'", *needles)
+    out = tmp_path / "bench"
+    proc = run(
+        "bench", "table1", "--quick", "--method", "rl-seq", "--out", str(out), cwd=tmp_path, env=env
+    )
+    assert proc.returncode == 0, proc.stderr
+    records = [json.loads(f.read_text()) for f in sorted((out / "runs").glob("*.json"))]
+    assert records and {r["status"] for r in records} == {"missing"}
+    assert all(needles[0] in r["error"] for r in records)
 
 
 @pytest.mark.parametrize(

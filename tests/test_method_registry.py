@@ -82,20 +82,22 @@ def test_every_factory_resolves() -> None:
             assert m.base in REGISTRY
 
 
+WHY = (
+    "method 'rl-seq' needs PyTorch (the `rl` extra), which is not installed: "
+    "pip install 'modevolve[rl]'"
+)
+
+
 def test_a_missing_extra_says_why_and_how(monkeypatch, tmp_path) -> None:
     monkeypatch.setitem(sys.modules, "torch", None)  # `import torch` fails
     sc = make_scenario("nyc", 5, 3, 300, seed=1)
-    why = "method 'rl-seq' needs PyTorch (the `rl` extra): pip install 'modevolve[rl]'"
     with pytest.raises(MethodUnavailable) as e:
         methods.run_method(sc, "rl-seq")
-    assert str(e.value) == why
+    assert str(e.value) == WHY
     spec = RunSpec(method="rl-seq", city="nyc", scenario="P5_C3_T300", scenario_seed=1)
     out = execute_run(spec.to_dict(), str(tmp_path), {})
     assert out["status"] == "missing"
-    assert (
-        out["error"]
-        == "method 'rl-seq' needs PyTorch (the `rl` extra): pip install 'modevolve[rl]'"
-    )
+    assert out["error"] == WHY
 
 
 def test_unknown_and_non_planner_methods() -> None:

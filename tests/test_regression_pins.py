@@ -11,7 +11,6 @@ is said in results/COMMANDS.md.
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import os
 import subprocess
@@ -20,6 +19,8 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+
+from tests.extras import available
 
 PINS = Path(__file__).parent / "data" / "regression"
 DEMO_KEYS = (
@@ -98,7 +99,7 @@ def test_demo_summary_and_replay_are_pinned(tmp_path: Path) -> None:
 def test_quick_table1_records_are_pinned(tmp_path: Path) -> None:
     got = table1_pins(tmp_path)
     want = _load("table1_quick.json")
-    if importlib.util.find_spec("torch") is None:  # the `rl` extra: RL-Seq runs are "missing"
+    if not available("torch"):  # the `rl` extra: RL-Seq runs are "missing"
         for run_id in want:
             if run_id.startswith("rl-seq_"):
                 want[run_id] = {"status": "missing", **dict.fromkeys(TABLE_METRICS)}

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
+from modevolve import optional
 from modevolve.errors import ModevolveError
 from modevolve.named_registry import NamedRegistry
 
@@ -68,16 +69,18 @@ class Extra:
     def install(self) -> str:
         return f"pip install 'modevolve[{self.name}]'"
 
-    def message(self, method: str) -> str:
-        return f"method {method!r} needs {self.needs} (the `{self.name}` extra): {self.install()}"
+    def available(self) -> bool:
+        """Whether every module imports (an installed but broken one does not count)."""
+        return all(optional.available(m) for m in self.modules)
 
     def require(self, method: str) -> None:
-        """Raise `MethodUnavailable` (why and how to get it) unless every module imports."""
+        """Raise `MethodUnavailable` (why and how to get it) unless every module imports: one
+        that is missing, or installed but broken (`modevolve.optional.unusable`)."""
+        needs = f"method {method!r} needs {self.needs} (the `{self.name}` extra)"
         for module in self.modules:
-            try:
-                importlib.import_module(module)
-            except ImportError:
-                raise MethodUnavailable(self.message(method)) from None
+            why = optional.unusable(module, needs, self.install())
+            if why is not None:
+                raise MethodUnavailable(why)
 
 
 @dataclass(frozen=True, slots=True)

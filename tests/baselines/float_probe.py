@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-import importlib.util
 import json
 import sys
 from typing import Any
@@ -19,6 +18,7 @@ import numpy as np
 
 from modevolve.baselines.full_rl import FullRLPlanner, FullRLSettings, train_full_rl
 from modevolve.cities import load_city
+from modevolve.optional import available
 from modevolve.scenarios import make_scenario, suite_scenario
 from modevolve.sim import simulate
 
@@ -75,7 +75,7 @@ def rl_seq(perturb: bool) -> dict[str, Any]:
 def main(argv: list[str]) -> None:
     perturb = "--perturb" in argv
     out = {"full-rl": full_rl(perturb)}
-    if importlib.util.find_spec("torch") is not None:
+    if available("torch"):
         out["rl-seq"] = rl_seq(perturb)
     print(json.dumps(out, sort_keys=True))
 

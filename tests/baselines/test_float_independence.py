@@ -6,7 +6,6 @@ PyTorch's vectorised kernels are enabled or not, and when every float input move
 from __future__ import annotations
 
 import functools
-import importlib.util
 import json
 import os
 import subprocess
@@ -15,6 +14,8 @@ from pathlib import Path
 
 import pytest
 from numpy._core import _multiarray_umath as umath
+
+from tests.extras import available
 
 PROBE = Path(__file__).with_name("float_probe.py")
 #: Every SIMD target NumPy dispatches to on this CPU (X86_V3 on an AVX2 machine, more with
@@ -50,7 +51,7 @@ def test_the_variants_really_disable_the_vectorised_kernels() -> None:
     """Else the comparisons below prove nothing."""
     if ENABLED:
         assert _simd_in("numpy-baseline-kernels")["numpy_dispatch"] == []
-    if importlib.util.find_spec("torch") is not None:
+    if available("torch"):
         assert _simd_in("torch-default-kernels")["torch_capability"] == "DEFAULT"
 
 

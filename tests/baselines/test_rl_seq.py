@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-import builtins
 import dataclasses
+import sys
 
 import numpy as np
 import pytest
@@ -14,6 +14,7 @@ from modevolve.dispatch.sequencing import SequenceJob, evaluate_order
 from modevolve.errors import ModevolveError
 from modevolve.scenarios import make_scenario
 from modevolve.sim import check_invariants, simulate
+from tests.extras import import_or_skip
 
 TINY = RLSeqSettings(
     hidden=32, iterations=60, batch=64, min_passengers=3, max_passengers=5, samples=4
@@ -21,21 +22,15 @@ TINY = RLSeqSettings(
 
 
 def test_clear_error_without_torch(monkeypatch) -> None:
-    real_import = builtins.__import__
-
-    def no_torch(name, *args, **kw):
-        if name == "torch" or name.startswith("torch."):
-            raise ImportError("No module named 'torch'")
-        return real_import(name, *args, **kw)
-
-    monkeypatch.setattr(builtins, "__import__", no_torch)
-    with pytest.raises(ModevolveError, match=r"pip install 'modevolve\[rl\]'"):
+    monkeypatch.setitem(sys.modules, "torch", None)  # `import torch` fails: not installed
+    missing = r"which is not installed: pip install 'modevolve\[rl\]'"
+    with pytest.raises(ModevolveError, match=missing):
         RLSeqPlanner(cache_dir=None)
 
 
 @pytest.fixture(scope="module")
 def policy(nyc) -> SeqPolicy:
-    pytest.importorskip("torch")
+    import_or_skip("torch")
     return rl_seq.train_rl_seq(nyc, TINY, np.random.default_rng(1), seed=1)
 
 
@@ -66,7 +61,7 @@ def test_trained_policy_beats_random_orders(policy, nyc) -> None:
 
 
 def test_training_is_deterministic_and_roundtrips(policy, nyc, tmp_path) -> None:
-    torch = pytest.importorskip("torch")
+    torch = import_or_skip("torch")
     again = rl_seq.train_rl_seq(nyc, TINY, np.random.default_rng(1), seed=1)
     for a, b in zip(policy.net.state_dict().values(), again.net.state_dict().values(), strict=True):
         assert torch.equal(a, b)

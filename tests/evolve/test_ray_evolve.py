@@ -3,7 +3,6 @@ and a one-line error with how to install it when ray is missing."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import os
 import subprocess
@@ -12,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from tests.extras import available, import_or_skip
 
 SCRIPT = Path(sys.executable).with_name("modevolve")
 TINY = ["--proposer", "offline", "--scenario", "P10_C5_T600", "--population", "3"]
@@ -35,7 +35,7 @@ def _best(run_dir: Path) -> dict[str, Any]:
     return {**{k: s[k] for k in keys}, "code": code}
 
 
-@pytest.mark.skipif(importlib.util.find_spec("ray") is not None, reason="ray is installed")
+@pytest.mark.skipif(available("ray"), reason="ray is installed")
 def test_missing_ray_is_exit_2_with_the_install_hint(tmp_path: Path) -> None:
     proc, _ = _evolve(tmp_path, "ray", "--executor", "ray")
     assert proc.returncode == 2, proc.stderr
@@ -54,7 +54,7 @@ def test_ray_cluster_and_local_processes_give_the_same_best(
     tmp_path: Path, sets: tuple[str, ...]
 ) -> None:
     # With training instances each (candidate, instance) is a Ray task of its own.
-    ray = pytest.importorskip("ray")
+    ray = import_or_skip("ray")
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     try:
         address = ray.get_runtime_context().gcs_address

@@ -9,6 +9,7 @@ import pytest
 
 from modevolve.errors import ModevolveError
 from modevolve.experiments.runner import run_suite
+from tests.extras import import_or_skip
 
 from ._tiny import TINY, metrics_by_run
 
@@ -22,7 +23,7 @@ def test_missing_ray_is_a_clear_error(monkeypatch: pytest.MonkeyPatch) -> None:
 
 
 def test_ray_and_local_executors_agree(tiny_bench: Path, tmp_path: Path) -> None:
-    ray = pytest.importorskip("ray")
+    ray = import_or_skip("ray")
     from modevolve.experiments.ray_executor import RayExecutor
 
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)

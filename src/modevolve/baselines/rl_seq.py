@@ -33,8 +33,8 @@ from modevolve.dispatch.objectives import manual_objective
 from modevolve.dispatch.problem import AssignmentProblem
 from modevolve.dispatch.sequencing import SequenceJob, SequenceResult, evaluate_order
 from modevolve.dispatch.two_level import TwoLevelDispatcher, level2_jobs, level2_routes
-from modevolve.errors import MissingDependencyError
-from modevolve.registry import PlannerRequest
+from modevolve.optional import import_optional
+from modevolve.registry import RL, PlannerRequest
 from modevolve.sim import Plan, PlanningState
 
 __all__ = [
@@ -57,14 +57,9 @@ LIBRARIES = ("numpy", "torch")
 
 
 def require_torch() -> Any:
-    """The `torch` module, or a clear error naming the extra to install."""
-    try:
-        import torch  # optional extra
-    except ImportError:
-        raise MissingDependencyError(
-            "RL-Seq needs PyTorch, which is not installed: pip install 'modevolve[rl]'"
-        ) from None
-    return torch
+    """The `torch` module, or a clear error naming the extra to install (or, for an installed
+    but broken PyTorch, the reinstall)."""
+    return import_optional("torch", "RL-Seq needs PyTorch (the `rl` extra)", RL.install())
 
 
 @dataclass(frozen=True)

@@ -59,6 +59,7 @@ from modevolve.atomic import atomic_open, write_text_atomic
 from modevolve.cities.city import BUILTIN_CITIES, MAX_ID, City, load_city
 from modevolve.cities.profile import HOURS, PROFILE_FILE, profile_rows
 from modevolve.errors import DataError
+from modevolve.optional import unusable
 from modevolve.userfiles import read_csv, sniff_text, whole_number
 
 if TYPE_CHECKING:
@@ -116,7 +117,7 @@ DATETIME_FORMATS: tuple[str, ...] = (
 )
 _FORMATS = {".parquet": "parquet", ".pq": "parquet", ".csv": "csv"}
 _KM_PER_MILE = 1.609344
-_INSTALL_HINT = "building cities from trip records needs polars: pip install 'modevolve[data]'"
+_INSTALL = "pip install 'modevolve[data]'"
 
 
 @dataclass(frozen=True)
@@ -466,10 +467,12 @@ def fill_travel_times(
 
 
 def _polars() -> Any:
-    try:
-        import polars as pl  # optional extra
-    except ImportError:
-        raise DataError(_INSTALL_HINT) from None
+    """The `polars` module, or a one-line DataError (missing, or installed but broken)."""
+    why = unusable("polars", "building cities from trip records needs polars", _INSTALL)
+    if why is not None:
+        raise DataError(why)
+    import polars as pl  # optional extra
+
     return pl
 
 

@@ -13,12 +13,10 @@ import logging
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any, TypeVar
 
-from modevolve.errors import MissingDependencyError
+from modevolve.optional import import_optional
 
 log = logging.getLogger(__name__)
 R = TypeVar("R")
-
-INSTALL_HINT = "the Ray executor needs ray: pip install 'modevolve[ray]'"
 
 
 def _call(fn: Callable[..., Any], *args: Any) -> Any:
@@ -34,10 +32,7 @@ class RayExecutor:
         workers: int = 0,
         init_kwargs: dict[str, Any] | None = None,
     ) -> None:
-        try:
-            import ray  # optional extra
-        except ImportError:
-            raise MissingDependencyError(INSTALL_HINT) from None
+        ray = import_optional("ray", "the Ray executor needs ray", "pip install 'modevolve[ray]'")
         self._ray = ray
         self._owns = False
         if not ray.is_initialized():

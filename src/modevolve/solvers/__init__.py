@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING
 
 from modevolve.errors import SolverError
 from modevolve.lazy import lazy_exports
+from modevolve.optional import unusable
 
 #: Public name -> the module that defines it (imported on first access: `modevolve.lazy`).
 _EXPORTS = {
@@ -89,13 +90,9 @@ def require_backend(name: str) -> None:
 
         if gurobi.available():
             return
-        try:
-            import gurobipy  # noqa: F401  # optional extra
-        except ImportError:
-            raise SolverError(
-                "--backend gurobi: gurobipy is not installed (pip install 'modevolve[gurobi]'); "
-                "use --backend highs (no licence needed)"
-            ) from None
+        why = unusable("gurobipy", "--backend gurobi needs gurobipy", gurobi.INSTALL)
+        if why is not None:
+            raise SolverError(f"{why}; or use --backend highs (no licence needed)")
         raise SolverError(
             "--backend gurobi: gurobipy is installed but cannot solve (no valid licence?); "
             "use --backend highs (no licence needed)"

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from modevolve.errors import SolverError
+from modevolve.optional import unusable
 from modevolve.solvers.model import CompiledModel
 from modevolve.solvers.result import (
     Backend,
@@ -22,11 +23,16 @@ from modevolve.solvers.result import (
 __all__ = ["GurobiBackend", "available"]
 
 
+INSTALL = "pip install 'modevolve[gurobi]'"
+
+
 def _gurobipy() -> Any:
-    try:
-        import gurobipy  # optional extra
-    except ImportError as exc:
-        raise SolverError("gurobipy is not installed (pip install modevolve[gurobi])") from exc
+    """The `gurobipy` module, or a one-line SolverError (missing, or installed but broken)."""
+    why = unusable("gurobipy", "the Gurobi backend needs gurobipy", INSTALL)
+    if why is not None:
+        raise SolverError(why)
+    import gurobipy  # optional extra
+
     return gurobipy
 
 
