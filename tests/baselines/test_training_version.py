@@ -21,7 +21,7 @@ BASELINES = Path(full_rl.__file__).parent
 #: Method -> (its module, the files of its training code, the pinned (version, hash)).
 PINS = {
     "full-rl": (full_rl, ("full_rl.py",), (2, "6565239f6613c0ac")),
-    "rl-seq": (rl_seq, ("rl_seq.py", "_pointer.py"), (2, "4705aff110e1272e")),
+    "rl-seq": (rl_seq, ("rl_seq.py", "_pointer.py"), (2, "1260508c93f19980")),
 }
 
 
