@@ -44,21 +44,27 @@ def value(cost: np.ndarray, weight: float, taxi_of: np.ndarray) -> float:
     st.integers(1, 30),
     st.sampled_from([1.0, 0.5, 3.0, 2.0**-10, 7.25]),
     st.sampled_from([2, 50, 4000]),
-    st.lists(st.integers(0, 300), min_size=1, max_size=6),
+    st.lists(st.integers(0, 400), min_size=1, max_size=6),
 )
 def test_zone_slots_come_in_value_then_taxi_order(seed, taxis, weight, spread, asks) -> None:
     """Each zone's slots b[v] + w (2j + 1), generated as they are asked for, are
-    the cheapest ones in (value, taxi's rank by (b, id), j) order (ties likely)."""
+    the cheapest ones in (value, taxi's rank by (b, id), j) order (ties likely). An ask
+    BULK_SLOTS or more past the last generates them in array passes: the same values, taxis
+    and heap as generating them one by one (`heap`), so every later slot is the heap's too."""
     rng = np.random.default_rng(seed)
     pos = rng.integers(0, 3, taxis)
     b = rng.integers(0, spread, taxis).astype(float) * rng.choice([1.0, 0.25])
     flow = _Flow(np.zeros((3, 1)), b, pos, weight)
+    heap = _Flow(np.zeros((3, 1)), b, pos, weight)
     for z in range(3):
         own = np.flatnonzero(pos == z)
         for k in asks:
             if not own.size:
                 assert flow._slot(z, k) == np.inf
                 continue
+            assert flow._slot(z, k) == heap._slots_by_heap(z, k)
+            assert flow.values[z] == heap.values[z] and flow.taxis[z] == heap.taxis[z]
+            assert sorted(flow.heaps[z]) == sorted(heap.heaps[z])
             rank = np.argsort(np.lexsort((own, b[own])))  # each taxi's rank by (b, id)
             every = sorted(
                 (b[v] + weight * (2 * j + 1), int(rank[i]), j, int(v))
@@ -75,12 +81,13 @@ def test_zone_slots_come_in_value_then_taxi_order(seed, taxis, weight, spread, a
     seed=st.integers(0, 2**32 - 1),
     zones=st.integers(1, 6),
     nv=st.integers(1, 14),
-    npas=st.integers(1, 18),
+    npas=st.integers(1, 24),
     weight=st.sampled_from([0.5, 1.0, 3.0, 40.0, 100.0]),
     spread=st.sampled_from([3, 50, 2000]),
 )
 def test_the_zone_flow_has_the_slot_assignments_optimum(seed, zones, nv, npas, weight, spread):
-    """Cold, and warm from any hint; and warm from its own answer it returns that answer."""
+    """Cold, and warm from any hint; and warm from its own answer it returns that answer; the
+    flow's move costs stay those of its members."""
     rng = np.random.default_rng(seed)
     start = rng.integers(0, zones, nv)
     a = rng.integers(0, spread, (zones, npas)).astype(float)
@@ -100,6 +107,21 @@ def test_the_zone_flow_has_the_slot_assignments_optimum(seed, zones, nv, npas, w
     assert warm is not None and value(cost, weight, warm) == pytest.approx(best, abs=1e-9)
     again = zone_flow(*rows, weight, rows[2][warm], warm)  # the same step from its own answer
     assert again is not None and again.tolist() == warm.tolist()
+    # the move costs kept up to date along each path (only the columns whose mover left, and
+    # each joining member) are what `_row_anew` computes, movers too (the first of the least)
+    nz = rows[0].shape[0]
+    flow = _Flow(*rows, weight)
+    if not flow.warm(np.where(hint < nz, hint, -1)):
+        flow = _Flow(*rows, weight)
+    assert flow.place_all()
+    fresh = _Flow(*rows, weight)
+    fresh.zone_of[:] = flow.zone_of
+    for z in range(nz):
+        fresh._row_anew(z)
+        assert flow.reach[z].tolist() == fresh.reach[z].tolist()
+        if (flow.zone_of == z).any():
+            off = np.arange(nz) != z
+            assert flow.mover[z][off].tolist() == fresh.mover[z][off].tolist()
 
 
 def test_costs_that_are_not_zone_separable_are_declined():

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Iterator
 from dataclasses import dataclass
 from operator import attrgetter
@@ -82,19 +83,25 @@ class AssignmentProblem(StepProblem):
 
 def _passengers(state: PlanningState) -> list[np.ndarray]:
     """The ids, origin and destination zone indices and request times of the step's requests,
-    by (request time, id)."""
+    by (request time, id). The simulator hands them over in that order already: then no sort."""
     zone = state.city.index.__getitem__
-    qs = sorted(state.requests, key=attrgetter("time", "id"))
+    qs = state.requests
 
     def column(values: Iterator[int]) -> np.ndarray:
         return np.fromiter(values, dtype=np.int64, count=len(qs))
 
-    return [
+    cols = [
         column(map(attrgetter("id"), qs)),
         column(map(zone, map(attrgetter("origin"), qs))),
         column(map(zone, map(attrgetter("destination"), qs))),
         column(map(attrgetter("time"), qs)),
     ]
+    ids, times = cols[0], cols[3]
+    later = (times[1:] > times[:-1]) | ((times[1:] == times[:-1]) & (ids[1:] > ids[:-1]))
+    if bool(later.all()):
+        return cols
+    order = np.lexsort((ids, times))
+    return [c[order] for c in cols]
 
 
 def _previous_zone(state: PlanningState, pids: np.ndarray) -> np.ndarray | None:
@@ -103,7 +110,8 @@ def _previous_zone(state: PlanningState, pids: np.ndarray) -> np.ndarray | None:
     if not state.previous_zones:
         return None
     idx, prev = state.city.index, state.previous_zones
-    return np.array([idx.get(prev.get(q, -1), -1) for q in pids.tolist()], dtype=np.int64)
+    zones = map(prev.get, pids.tolist(), itertools.repeat(-1))
+    return np.fromiter(map(idx.get, zones, itertools.repeat(-1)), dtype=np.int64, count=pids.size)
 
 
 def _previous_taxi(
@@ -114,7 +122,9 @@ def _previous_taxi(
     if not state.previous_taxis or not taxi_ids.size:
         return None
     prev = state.previous_taxis
-    vids = np.array([prev.get(q, -1) for q in pids.tolist()], dtype=np.int64)
+    vids = np.fromiter(
+        map(prev.get, pids.tolist(), itertools.repeat(-1)), dtype=np.int64, count=pids.size
+    )
     rows = np.minimum(np.searchsorted(taxi_ids, vids), taxi_ids.size - 1)
     return np.where((vids >= 0) & (taxi_ids[rows] == vids), rows, -1)
 

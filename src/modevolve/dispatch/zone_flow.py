@@ -153,6 +153,10 @@ def zone_flow(
     return flow.matching(keep if keep is not None and keep.shape == (a.shape[1],) else None)
 
 
+#: `_Flow._slot` generates this many slots or more at once in array passes (fewer: the heap).
+BULK_SLOTS = 24
+
+
 class _Flow:
     """The state of `zone_flow`: each passenger's zone, each zone's taken slots (the cheapest
     count[z] of its taxis' slots b[v] + w (2j + 1), generated in order as needed), the move
@@ -165,6 +169,7 @@ class _Flow:
         order = np.lexsort((b, pos))
         cuts = np.searchsorted(pos[order], np.arange(1, nz))
         self.order = [z.tolist() for z in np.split(order, cuts)]  # each zone's taxis by b
+        self.taxi_zone = np.asarray(pos, dtype=np.int64)
         self.bl: list[float] = b.tolist()
         # each zone's next slots: (value, rank of the taxi in its zone, slot j); a taxi's first
         # slot enters when the one before it in the zone leaves (theirs is no dearer)
@@ -182,6 +187,12 @@ class _Flow:
 
     def _slot(self, z: int, k: int) -> float:
         """Zone z's k-th cheapest slot value (inf for a zone without taxis)."""
+        if k - len(self.values[z]) >= BULK_SLOTS and len(self.order[z]) > 1:
+            self._slots_at_once(z, k + 1)
+        return self._slots_by_heap(z, k)
+
+    def _slots_by_heap(self, z: int, k: int) -> float:
+        """`_slot`, the slots it lacks generated one by one from the zone's heap."""
         values, heap = self.values[z], self.heaps[z]
         while len(values) <= k:
             if not heap:
@@ -195,6 +206,43 @@ class _Flow:
             values.append(value)
             self.taxis[z].append(v)
         return values[k]
+
+    def _slots_at_once(self, z: int, n: int) -> None:
+        """Zone z's n cheapest slots in array passes, in the heap's (value, rank, j) order, and
+        the heap as generating them one by one leaves it (a warm start asks for a zone's
+        hundreds of slots in one call). Slot (r, j) of the rank-r taxi is b_r + w (2j + 1), so
+        with U = b_0 + w (2J + 1) (the cheapest slot of j >= J) every slot below U precedes
+        every slot of j >= J: J doubles until at least n slots lie below U."""
+        taxis = self.order[z]
+        b = np.array([self.bl[v] for v in taxis])
+        w, m = self.w, len(taxis)
+        big = -(-n // m)
+        while True:
+            bound = b[0] + w * (2 * big + 1)
+            # one slot more than the division says per taxi (its rounding), then the exact test
+            per = np.clip(np.ceil((bound - b - w) / (2 * w)) + 1, 0, big).astype(np.int64)
+            rank = np.repeat(np.arange(m), per)
+            j = np.arange(rank.size) - np.repeat(np.cumsum(per) - per, per)
+            value = b[rank] + w * (2 * j + 1)
+            below = value < bound
+            if int(below.sum()) >= n:
+                break
+            big *= 2
+        rank, j, value = rank[below], j[below], value[below]
+        first = np.lexsort((j, rank, value))[:n]
+        rank, j = rank[first], j[first]
+        self.values[z] = value[first].tolist()
+        self.taxis[z] = [taxis[r] for r in rank.tolist()]
+        count = np.bincount(rank, minlength=m)
+        entered = int((count > 0).sum())  # a prefix of the ranks (first slots come in rank order)
+        heap = [
+            (self.bl[taxis[r]] + w * (2 * c + 1), r, c)
+            for r, c in enumerate(count[:entered].tolist())
+        ]
+        if entered < m:
+            heap.append((self.bl[taxis[entered]] + w, entered, 0))
+        heapq.heapify(heap)
+        self.heaps[z] = heap
 
     def _take(self, z: int) -> None:
         self.count[z] += 1
@@ -223,9 +271,47 @@ class _Flow:
             self._row_anew(z)
         self.closure = _closure(self.reach)
 
-    def _move_along(self, path: list[int]) -> None:
-        for prev, z in itertools.pairwise(path):
-            self.zone_of[int(self.mover[prev, z])] = z
+    def _move_along(self, path: list[int], joined: int | None = None) -> None:
+        """Move each hop's mover (prev -> z) along `path` (`joined`: a new passenger placed in
+        path[0] already), then bring the path's rows up to date: a zone's row changes only in
+        the columns whose mover left (those are recomputed over its members) and where a
+        joining member moves cheaper or as cheap with a smaller index (the first of the least,
+        as `_row_anew` picks), so each row is the one `_row_anew` would compute."""
+        moved = [int(self.mover[prev, z]) for prev, z in itertools.pairwise(path)]
+        for q, z in zip(moved, path[1:], strict=True):
+            self.zone_of[q] = z
+        for i, z in enumerate(path):
+            gained = moved[i - 1] if i else joined
+            if i < len(moved):
+                self._row_after_leaving(z, moved[i])
+            if gained is not None:
+                self._row_after_joining(z, gained)
+
+    def _row_after_leaving(self, z: int, q: int) -> None:
+        """Zone z's row once member q has left: the columns q was the mover of, anew."""
+        cols = np.flatnonzero(self.mover[z] == q)
+        if not cols.size:
+            return
+        members = np.flatnonzero(self.zone_of == z)
+        if not members.size:
+            self.reach[z] = np.inf
+            self.reach[z, z] = 0.0
+            return
+        gain = self.a[cols][:, members] - self.a[z, members]
+        k = gain.argmin(axis=1)
+        self.reach[z, cols] = gain[np.arange(cols.size), k]
+        self.mover[z, cols] = members[k]
+        self.reach[z, z] = 0.0
+
+    def _row_after_joining(self, z: int, q: int) -> None:
+        """Zone z's row once q has joined it: where q's move is cheaper, or as cheap with a
+        smaller index than the mover's."""
+        gain = self.by_passenger[q] - self.by_passenger[q, z]
+        row, who = self.reach[z], self.mover[z]
+        better = (gain < row) | ((gain == row) & (q < who))
+        better[z] = False
+        row[better] = gain[better]
+        who[better] = q
 
     def warm(self, hint: np.ndarray) -> bool:
         """Place the hinted passengers, then cancel every cycle through a released slot that
@@ -259,7 +345,7 @@ class _Flow:
             self._move_along(path)
             self._release(z)
             self._take(z2)
-            self._rows_anew(path)
+            self.closure = _closure(self.reach)
         return False
 
     def place_all(self) -> bool:
@@ -269,7 +355,7 @@ class _Flow:
         second = np.partition(a, 1, axis=0)[:2] if nz > 1 else np.zeros((2, self.npas))
         todo = np.flatnonzero(self.zone_of < 0)
         todo = todo[np.argsort((second[0] - second[1])[todo], kind="stable")]
-        reach, mover = self.reach, self.mover
+        reach = self.reach
         for p in todo.tolist():
             if self.closure is None:
                 self.closure = _closure(reach)
@@ -282,48 +368,57 @@ class _Flow:
             last = path[-1]
             self._take(last)
             self.zone_of[p] = path[0]
-            self._move_along(path)
-            if len(path) > 1:  # members left zones: their rows anew, the closure with them
-                for z in path:
-                    self._row_anew(z)
+            if len(path) > 1:  # members left zones: their rows, and the closure anew
+                self._move_along(path, joined=p)
                 self.closure = None
                 continue
-            gain = a[:, p] - a[last, p]  # one member more: only its own moves can be cheaper
-            better = gain < reach[last]
-            if better.any():
-                reach[last, better] = gain[better]
-                mover[last, better] = p
+            # one member more: only its own moves can be cheaper (or tie with a smaller index)
+            cheaper = bool((a[:, p] - a[last, p] < reach[last]).any())
+            self._row_after_joining(last, p)
+            if cheaper:
                 row = np.minimum(closure[last], (reach[last][:, None] + closure).min(axis=0))
                 np.minimum(closure, closure[:, last, None] + row[None, :], out=closure)
         return True
 
     def matching(self, keep: np.ndarray | None) -> np.ndarray:
         """Each zone's members on its taken slots: first those whose previous taxi (`keep`)
-        holds a taken slot there, the others in order on the rest, in slot order."""
+        holds a taken slot there (as many as it holds, in passenger order), the others in
+        passenger order on the rest, in slot order; every zone at once, in array passes."""
+        order = np.argsort(self.zone_of, kind="stable")  # by zone, then passenger
+        per_zone = np.bincount(self.zone_of, minlength=self.nz).tolist()
+        slot_taxi = np.fromiter(
+            itertools.chain.from_iterable(t[:n] for t, n in zip(self.taxis, per_zone, strict=True)),
+            dtype=np.int64,
+            count=self.npas,
+        )  # each zone's taken slots in slot order, zone after zone
         taxi_of = np.empty(self.npas, dtype=np.int64)
-        for z in range(self.nz):
-            members = np.flatnonzero(self.zone_of == z)
-            slots = self.taxis[z][: members.size]
-            if keep is None:
-                taxi_of[members] = slots
-                continue
-            free: dict[int, int] = {}
-            for v in slots:
-                free[v] = free.get(v, 0) + 1
-            rest = []
-            for m, v in zip(members.tolist(), keep[members].tolist(), strict=True):
-                if free.get(v, 0) > 0:
-                    taxi_of[m] = v
-                    free[v] -= 1
-                else:
-                    rest.append(m)
-            left = []
-            for v in slots:
-                if free[v] > 0:
-                    left.append(v)
-                    free[v] -= 1
-            taxi_of[rest] = left
+        if keep is None:
+            taxi_of[order] = slot_taxi
+            return taxi_of
+        nv = self.taxi_zone.size
+        held = np.bincount(slot_taxi, minlength=nv)  # taken slots per taxi
+        prev = keep[order]
+        ok = (prev >= 0) & (prev < nv)
+        ok[ok] &= self.taxi_zone[prev[ok]] == self.zone_of[order[ok]]
+        kept = np.zeros(self.npas, dtype=bool)
+        kept[ok] = _rank_within(prev[ok]) < held[prev[ok]]
+        taxi_of[order[kept]] = prev[kept]
+        free = held - np.bincount(prev[kept], minlength=nv)
+        taxi_of[order[~kept]] = slot_taxi[_rank_within(slot_taxi) < free[slot_taxi]]
         return taxi_of
+
+
+def _rank_within(keys: np.ndarray) -> np.ndarray:
+    """Each entry's rank among the entries of equal key before it (0 for the first)."""
+    if not keys.size:
+        return keys
+    by = np.argsort(keys, kind="stable")
+    sk = keys[by]
+    head = np.flatnonzero(np.r_[True, sk[1:] != sk[:-1]])
+    first = np.repeat(head, np.diff(np.r_[head, sk.size]))
+    rank = np.empty_like(keys)
+    rank[by] = np.arange(sk.size) - first
+    return rank
 
 
 def _closure(reach: np.ndarray) -> np.ndarray:

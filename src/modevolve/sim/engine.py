@@ -17,7 +17,6 @@ from __future__ import annotations
 import itertools
 import math
 import time as _time
-from collections import deque
 from collections.abc import Iterator
 from contextlib import contextmanager
 from contextvars import ContextVar
@@ -131,11 +130,54 @@ class _Arrays:
         self.moving = np.zeros(n, dtype=bool)
 
 
+class _Queues:
+    """Every taxi's queue behind its head, as the last plan laid its routes end to end: `ks`
+    (request indices, route after route), taxi `at` owning ks[lo[at]:hi[at]] and taking them
+    from the front as it drops off (`pop`). A decision takes every queue back at once
+    (`take_all`: the positions not yet taken), so no taxi's queue is walked in Python."""
+
+    __slots__ = ("hi", "ks", "lo", "owner")
+
+    def __init__(self, n: int) -> None:
+        self.ks: list[int] = []
+        self.owner = np.empty(0, dtype=np.int64)  # each position's taxi
+        self.lo = np.zeros(n, dtype=np.int64)
+        self.hi = np.zeros(n, dtype=np.int64)
+
+    def has(self, at: int) -> bool:
+        return bool(self.lo[at] < self.hi[at])
+
+    def pop(self, at: int) -> int:
+        i = int(self.lo[at])
+        self.lo[at] = i + 1
+        return self.ks[i]
+
+    def take_all(self) -> np.ndarray:
+        """The request indices still queued (every taxi's queue emptied)."""
+        if not self.ks:
+            return np.empty(0, dtype=np.int64)
+        pos = np.arange(len(self.ks))
+        left = (pos >= self.lo[self.owner]) & (pos < self.hi[self.owner])
+        out = np.array(self.ks, dtype=np.int64)[left]
+        self.ks, self.owner = [], self.owner[:0]
+        self.lo[:] = 0
+        self.hi[:] = 0
+        return out
+
+    def set_all(self, ks: list[int], owner: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> None:
+        """The plan's queues: taxi owner[i] holds ks[lo:hi] of its own positions (after
+        `take_all`, so every other taxi's queue is empty)."""
+        self.ks, self.owner = ks, owner
+        at = owner[lo] if lo.size else lo
+        self.lo[at] = lo
+        self.hi[at] = hi
+
+
 class _Taxi:
     """Mutable run-time state of one taxi (kept inside the engine); setting `zone`, `free_at`
     or `head` also writes the taxi's entry of the run's `_Arrays`."""
 
-    __slots__ = ("_free_at", "_head", "_moving", "_zone", "arrays", "at", "id", "queue")
+    __slots__ = ("_free_at", "_head", "_moving", "_zone", "arrays", "at", "id")
 
     def __init__(self, vid: int, zone: int, free_at: int, arrays: _Arrays, at: int) -> None:
         self.id = vid
@@ -143,7 +185,6 @@ class _Taxi:
         self.at = at  # this taxi's entry in `arrays`
         self.zone = zone  # zone index where it is, or the destination of its head task or move
         self.free_at = free_at  # when the head (or the last task, or the move) ends
-        self.queue: deque[int] = deque()  # request indices behind the head
         self.head = None  # (req, dep, arr, pick, drop)
         self.moving = False  # driving empty to `zone` (a repositioning move), until `free_at`
 
@@ -199,6 +240,7 @@ class _Run:
     driven_empty: dict[int, int] = field(default_factory=dict)
     moves: list[Move] = field(default_factory=list)
     book: RecordBook | None = None  # a compact run's records (no events, no dicts)
+    queues: _Queues = field(default_factory=lambda: _Queues(0))  # what each taxi does next
 
     def start_move(self, taxi: _Taxi, target: int, at: int) -> None:
         """Send the idle `taxi` empty to zone index `target` at time `at`."""
@@ -229,8 +271,8 @@ class _Run:
             if self.book is not None:
                 self.book.finished(k, taxi.id, arr, pick, drop)
                 taxi.head = None
-                if taxi.queue:
-                    self.start_head(taxi, taxi.queue.popleft(), drop)
+                if self.queues.has(taxi.at):
+                    self.start_head(taxi, self.queues.pop(taxi.at), drop)
                 continue
             pid = reqs[k].id
             zone_o, zone_d = self.o[k], self.d[k]
@@ -241,8 +283,8 @@ class _Run:
             self.times[k] = (arr, pick, drop)
             self.vehicle_of[k] = taxi.id
             taxi.head = None
-            if taxi.queue:
-                self.start_head(taxi, taxi.queue.popleft(), drop)
+            if self.queues.has(taxi.at):
+                self.start_head(taxi, self.queues.pop(taxi.at), drop)
 
 
 def simulate(
@@ -270,6 +312,7 @@ def simulate(
     r = np.array([q.time for q in reqs], dtype=np.int64)
     run = _Run(scenario, o, d, r, city.tt)
     book = run.book = RecordBook(len(reqs)) if compact_mode() else None
+    queues = run.queues = _Queues(len(scenario.vehicles))
     arrays = _Arrays(len(scenario.vehicles))
     taxis = [
         _Taxi(v.id, idx[v.start], v.available, arrays, i) for i, v in enumerate(scenario.vehicles)
@@ -293,7 +336,6 @@ def simulate(
         watcher.start(n_steps, settings.step_s)
     planned_zone = np.full(len(reqs), -1, dtype=np.int64)  # each request's taxi's zone index
     taxi_of_k = np.full(len(reqs), -1, dtype=np.int64)  # when last assigned, and its id
-    queued: list[_Taxi] = []  # the taxis given a queue by the last plan (no other has one)
     zone_ids_np = np.array(city.zone_ids, dtype=np.int64)
     step = -1
     while step + 1 < n_steps:
@@ -309,19 +351,15 @@ def simulate(
         while released < len(order) and reqs[order[released]].time < t + settings.lookahead_s:
             new.append(order[released])
             released += 1
-        replan: list[int] = []
-        for taxi in queued:
-            replan.extend(taxi.queue)
-            taxi.queue.clear()
-        queued.clear()
-        if not new and not replan and not every_step:  # nothing happens before a request
+        replan = queues.take_all()  # every queued passenger is planned again
+        if not new and not replan.size and not every_step:  # nothing happens before a request
             if skip_idle:
                 rest = released < len(order)
                 nxt = _first_step_seeing(reqs[order[released]].time, settings) if rest else n_steps
                 step = max(step, nxt - 1)
             continue
         # by (request time, id): the replanned were released before the new, in `order`
-        back = order_np[np.sort(rank[np.array(replan, dtype=np.int64)])]
+        back = order_np[np.sort(rank[replan])]
         pool = back.tolist() + new
         back_ids = list(map(rid.__getitem__, back.tolist()))
         views = _fleet(arrays, ids, t, city.zone_ids)
@@ -347,32 +385,32 @@ def simulate(
         plan = planner.plan(state)
         planner_s += _time.perf_counter() - t0
         _check_plan(plan, state, by_vid)
-        _check_moves(plan, state, by_vid, idx)
-        routed: list[int] = []  # every routed request index, route after route
-        route_taxi: list[int] = []  # and its taxi's position
-        for vid in sorted(plan.routes):
-            route = plan.routes[vid]
-            if not route:
-                continue
-            taxi = by_vid[vid]
-            ks = [k_of[pid] for pid in route]
+        _check_moves(plan, state, by_vid, idx, queues)
+        vids = [vid for vid in sorted(plan.routes) if plan.routes[vid]]
+        if vids:  # the routes end to end: a taxi's first task is its head if it has none
+            routes = [plan.routes[vid] for vid in vids]
+            ks = list(map(k_of.__getitem__, itertools.chain.from_iterable(routes)))
             if book is None:
-                for pid, k in zip(route, ks, strict=True):
-                    run.assigned_at.setdefault(k, t)
-                    run.events.append(Event(t, "assigned", vid, pid, reqs[k].origin))
-            routed += ks
-            route_taxi += [taxi.at] * len(ks)
-            if taxi.head is None:
-                run.start_head(taxi, ks[0], max(t, taxi.free_at))
-                taxi.queue.extend(ks[1:])
-            else:
-                taxi.queue.extend(ks)
-            if taxi.queue:
-                queued.append(taxi)
-        if routed:
-            ks_np, at_np = np.array(routed, dtype=np.int64), np.array(route_taxi, dtype=np.int64)
-            planned_zone[ks_np] = zone_before[at_np]
-            taxi_of_k[ks_np] = ids[at_np]
+                for vid, route in zip(vids, routes, strict=True):
+                    for pid in route:
+                        k = k_of[pid]
+                        run.assigned_at.setdefault(k, t)
+                        run.events.append(Event(t, "assigned", vid, pid, reqs[k].origin))
+            lens = np.fromiter(map(len, routes), dtype=np.int64, count=len(routes))
+            ats = np.fromiter((by_vid[vid].at for vid in vids), dtype=np.int64, count=len(vids))
+            ends = np.cumsum(lens)
+            starts = ends - lens
+            idle = ~arrays.busy[ats]
+            for i in np.flatnonzero(idle).tolist():
+                taxi = taxis[int(ats[i])]
+                run.start_head(taxi, ks[int(starts[i])], max(t, taxi.free_at))
+            owner = np.repeat(ats, lens)
+            lo = starts + idle
+            behind = lo < ends
+            queues.set_all(ks, owner, lo[behind], ends[behind])
+            ks_np = np.array(ks, dtype=np.int64)
+            planned_zone[ks_np] = zone_before[owner]
+            taxi_of_k[ks_np] = ids[owner]
             if book is not None:
                 book.assigned_many(ks_np, taxi_of_k[ks_np], t)
         for vid in sorted(plan.moves):
@@ -453,7 +491,11 @@ def _check_plan(plan: Plan, state: PlanningState, by_vid: dict[int, _Taxi]) -> N
 
 
 def _check_moves(
-    plan: Plan, state: PlanningState, by_vid: dict[int, _Taxi], idx: dict[int, int]
+    plan: Plan,
+    state: PlanningState,
+    by_vid: dict[int, _Taxi],
+    idx: dict[int, int],
+    queues: _Queues,
 ) -> None:
     """Only a taxi idle at the decision (no passenger, no move, available) and routed nowhere in
     this plan may be moved, to a known zone other than its own."""
@@ -461,7 +503,7 @@ def _check_moves(
         taxi = by_vid.get(vid)
         if taxi is None:
             raise PlanError(f"step {state.step}: plan moves unknown taxi {vid}")
-        idle = taxi.head is None and not taxi.queue and not taxi.moving
+        idle = taxi.head is None and not queues.has(taxi.at) and not taxi.moving
         if not idle or taxi.free_at > state.time or plan.routes.get(vid):
             raise PlanError(f"step {state.step}: plan moves taxi {vid}, which is not idle")
         if target not in idx:
