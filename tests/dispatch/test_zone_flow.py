@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from unittest.mock import patch
 
 import numpy as np
 import pytest
@@ -10,6 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import modevolve.dispatch.assignment as level1
+import modevolve.dispatch.zone_flow as zone_flow_module
 from modevolve.dispatch.assignment import AssignmentSettings, load_assignment, solve_assignment
 from modevolve.dispatch.code_objective import CodeObjective
 from modevolve.dispatch.objectives import manual_objective
@@ -109,19 +111,25 @@ def test_the_zone_flow_has_the_slot_assignments_optimum(seed, zones, nv, npas, w
     assert again is not None and again.tolist() == warm.tolist()
     # the move costs kept up to date along each path (only the columns whose mover left, and
     # each joining member) are what `_row_anew` computes, movers too (the first of the least)
+    # (FEW_MEMBERS = 0: every row that loses a member updated, not recomputed)
     nz = rows[0].shape[0]
-    flow = _Flow(*rows, weight)
-    if not flow.warm(np.where(hint < nz, hint, -1)):
-        flow = _Flow(*rows, weight)
-    assert flow.place_all()
-    fresh = _Flow(*rows, weight)
-    fresh.zone_of[:] = flow.zone_of
-    for z in range(nz):
-        fresh._row_anew(z)
-        assert flow.reach[z].tolist() == fresh.reach[z].tolist()
-        if (flow.zone_of == z).any():
-            off = np.arange(nz) != z
-            assert flow.mover[z][off].tolist() == fresh.mover[z][off].tolist()
+    placed = []
+    for few in (0, zone_flow_module.FEW_MEMBERS):
+        with patch.object(zone_flow_module, "FEW_MEMBERS", few):
+            flow = _Flow(*rows, weight)
+            if not flow.warm(np.where(hint < nz, hint, -1)):
+                flow = _Flow(*rows, weight)
+            assert flow.place_all()
+        fresh = _Flow(*rows, weight)
+        fresh.zone_of[:] = flow.zone_of
+        for z in range(nz):
+            fresh._row_anew(z)
+            assert flow.reach[z].tolist() == fresh.reach[z].tolist()
+            if (flow.zone_of == z).any():
+                off = np.arange(nz) != z
+                assert flow.mover[z][off].tolist() == fresh.mover[z][off].tolist()
+        placed.append(flow.zone_of.tolist())
+    assert placed[0] == placed[1]
 
 
 def test_costs_that_are_not_zone_separable_are_declined():

@@ -155,6 +155,9 @@ def zone_flow(
 
 #: `_Flow._slot` generates this many slots or more at once in array passes (fewer: the heap).
 BULK_SLOTS = 24
+#: A zone a member leaves has its move costs computed anew below this many members (cheaper
+#: than updating the columns the leaver was the mover of; the same row either way).
+FEW_MEMBERS = 128
 
 
 class _Flow:
@@ -179,6 +182,7 @@ class _Flow:
         self.count = [0] * nz
         self.nxt = np.array([self._slot(z, 0) for z in range(nz)])
         self.zone_of = np.full(npas, -1, dtype=np.int64)
+        self.size = [0] * nz  # members per zone
         self.reach = np.full((nz, nz), np.inf)  # cheapest move of a passenger of z to z'
         np.fill_diagonal(self.reach, 0.0)
         self.mover = np.full((nz, nz), -1, dtype=np.int64)
@@ -278,9 +282,14 @@ class _Flow:
         joining member moves cheaper or as cheap with a smaller index (the first of the least,
         as `_row_anew` picks), so each row is the one `_row_anew` would compute."""
         moved = [int(self.mover[prev, z]) for prev, z in itertools.pairwise(path)]
-        for q, z in zip(moved, path[1:], strict=True):
+        for q, prev, z in zip(moved, path, path[1:], strict=False):
             self.zone_of[q] = z
+            self.size[prev] -= 1
+            self.size[z] += 1
         for i, z in enumerate(path):
+            if i < len(moved) and self.size[z] < FEW_MEMBERS:  # anew is cheaper
+                self._row_anew(z)
+                continue
             gained = moved[i - 1] if i else joined
             if i < len(moved):
                 self._row_after_leaving(z, moved[i])
@@ -318,6 +327,7 @@ class _Flow:
         pays; False when a cycle of negative length among the zones is met (start cold)."""
         placed = np.flatnonzero(hint >= 0)
         self.zone_of[placed] = hint[placed]
+        self.size = np.bincount(hint[placed], minlength=self.nz).tolist()
         for z, n in enumerate(np.bincount(hint[placed], minlength=self.nz).tolist()):
             if n and not np.isfinite(self._slot(z, n - 1)):
                 return False
@@ -368,6 +378,7 @@ class _Flow:
             last = path[-1]
             self._take(last)
             self.zone_of[p] = path[0]
+            self.size[path[0]] += 1
             if len(path) > 1:  # members left zones: their rows, and the closure anew
                 self._move_along(path, joined=p)
                 self.closure = None
