@@ -154,7 +154,7 @@ def zone_flow(
 
 
 #: `_Flow._slot` generates this many slots or more at once in array passes (fewer: the heap).
-BULK_SLOTS = 24
+BULK_SLOTS = 64
 #: A zone a member leaves has its move costs computed anew below this many members (cheaper
 #: than updating the columns the leaver was the mover of; the same row either way).
 FEW_MEMBERS = 128
@@ -312,15 +312,21 @@ class _Flow:
         self.mover[z, cols] = members[k]
         self.reach[z, z] = 0.0
 
-    def _row_after_joining(self, z: int, q: int) -> None:
+    def _row_after_joining(self, z: int, q: int) -> bool:
         """Zone z's row once q has joined it: where q's move is cheaper, or as cheap with a
-        smaller index than the mover's."""
+        smaller index than the mover's. True when some move got cheaper."""
         gain = self.by_passenger[q] - self.by_passenger[q, z]
-        row, who = self.reach[z], self.mover[z]
-        better = (gain < row) | ((gain == row) & (q < who))
-        better[z] = False
+        row = self.reach[z]
+        some = gain <= row
+        some[z] = False
+        if not some.any():
+            return False
+        who = self.mover[z]
+        cheaper = gain < row
+        better = some & (cheaper | (q < who))
         row[better] = gain[better]
         who[better] = q
+        return bool(cheaper[better].any())
 
     def warm(self, hint: np.ndarray) -> bool:
         """Place the hinted passengers, then cancel every cycle through a released slot that
@@ -384,9 +390,7 @@ class _Flow:
                 self.closure = None
                 continue
             # one member more: only its own moves can be cheaper (or tie with a smaller index)
-            cheaper = bool((a[:, p] - a[last, p] < reach[last]).any())
-            self._row_after_joining(last, p)
-            if cheaper:
+            if self._row_after_joining(last, p):
                 row = np.minimum(closure[last], (reach[last][:, None] + closure).min(axis=0))
                 np.minimum(closure, closure[:, last, None] + row[None, :], out=closure)
         return True
