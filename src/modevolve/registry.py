@@ -69,10 +69,6 @@ class Extra:
     def install(self) -> str:
         return f"pip install 'modevolve[{self.name}]'"
 
-    def available(self) -> bool:
-        """Whether every module imports (an installed but broken one does not count)."""
-        return all(optional.available(m) for m in self.modules)
-
     def require(self, method: str) -> None:
         """Raise `MethodUnavailable` (why and how to get it) unless every module imports: one
         that is missing, or installed but broken (`modevolve.optional.unusable`)."""

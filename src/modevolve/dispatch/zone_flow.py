@@ -334,7 +334,7 @@ class _Flow:
         placed = np.flatnonzero(hint >= 0)
         self.zone_of[placed] = hint[placed]
         self.size = np.bincount(hint[placed], minlength=self.nz).tolist()
-        for z, n in enumerate(np.bincount(hint[placed], minlength=self.nz).tolist()):
+        for z, n in enumerate(self.size):
             if n and not np.isfinite(self._slot(z, n - 1)):
                 return False
             self.count[z] = n
