@@ -51,8 +51,10 @@ from modevolve.dispatch.zone_flow import (
 )
 from modevolve.errors import ModevolveError, SettingsError
 from modevolve.objective_code.canonical import CanonicalObjective, linear_load
+from modevolve.objective_code.pair_terms import linear_rows
 
 if TYPE_CHECKING:
+    from modevolve.objective_code.chain_proof import ChainProof
     from modevolve.solvers import Model
 
 #: Level-1 routes, in order of preference.
@@ -284,11 +286,11 @@ def code_zone_rows(
     keys, first, pos = np.unique(group, return_index=True, return_inverse=True)
     made = np.where(keys % 2 == 0, t_formed, others[0] if others.size else t_formed)
     heads = dataclasses.replace(taxi_subset(problem, first), available=made.astype(np.int64))
-    canon = proven_compile(objective, heads, proof.load_weight)
-    if canon is None:
+    rows = proven_rows(objective, heads, proof)
+    if rows is None:
         return None
+    a, constant = rows
     w = float(proof.load_weight)
-    a = np.asarray(canon.linear, dtype=np.float64)
     b = np.where(formed, proof.zone_slope * (avail - t_formed).astype(np.float64), 0.0)
     hint = None
     if problem.previous_zone is not None:  # a previous zone's first group (its busy taxis)
@@ -297,7 +299,35 @@ def code_zone_rows(
         hint = np.where(
             (problem.previous_zone >= 0) & (keys[near] // 2 == problem.previous_zone), near, -1
         )
-    return (a, b, pos), w, float(canon.constant), hint
+    return (a, b, pos), w, constant, hint
+
+
+def proven_rows(
+    objective: ObjectiveBuilder, heads: AssignmentProblem, proof: ChainProof
+) -> tuple[np.ndarray, float] | None:
+    """The zone tables' rows (the linear costs of `heads`) and constant: `proven_compile`'s,
+    or the proof's linear term evaluated on the step's arrays (`objective_code.pair_terms`)
+    once those have been the compiler's bit for bit on a step of this objective (zone tables
+    hold exact values, so the two agree wherever they apply: the first step checks it, and
+    an objective whose terms ever differ keeps the compiler). None where the compile is not
+    the proof's."""
+    checked = getattr(objective, "terms_checked", False)
+    fast = None
+    if checked is not False:
+        fast = linear_rows(
+            proof.linear, heads.start, heads.available, heads.origin, heads.destination,
+            heads.request, heads.tt,
+        )  # fmt: skip
+        if checked and fast is not None:
+            return fast, proof.constant
+    canon = proven_compile(objective, heads, proof.load_weight)
+    if canon is None:
+        return None
+    a = np.asarray(canon.linear, dtype=np.float64)
+    if checked is None:
+        same = fast is not None and np.array_equal(fast, a) and proof.constant == canon.constant
+        objective.terms_checked = same  # type: ignore[attr-defined]
+    return a, float(canon.constant)
 
 
 def proven_compile(

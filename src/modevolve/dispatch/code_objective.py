@@ -76,6 +76,9 @@ class CodeObjective:
         #: The static proof that level 1 may compile it on the kept taxis alone (None: not
         #: proven; `objective_code.chain_proof`).
         self.chain_proof = chain_proof(program)
+        #: Whether the proof's linear term has given the compiler's zone-table rows bit for
+        #: bit (None: not yet compared; `dispatch.assignment.proven_rows`).
+        self.terms_checked: bool | None = None
 
     @classmethod
     def from_text(cls, text: str, name: str = "code") -> CodeObjective:

@@ -40,12 +40,14 @@ whole fleet and checked there, as before. Rules err on the side of refusing.
 from __future__ import annotations
 
 import ast
+import dataclasses
 import itertools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from modevolve.objective_code.context import DEFAULT_M
+from modevolve.objective_code.pair_terms import NO_LINEAR, Term, term
 from modevolve.objective_code.program import ObjectiveProgram
 
 #: Largest literal accepted (a larger one, or an inf, is not proven).
@@ -80,6 +82,10 @@ class ChainProof:
     #: each taxi is available no earlier than each request (strictly later if `zone_strict`).
     zone_slope: float | None = None
     zone_strict: bool = False
+    #: The linear part's coefficient as a term over the pair's fields (`pair_terms`; None:
+    #: not recorded) and the objective's constant; not part of what was proven.
+    linear: Term | None = field(default=None, compare=False)
+    constant: float = field(default=0.0, compare=False)
 
     def holds_on(self, bound: float, least_travel_time: float) -> bool:
         """The proof applies to a step whose numbers are at most `bound` in magnitude (no
@@ -125,6 +131,8 @@ class Num:
     exact: bool = False
     #: a comparison's answer on every step where arr >= req (None: not known)
     given: float | None = None
+    #: the value as an expression tree over the pair's fields (`pair_terms`; None: unknown)
+    term: Term | None = field(default=None, compare=False)
 
 
 @dataclass(frozen=True)
@@ -170,6 +178,10 @@ class Obj:
     c: float = 0.0
     slope: float | None = 0.0  # of its linear part (`Num.slope`), exact values only
     exact: bool = True
+    #: its linear part's coefficient as a term (`pair_terms.NO_LINEAR`: none; None: unknown),
+    #: and its constant
+    linear: Term | None = NO_LINEAR
+    constant: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -211,6 +223,7 @@ def _lit(value: float) -> Num:
     return Num(
         0, sign if value else 1, float(value), c=math.log10(max(abs(value), 1.0)),
         slope=0.0, form=(0.0, 0.0, sign if value else ZERO), exact=_dyadic(value),
+        term=("lit", float(value)),
     )  # fmt: skip
 
 
@@ -253,7 +266,7 @@ def _flip(n: Num) -> Num:
     value = None if n.value is None else -n.value
     slope = None if n.slope is None else -n.slope
     return Num(-n.mono, -n.sign, value, k=n.k, c=n.c, slope=slope, form=_negate(n.form),
-               exact=n.exact)  # fmt: skip
+               exact=n.exact, term=term("neg", n.term))  # fmt: skip
 
 
 def _join(a: int, b: int) -> int:
@@ -265,13 +278,31 @@ def _join(a: int, b: int) -> int:
     raise Unproven("a term that grows with the taxi's available time meets one that shrinks")
 
 
+def _scaled_term(t: Term | None, w: float) -> Term | None:
+    """w times a linear part (as the compiler scales a form's coefficients)."""
+    return NO_LINEAR if t == NO_LINEAR else term("mul", ("lit", float(w)), t)
+
+
+def _sum_term(a: Term | None, b: Term | None) -> Term | None:
+    """The linear part of a sum of two cost terms (one without a linear part adds nothing)."""
+    if a == NO_LINEAR:
+        return b
+    return a if b == NO_LINEAR else term("add", a, b)
+
+
+def _plus(obj: Obj, value: float | None) -> Obj:
+    """A cost term plus a literal: only its constant changes."""
+    return dataclasses.replace(obj, constant=obj.constant + float(value or 0.0))
+
+
 def _add(a: Num, b: Num) -> Num:
     if a.value is not None and b.value is not None:
         return _lit(a.value + b.value)
     sign = a.sign if a.sign == b.sign else 0
     slope = None if a.slope is None or b.slope is None else a.slope + b.slope
     return Num(_join(a.mono, b.mono), sign, k=max(a.k, b.k), c=max(a.c, b.c) + math.log10(2),
-               slope=slope, form=_form_sum(a.form, b.form), exact=a.exact and b.exact)  # fmt: skip
+               slope=slope, form=_form_sum(a.form, b.form), exact=a.exact and b.exact,
+               term=term("add", a.term, b.term))  # fmt: skip
 
 
 def _mul(a: Num, b: Num) -> Num:
@@ -295,7 +326,8 @@ def _mul(a: Num, b: Num) -> Num:
         sep = _scaled(other, lit.value)
     elif a.slope == 0 and b.slope == 0:
         sep["slope"] = 0.0
-    return Num(mono, a.sign * b.sign, k=a.k + b.k, c=a.c + b.c, **sep)
+    return Num(mono, a.sign * b.sign, k=a.k + b.k, c=a.c + b.c, term=term("mul", a.term, b.term),
+               **sep)  # fmt: skip
 
 
 def _power(a: Num, n: float | None) -> Num:
@@ -323,7 +355,7 @@ def _power(a: Num, n: float | None) -> Num:
     if e == 1:
         return a
     return Num(mono, sign, k=a.k * e, c=a.c * e, slope=0.0 if a.slope == 0 else None,
-               exact=a.exact)  # fmt: skip
+               exact=a.exact, term=term("pow", a.term, float(e)))  # fmt: skip
 
 
 def _extreme(args: list[Num], largest: bool) -> Num:
@@ -339,14 +371,15 @@ def _extreme(args: list[Num], largest: bool) -> Num:
         sign = 1 if any(pos) else -1 if all(neg) else 0
     else:
         sign = -1 if any(neg) else 1 if all(pos) else 0
-    bound = {"k": max(a.k for a in args), "c": max(a.c for a in args)}
+    bound: dict[str, Any] = {"k": max(a.k for a in args), "c": max(a.c for a in args)}
+    bound["term"] = term("max" if largest else "min", tuple(a.term for a in args))
     if all(a.slope == 0 for a in args):
-        return Num(mono, sign, slope=0.0, exact=all(a.exact for a in args), **bound)  # type: ignore[arg-type]
+        return Num(mono, sign, slope=0.0, exact=all(a.exact for a in args), **bound)
     for a in args:  # one argument that is the extreme on every step where arr >= req
         gaps = [_form_sum(a.form, _negate(b.form)) for b in args if b is not a]
         if all(_nonneg(g if largest else _negate(g)) for g in gaps):
-            return Num(mono, sign, slope=a.slope, form=a.form, exact=a.exact, **bound)  # type: ignore[arg-type]
-    return Num(mono, sign, **bound)  # type: ignore[arg-type]
+            return Num(mono, sign, slope=a.slope, form=a.form, exact=a.exact, **bound)
+    return Num(mono, sign, **bound)
 
 
 def _compare(op: ast.cmpop, a: Num, b: Num, strict: list[bool]) -> Num:
@@ -362,8 +395,9 @@ def _compare(op: ast.cmpop, a: Num, b: Num, strict: list[bool]) -> Num:
         mono = 0
     else:
         raise Unproven("== or != on a term that varies with the available time")
+    value = term("cmp", type(op).__name__, a.term, b.term)
     if a.slope == 0 and b.slope == 0:
-        return Num(mono, 1, slope=0.0, exact=True)
+        return Num(mono, 1, slope=0.0, exact=True, term=value)
     gap = _form_sum(a.form, _negate(b.form))
     if isinstance(op, ast.Lt | ast.LtE):
         gap = _negate(gap)  # a < b is b > a
@@ -380,8 +414,8 @@ def _compare(op: ast.cmpop, a: Num, b: Num, strict: list[bool]) -> Num:
         elif _nonneg(_negate(gap)) and _negate(gap)[0] > 0:  # type: ignore[index]
             answer, strict[0] = 0.0, True
     if answer is None:
-        return Num(mono, 1)
-    return Num(mono, 1, slope=0.0, form=(0.0, 0.0, 1), exact=True, given=answer)
+        return Num(mono, 1, term=value)
+    return Num(mono, 1, slope=0.0, form=(0.0, 0.0, 1), exact=True, given=answer, term=value)
 
 
 class _Prover:
@@ -413,8 +447,9 @@ class _Prover:
             raise Unproven("the costs shrink with the available time")
         slope = obj.slope if obj.exact and obj.slope is not None else None
         return ChainProof(
-            obj.load, max(obj.k, self.seen[0]), max(obj.c, self.seen[1]), slope, self.strict[0]
-        )
+            obj.load, max(obj.k, self.seen[0]), max(obj.c, self.seen[1]), slope, self.strict[0],
+            obj.linear, obj.constant,
+        )  # fmt: skip
 
     # -- statements -------------------------------------------------------------------------
     def statement(self, stmt: ast.stmt, last: bool) -> None:
@@ -457,7 +492,7 @@ class _Prover:
             raise Unproven("setObjective without gb.GRB.MINIMIZE as its second argument")
         value = self.top(call.args[0])
         if isinstance(value, Num) and value.value is not None:
-            return Obj(None, 0.0)
+            return Obj(None, 0.0, constant=value.value)
         if not isinstance(value, Obj):
             raise Unproven("the objective is not a weighted sum of cost terms")
         return value
@@ -547,7 +582,8 @@ class _Prover:
             mono = None if v.mono is None else (v.mono * (1 if w > 0 else -1) if w else 0)
             slope = None if v.slope is None else v.slope * w
             return Obj(mono, v.load * w, v.k, v.c + math.log10(max(abs(w), 1.0)), slope,
-                       v.exact and _dyadic(w))  # fmt: skip
+                       v.exact and _dyadic(w), _scaled_term(v.linear, w),
+                       v.constant * w)  # fmt: skip
         raise Unproven("a weight times something but a number or a cost term")
 
     def top_binop(self, op: ast.operator, a: Any, b: Any) -> Any:
@@ -566,16 +602,17 @@ class _Prover:
             if isinstance(op, ast.Sub):
                 b = self.scale(b, -1.0)
             if lit_a:
-                return b if isinstance(b, Obj) else self.fail_sum()
+                return _plus(b, a.value) if isinstance(b, Obj) else self.fail_sum()
             if lit_b:
-                return a if isinstance(a, Obj) else self.fail_sum()
+                return _plus(a, b.value) if isinstance(a, Obj) else self.fail_sum()
             if isinstance(a, Obj) and isinstance(b, Obj):
                 mono = b.mono if a.mono is None else a.mono if b.mono is None else None
                 if mono is None and a.mono is not None and b.mono is not None:
                     mono = _join(a.mono, b.mono)
                 slope = None if a.slope is None or b.slope is None else a.slope + b.slope
                 return Obj(mono, a.load + b.load, max(a.k, b.k), max(a.c, b.c) + math.log10(2),
-                           slope, a.exact and b.exact)  # fmt: skip
+                           slope, a.exact and b.exact, _sum_term(a.linear, b.linear),
+                           a.constant + b.constant)  # fmt: skip
         raise Unproven("an operation on cost terms other than a weighted sum")
 
     def fail_sum(self) -> Any:
@@ -647,7 +684,7 @@ class _Prover:
                 raise Unproven(f"line {gen.lineno}: a loop that is not the y term's taxi/passenger")
             if over == {value.taxi, value.passenger}:
                 coef = value.coef
-                return Obj(coef.mono, 0.0, coef.k, coef.c, coef.slope, coef.exact)
+                return Obj(coef.mono, 0.0, coef.k, coef.c, coef.slope, coef.exact, coef.term)
             return YTerm(value.coef, value.taxi, value.passenger, over)
         if isinstance(value, LoadSquare) and keys == [value.taxi]:
             return Obj(None, 1.0)
@@ -758,7 +795,8 @@ class _Prover:
             if isinstance(node.op, ast.Not) and isinstance(node.operand, ast.Compare):
                 inner = self.pair(node.operand, scope)
                 given = None if inner.given is None else 1.0 - inner.given
-                return Num(-inner.mono, 1, slope=inner.slope, exact=inner.exact, given=given)
+                return Num(-inner.mono, 1, slope=inner.slope, exact=inner.exact, given=given,
+                           term=term("not", inner.term))  # fmt: skip
             raise Unproven("a unary operator other than -, + or not")
         if isinstance(node, ast.BinOp):
             return self.pair_binop(
@@ -789,7 +827,7 @@ class _Prover:
                     elif _nonneg(_negate(a.form)):
                         sep = _scaled(a, -1.0)
                     return Num(a.mono * (a.sign or 1), 1, None if a.value is None else abs(a.value),
-                               k=a.k, c=a.c, **sep)  # fmt: skip
+                               k=a.k, c=a.c, term=term("abs", a.term), **sep)  # fmt: skip
                 raise Unproven("abs of a varying term of unknown sign")
             raise Unproven(f"a call of {f or 'something'} in a cost")
         raise Unproven(f"line {getattr(node, 'lineno', '?')}: {type(node).__name__} in a cost")
@@ -810,7 +848,7 @@ class _Prover:
             sep = _scaled(a, 1.0 / b.value)
             sep["exact"] = sep["exact"] and math.frexp(b.value)[0] in (0.5, -0.5)  # 2**n only
             return Num(a.mono * s, a.sign * s, k=a.k, c=a.c - math.log10(min(abs(b.value), 1.0)),
-                       **sep)  # fmt: skip
+                       term=term("div", a.term, float(b.value)), **sep)  # fmt: skip
         if isinstance(op, ast.Pow):
             return _power(a, b.value)
         raise Unproven(f"the operator {type(op).__name__}")
@@ -820,7 +858,8 @@ class _Prover:
             raise Unproven("a condition that is not a comparison")
         test = self.pair(node.test, scope)
         a, b = self.pair(node.body, scope), self.pair(node.orelse, scope)
-        bound = {"k": max(a.k, b.k), "c": max(a.c, b.c)}
+        bound: dict[str, Any] = {"k": max(a.k, b.k), "c": max(a.c, b.c)}
+        bound["term"] = term("if", test.term, a.term, b.term)
         sep: dict[str, Any] = {}
         known = test.given
         if known is not None:  # the same branch on every step where the zone tables apply
@@ -830,26 +869,28 @@ class _Prover:
             sep = {"slope": a.slope, "exact": a.exact and b.exact}
         if test.mono == 0:  # the same branch along a whole chain
             sign = a.sign if a.sign == b.sign else 0
-            return Num(_join(a.mono, b.mono), sign, **bound, **sep)  # type: ignore[arg-type]
+            return Num(_join(a.mono, b.mono), sign, **bound, **sep)
         if a.value is None or b.value is None:
             raise Unproven("a varying condition choosing between non-literal values")
         step = 0 if a.value == b.value else (1 if a.value > b.value else -1)
         sign = 1 if min(a.value, b.value) >= 0 else -1 if max(a.value, b.value) <= 0 else 0
-        return Num(test.mono * step, sign, **bound, **sep)  # type: ignore[arg-type]
+        return Num(test.mono * step, sign, **bound, **sep)
 
     def field(self, record: Any, name: str) -> Num:
         if not isinstance(record, Record):
             raise Unproven(f"the attribute .{name} of something but a taxi or passenger")
         if record.key.record == "taxi":
             if name == "start_pos":
-                return Num(0, 0, zone=True, k=1, slope=0.0, exact=True)
+                return Num(0, 0, zone=True, k=1, slope=0.0, exact=True, term=("taxi", name))
             if name == "arrival_time":
-                return Num(1, 0, k=1, slope=1.0, form=(1.0, 0.0, ZERO), exact=True)
+                return Num(1, 0, k=1, slope=1.0, form=(1.0, 0.0, ZERO), exact=True,
+                           term=("taxi", name))  # fmt: skip
             raise Unproven(f"the taxi field .{name}")
         if name in ("origin", "destination"):
-            return Num(0, 0, zone=True, k=1, slope=0.0, exact=True)
+            return Num(0, 0, zone=True, k=1, slope=0.0, exact=True, term=("passenger", name))
         if name == "arrTime":
-            return Num(0, 0, k=1, slope=0.0, form=(0.0, 1.0, ZERO), exact=True)
+            return Num(0, 0, k=1, slope=0.0, form=(0.0, 1.0, ZERO), exact=True,
+                       term=("passenger", name))  # fmt: skip
         raise Unproven(f"the passenger field .{name}")
 
     def subscript(self, node: ast.Subscript, scope: dict[str, Any]) -> Any:
@@ -865,5 +906,6 @@ class _Prover:
             if not (a.zone and b.zone):
                 raise Unproven("self.distMatrix indexed by something but zone fields")
             # >= 0: `holds_on` checks the step's travel times
-            return Num(0, 1, k=1, slope=0.0, form=(0.0, 0.0, 1), exact=True)
+            return Num(0, 1, k=1, slope=0.0, form=(0.0, 0.0, 1), exact=True,
+                       term=term("dist", a.term, b.term))  # fmt: skip
         raise Unproven("a subscript other than self.taxi[v], self.passenger[p], distMatrix[a][b]")
