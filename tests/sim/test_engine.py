@@ -180,3 +180,57 @@ def test_same_run_twice_is_identical(nyc) -> None:
     a = simulate(sc, GreedyDispatcher(), semantics="online")
     b = simulate(sc, GreedyDispatcher(), semantics="online")
     assert a.records == b.records and a.events == b.events
+
+
+class CheckingPlanner(RandomPlanner):
+    """A random planner that checks what the simulator hands over: the request arrays are the
+    requests' own numbers, the warm start is its own last plan (each replanned passenger's
+    taxi and that taxi's zone then), and level 1's step is the same read from the arrays or
+    from the objects."""
+
+    name = "checking"
+
+    def __init__(self, seed: int) -> None:
+        super().__init__(seed)
+        self.last: dict[int, tuple[int, int]] = {}  # passenger -> (taxi id, its zone id)
+        self.steps = 0
+
+    def plan(self, state: PlanningState) -> Plan:
+        import dataclasses
+
+        from modevolve.dispatch.problem import AssignmentProblem
+
+        given = state.arrays()
+        assert given is not None
+        idx = state.city.index
+        qs = state.requests
+        assert given.ids.tolist() == [q.id for q in qs]
+        assert given.origin.tolist() == [idx[q.origin] for q in qs]
+        assert given.destination.tolist() == [idx[q.destination] for q in qs]
+        assert given.time.tolist() == [q.time for q in qs]
+        assert dict(state.previous_taxis) == {p: self.last[p][0] for p in state.replan_ids}
+        assert dict(state.previous_zones) == {p: self.last[p][1] for p in state.replan_ids}
+        assert set(state.previous_zones) == set(state.replan_ids)
+        a = AssignmentProblem.from_state(state)
+        b = AssignmentProblem.from_state(dataclasses.replace(state, request_arrays=None))
+        for f in dataclasses.fields(a):
+            x, y = getattr(a, f.name), getattr(b, f.name)
+            assert (x is None and y is None) or np.array_equal(np.asarray(x), np.asarray(y))
+        # arrays that name another tuple are not read
+        assert dataclasses.replace(state, requests=tuple(list(qs))).arrays() is None
+        plan = super().plan(state)
+        zone = {v.id: v.zone for v in state.vehicles}
+        for vid, route in plan.routes.items():
+            for pid in route:
+                self.last[pid] = (vid, zone[vid])
+        self.steps += 1
+        return plan
+
+
+@settings(max_examples=40, deadline=None)
+@given(scenarios(), st.sampled_from(["paper", "online"]), st.integers(0, 1000))
+def test_the_request_arrays_are_the_requests(sc, semantics, seed) -> None:
+    planner = CheckingPlanner(seed)
+    res = simulate(sc, planner, semantics=semantics, interval=60 if semantics == "online" else None)
+    assert check_invariants(res) == []
+    assert planner.steps > 0 or not sc.requests

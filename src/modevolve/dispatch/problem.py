@@ -10,7 +10,7 @@ from operator import attrgetter
 import numpy as np
 
 from modevolve.objective_code.vectorize_step import StepProblem
-from modevolve.sim.state import Fleet, PlanningState
+from modevolve.sim.state import Fleet, PlanningState, RequestArrays
 
 
 @dataclass(frozen=True, eq=False)
@@ -38,10 +38,10 @@ class AssignmentProblem(StepProblem):
             return cls._from_fleet(state, fleet)
         idx = state.city.index
         vs = sorted(state.vehicles, key=lambda v: v.id)
-        pas = _passengers(state)
         i64 = np.int64
         taxi_ids = np.array([v.id for v in vs], dtype=i64)
         start = np.array([idx[v.zone] for v in vs], dtype=i64)
+        pas, previous = _step_passengers(state, taxi_ids)
         return cls(
             taxi_ids=taxi_ids,
             start=start,
@@ -53,8 +53,8 @@ class AssignmentProblem(StepProblem):
             tt=state.city.tt,
             zone_ids=state.city.zone_ids,
             time=state.time,
-            previous_zone=_previous_zone(state, pas[0]),
-            previous_taxi=_previous_taxi(state, pas[0], taxi_ids),
+            previous_zone=previous[0],
+            previous_taxi=previous[1],
         )
 
     @classmethod
@@ -64,7 +64,7 @@ class AssignmentProblem(StepProblem):
         order = np.argsort(fleet.ids, kind="stable")
         taxi_ids = fleet.ids[order].astype(i64)
         start = _city_index(state, fleet)[fleet.zone[order]]
-        pas = _passengers(state)
+        pas, previous = _step_passengers(state, taxi_ids)
         return cls(
             taxi_ids=taxi_ids,
             start=start,
@@ -76,9 +76,21 @@ class AssignmentProblem(StepProblem):
             tt=state.city.tt,
             zone_ids=state.city.zone_ids,
             time=state.time,
-            previous_zone=_previous_zone(state, pas[0]),
-            previous_taxi=_previous_taxi(state, pas[0], taxi_ids),
+            previous_zone=previous[0],
+            previous_taxi=previous[1],
         )
+
+
+def _step_passengers(
+    state: PlanningState, taxi_ids: np.ndarray
+) -> tuple[list[np.ndarray], tuple[np.ndarray | None, np.ndarray | None]]:
+    """The step's passenger columns (`_passengers`) and warm start (`_previous_zone`,
+    `_previous_taxi`), from the simulator's arrays where it gave them."""
+    given = state.arrays()
+    if given is not None:
+        return _given_passengers(given, taxi_ids)
+    pas = _passengers(state)
+    return pas, (_previous_zone(state, pas[0]), _previous_taxi(state, pas[0], taxi_ids))
 
 
 def _passengers(state: PlanningState) -> list[np.ndarray]:
@@ -96,12 +108,30 @@ def _passengers(state: PlanningState) -> list[np.ndarray]:
         column(map(zone, map(attrgetter("destination"), qs))),
         column(map(attrgetter("time"), qs)),
     ]
-    ids, times = cols[0], cols[3]
-    later = (times[1:] > times[:-1]) | ((times[1:] == times[:-1]) & (ids[1:] > ids[:-1]))
-    if bool(later.all()):
+    if _in_order(cols[3], cols[0]):
         return cols
-    order = np.lexsort((ids, times))
+    order = np.lexsort((cols[0], cols[3]))
     return [c[order] for c in cols]
+
+
+def _given_passengers(
+    given: RequestArrays, taxi_ids: np.ndarray
+) -> tuple[list[np.ndarray], tuple[np.ndarray | None, np.ndarray | None]]:
+    """`_passengers`, `_previous_zone` and `_previous_taxi` read off the simulator's arrays
+    (a passenger that was planned before has a taxi id >= 0)."""
+    cols = [given.ids, given.origin, given.destination, given.time]
+    zone, taxi = given.previous_zone, given.previous_taxi
+    if not _in_order(cols[3], cols[0]):
+        order = np.lexsort((cols[0], cols[3]))
+        cols, zone, taxi = [c[order] for c in cols], zone[order], taxi[order]
+    some = bool((taxi >= 0).any())
+    return cols, (zone if some else None, _taxi_rows(taxi, taxi_ids) if some else None)
+
+
+def _in_order(times: np.ndarray, ids: np.ndarray) -> bool:
+    """Whether the requests are in (request time, id) order."""
+    later = (times[1:] > times[:-1]) | ((times[1:] == times[:-1]) & (ids[1:] > ids[:-1]))
+    return bool(later.all())
 
 
 def _previous_zone(state: PlanningState, pids: np.ndarray) -> np.ndarray | None:
@@ -125,6 +155,13 @@ def _previous_taxi(
     vids = np.fromiter(
         map(prev.get, pids.tolist(), itertools.repeat(-1)), dtype=np.int64, count=pids.size
     )
+    return _taxi_rows(vids, taxi_ids)
+
+
+def _taxi_rows(vids: np.ndarray, taxi_ids: np.ndarray) -> np.ndarray | None:
+    """Each taxi id's row in `taxi_ids` (sorted), -1 for none or a taxi not among them."""
+    if not taxi_ids.size:
+        return None
     rows = np.minimum(np.searchsorted(taxi_ids, vids), taxi_ids.size - 1)
     return np.where((vids >= 0) & (taxi_ids[rows] == vids), rows, -1)
 

@@ -306,9 +306,10 @@ class _Flow:
             self.reach[z] = np.inf
             self.reach[z, z] = 0.0
             return
-        gain = self.a[cols][:, members] - self.a[z, members]
-        k = gain.argmin(axis=1)
-        self.reach[z, cols] = gain[np.arange(cols.size), k]
+        rows = self.by_passenger[members]  # (members, zones): rows gathered whole
+        gain = rows[:, cols] - rows[:, z, None]
+        k = gain.argmin(axis=0)  # the first of the least, as `_row_anew` picks
+        self.reach[z, cols] = gain[k, np.arange(cols.size)]
         self.mover[z, cols] = members[k]
         self.reach[z, z] = 0.0
 

@@ -30,10 +30,12 @@ from modevolve.scenarios import DECISION_INTERVAL_S, Request, Scenario
 from modevolve.sim.metrics import Event, Move, PassengerRecord, SimResult, summarise
 from modevolve.sim.records import RecordBook, compact_mode
 from modevolve.sim.state import (
+    ArrayMapping,
     Fleet,
     Plan,
     Planner,
     PlanningState,
+    RequestArrays,
     Semantics,
     check_semantics,
     plans_every_step,
@@ -320,7 +322,7 @@ def simulate(
     ids = np.array([v.id for v in scenario.vehicles], dtype=np.int64)
     by_vid = {t.id: t for t in taxis}
     k_of = {q.id: k for k, q in enumerate(reqs)}
-    rid = [q.id for q in reqs]
+    rid_np = np.array([q.id for q in reqs], dtype=np.int64)
     order = sorted(range(len(reqs)), key=lambda k: (reqs[k].time, reqs[k].id))
     rank = np.empty(len(reqs), dtype=np.int64)  # each request's position in `order`
     rank[order] = np.arange(len(reqs))
@@ -360,26 +362,32 @@ def simulate(
             continue
         # by (request time, id): the replanned were released before the new, in `order`
         back = order_np[np.sort(rank[replan])]
-        pool = back.tolist() + new
-        back_ids = list(map(rid.__getitem__, back.tolist()))
+        pool = np.concatenate([back, np.array(new, dtype=np.int64)])
+        pool_ids = rid_np[pool]
+        back_ids = pool_ids[: back.size]
         views = _fleet(arrays, ids, t, city.zone_ids)
         zone_before = views.zone  # where each taxi is planned from (its copy of the zones)
+        requests = tuple(map(reqs.__getitem__, pool.tolist()))
+        before = np.full((2, pool.size), -1, dtype=np.int64)  # previous zone index, taxi id
+        before[0, : back.size] = planned_zone[back]
+        before[1, : back.size] = taxi_of_k[back]
         state = PlanningState(
             time=t,
             step=step,
             n_steps=n_steps,
             city=city,
             vehicles=views,
-            requests=tuple(map(reqs.__getitem__, pool)),
-            new_ids=frozenset(map(rid.__getitem__, new)),
-            replan_ids=frozenset(back_ids),
+            requests=requests,
+            new_ids=frozenset(pool_ids[back.size :].tolist()),
+            replan_ids=frozenset(back_ids.tolist()),
             semantics=settings.semantics,
             horizon=scenario.horizon,
             lookahead=settings.lookahead_s,
-            previous_zones=dict(
-                zip(back_ids, zone_ids_np[planned_zone[back]].tolist(), strict=True)
+            previous_zones=ArrayMapping(back_ids, zone_ids_np[before[0, : back.size]]),
+            previous_taxis=ArrayMapping(back_ids, before[1, : back.size]),
+            request_arrays=RequestArrays(
+                requests, pool_ids, o[pool], d[pool], r[pool], before[0], before[1]
             ),
-            previous_taxis=dict(zip(back_ids, taxi_of_k[back].tolist(), strict=True)),
         )
         t0 = _time.perf_counter()
         plan = planner.plan(state)
@@ -463,7 +471,9 @@ def _check_plan(plan: Plan, state: PlanningState, by_vid: dict[int, _Taxi]) -> N
     """A plan must route every passenger handed over exactly once, to known taxis only (checked
     on sorted arrays; a plan that fails is walked through again to say how)."""
     routed = np.sort(np.array(list(itertools.chain.from_iterable(plan.routes.values()))))
-    asked = np.sort(np.array([q.id for q in state.requests], dtype=np.int64))
+    given = state.arrays()
+    ids = given.ids if given is not None else [q.id for q in state.requests]
+    asked = np.sort(np.asarray(ids, dtype=np.int64))
     if (
         routed.dtype.kind == "i"
         and routed.size == asked.size

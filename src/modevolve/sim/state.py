@@ -104,6 +104,48 @@ class Fleet(Sequence[VehicleView]):
 
 
 @dataclass(frozen=True, eq=False)
+class RequestArrays:
+    """The requests of a decision step as arrays, in the order of the tuple `requests` they
+    describe (the simulator hands them over beside that tuple, so that level 1 reads no Python
+    object per passenger): ids, origin and destination zone indices (into the city's zones),
+    request times, and per passenger the zone index of the taxi the previous decision gave it
+    and that taxi's id (-1: none; `PlanningState.previous_zones` / `previous_taxis`)."""
+
+    requests: tuple[Request, ...]
+    ids: np.ndarray
+    origin: np.ndarray
+    destination: np.ndarray
+    time: np.ndarray
+    previous_zone: np.ndarray
+    previous_taxi: np.ndarray
+
+
+class ArrayMapping(Mapping[int, int]):
+    """A read-only mapping over two arrays of keys and values, made a dict only when read (the
+    simulator's `previous_zones` / `previous_taxis`: most planners never read them)."""
+
+    def __init__(self, keys: np.ndarray, values: np.ndarray | Sequence[int]) -> None:
+        self._keys, self._values = keys, values
+        self._dict: dict[int, int] | None = None
+
+    def _made(self) -> dict[int, int]:
+        if self._dict is None:
+            values = self._values
+            listed = values.tolist() if isinstance(values, np.ndarray) else list(values)
+            self._dict = dict(zip(self._keys.tolist(), listed, strict=True))
+        return self._dict
+
+    def __getitem__(self, key: int) -> int:
+        return self._made()[key]
+
+    def __iter__(self) -> Iterator[int]:
+        return iter(self._made())
+
+    def __len__(self) -> int:
+        return len(self._keys)
+
+
+@dataclass(frozen=True, eq=False)
 class PlanningState:
     """The state handed to a planner at decision step `step` (simulation time `time`).
 
@@ -114,6 +156,8 @@ class PlanningState:
     holds, for each replanned passenger, the zone id where the taxi the previous decision gave
     it stood then, and `previous_taxis` that taxi's id: the dispatcher's own last plan, which a
     planner may use as a warm start (level 1's zone flow does; no optimal value depends on it).
+    `request_arrays` are the same requests as arrays (None: read `requests`), valid only for
+    the very tuple they name (`RequestArrays.requests is requests`).
     """
 
     time: int
@@ -129,6 +173,12 @@ class PlanningState:
     lookahead: int = 1
     previous_zones: Mapping[int, int] = field(default_factory=dict)
     previous_taxis: Mapping[int, int] = field(default_factory=dict)
+    request_arrays: RequestArrays | None = None
+
+    def arrays(self) -> RequestArrays | None:
+        """`request_arrays` where they describe this state's `requests`, else None."""
+        a = self.request_arrays
+        return a if a is not None and a.requests is self.requests else None
 
 
 @dataclass(frozen=True, eq=False)
