@@ -31,10 +31,11 @@ from modevolve.dispatch.objectives import MANUAL_OBJECTIVE_CODE
 
 #: The evolved code objective of the table (`evolved`): the offline search's best on NYC S9
 #: (objective code in the paper's format; weights 13 c1 + 44 late + 8.5 first-job wait + 8600
-#: c4), compiled by the vectorising compiler at every step, on the kept taxis only (its
-#: `objective_code.chain_proof`). `code-default` is the built-in default written as objective
-#: code (`MANUAL_OBJECTIVE_CODE`): the same steps as `default`, so the two rows compare only
-#: the compiler's cost with the built-in's.
+#: c4), proven zone-separable by `objective_code.chain_proof`, so level 1 evaluates its
+#: recorded expression tree on each step's zone tables (`objective_code.pair_terms`, checked
+#: against the compiler on its first step). `code-default` is the built-in default written
+#: as objective code (`MANUAL_OBJECTIVE_CODE`): the same steps as `default`, so the two rows
+#: compare only what compiling code costs beside the built-in.
 EVOLVED = Path(__file__).parent / "data" / "offline_best_nyc_s9.txt"
 
 #: Goals of issue 23 for a full day (whole process, this machine).

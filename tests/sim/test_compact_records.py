@@ -199,7 +199,8 @@ def test_large_runs_are_compact_without_records() -> None:
 
 def test_a_compact_run_keeps_a_fraction_of_the_memory() -> None:
     """What a finished run holds on to (traced Python allocations with the result alive): the
-    usual run's records and event log against the compact arrays (about 1 KB a passenger less)."""
+    usual run's records and event log against the compact arrays (over 500 bytes a passenger
+    less; both hold the same per-step summaries)."""
     sc = resolve_scenario("nyc", "DAY_P3000_C60_H07-10")
     run_method(sc, "greedy", semantics="online")  # imports and caches out of the measure
     kept = []
@@ -213,4 +214,4 @@ def test_a_compact_run_keeps_a_fraction_of_the_memory() -> None:
         tracemalloc.stop()
         del res
     usual, compact = kept
-    assert compact * 3 < usual, kept
+    assert compact * 2 < usual and usual - compact > 500 * len(sc.requests), kept

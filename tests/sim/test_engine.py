@@ -104,6 +104,8 @@ def test_plan_must_cover_batch(tiny) -> None:
     for odd in (2.5, "0", True):
         with pytest.raises(PlanError, match="not in this batch"):
             simulate(two_taxi(tiny), Scripted([{0: (2, odd)}]))
+    with pytest.raises(PlanError, match="not integers"):  # a taxi id 0.0 equals taxi 0's
+        simulate(two_taxi(tiny), Scripted([{0.0: (2, 0)}]))
 
 
 def test_zero_length_trip_completes(tiny) -> None:

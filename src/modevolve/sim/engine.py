@@ -14,6 +14,7 @@ meanwhile departs from the target at that arrival.
 
 from __future__ import annotations
 
+import array
 import itertools
 import math
 import time as _time
@@ -321,8 +322,8 @@ def simulate(
     ]
     ids = np.array([v.id for v in scenario.vehicles], dtype=np.int64)
     by_vid = {t.id: t for t in taxis}
-    k_of = {q.id: k for k, q in enumerate(reqs)}
     rid_np = np.array([q.id for q in reqs], dtype=np.int64)
+    lookup = _Lookup(rid_np, ids)
     order = sorted(range(len(reqs)), key=lambda k: (reqs[k].time, reqs[k].id))
     rank = np.empty(len(reqs), dtype=np.int64)  # each request's position in `order`
     rank[order] = np.arange(len(reqs))
@@ -392,20 +393,18 @@ def simulate(
         t0 = _time.perf_counter()
         plan = planner.plan(state)
         planner_s += _time.perf_counter() - t0
-        _check_plan(plan, state, by_vid)
+        routed = _routed(plan, state, by_vid, lookup)
         _check_moves(plan, state, by_vid, idx, queues)
-        vids = [vid for vid in sorted(plan.routes) if plan.routes[vid]]
-        if vids:  # the routes end to end: a taxi's first task is its head if it has none
-            routes = [plan.routes[vid] for vid in vids]
-            ks = list(map(k_of.__getitem__, itertools.chain.from_iterable(routes)))
+        if routed is not None:  # the routes end to end: a taxi's first task is its head if none
+            ats, lens, ks_np = routed
+            ks = ks_np.tolist()
             if book is None:
-                for vid, route in zip(vids, routes, strict=True):
-                    for pid in route:
-                        k = k_of[pid]
+                per_taxi = np.split(ks_np, np.cumsum(lens)[:-1])
+                for at, route in zip(ats.tolist(), per_taxi, strict=True):
+                    for k in route.tolist():
                         run.assigned_at.setdefault(k, t)
-                        run.events.append(Event(t, "assigned", vid, pid, reqs[k].origin))
-            lens = np.fromiter(map(len, routes), dtype=np.int64, count=len(routes))
-            ats = np.fromiter((by_vid[vid].at for vid in vids), dtype=np.int64, count=len(vids))
+                        vid, q = taxis[at].id, reqs[k]
+                        run.events.append(Event(t, "assigned", vid, q.id, q.origin))
             ends = np.cumsum(lens)
             starts = ends - lens
             idle = ~arrays.busy[ats]
@@ -416,7 +415,6 @@ def simulate(
             lo = starts + idle
             behind = lo < ends
             queues.set_all(ks, owner, lo[behind], ends[behind])
-            ks_np = np.array(ks, dtype=np.int64)
             planned_zone[ks_np] = zone_before[owner]
             taxi_of_k[ks_np] = ids[owner]
             if book is not None:
@@ -467,21 +465,73 @@ def _fleet(arrays: _Arrays, ids: np.ndarray, t: int, zone_ids: tuple[int, ...]) 
     return Fleet(ids, arrays.zone.copy(), avail, busy, zone_ids, moving)
 
 
-def _check_plan(plan: Plan, state: PlanningState, by_vid: dict[int, _Taxi]) -> None:
-    """A plan must route every passenger handed over exactly once, to known taxis only (checked
-    on sorted arrays; a plan that fails is walked through again to say how)."""
-    routed = np.sort(np.array(list(itertools.chain.from_iterable(plan.routes.values()))))
+class _Lookup:
+    """Request ids and taxi ids to their positions (request index k, taxi entry), by
+    binary search over the sorted ids."""
+
+    def __init__(self, request_ids: np.ndarray, taxi_ids: np.ndarray) -> None:
+        self.k_by_id = np.argsort(request_ids, kind="stable")
+        self.request_ids = request_ids[self.k_by_id]
+        self.at_by_id = np.argsort(taxi_ids, kind="stable")
+        self.taxi_ids = taxi_ids[self.at_by_id]
+
+    def taxis(self, vids: np.ndarray) -> np.ndarray | None:
+        """Each taxi id's entry, or None if one is not a taxi of the run."""
+        if not self.taxi_ids.size:
+            return None if vids.size else vids
+        i = np.minimum(np.searchsorted(self.taxi_ids, vids), self.taxi_ids.size - 1)
+        return self.at_by_id[i] if bool((self.taxi_ids[i] == vids).all()) else None
+
+    def requests(self, pids: np.ndarray) -> np.ndarray:
+        """Each request id's index (the ids are the run's: `_routed` checked them)."""
+        return self.k_by_id[np.searchsorted(self.request_ids, pids)]
+
+
+def _routed(
+    plan: Plan, state: PlanningState, by_vid: dict[int, _Taxi], lookup: _Lookup
+) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """The plan's non-empty routes in taxi id order as arrays: each route's taxi entry, its
+    length and the request indices of the routes end to end (None: no route). A plan must
+    route every passenger handed over exactly once, to known taxis only (checked on sorted
+    arrays; a plan that fails is walked through again to say how: `_check_plan`)."""
+    routes = plan.routes
+    try:  # `array` takes integers only (no float, string or None: those go to the walk)
+        vids = np.frombuffer(array.array("q", routes.keys()), dtype=np.int64)
+        lens = np.fromiter(map(len, routes.values()), dtype=np.int64, count=len(routes))
+        flat = array.array("q", itertools.chain.from_iterable(routes.values()))
+        pids = np.frombuffer(flat, dtype=np.int64)
+    except (TypeError, ValueError, OverflowError):
+        _check_plan(plan, state, by_vid)
+        raise PlanError(
+            f"step {state.step}: the plan's taxi or passenger ids are not integers"
+        ) from None
     given = state.arrays()
     ids = given.ids if given is not None else [q.id for q in state.requests]
     asked = np.sort(np.asarray(ids, dtype=np.int64))
-    if (
-        routed.dtype.kind == "i"
+    routed = np.sort(pids)
+    ats = lookup.taxis(vids)
+    if not (
+        ats is not None
         and routed.size == asked.size
-        and by_vid.keys() >= plan.routes.keys()
         and (routed == asked).all()
         and (routed[1:] != routed[:-1]).all()
     ):
-        return
+        _check_plan(plan, state, by_vid)
+        raise PlanError(f"step {state.step}: the plan does not route each passenger once")
+    some = lens > 0
+    if not some.any():
+        return None
+    order = np.argsort(vids, kind="stable")
+    order = order[some[order]]
+    starts = np.cumsum(lens) - lens
+    lens_out = lens[order]
+    segment = np.repeat(starts[order] - (np.cumsum(lens_out) - lens_out), lens_out)
+    pids = pids[np.arange(int(lens_out.sum())) + segment]
+    return ats[order], lens_out, lookup.requests(pids)
+
+
+def _check_plan(plan: Plan, state: PlanningState, by_vid: dict[int, _Taxi]) -> None:
+    """Walk a plan that failed `_routed`'s check through, to say what is wrong (a PlanError)."""
     expected = {q.id for q in state.requests}
     seen: set[int] = set()
     for vid, route in plan.routes.items():
