@@ -171,7 +171,9 @@ class _Flow:
         self.by_passenger = np.ascontiguousarray(a.T)
         order = np.lexsort((b, pos))
         cuts = np.searchsorted(pos[order], np.arange(1, nz))
-        self.order = [z.tolist() for z in np.split(order, cuts)]  # each zone's taxis by b
+        self.zone_taxis = np.split(order, cuts)  # each zone's taxis by b, and their b
+        self.zone_b = np.split(np.asarray(b, dtype=np.float64)[order], cuts)
+        self.order = [z.tolist() for z in self.zone_taxis]
         self.taxi_zone = np.asarray(pos, dtype=np.int64)
         self.bl: list[float] = b.tolist()
         # each zone's next slots: (value, rank of the taxi in its zone, slot j); a taxi's first
@@ -218,7 +220,7 @@ class _Flow:
         with U = b_0 + w (2J + 1) (the cheapest slot of j >= J) every slot below U precedes
         every slot of j >= J: J doubles until at least n slots lie below U."""
         taxis = self.order[z]
-        b = np.array([self.bl[v] for v in taxis])
+        b = self.zone_b[z]
         w, m = self.w, len(taxis)
         big = -(-n // m)
         while True:
@@ -236,7 +238,7 @@ class _Flow:
         first = np.lexsort((j, rank, value))[:n]
         rank, j = rank[first], j[first]
         self.values[z] = value[first].tolist()
-        self.taxis[z] = [taxis[r] for r in rank.tolist()]
+        self.taxis[z] = self.zone_taxis[z][rank].tolist()
         count = np.bincount(rank, minlength=m)
         entered = int((count > 0).sum())  # a prefix of the ranks (first slots come in rank order)
         heap = [
@@ -306,11 +308,12 @@ class _Flow:
             self.reach[z] = np.inf
             self.reach[z, z] = 0.0
             return
-        rows = self.by_passenger[members]  # (members, zones): rows gathered whole
-        gain = rows[:, cols] - rows[:, z, None]
-        k = gain.argmin(axis=0)  # the first of the least, as `_row_anew` picks
-        self.reach[z, cols] = gain[k, np.arange(cols.size)]
-        self.mover[z, cols] = members[k]
+        here = self.a[z, members]
+        for c in cols.tolist():  # one row of `a` each: contiguous, few columns
+            gain = self.a[c, members] - here
+            k = int(gain.argmin())  # the first of the least, as `_row_anew` picks
+            self.reach[z, c] = gain[k]
+            self.mover[z, c] = members[k]
         self.reach[z, z] = 0.0
 
     def _row_after_joining(self, z: int, q: int) -> bool:
