@@ -10,8 +10,10 @@ summary), the process's peak resident memory, mean and p90 wait, against the goa
 (a day within 60 s, p99 decision within 100 ms, max within 1 s, peak memory within 1 GB; they
 are for the full day on a 2-core machine). `--requests/--taxis` make the day smaller; `--hours H`
 simulates only the first H hours of that day (its requests in them, `--horizon`); `--timeout S`
-stops a run after S seconds (reported as such). Run by hand:
-`python benchmarks/bench_city_day.py [--requests 20000 --taxis 400] [--hours 6] [--timeout 600]`.
+stops a run after S seconds (reported as such); `--rounds N` runs every objective N times,
+interleaved, and gives each code objective's ratio to the default per round (a pair run in
+turn) and as their median. Run by hand:
+`python benchmarks/bench_city_day.py [--requests 20000 --taxis 400] [--hours 6] [--rounds 3]`.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ import argparse
 import json
 import os
 import resource
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -96,16 +99,26 @@ def objective_arg(objective: str, cwd: str) -> str:
 
 
 def ratios(rows: list[dict[str, Any]]) -> list[str]:
-    """Per city, each code objective's CPU time over the built-in default's (goal <= 1.3)."""
+    """Per city, each code objective's CPU time over the built-in default's (goal <= 1.3), in
+    each round (the two runs of a round are a pair: this machine's speed drifts) and, over
+    several rounds, their median."""
     out = []
     for city in dict.fromkeys(r["city"] for r in rows):
-        by = {r["objective"]: r for r in rows if r["city"] == city and "failed" not in r}
-        if "default" not in by:
-            continue
+        done = [r for r in rows if r["city"] == city and "failed" not in r]
         for name in ("evolved", "code-default"):
-            if name in by:
-                ratio = by[name]["cpu_s"] / by["default"]["cpu_s"]
-                out.append(f"{city}: {name} / default CPU {ratio:.2f}x (goal <= 1.3x)")
+            per_round = []
+            for k in sorted({r["round"] for r in done}):
+                by = {r["objective"]: r for r in done if r["round"] == k}
+                if name in by and "default" in by:
+                    per_round.append(by[name]["cpu_s"] / by["default"]["cpu_s"])
+            if not per_round:
+                continue
+            each = ", ".join(f"{x:.2f}x" for x in per_round)
+            out.append(
+                f"{city}: {name} / default CPU {statistics.median(per_round):.2f}x"
+                + (f" (median of {len(per_round)} rounds: {each})" if len(per_round) > 1 else "")
+                + " (goal <= 1.3x)"
+            )
     return out
 
 
@@ -151,11 +164,20 @@ def main() -> None:
         help="comma-separated objectives (`evolved`: the code objective in EVOLVED; "
         "`code-default`: the default objective as objective code)",
     )
+    parser.add_argument(
+        "--rounds",
+        type=int,
+        default=1,
+        help="run every objective this many times, interleaved (round r starts r objectives "
+        "later), and give each ratio to the default per round and as their median",
+    )
     parser.add_argument("--timeout", type=float, help="stop a run after this many seconds")
     parser.add_argument("--out", type=Path, help="also write the rows as JSON here")
     args = parser.parse_args()
     if not 1 <= args.hours <= 24:
         raise SystemExit("--hours must be 1 to 24")
+    if args.rounds < 1:
+        raise SystemExit("--rounds must be at least 1")
     mv = _script()
     print(
         f"DAY_P{args.requests}_C{args.taxis}, first {args.hours} h, online, decisions every "
@@ -168,18 +190,22 @@ def main() -> None:
     )
     rows = []
     with tempfile.TemporaryDirectory() as cwd:
+        objectives = args.objectives.split(",")
         for city in args.cities.split(","):
-            for objective in args.objectives.split(","):
-                row = run_day(city, objective, args, cwd, mv)
-                if row is None:
-                    print(f"{city:8} {objective:15} did not finish in {args.timeout:.0f} s")
-                    continue
-                rows.append(row)
-                if "failed" in row:
-                    wall = row["process_wall_s"]
-                    print(f"{city:8} {objective:15} failed after {wall:.0f} s: {row['failed']}")
-                    continue
-                print(report(row), f" load {os.getloadavg()[0]:.1f}", flush=True)
+            for k in range(args.rounds):
+                shift = k % len(objectives)  # no objective always runs last
+                for objective in objectives[shift:] + objectives[:shift]:
+                    row = run_day(city, objective, args, cwd, mv)
+                    if row is None:
+                        print(f"{city:8} {objective:15} did not finish in {args.timeout:.0f} s")
+                        continue
+                    row["round"] = k
+                    rows.append(row)
+                    if "failed" in row:
+                        wall = row["process_wall_s"]
+                        print(f"{city:8} {objective:15} failed after {wall:.0f} s: {row['failed']}")
+                        continue
+                    print(report(row), f" load {os.getloadavg()[0]:.1f}", flush=True)
     for line in ratios(rows):
         print(line)
     print(
