@@ -124,15 +124,13 @@ class ArrayMapping(Mapping[int, int]):
     """A read-only mapping over two arrays of keys and values, made a dict only when read (the
     simulator's `previous_zones` / `previous_taxis`: most planners never read them)."""
 
-    def __init__(self, keys: np.ndarray, values: np.ndarray | Sequence[int]) -> None:
+    def __init__(self, keys: np.ndarray, values: np.ndarray) -> None:
         self._keys, self._values = keys, values
         self._dict: dict[int, int] | None = None
 
     def _made(self) -> dict[int, int]:
         if self._dict is None:
-            values = self._values
-            listed = values.tolist() if isinstance(values, np.ndarray) else list(values)
-            self._dict = dict(zip(self._keys.tolist(), listed, strict=True))
+            self._dict = dict(zip(self._keys.tolist(), self._values.tolist(), strict=True))
         return self._dict
 
     def __getitem__(self, key: int) -> int:
